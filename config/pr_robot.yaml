@@ -1,0 +1,14 @@
+# The one parameter file of the suite (ROS 2 params-file format).
+# Every node loads it with `--ros-args --params-file config/pr_robot.yaml`; the offline core
+# (pr-robot simulate, the planner library, the tests) reads the very same keys through
+# pr_robot_sim.params.load_section(). SI units throughout. Give floats as floats (2.0, not 2).
+/**:
+  ros__parameters:
+    # Table 2 of Li, Wei, Huang, Actuators 2024, 13, 278 (link 1 = slider, link 2 = passive link).
+    robot:
+      m1: 1.0        # kg, mass of the prismatic link (slider)
+      m2: 1.0        # kg, mass of the rotational link
+      l2: 0.5        # m, distance from the revolute joint to the link-2 centre of mass
+      J2: 0.0833     # kg m^2, inertia of link 2 about its centre of mass
+      L1: 1.0        # m, length of link 1 (drawing only)
+      L2: 1.0        # m, length of link 2 (drawing only)

@@ -1,0 +1,118 @@
+"""
+Dynamics of the planar prismatic-rotational (PR) underactuated robot, eq. (1)-(3), (9)-(10).
+
+System state / input / parameters
+---------------------------------
+x = [q1, q2, q1_dot, q2_dot] in m, rad, m/s, rad/s (index constants ``Q1, Q2, DQ1, DQ2``).
+q1 is the slider position along the slide axis; q2 is the angle of link 2 **measured from the
+slide axis** (q2 = 0: link 2 points along +q1). Input tau1 in N acts on the slider; the revolute
+joint is passive (tau2 = 0). Horizontal plane, no gravity. Parameters: :class:`RobotParams`.
+
+Derivation (Lagrange). The link-2 centre of mass is at (q1 + l2 cos q2, l2 sin q2), so the
+kinetic energy is T = ½ (m1+m2) q̇1² − m2 l2 sin(q2) q̇1 q̇2 + ½ (m2 l2² + J2) q̇2², which gives
+
+    M(q) = [[m1 + m2,         −m2 l2 sin q2],
+            [−m2 l2 sin q2,   m2 l2² + J2  ]]                       (eq. 1)
+    H(q, q̇) = [−m2 l2 cos(q2) q̇2², 0]ᵀ
+
+and the passive row, the underactuated constraint of eq. (2):
+
+    −m2 l2 sin(q2) q̈1 + (m2 l2² + J2) q̈2 = 0  ⇒  q̈2 = m2 l2 sin(q2) q̈1 / (m2 l2² + J2).
+
+With f = −M⁻¹H and g = M⁻¹[1, 0]ᵀ (eq. 9-10): ẋ = [q̇1, q̇2, f1 + g11 τ1, f2 + g21 τ1].
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+import math
+from typing import Union
+
+import numpy as np
+import numpy.typing as npt
+
+from pr_robot_sim.params import RobotParams
+
+FloatArray = npt.NDArray[np.float64]
+Q1, Q2, DQ1, DQ2 = range(4)
+
+#: A force is either a constant tau1 (N) held over the step, or a law u(t, x) -> tau1.
+Force = Union[float, Callable[[float, FloatArray], float]]
+
+
+def mass_matrix(q2: float, p: RobotParams) -> FloatArray:
+    """Return M(q) of eq. (1), 2x2 (it depends on q2 only)."""
+    c = -p.m2 * p.l2 * math.sin(q2)
+    return np.array([[p.m1 + p.m2, c], [c, p.passive_inertia]])
+
+
+def bias_forces(x: FloatArray, p: RobotParams) -> FloatArray:
+    """Return H(q, q̇) of eq. (1): centrifugal/Coriolis terms [−m2 l2 cos(q2) q̇2², 0] (N, N m)."""
+    return np.array([-p.m2 * p.l2 * math.cos(x[Q2]) * x[DQ2] ** 2, 0.0])
+
+
+def drift_and_gain(x: FloatArray, p: RobotParams) -> tuple[float, float, float, float]:
+    """
+    Return (f1, f2, g11, g21) of eq. (10): [f1, f2] = −M⁻¹H, [g11, g21] = M⁻¹[1, 0]ᵀ.
+
+    f1 in m/s², f2 in rad/s², g11 in 1/kg, g21 in rad/(s² N). g11 > 0 always (M is positive
+    definite), so the laws of eq. (13) and (21) never divide by zero.
+    """
+    s, c = math.sin(x[Q2]), math.cos(x[Q2])
+    inertia = p.passive_inertia
+    ml = p.m2 * p.l2
+    det = (p.m1 + p.m2) * inertia - (ml * s) ** 2
+    centrifugal = ml * c * x[DQ2] ** 2          # −H1
+    return (inertia * centrifugal / det, ml * s * centrifugal / det,
+            inertia / det, ml * s / det)
+
+
+def state_derivative(x: FloatArray, tau1: float, p: RobotParams) -> FloatArray:
+    """Return ẋ = f(x) + g(x) τ1 of eq. (9) for the state x and slider force tau1 (N)."""
+    f1, f2, g11, g21 = drift_and_gain(x, p)
+    return np.array([x[DQ1], x[DQ2], f1 + g11 * tau1, f2 + g21 * tau1])
+
+
+def passive_coupling(q2: float, q1_ddot: float, p: RobotParams) -> float:
+    """Return q̈2 (rad/s²) = m2 l2 sin(q2) q̈1 / (m2 l2² + J2), the passive row of eq. (2)-(3)."""
+    return p.coupling_gain * math.sin(q2) * q1_ddot
+
+
+def passive_row_residual(x: FloatArray, x_dot: FloatArray, p: RobotParams) -> float:
+    """Return −m2 l2 sin(q2) q̈1 + (m2 l2² + J2) q̈2 (N m); zero along any true motion (eq. 2)."""
+    return -p.m2 * p.l2 * math.sin(x[Q2]) * x_dot[DQ1] + p.passive_inertia * x_dot[DQ2]
+
+
+def kinetic_energy(x: FloatArray, p: RobotParams) -> float:
+    """Return T = ½ q̇ᵀ M(q) q̇ in J (conserved when tau1 = 0; dT/dt = tau1·q̇1)."""
+    qd = np.array([x[DQ1], x[DQ2]])
+    return 0.5 * float(qd @ mass_matrix(x[Q2], p) @ qd)
+
+
+def slide_momentum(x: FloatArray, p: RobotParams) -> float:
+    """Return p1 = ∂T/∂q̇1 = (m1+m2) q̇1 − m2 l2 sin(q2) q̇2 in kg m/s (conserved when tau1 = 0)."""
+    return (p.m1 + p.m2) * x[DQ1] - p.m2 * p.l2 * math.sin(x[Q2]) * x[DQ2]
+
+
+def _force_at(force: Force, t: float, x: FloatArray) -> float:
+    return force(t, x) if callable(force) else force
+
+
+def rk4_step(x: FloatArray, t: float, dt: float, force: Force, p: RobotParams) -> FloatArray:
+    """
+    Advance the state by one classical Runge-Kutta step of ``dt`` seconds from time ``t``.
+
+    ``force`` is either a number (tau1 held constant over the step: a sampled controller, zero-
+    order hold) or a law ``u(t, x) -> tau1`` evaluated at every RK stage (the control law acting
+    continuously, as the paper's Simulink model does). This is the one integrator step that
+    every simulation of the suite uses (offline, simulator node, tests).
+    """
+    x = np.asarray(x, dtype=float)
+    k1 = state_derivative(x, _force_at(force, t, x), p)
+    x2 = x + 0.5 * dt * k1
+    k2 = state_derivative(x2, _force_at(force, t + 0.5 * dt, x2), p)
+    x3 = x + 0.5 * dt * k2
+    k3 = state_derivative(x3, _force_at(force, t + 0.5 * dt, x3), p)
+    x4 = x + dt * k3
+    k4 = state_derivative(x4, _force_at(force, t + dt, x4), p)
+    return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
