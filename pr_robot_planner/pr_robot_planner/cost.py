@@ -1,0 +1,288 @@
+"""
+The planner's evaluation function k of eq. (8), vectorised over a whole DE population.
+
+    k = |q2(tf) − q2_goal| + |q̇2(tf)|                                              (eq. 8)
+
+q2 is integrated from the passive constraint of eq. (2)-(3),
+
+    q̈2 = c · sin(q2) · q̈1,      c = m2 l2 / (m2 l2² + J2)   (``RobotParams.coupling_gain``),
+
+from the measured stage-1 end state x_s = [q1, q2, q̇1, q̇2] (m, rad, m/s, rad/s) at
+trajectory time t = 0 to t = tf (s).
+
+The slider acceleration (the one function :func:`slider_acceleration`)
+-----------------------------------------------------------------------
+Under the stage-2 law (eq. 21, signs fixed) the tracking error e = q1 − Tr obeys
+ë + D2 ė + P2 e = 0 exactly, so the slider does not follow Tr itself but
+
+    q̈1(t) = T̈r(t) + ë(t),   e(0) = q1(0) − Tr(0),   ė(0) = q̇1(0) − Ṫr(0),
+
+where Tr is the sech reference of eq. (4)-(7) (:func:`sech_reference`). e(0) is small (the
+stage-1 exit tolerance plus B1·sech 9 ≈ 2.5e-4·B1) but the passive joint integrates it for
+the whole of stage 2: leaving it out gives final q2 errors of up to ~45 ε1 in the closed loop;
+with it the plan is exact for the continuous-time loop. The transient is solved analytically
+(:func:`switch_transient`). A later controller model (issue 7: force held over each control
+period) only has to replace :func:`slider_acceleration`.
+
+Integration
+-----------
+Fixed-step RK4 on a piecewise-uniform grid: ``n_steps`` steps over the first pulse [0, tm]
+and ``n_steps`` over the second [tm, tf]. In pulse coordinates θ (eq. 5) the passive dynamics
+of one pulse, d²q2/dθ² = c sin(q2) B φ''(θ) with φ = sech, do not depend on the pulse's
+duration (only the initial drift dq2/dθ = q̇2·w/18 does), so a fixed number of steps per pulse
+gives the same accuracy for every duration. Both pulses and the transient are evaluated at
+every RK stage (the tails of one pulse inside the other's interval are kept). Two kernels
+compute the same thing: a numba one (:func:`passive_end_states`, the fast path) and a plain
+numpy one (:func:`passive_end_states_numpy`, the reference and fallback).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from pr_robot_planner.sech_trajectory import sech_reference, THETA_HALF
+
+try:  # numba is optional: without it the numpy kernel is used (same results, slower)
+    import numba
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - exercised only where numba is missing
+    numba = None
+    HAVE_NUMBA = False
+
+FloatArray = npt.NDArray[np.float64]
+TWO_PI = 2.0 * math.pi
+
+
+def transient_coefficients(e0: float, de0: float, p2: float, d2: float):
+    """
+    Return the closed form of e(t) solving ë + D2 ė + P2 e = 0, e(0) = e0, ė(0) = de0.
+
+    Returns ``(kind, sigma, omega, c1, c2)``: kind 0 (underdamped, D2² < 4 P2):
+    e = exp(−σt)(c1 cos ωt + c2 sin ωt); kind 1 (critical): e = exp(−σt)(c1 + c2 t);
+    kind 2 (overdamped): e = c1 exp(r1 t) + c2 exp(r2 t) with r1,2 = −σ ± ω.
+    Units: e in m, σ and ω in 1/s.
+    """
+    sigma = 0.5 * d2
+    disc = sigma * sigma - p2
+    if abs(disc) <= 1e-12 * max(1.0, p2):
+        return 1, sigma, 0.0, e0, de0 + sigma * e0
+    if disc < 0.0:
+        omega = math.sqrt(-disc)
+        return 0, sigma, omega, e0, (de0 + sigma * e0) / omega
+    omega = math.sqrt(disc)
+    r1, r2 = -sigma + omega, -sigma - omega
+    c1 = (de0 - r2 * e0) / (r1 - r2)
+    return 2, sigma, omega, c1, e0 - c1
+
+
+def switch_transient(t, e0: float, de0: float, p2: float, d2: float):
+    """
+    Return (e, ė, ë) of the stage-2 tracking error at time(s) ``t`` (s), solved analytically.
+
+    e = q1 − Tr (m) obeys ë + D2 ė + P2 e = 0 (eq. 21 with the signs fixed). Arguments broadcast;
+    e0, de0 may be arrays (one per candidate).
+    """
+    t = np.asarray(t, dtype=float)
+    e0 = np.asarray(e0, dtype=float)
+    de0 = np.asarray(de0, dtype=float)
+    sigma = 0.5 * d2
+    disc = sigma * sigma - p2
+    decay = np.exp(-sigma * t)
+    if abs(disc) <= 1e-12 * max(1.0, p2):
+        c1, c2 = e0, de0 + sigma * e0
+        e = decay * (c1 + c2 * t)
+        de = decay * (c2 - sigma * (c1 + c2 * t))
+    elif disc < 0.0:
+        omega = math.sqrt(-disc)
+        c1, c2 = e0, (de0 + sigma * e0) / omega
+        cs, sn = np.cos(omega * t), np.sin(omega * t)
+        e = decay * (c1 * cs + c2 * sn)
+        de = decay * ((c2 * omega - sigma * c1) * cs - (c1 * omega + sigma * c2) * sn)
+    else:
+        omega = math.sqrt(disc)
+        r1, r2 = -sigma + omega, -sigma - omega
+        c1 = (de0 - r2 * e0) / (r1 - r2)
+        c2 = e0 - c1
+        e = c1 * np.exp(r1 * t) + c2 * np.exp(r2 * t)
+        de = r1 * c1 * np.exp(r1 * t) + r2 * c2 * np.exp(r2 * t)
+    return e, de, -d2 * de - p2 * e
+
+
+def initial_error(x_start: FloatArray, q1d: float, b1, b2, tm, tf):
+    """Return (e(0), ė(0)) = (q1 − Tr(0), q̇1 − Ṫr(0)) in m, m/s for each candidate."""
+    pos, vel, _ = sech_reference(0.0, q1d, b1, b2, tm, tf)
+    return x_start[0] - pos, x_start[2] - vel
+
+
+def slider_acceleration(t, x_start: FloatArray, q1d: float, b1, b2, tm, tf,
+                        p2: float, d2: float):
+    """
+    Return q̈1(t) = T̈r(t) + ë(t) (m/s²) of the closed stage-2 loop: the cost's only q̈1 source.
+
+    Arguments broadcast: ``t`` of shape (P, K) against candidate parameters of shape (P, 1).
+    """
+    e0, de0 = initial_error(x_start, q1d, b1, b2, tm, tf)
+    _, _, acc = sech_reference(t, q1d, b1, b2, tm, tf)
+    _, _, edd = switch_transient(t, e0, de0, p2, d2)
+    return acc + edd
+
+
+def _grid(tm, tf, n_steps: int):
+    """Return stage times (P, 4n+1): 2n+1 points over [0, tm] then 2n over (tm, tf]."""
+    s = np.linspace(0.0, 1.0, 2 * n_steps + 1)
+    first = tm[:, None] * s[None, :]
+    second = tm[:, None] + (tf - tm)[:, None] * s[None, 1:]
+    return np.concatenate([first, second], axis=1)
+
+
+def passive_end_states_numpy(x_start, q1d, b1, b2, tm, tf, coupling, p2=1.0, d2=1.8,
+                             n_steps=150):
+    """
+    Return (q2(tf), q̇2(tf)) arrays (rad, rad/s) for candidate arrays b1, b2 (m), tm, tf (s).
+
+    Plain numpy reference kernel (vectorised over candidates, sequential RK4 in time).
+    """
+    x_start = np.asarray(x_start, dtype=float)
+    b1, b2, tm, tf = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (b1, b2, tm, tf))
+    b1, b2, tm, tf = np.broadcast_arrays(b1, b2, tm, tf)
+    t = _grid(tm, tf, n_steps)
+    acc = coupling * slider_acceleration(t, x_start, q1d, b1[:, None], b2[:, None],
+                                         tm[:, None], tf[:, None], p2, d2)
+    q = np.full(b1.shape, x_start[1])
+    v = np.full(b1.shape, x_start[3])
+    for seg, h in ((0, tm / n_steps), (1, (tf - tm) / n_steps)):
+        base = seg * 2 * n_steps
+        for j in range(n_steps):
+            a0, am, a1 = acc[:, base + 2 * j], acc[:, base + 2 * j + 1], acc[:, base + 2 * j + 2]
+            k1q, k1v = v, np.sin(q) * a0
+            k2q = v + 0.5 * h * k1v
+            k2v = np.sin(q + 0.5 * h * k1q) * am
+            k3q = v + 0.5 * h * k2v
+            k3v = np.sin(q + 0.5 * h * k2q) * am
+            k4q = v + h * k3v
+            k4v = np.sin(q + h * k3q) * a1
+            q = q + h / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
+            v = v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+    return q, v
+
+
+if HAVE_NUMBA:
+    @numba.njit(cache=True, fastmath=False)
+    def _pulse_acc(t, b, t0, w):
+        # 324 B (sech θ tanh² θ − sech³ θ) / w² with θ = 9 (2t − 2 t0 − w) / w, via exp(−|θ|)
+        th = THETA_HALF * (2.0 * (t - t0) - w) / w
+        z = math.exp(-abs(th))
+        zz = z * z
+        sech = 2.0 * z / (1.0 + zz)
+        tanh2 = ((1.0 - zz) / (1.0 + zz)) ** 2
+        k = 2.0 * THETA_HALF / w
+        return k * k * b * sech * (tanh2 - sech * sech)
+
+    @numba.njit(cache=True, fastmath=False)
+    def _kernel(q20, dq20, q1_0, dq1_0, q1d, b1, b2, tm, tf, coupling, kind, sigma, omega, p2,
+                d2, n_steps, out_q, out_v):
+        n = b1.shape[0]
+        for i in range(n):
+            w1, w2 = tm[i], tf[i] - tm[i]  # durations of the B1 and the B2 pulse (s)
+            # e(0), ė(0) against Tr(0), Ṫr(0) (eq. 4, 6)
+            th2 = -THETA_HALF
+            th1 = THETA_HALF * (-tm[i] - tf[i]) / w2
+            s2, s1 = 1.0 / math.cosh(th2), 1.0 / math.cosh(th1)
+            tr0 = q1d + b1[i] * s2 + b2[i] * s1
+            dtr0 = (-2.0 * THETA_HALF / w1 * b1[i] * s2 * math.tanh(th2)
+                    - 2.0 * THETA_HALF / w2 * b2[i] * s1 * math.tanh(th1))
+            e0, de0 = q1_0 - tr0, dq1_0 - dtr0
+            if kind == 0:
+                c1, c2 = e0, (de0 + sigma * e0) / omega
+            elif kind == 1:
+                c1, c2 = e0, de0 + sigma * e0
+            else:
+                c1 = (de0 - (-sigma - omega) * e0) / (2.0 * omega)
+                c2 = e0 - c1
+            q, v = q20, dq20
+            t = 0.0
+            a0 = 0.0
+            for seg in range(2):
+                h = w1 / n_steps if seg == 0 else w2 / n_steps
+                t_start = 0.0 if seg == 0 else tm[i]
+                for j in range(2 * n_steps + 1):
+                    if seg == 1 and j == 0:
+                        continue
+                    t = t_start + 0.5 * h * j
+                    # ë of the switch transient
+                    if kind == 0:
+                        dec = math.exp(-sigma * t)
+                        cs, sn = math.cos(omega * t), math.sin(omega * t)
+                        e = dec * (c1 * cs + c2 * sn)
+                        de = dec * ((c2 * omega - sigma * c1) * cs - (c1 * omega + sigma * c2) * sn)
+                    elif kind == 1:
+                        dec = math.exp(-sigma * t)
+                        e = dec * (c1 + c2 * t)
+                        de = dec * (c2 - sigma * (c1 + c2 * t))
+                    else:
+                        ea, eb = math.exp((-sigma + omega) * t), math.exp((-sigma - omega) * t)
+                        e = c1 * ea + c2 * eb
+                        de = (-sigma + omega) * c1 * ea + (-sigma - omega) * c2 * eb
+                    a = coupling * (_pulse_acc(t, b1[i], 0.0, w1) + _pulse_acc(t, b2[i], tm[i], w2)
+                                    - d2 * de - p2 * e)
+                    if seg == 0 and j == 0:
+                        a0 = a
+                        continue
+                    if j % 2 == 1:
+                        am = a
+                        continue
+                    # j even: a is the step's end value: one RK4 step from t − h to t
+                    k1q, k1v = v, math.sin(q) * a0
+                    k2q = v + 0.5 * h * k1v
+                    k2v = math.sin(q + 0.5 * h * k1q) * am
+                    k3q = v + 0.5 * h * k2v
+                    k3v = math.sin(q + 0.5 * h * k2q) * am
+                    k4q = v + h * k3v
+                    k4v = math.sin(q + h * k3q) * a
+                    q = q + h / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
+                    v = v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+                    a0 = a
+            out_q[i] = q
+            out_v[i] = v
+
+
+def passive_end_states(x_start, q1d, b1, b2, tm, tf, coupling, p2=1.0, d2=1.8, n_steps=150):
+    """
+    Return (q2(tf), q̇2(tf)) arrays (rad, rad/s) for candidate arrays b1, b2 (m), tm, tf (s).
+
+    ``x_start`` is the stage-1 end state [q1, q2, q̇1, q̇2]; ``coupling`` the factor c of
+    eq. (2) in 1/m; P2, D2 the stage-2 gains; ``n_steps`` RK4 steps per pulse. Uses the numba
+    kernel when numba is importable, else :func:`passive_end_states_numpy`.
+    """
+    if not HAVE_NUMBA:
+        return passive_end_states_numpy(x_start, q1d, b1, b2, tm, tf, coupling, p2, d2, n_steps)
+    x_start = np.asarray(x_start, dtype=float)
+    b1, b2, tm, tf = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (b1, b2, tm, tf))
+    b1, b2, tm, tf = (np.ascontiguousarray(a) for a in np.broadcast_arrays(b1, b2, tm, tf))
+    kind, sigma, omega, _, _ = transient_coefficients(0.0, 0.0, p2, d2)
+    out_q, out_v = np.empty(b1.shape), np.empty(b1.shape)
+    _kernel(float(x_start[1]), float(x_start[3]), float(x_start[0]), float(x_start[2]),
+            float(q1d), b1, b2, tm, tf, float(coupling), kind, sigma, omega, float(p2),
+            float(d2), int(n_steps), out_q, out_v)
+    return out_q, out_v
+
+
+def wrap_angle(a):
+    """Return ``a`` wrapped into [−π, π) (rad)."""
+    return (np.asarray(a) + math.pi) % TWO_PI - math.pi
+
+
+def cost_k(q2_end, dq2_end, q2_goal: float, modulo: bool = False):
+    """
+    Return k of eq. (8) = |q2(tf) − q2_goal| + |q̇2(tf)|.
+
+    With ``modulo`` the angle error is taken modulo 2π (distance to the nearest q2_goal + 2πn),
+    the planner's global-search cost; the reported cost always uses one fixed goal.
+    """
+    err = np.asarray(q2_end) - q2_goal
+    if modulo:
+        err = wrap_angle(err)
+    return np.abs(err) + np.abs(dq2_end)

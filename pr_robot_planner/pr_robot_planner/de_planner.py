@@ -1,0 +1,329 @@
+"""
+Stage-2 motion planner of §3: differential evolution over (B1, B2, tm, tf) minimising k (eq. 8).
+
+Given the measured stage-1 end state x_s = [q1, q2, q̇1, q̇2] (m, rad, m/s, rad/s) and the target
+(q1d, q2d), :func:`plan_move` finds the sech reference Tr of eq. (4) whose closed-loop tracking
+(stage-2 law, eq. 21) brings the passive link to q2_goal with q̇2 = 0 at tf, i.e.
+k = |q2(tf) − q2_goal| + |q̇2(tf)| ≤ ε1 (paper: ε1 = 4e-4). The cost is :mod:`.cost`.
+
+Search space
+------------
+DE searches x = (B1, B2, w1, w2) with pulse durations w1 = tm − t1, w2 = tf − tm (s), so every
+candidate satisfies 0 < tm < tf by construction (no rejected corners as with (tm, tf) boxes).
+
+Goal modulo 2π
+--------------
+The target angle counts modulo 2π: the global search uses k with the angle error wrapped into
+[−π, π), i.e. it considers every equivalent goal q2d + 2πn at once and DE settles on whichever
+is easiest to reach; the polish and the reported cost then use that one goal, q2_goal.
+
+Why plain DE stalls and what this planner does about it
+--------------------------------------------------------
+(see ``docs/planner.md`` for the measurements)
+
+Result
+------
+:class:`PlanResult` (frozen): success, reason, b1, b2, tm, tf, cost (exact, from a fine
+integration), evaluations, generations, wall_s, q2_goal, seed. Bad input never raises: it gives
+``success=False`` with a specific ``reason``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+import math
+import time
+from typing import Optional
+
+import numpy as np
+import numpy.typing as npt
+import scipy.optimize
+
+from pr_robot_planner.cost import cost_k, passive_end_states, TWO_PI
+from pr_robot_planner.sech_trajectory import SechTrajectory
+from pr_robot_sim.params import RobotParams
+
+FloatArray = npt.NDArray[np.float64]
+Progress = Callable[[int, float], None]
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """
+    Settings of the DE planner; YAML keys ``planner.<field>`` in the ``pr_planner`` section.
+
+    Amplitudes in m, durations in s, time budget in s.
+    """
+
+    mutation: float = field(default=0.3, metadata={
+        'doc': 'DE differential weight F (paper: p_m = 0.3)', 'range': (0.0, 2.0)})
+    crossover: float = field(default=0.7, metadata={
+        'doc': 'DE crossover probability CR (paper: p_c = 0.7)', 'range': (0.0, 1.0)})
+    epsilon: float = field(default=4e-4, metadata={
+        'doc': 'success threshold ε1 on k of eq. (8), rad + rad/s', 'range': (1e-12, 10.0)})
+    b_min: float = field(default=-1.0, metadata={'doc': 'm, lower bound on B1 and B2',
+                                                 'range': (-100.0, 100.0)})
+    b_max: float = field(default=1.0, metadata={'doc': 'm, upper bound on B1 and B2',
+                                                'range': (-100.0, 100.0)})
+    w_min: float = field(default=3.0, metadata={'doc': 's, shortest pulse (tm − t1, tf − tm)',
+                                                'range': (1e-3, 1e3)})
+    w_max: float = field(default=8.0, metadata={'doc': 's, longest pulse', 'range': (1e-3, 1e3)})
+    popsize: int = field(default=10, metadata={
+        'doc': 'population = popsize × 4 parameters', 'range': (2, 1000)})
+    maxiter: int = field(default=300, metadata={'doc': 'generations per DE run',
+                                                'range': (1, 100000)})
+    restarts: int = field(default=8, metadata={'doc': 'DE runs at most (fresh population each)',
+                                               'range': (1, 1000)})
+    time_budget_s: float = field(default=2.0, metadata={'doc': 's, wall-time budget of one plan',
+                                                        'range': (1e-6, 3600.0)})
+    seed: int = field(default=0, metadata={'doc': 'default RNG seed', 'range': (0, 2 ** 32 - 1)})
+    search_steps: int = field(default=60, metadata={
+        'doc': 'RK4 steps per pulse in the global search', 'range': (4, 100000)})
+    final_steps: int = field(default=1200, metadata={
+        'doc': 'RK4 steps per pulse of the exact final polish and reported cost',
+        'range': (4, 1000000)})
+    polish_below: float = field(default=0.1, metadata={
+        'doc': 'hand the DE best to the Newton polish once its k is below this',
+        'range': (0.0, 100.0)})
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """
+    Outcome of :func:`plan_move` (SI units; times on the trajectory's clock, t1 = 0).
+
+    ``cost`` is k of eq. (8) against ``q2_goal`` (rad) from the fine integration; NaN when no
+    candidate was evaluated. ``wall_s`` is the planner's wall time (s).
+    """
+
+    success: bool
+    reason: str
+    b1: float = math.nan
+    b2: float = math.nan
+    tm: float = math.nan
+    tf: float = math.nan
+    cost: float = math.nan
+    evaluations: int = 0
+    generations: int = 0
+    wall_s: float = 0.0
+    q2_goal: float = math.nan
+    seed: int = 0
+
+    def trajectory(self, q1d: float) -> SechTrajectory:
+        """Return the planned reference Tr of eq. (4) towards ``q1d`` (m); needs a success."""
+        if not self.success:
+            raise ValueError(f'no trajectory in a failed plan: {self.reason}')
+        return SechTrajectory(q1d=q1d, b1=self.b1, b2=self.b2, tm=self.tm, tf=self.tf)
+
+
+class _Stop(Exception):
+    """Raised inside the DE callback to end the search early."""
+
+
+class _Problem:
+    """The cost of one plan request, counting evaluations (vectorised over candidates)."""
+
+    def __init__(self, x_start, q1d, coupling, p2, d2):
+        self.x_start = x_start
+        self.q1d = q1d
+        self.coupling = coupling
+        self.p2, self.d2 = p2, d2
+        self.evaluations = 0
+
+    def end_states(self, x: FloatArray, n_steps: int):
+        """Return (q2(tf), q̇2(tf)) for candidates x of shape (P, 4) = (B1, B2, w1, w2)."""
+        x = np.atleast_2d(x)
+        self.evaluations += x.shape[0]
+        return passive_end_states(self.x_start, self.q1d, x[:, 0], x[:, 1], x[:, 2],
+                                  x[:, 2] + x[:, 3], self.coupling, self.p2, self.d2, n_steps)
+
+
+def _run_de(func, bounds, mutation, crossover, popsize, maxiter, rng, callback):
+    """Run scipy's DE (1.17 API: ``rng=``), vectorised, no built-in polish, never tol-stopped."""
+    return scipy.optimize.differential_evolution(
+        func, bounds, mutation=mutation, recombination=crossover, popsize=popsize,
+        maxiter=maxiter, tol=0.0, atol=0.0, polish=False, rng=rng, callback=callback,
+        vectorized=True, updating='deferred', init='latinhypercube')
+
+
+def _newton_polish(problem: _Problem, x0: FloatArray, goal: float, lo: FloatArray,
+                   hi: FloatArray, n_steps: int, tol: float, max_iter: int = 12):
+    """
+    Solve r(x) = [q2(tf) − goal, q̇2(tf)] = 0 from x0 by Gauss-Newton (minimum-norm steps).
+
+    The two residuals of eq. (8) in four unknowns: each step is the least-norm solution of the
+    linearised system in bound-scaled coordinates, with a forward-difference Jacobian (the
+    point and its four perturbations in one vectorised call) and step halving. Returns
+    (x, k) with k = |r|₁ at the best point seen.
+    """
+    scale = hi - lo
+    x = np.clip(x0, lo, hi)
+    fd = 1e-6
+    best_x, best_k = x, math.inf
+    for _ in range(max_iter):
+        pts = np.vstack([x, x + np.diag(fd * scale)])
+        q, v = problem.end_states(pts, n_steps)
+        r = np.array([q[0] - goal, v[0]])
+        k = float(np.abs(r).sum())
+        if k < best_k:
+            best_x, best_k = x, k
+        if k <= tol:
+            break
+        jac = np.vstack([(q[1:] - q[0]) / fd, (v[1:] - v[0]) / fd])   # d r / d(x/scale)
+        step = -np.linalg.lstsq(jac, r, rcond=None)[0] * scale
+        lam = 1.0
+        for _ in range(6):
+            trial = np.clip(x + lam * step, lo, hi)
+            qt, vt = problem.end_states(trial, n_steps)
+            kt = float(abs(qt[0] - goal) + abs(vt[0]))
+            if kt < k:
+                break
+            lam *= 0.5
+        else:
+            break
+        x = trial
+    return best_x, best_k
+
+
+def _fail(reason: str, seed: int, t0: float, **kw) -> PlanResult:
+    return PlanResult(success=False, reason=reason, seed=seed,
+                      wall_s=time.perf_counter() - t0, **kw)
+
+
+def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
+              planner_params: PlannerParams, p2: float = 1.0, d2: float = 1.8,
+              seed: Optional[int] = None, time_budget_s: Optional[float] = None,
+              progress: Optional[Progress] = None) -> PlanResult:
+    """
+    Plan the stage-2 sech trajectory from the measured stage-1 end state (§3, eq. 4-8).
+
+    Parameters
+    ----------
+    x_start : array of 4 floats, the state [q1, q2, q̇1, q̇2] (m, rad, m/s, rad/s) at the switch.
+    q1d, q2d : target slider position (m) and link angle (rad, counted modulo 2π).
+    robot : the plant's parameters (only ``coupling_gain`` enters).
+    planner_params : DE settings and bounds.
+    p2, d2 : stage-2 gains of eq. (21) (1/s², 1/s), for the switch transient.
+    seed : RNG seed (default ``planner_params.seed``); the plan is deterministic given it.
+    time_budget_s : wall-time budget (default ``planner_params.time_budget_s``).
+    progress : optional ``progress(generation, best_cost)`` called once per DE generation.
+
+    Returns
+    -------
+    PlanResult; failures (bad input, unreachable, out of time) have ``success=False`` and a
+    reason, and never raise.
+    """
+    t0 = time.perf_counter()
+    pp = planner_params
+    seed = pp.seed if seed is None else seed
+    budget = pp.time_budget_s if time_budget_s is None else time_budget_s
+    try:
+        seed = int(seed)
+        if seed < 0:
+            raise ValueError
+    except (TypeError, ValueError, OverflowError):
+        return _fail(f'bad seed {seed!r}: need a non-negative integer', 0, t0)
+    try:
+        xs = np.asarray(x_start, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        return _fail(f'bad start state {x_start!r}: need 4 numbers', seed, t0)
+    if xs.shape != (4,):
+        return _fail(f'bad start state: need 4 numbers [q1, q2, dq1, dq2], got {xs.size}',
+                     seed, t0)
+    if not np.all(np.isfinite(xs)):
+        return _fail(f'start state not finite: {xs.tolist()}', seed, t0)
+    try:
+        q1d, q2d, p2, d2 = float(q1d), float(q2d), float(p2), float(d2)
+        budget = float(budget)
+    except (TypeError, ValueError):
+        return _fail('target, gains and time budget must be numbers', seed, t0)
+    if not (math.isfinite(q1d) and math.isfinite(q2d)):
+        return _fail(f'target not finite: ({q1d}, {q2d})', seed, t0)
+    if not (math.isfinite(p2) and math.isfinite(d2) and p2 > 0.0 and d2 > 0.0):
+        return _fail(f'stage-2 gains must be finite and positive: P2={p2}, D2={d2}', seed, t0)
+    if not (math.isfinite(budget) and budget > 0.0):
+        return _fail(f'time budget must be positive and finite, got {budget}', seed, t0)
+    coupling = robot.coupling_gain
+    if not (math.isfinite(coupling)):
+        return _fail('robot coupling gain is not finite', seed, t0)
+    lo = np.array([pp.b_min, pp.b_min, pp.w_min, pp.w_min], dtype=float)
+    hi = np.array([pp.b_max, pp.b_max, pp.w_max, pp.w_max], dtype=float)
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo < hi)
+            and pp.w_min > 0.0):
+        return _fail(f'bad bounds: B in [{pp.b_min}, {pp.b_max}] m, pulse durations in '
+                     f'[{pp.w_min}, {pp.w_max}] s (need min < max, durations > 0)', seed, t0)
+    for name in ('mutation', 'crossover', 'epsilon'):
+        value = getattr(pp, name)
+        if not math.isfinite(value) or value < 0.0:
+            return _fail(f'bad planner.{name} = {value}', seed, t0)
+
+    problem = _Problem(xs, q1d, coupling, p2, d2)
+    rng = np.random.default_rng(seed)
+    deadline = t0 + budget
+    eps = pp.epsilon
+    generations = 0
+    best = {'k': math.inf, 'x': None, 'goal': math.nan}
+
+    def goal_for(q2_end: float) -> float:
+        return q2d + TWO_PI * round((q2_end - q2d) / TWO_PI)
+
+    def search_cost(pop_t: FloatArray) -> FloatArray:
+        q, v = problem.end_states(pop_t.T, pp.search_steps)
+        k = cost_k(q, v, q2d, modulo=True)
+        return np.where(np.isfinite(k), k, 1e9)
+
+    def try_polish(x: FloatArray) -> bool:
+        q, _ = problem.end_states(x, pp.search_steps)
+        goal = goal_for(float(q[0]))
+        xc, kc = _newton_polish(problem, x, goal, lo, hi, pp.search_steps, tol=1e-3 * eps)
+        if kc > eps:
+            return False
+        xf, kf = _newton_polish(problem, xc, goal, lo, hi, pp.final_steps, tol=1e-3 * eps,
+                                max_iter=4)
+        if kf < best['k']:
+            best.update(k=kf, x=xf, goal=goal)
+        return kf <= eps
+
+    found = False
+    run_best_k = math.inf
+    for run in range(pp.restarts):
+        if time.perf_counter() >= deadline:
+            break
+
+        def callback(intermediate_result):
+            nonlocal generations, run_best_k
+            generations += 1
+            k = float(intermediate_result.fun)
+            run_best_k = min(run_best_k, k)
+            if progress is not None:
+                progress(generations, k)
+            if k <= pp.polish_below and try_polish(np.asarray(intermediate_result.x)):
+                raise _Stop
+            if time.perf_counter() >= deadline:
+                raise _Stop
+
+        try:
+            res = _run_de(search_cost, list(zip(lo, hi)), pp.mutation, pp.crossover,
+                          pp.popsize, pp.maxiter, rng, callback)
+            run_best_k = min(run_best_k, float(res.fun))
+            if try_polish(np.asarray(res.x)):
+                found = True
+        except _Stop:
+            found = best['k'] <= eps
+        if found:
+            break
+
+    wall = time.perf_counter() - t0
+    common = dict(evaluations=problem.evaluations, generations=generations, wall_s=wall,
+                  seed=seed)
+    if best['x'] is None or best['k'] > eps:
+        k_best = min(best['k'], run_best_k)
+        why = ('out of time' if time.perf_counter() >= deadline else
+               "not reachable within the planner's bounds")
+        return PlanResult(success=False, reason=f'{why} (best k={k_best:.3g})', cost=k_best,
+                          q2_goal=best['goal'], **common)
+    x = best['x']
+    return PlanResult(success=True, reason='ok', b1=float(x[0]), b2=float(x[1]),
+                      tm=float(x[2]), tf=float(x[2] + x[3]), cost=float(best['k']),
+                      q2_goal=float(best['goal']), **common)
