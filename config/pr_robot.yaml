@@ -12,3 +12,16 @@
       J2: 0.0833     # kg m^2, inertia of link 2 about its centre of mass
       L1: 1.0        # m, length of link 1 (drawing only)
       L2: 1.0        # m, length of link 2 (drawing only)
+
+pr_controller:
+  ros__parameters:
+    # Two-stage controller gains (eq. 13, 21) and the stage-1 exit tolerances (eq. 19).
+    controller:
+      p1: 1.0            # 1/s^2, stage-1 position gain P1
+      d1: 1.8            # 1/s, stage-1 velocity gain D1
+      p2: 1.0            # 1/s^2, stage-2 position gain P2
+      d2: 1.8            # 1/s, stage-2 velocity gain D2
+      e1: 5.0e-05        # m, stage-1 exit when |q1 - q1d| <= e1 ...
+      e2: 5.0e-05        # m/s, ... and |q1_dot| <= e2
+      max_effort: 0.0    # N, |tau1| saturation; 0.0 = none (the paper has none)
+      hold_s: 10.0       # s, hold q1 at q1d after tf, then report DONE

@@ -1,0 +1,127 @@
+"""
+The two control laws of the paper and the stage-1 exit test, eq. (13), (19), (21).
+
+System state / input / parameters
+---------------------------------
+x = [q1, q2, q1_dot, q2_dot] in m, rad, m/s, rad/s; tau1 in N on the slider. The model's
+ẍ-row of the slider is q̈1 = f1(x) + g11(x)·tau1 (eq. 9-10, from
+:func:`pr_robot_sim.dynamics.drift_and_gain`), and g11 > 0 always, so both laws cancel the
+drift and impose a chosen q̈1 exactly (partial feedback linearisation of the active joint):
+
+    stage 1 (eq. 13):  tau1 = (−P1 (q1 − q1d) − D1 q̇1 − f1) / g11
+                       ⇒ ë + D1 ė + P1 e = 0 with e = q1 − q1d;
+    stage 2 (eq. 21):  tau1 = (T̈r − P2 (q1 − Tr) − D2 (q̇1 − Ṫr) − f1) / g11
+                       ⇒ ë + D2 ė + P2 e = 0 with e = q1 − Tr.
+
+The extracted text of eq. (21) lost its minus signs; the signs above are the ones that make the
+tracking error obey the stable second-order equation the paper states (tests check it).
+Stage 1 ends at the first time with |q1 − q1d| ≤ e1 and |q̇1| ≤ e2 (eq. 19).
+
+Gains are a frozen schema, :class:`ControlGains`, read from the ``controller.*`` keys of the
+``pr_controller`` section of ``config/pr_robot.yaml`` (:func:`load_gains`). No ROS import here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+import os
+
+import numpy as np
+import numpy.typing as npt
+
+from pr_robot_sim.dynamics import drift_and_gain, DQ1, Q1
+from pr_robot_sim.params import from_section, load_section, RobotParams
+
+FloatArray = npt.NDArray[np.float64]
+
+#: The parameters-file section that holds the controller's keys (the controller node's name).
+SECTION = 'pr_controller'
+#: The key prefix of :class:`ControlGains` inside that section.
+PREFIX = 'controller'
+
+
+@dataclass(frozen=True)
+class ControlGains:
+    """
+    Gains, tolerances and timing of the two-stage controller (eq. 13, 19, 21), SI units.
+
+    YAML keys ``controller.<field>`` in the ``pr_controller`` section. With the defaults both
+    error equations are ë + 1.8 ė + e = 0 (damping ratio 0.9, natural frequency 1 rad/s).
+    """
+
+    p1: float = field(default=1.0, metadata={
+        'doc': '1/s^2, stage-1 position gain P1 (eq. 13)', 'range': (1e-6, 1e4)})
+    d1: float = field(default=1.8, metadata={
+        'doc': '1/s, stage-1 velocity gain D1 (eq. 13)', 'range': (1e-6, 1e4)})
+    p2: float = field(default=1.0, metadata={
+        'doc': '1/s^2, stage-2 position gain P2 (eq. 21)', 'range': (1e-6, 1e4)})
+    d2: float = field(default=1.8, metadata={
+        'doc': '1/s, stage-2 velocity gain D2 (eq. 21)', 'range': (1e-6, 1e4)})
+    e1: float = field(default=5e-5, metadata={
+        'doc': 'm, stage-1 exit tolerance on |q1 - q1d| (eq. 19)', 'range': (1e-12, 1.0)})
+    e2: float = field(default=5e-5, metadata={
+        'doc': 'm/s, stage-1 exit tolerance on |q1_dot| (eq. 19)', 'range': (1e-12, 1.0)})
+    max_effort: float = field(default=0.0, metadata={
+        'doc': 'N, symmetric saturation of tau1; 0 means none (the paper has none)',
+        'range': (0.0, 1e6)})
+    hold_s: float = field(default=10.0, metadata={
+        'doc': 's, time q1 is held at q1d after tf before the move reports DONE',
+        'range': (0.0, 1e4)})
+
+
+def load_gains(path: str | os.PathLike | None = None) -> ControlGains:
+    """Return the :class:`ControlGains` of ``config/pr_robot.yaml`` (or of ``path``)."""
+    return from_section(ControlGains, load_section(SECTION, path), PREFIX)
+
+
+def saturate(tau1: float, max_effort: float) -> float:
+    """Return tau1 (N) clipped to [−max_effort, max_effort]; ``max_effort = 0`` disables it."""
+    if max_effort > 0.0:
+        return min(max(tau1, -max_effort), max_effort)
+    return tau1
+
+
+def stage1_force(x: FloatArray, q1d: float, gains: ControlGains, robot: RobotParams) -> float:
+    """
+    Return the stage-1 force tau1 (N) of eq. (13): PD on q1 towards ``q1d`` (m), drift cancelled.
+
+    Parameters
+    ----------
+    x : array_like, shape (4,)
+        State [q1, q2, q1_dot, q2_dot] (m, rad, m/s, rad/s).
+    q1d : float
+        Slider target (m).
+    gains : ControlGains
+        Uses ``p1``, ``d1`` and ``max_effort``.
+    robot : RobotParams
+        Model parameters (Table 2).
+
+    """
+    f1, _, g11, _ = drift_and_gain(x, robot)
+    u = -gains.p1 * (x[Q1] - q1d) - gains.d1 * x[DQ1]
+    return saturate((u - f1) / g11, gains.max_effort)
+
+
+def stage2_force(x: FloatArray, ref: tuple[float, float, float], gains: ControlGains,
+                 robot: RobotParams) -> float:
+    """
+    Return the stage-2 force tau1 (N) of eq. (21): track ``ref`` = (Tr, Ṫr, T̈r) (m, m/s, m/s²).
+
+    The commanded slider acceleration is T̈r − P2 (q1 − Tr) − D2 (q̇1 − Ṫr), so the tracking
+    error e = q1 − Tr obeys ë + D2 ė + P2 e = 0 (while ``max_effort`` does not bind).
+    """
+    pos, vel, acc = ref
+    f1, _, g11, _ = drift_and_gain(x, robot)
+    u = acc - gains.p2 * (x[Q1] - pos) - gains.d2 * (x[DQ1] - vel)
+    return saturate((u - f1) / g11, gains.max_effort)
+
+
+def stage1_done(x: FloatArray, q1d: float, e1: float, e2: float) -> bool:
+    """Return True when |q1 − q1d| ≤ e1 (m) and |q̇1| ≤ e2 (m/s): the switch rule of eq. (19)."""
+    return abs(x[Q1] - q1d) <= e1 and abs(x[DQ1]) <= e2
+
+
+def is_finite_state(x: FloatArray) -> bool:
+    """Return True when all four entries of the state are finite numbers."""
+    return len(x) == 4 and all(math.isfinite(float(v)) for v in x)

@@ -1,0 +1,382 @@
+"""
+The two-stage controller of the paper as a pure state machine (no ROS, no clock, no I/O).
+
+System state / input / parameters
+---------------------------------
+x = [q1, q2, q1_dot, q2_dot] in m, rad, m/s, rad/s; tau1 in N; time t in float seconds on
+whatever clock the caller uses (sim time in the nodes, run time offline). Gains:
+:class:`pr_robot_control.laws.ControlGains`; model: :class:`pr_robot_sim.params.RobotParams`.
+
+Stages (values are the ``ControllerStatus`` constants)::
+
+    IDLE ──start()──▶ STAGE1 ──eq. 19──▶ AWAIT_PLAN ──accept_plan()──▶ STAGE2 ──t ≥ tf──▶ HOLD
+                                             │                                              │
+                                             └──reject_plan()──▶ FAILED      hold_s elapsed ▼
+                                                                                           DONE
+    any active stage ──go_safe()──▶ SAFE (zero force);   ──cancel()──▶ FAILED (hold q1)
+
+The forces per stage:
+
+* STAGE1 — eq. (13), PD on q1 towards q1d with (P1, D1);
+* AWAIT_PLAN — the stage-1 law keeps holding q1 at q1d while the planner runs (q2 drifts with
+  whatever q̇2 it has: the link is passive);
+* STAGE2 — eq. (21), tracking Tr of eq. (4) with (P2, D2); the trajectory's clock starts at
+  the ``t0`` given to :meth:`TwoStageController.accept_plan`;
+* HOLD, DONE, FAILED — the stage-1 law holding q1 (at q1d; after :meth:`cancel` at the q1 last
+  measured), the link keeping its residual q̇2;
+* IDLE, SAFE — zero force.
+
+:meth:`TwoStageController.force` is pure with respect to the stage (it reads, never changes
+it), so it can serve as the law ``u(t, x)`` inside one integration step; the stage machine
+moves only in :meth:`update` and in the explicit event methods. The shell (the controller node
+or :mod:`pr_robot_control.offline`) calls ``update`` once per control tick, asks
+:meth:`wants_plan` and does the planner I/O itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import enum
+import math
+from typing import Any, Optional
+
+import numpy as np
+import numpy.typing as npt
+
+from pr_robot_control.laws import ControlGains, is_finite_state, stage1_done, stage1_force
+from pr_robot_control.laws import stage2_force
+from pr_robot_planner.sech_trajectory import SechTrajectory
+from pr_robot_sim.dynamics import DQ1, DQ2, Q1, Q2
+from pr_robot_sim.params import RobotParams
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Times within this many seconds of a deadline (tf, end of hold) count as reached, so a
+#: caller that lands a step exactly on tf sees the transition at that sample.
+TIME_EPS_S = 1e-9
+
+
+class Stage(enum.IntEnum):
+    """The controller's stage; the values are the ``ControllerStatus`` message constants."""
+
+    IDLE = 0
+    STAGE1 = 1
+    AWAIT_PLAN = 2
+    STAGE2 = 3
+    HOLD = 4
+    DONE = 5
+    FAILED = 6
+    SAFE = 7
+
+
+#: Stages in which a move is under way (start() has been called and nothing ended it).
+ACTIVE_STAGES = frozenset({Stage.STAGE1, Stage.AWAIT_PLAN, Stage.STAGE2, Stage.HOLD})
+#: Stages in which the force is the stage-1 law holding q1 at :attr:`hold_target`.
+HOLDING_STAGES = frozenset({Stage.STAGE1, Stage.AWAIT_PLAN, Stage.HOLD, Stage.DONE,
+                            Stage.FAILED})
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """
+    What the planner needs at the switch of eq. (19).
+
+    ``x_start`` is the measured state [q1, q2, q1_dot, q2_dot] when stage 1 ended, ``t_s`` its
+    time (s, the caller's clock), ``q1d``/``q2d`` the target (m, rad) and ``p2``/``d2`` the
+    stage-2 gains, which the planner needs to integrate the tracking transient.
+    """
+
+    x_start: tuple[float, float, float, float]
+    t_s: float
+    q1d: float
+    q2d: float
+    p2: float
+    d2: float
+
+
+@dataclass(frozen=True)
+class Progress:
+    """
+    How far the move is, for status and action feedback.
+
+    ``elapsed_s`` since :meth:`TwoStageController.start`, ``stage_elapsed_s`` since the current
+    stage began; ``fraction`` in [0, 1] is 0 until a plan exists (stage 1 has no known length),
+    then the share of stage 2 plus hold that has passed, 1 at DONE; ``remaining_s`` is the
+    time to DONE, NaN while unknown (stage 1, awaiting the plan) or once no longer defined.
+    """
+
+    stage: Stage
+    elapsed_s: float
+    stage_elapsed_s: float
+    fraction: float
+    remaining_s: float
+
+
+class TwoStageController:
+    """
+    The two-stage method (stage 1: eq. 13; switch: eq. 19; stage 2: eq. 21; then hold).
+
+    Parameters
+    ----------
+    robot : RobotParams
+        Model parameters (Table 2), used by both laws to cancel the drift.
+    gains : ControlGains
+        P1, D1, P2, D2, e1, e2, saturation and the default hold time.
+    hold_s : float, optional
+        Seconds to hold q1 at q1d after tf before reporting DONE (default ``gains.hold_s``).
+
+    """
+
+    def __init__(self, robot: RobotParams, gains: ControlGains,
+                 hold_s: Optional[float] = None) -> None:
+        self.robot = robot
+        self.gains = gains
+        self.hold_s = float(gains.hold_s if hold_s is None else hold_s)
+        if not (math.isfinite(self.hold_s) and self.hold_s >= 0.0):
+            raise ValueError(f'hold_s must be finite and >= 0, got {hold_s!r}')
+        self.reset()
+
+    # ----------------------------------------------------------------------------- state
+    def reset(self) -> None:
+        """Forget any move and return to IDLE (zero force)."""
+        self._stage = Stage.IDLE
+        self._reason = ''
+        self._stage_times: dict[Stage, float] = {}
+        self._q1d = math.nan
+        self._q2d = math.nan
+        self._hold_target = math.nan
+        self._switch: Optional[PlanRequest] = None
+        self._trajectory: Optional[SechTrajectory] = None
+        self._q2_goal = math.nan
+        self._t0 = math.nan
+        self._last_t = math.nan
+        self._last_x: Optional[tuple[float, ...]] = None
+
+    @property
+    def stage(self) -> Stage:
+        """The current :class:`Stage`."""
+        return self._stage
+
+    @property
+    def reason(self) -> str:
+        """Why the controller is FAILED or SAFE ('' otherwise)."""
+        return self._reason
+
+    @property
+    def stage_times(self) -> dict[Stage, float]:
+        """Start time (s) of every stage entered since :meth:`start` (a copy)."""
+        return dict(self._stage_times)
+
+    @property
+    def q1d(self) -> float:
+        """Slider target (m) of the current move (NaN when IDLE)."""
+        return self._q1d
+
+    @property
+    def q2d(self) -> float:
+        """Link target (rad) as requested (NaN when IDLE)."""
+        return self._q2d
+
+    @property
+    def q2_goal(self) -> float:
+        """The equivalent link goal (rad) the plan aims at (q2d ± 2kπ), else q2d."""
+        return self._q2_goal if math.isfinite(self._q2_goal) else self._q2d
+
+    @property
+    def hold_target(self) -> float:
+        """Slider position (m) the stage-1 law holds in the holding stages."""
+        return self._hold_target
+
+    @property
+    def trajectory(self) -> Optional[SechTrajectory]:
+        """The accepted stage-2 reference (eq. 4), or None."""
+        return self._trajectory
+
+    @property
+    def plan_t0(self) -> float:
+        """Time (s, caller's clock) at which the trajectory's clock reads zero (NaN if none)."""
+        return self._t0
+
+    @property
+    def stage2_end(self) -> float:
+        """Time (s, caller's clock) at which stage 2 ends, t0 + tf (NaN without a plan)."""
+        return self._t0 + self._trajectory.tf if self._trajectory is not None else math.nan
+
+    @property
+    def hold_end(self) -> float:
+        """Time (s) at which the hold ends and the move reports DONE (NaN if not yet known)."""
+        start = self._stage_times.get(Stage.HOLD)
+        return start + self.hold_s if start is not None else math.nan
+
+    def _enter(self, stage: Stage, t: float) -> None:
+        self._stage = stage
+        self._stage_times[stage] = t
+
+    # ----------------------------------------------------------------------------- events
+    def start(self, q1d: float, q2d: float, t: float) -> None:
+        """
+        Begin a move to (q1d, q2d) (m, rad) at time ``t`` (s): enter STAGE1.
+
+        Any move under way is dropped (a new goal pre-empts the old one).
+        """
+        if not all(math.isfinite(v) for v in (q1d, q2d, t)):
+            raise ValueError(f'start needs finite q1d, q2d, t; got {(q1d, q2d, t)}')
+        self.reset()
+        self._q1d = float(q1d)
+        self._q2d = float(q2d)
+        self._hold_target = float(q1d)
+        self._enter(Stage.STAGE1, float(t))
+
+    def update(self, t: float, x: FloatArray) -> Stage:
+        """
+        Advance the stage machine with the measured state ``x`` at time ``t`` (s).
+
+        STAGE1 → AWAIT_PLAN at the first sample that passes eq. (19); STAGE2 → HOLD once
+        t ≥ t0 + tf; HOLD → DONE once hold_s has passed. A non-finite state during a move
+        sends the controller to SAFE. Returns the stage after the update.
+        """
+        self._last_t = float(t)
+        if not is_finite_state(x):
+            if self._stage in ACTIVE_STAGES:
+                self.go_safe('non-finite state measured')
+            return self._stage
+        self._last_x = tuple(float(v) for v in x)
+        if self._stage is Stage.STAGE1:
+            if stage1_done(x, self._q1d, self.gains.e1, self.gains.e2):
+                self._switch = PlanRequest(
+                    x_start=self._last_x, t_s=float(t), q1d=self._q1d, q2d=self._q2d,
+                    p2=self.gains.p2, d2=self.gains.d2)
+                self._enter(Stage.AWAIT_PLAN, float(t))
+        elif self._stage is Stage.STAGE2:
+            if t >= self.stage2_end - TIME_EPS_S:
+                self._enter(Stage.HOLD, float(t))
+        if self._stage is Stage.HOLD and t >= self.hold_end - TIME_EPS_S:
+            self._enter(Stage.DONE, float(t))
+        return self._stage
+
+    def wants_plan(self) -> bool:
+        """Return True while stage 1 has ended and no plan has been accepted or rejected."""
+        return self._stage is Stage.AWAIT_PLAN
+
+    def plan_request(self) -> PlanRequest:
+        """Return the measured state at the switch and its time (RuntimeError before it)."""
+        if self._switch is None:
+            raise RuntimeError('no plan request: stage 1 has not ended')
+        return self._switch
+
+    def accept_plan(self, result: Any, t0: float) -> bool:
+        """
+        Start stage 2 with a planner result whose trajectory clock starts at ``t0`` (s).
+
+        ``result`` is a ``pr_robot_planner.de_planner.PlanResult`` (or anything with
+        ``success``, ``reason``, ``q2_goal`` and ``trajectory(q1d)``). An unsuccessful result is
+        passed on to :meth:`reject_plan`. Returns True when stage 2 started; False when the
+        result was rejected or arrived when no plan was wanted (e.g. after a cancel).
+        """
+        if not self.wants_plan():
+            return False
+        if not getattr(result, 'success', False):
+            self.reject_plan(getattr(result, 'reason', '') or 'planner failed')
+            return False
+        return self.accept_trajectory(result.trajectory(self._q1d), result.q2_goal, t0)
+
+    def accept_trajectory(self, trajectory: SechTrajectory, q2_goal: float, t0: float) -> bool:
+        """
+        Start stage 2 tracking ``trajectory`` from time ``t0`` (s), aiming q2 at ``q2_goal``.
+
+        The primitive behind :meth:`accept_plan`, for shells that receive the trajectory's
+        parameters rather than a result object. Returns False when no plan was wanted.
+        """
+        if not self.wants_plan():
+            return False
+        if not math.isclose(trajectory.q1d, self._q1d, rel_tol=0.0, abs_tol=1e-12):
+            raise ValueError(f'trajectory ends at q1d={trajectory.q1d}, move is to {self._q1d}')
+        if not (math.isfinite(q2_goal) and math.isfinite(t0)):
+            raise ValueError(f'need finite q2_goal and t0, got {(q2_goal, t0)}')
+        self._trajectory = trajectory
+        self._q2_goal = float(q2_goal)
+        self._t0 = float(t0)
+        self._enter(Stage.STAGE2, float(t0))
+        return True
+
+    def reject_plan(self, reason: str) -> None:
+        """End the move as FAILED with ``reason``; the stage-1 law keeps holding q1 at q1d."""
+        if self._stage in ACTIVE_STAGES:
+            self._reason = reason or 'plan rejected'
+            self._enter(Stage.FAILED, self._now())
+
+    def go_safe(self, reason: str) -> None:
+        """Enter SAFE with ``reason``: zero force from now on (lost input, fault)."""
+        self._reason = reason or 'safe stop'
+        self._enter(Stage.SAFE, self._now())
+
+    def cancel(self) -> None:
+        """
+        Abandon the move under way: FAILED with reason 'cancelled'.
+
+        The stage-1 law then holds q1 at the slider position of the last :meth:`update`
+        (at q1d if there was none), so a cancelled swing stops where it is.
+        """
+        if self._stage not in ACTIVE_STAGES:
+            return
+        if self._last_x is not None:
+            self._hold_target = self._last_x[Q1]
+        self._reason = 'cancelled'
+        self._enter(Stage.FAILED, self._now())
+
+    def _now(self) -> float:
+        if math.isfinite(self._last_t):
+            return self._last_t
+        return max(self._stage_times.values(), default=0.0)
+
+    # ----------------------------------------------------------------------------- outputs
+    def reference(self, t: float) -> tuple[float, float, float]:
+        """Return the slider reference (pos, vel, acc) (m, m/s, m/s²) the current stage tracks."""
+        if self._stage is Stage.STAGE2:
+            return self._trajectory.sample(t - self._t0)
+        if self._stage in HOLDING_STAGES:
+            return self._hold_target, 0.0, 0.0
+        return math.nan, math.nan, math.nan
+
+    def force(self, t: float, x: FloatArray) -> float:
+        """
+        Return tau1 (N) of the current stage at (t, x); never changes the stage.
+
+        Usable as the law ``u(t, x)`` of :func:`pr_robot_sim.dynamics.rk4_step`.
+        """
+        stage = self._stage
+        if stage is Stage.STAGE2:
+            return stage2_force(x, self._trajectory.sample(t - self._t0), self.gains,
+                                self.robot)
+        if stage in HOLDING_STAGES:
+            return stage1_force(x, self._hold_target, self.gains, self.robot)
+        return 0.0
+
+    def errors(self, x: FloatArray, t: Optional[float] = None) -> tuple[float, float, float,
+                                                                          float]:
+        """
+        Return [q1 − ref, q2 − q2_goal, q̇1 − ref_dot, q̇2] (m, rad, m/s, rad/s).
+
+        ``ref`` is the current stage's slider reference at ``t`` (s; default: the time of the
+        last :meth:`update`); q2_goal is the plan's goal, q2d before a plan. NaN when IDLE/SAFE.
+        """
+        t = self._last_t if t is None else t
+        pos, vel, _ = self.reference(t)
+        return (float(x[Q1] - pos), float(x[Q2] - self.q2_goal), float(x[DQ1] - vel),
+                float(x[DQ2]))
+
+    def progress(self, t: float) -> Progress:
+        """Return the :class:`Progress` of the move at time ``t`` (s)."""
+        start = self._stage_times.get(Stage.STAGE1, math.nan)
+        stage_start = self._stage_times.get(self._stage, math.nan)
+        elapsed = t - start if math.isfinite(start) else 0.0
+        stage_elapsed = t - stage_start if math.isfinite(stage_start) else 0.0
+        fraction, remaining = 0.0, math.nan
+        if self._stage is Stage.DONE:
+            fraction, remaining = 1.0, 0.0
+        elif self._stage in (Stage.STAGE2, Stage.HOLD):
+            end = self.stage2_end + self.hold_s
+            total = end - self._t0
+            remaining = max(end - t, 0.0)
+            fraction = min(max((t - self._t0) / total, 0.0), 1.0) if total > 0 else 1.0
+        return Progress(self._stage, elapsed, stage_elapsed, fraction, remaining)
