@@ -38,6 +38,7 @@ numpy one (:func:`passive_end_states_numpy`, the reference and fallback).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -169,50 +170,77 @@ def passive_end_states_numpy(x_start, q1d, b1, b2, tm, tf, coupling, p2=1.0, d2=
     return q, v
 
 
-if HAVE_NUMBA:
-    @numba.njit(cache=True, fastmath=False)
-    def _pulse_acc(t, b, t0, w):
-        # 324 B (sech θ tanh² θ − sech³ θ) / w² with θ = 9 (2t − 2 t0 − w) / w, via exp(−|θ|)
-        th = THETA_HALF * (2.0 * (t - t0) - w) / w
-        z = math.exp(-abs(th))
-        zz = z * z
-        sech = 2.0 * z / (1.0 + zz)
-        tanh2 = ((1.0 - zz) / (1.0 + zz)) ** 2
-        k = 2.0 * THETA_HALF / w
-        return k * k * b * sech * (tanh2 - sech * sech)
+@functools.lru_cache(maxsize=16)
+def stage_grid(n_steps: int, beta: float):
+    """
+    Return (u, du/ds, φ''(θ(u))) at the 2n+1 RK4 stage points s = j / (2n) of one pulse.
 
-    @numba.njit(cache=True, fastmath=False)
+    u ∈ [0, 1] is the fraction of the pulse's duration, u(s) = ½ (1 + sinh(β(2s − 1)) / sinh β):
+    the steps crowd into the pulse's middle, where φ'' = d²sech/dθ² is large, and thin out in
+    its tails (β = 0: uniform). Shared by every candidate and both pulses (θ = 9 (2u − 1)).
+    """
+    s = np.linspace(0.0, 1.0, 2 * n_steps + 1)
+    if beta > 0.0:
+        z = beta * (2.0 * s - 1.0)
+        u = 0.5 * (1.0 + np.sinh(z) / math.sinh(beta))
+        du = beta * np.cosh(z) / math.sinh(beta)
+    else:
+        u, du = s, np.ones_like(s)
+    th = THETA_HALF * (2.0 * u - 1.0)
+    sech, tanh = 1.0 / np.cosh(th), np.tanh(th)
+    return u, du, sech * (tanh ** 2 - sech ** 2)
+
+
+
+if HAVE_NUMBA:
+    @numba.njit(cache=True)
+    def _tail(th):
+        # phi''(th) = sech th (tanh^2 th - sech^2 th) for |th| >= 9, ~0 beyond 36
+        a = abs(th)
+        if a > 36.0:
+            return 0.0
+        z = math.exp(-a); zz = z * z
+        sech = 2.0 * z / (1.0 + zz)
+        return sech * (1.0 - 2.0 * sech * sech)
+
+    @numba.njit(cache=True)
     def _kernel(q20, dq20, q1_0, dq1_0, q1d, b1, b2, tm, tf, coupling, kind, sigma, omega, p2,
-                d2, n_steps, out_q, out_v):
+                d2, u, du, phi, out_q, out_v):
         n = b1.shape[0]
+        m = u.shape[0]          # 2 n_steps + 1
+        nst = (m - 1) // 2
+        hs = 1.0 / nst
         for i in range(n):
-            w1, w2 = tm[i], tf[i] - tm[i]  # durations of the B1 and the B2 pulse (s)
-            # e(0), ė(0) against Tr(0), Ṫr(0) (eq. 4, 6)
-            th2 = -THETA_HALF
-            th1 = THETA_HALF * (-tm[i] - tf[i]) / w2
-            s2, s1 = 1.0 / math.cosh(th2), 1.0 / math.cosh(th1)
+            wa, wb = tm[i], tf[i] - tm[i]
+            ka, kb = 2.0 * THETA_HALF / wa, 2.0 * THETA_HALF / wb
+            th1_0 = THETA_HALF * (-tm[i] - tf[i]) / wb
+            s2, s1 = 1.0 / math.cosh(THETA_HALF), 1.0 / math.cosh(th1_0)
             tr0 = q1d + b1[i] * s2 + b2[i] * s1
-            dtr0 = (-2.0 * THETA_HALF / w1 * b1[i] * s2 * math.tanh(th2)
-                    - 2.0 * THETA_HALF / w2 * b2[i] * s1 * math.tanh(th1))
+            dtr0 = -ka * b1[i] * s2 * math.tanh(-THETA_HALF) - kb * b2[i] * s1 * math.tanh(th1_0)
             e0, de0 = q1_0 - tr0, dq1_0 - dtr0
             if kind == 0:
                 c1, c2 = e0, (de0 + sigma * e0) / omega
             elif kind == 1:
                 c1, c2 = e0, de0 + sigma * e0
             else:
-                c1 = (de0 - (-sigma - omega) * e0) / (2.0 * omega)
+                c1 = (de0 + (sigma + omega) * e0) / (2.0 * omega)
                 c2 = e0 - c1
             q, v = q20, dq20
-            t = 0.0
-            a0 = 0.0
+            a0 = 0.0; am = 0.0
             for seg in range(2):
-                h = w1 / n_steps if seg == 0 else w2 / n_steps
-                t_start = 0.0 if seg == 0 else tm[i]
-                for j in range(2 * n_steps + 1):
+                w = wa if seg == 0 else wb
+                own = (b1[i] * ka * ka) if seg == 0 else (b2[i] * kb * kb)
+                other = (b2[i] * kb * kb) if seg == 0 else (b1[i] * ka * ka)
+                ratio = wa / wb if seg == 0 else wb / wa
+                t0 = 0.0 if seg == 0 else wa
+                for j in range(m):
                     if seg == 1 and j == 0:
                         continue
-                    t = t_start + 0.5 * h * j
-                    # ë of the switch transient
+                    t = t0 + w * u[j]
+                    if seg == 0:
+                        tho = -THETA_HALF - 2.0 * THETA_HALF * ratio * (1.0 - u[j])
+                    else:
+                        tho = THETA_HALF + 2.0 * THETA_HALF * ratio * u[j]
                     if kind == 0:
                         dec = math.exp(-sigma * t)
                         cs, sn = math.cos(omega * t), math.sin(omega * t)
@@ -226,47 +254,49 @@ if HAVE_NUMBA:
                         ea, eb = math.exp((-sigma + omega) * t), math.exp((-sigma - omega) * t)
                         e = c1 * ea + c2 * eb
                         de = (-sigma + omega) * c1 * ea + (-sigma - omega) * c2 * eb
-                    a = coupling * (_pulse_acc(t, b1[i], 0.0, w1) + _pulse_acc(t, b2[i], tm[i], w2)
-                                    - d2 * de - p2 * e)
+                    # q2'' in s: c sin(q2) q1''(t) (dt/ds)^2 ; write as dv/ds with v = dq2/dt
+                    a = coupling * (own * phi[j] + other * _tail(tho) - d2 * de - p2 * e)
                     if seg == 0 and j == 0:
-                        a0 = a
-                        continue
+                        a0 = a; continue
                     if j % 2 == 1:
-                        am = a
-                        continue
-                    # j even: a is the step's end value: one RK4 step from t − h to t
-                    k1q, k1v = v, math.sin(q) * a0
-                    k2q = v + 0.5 * h * k1v
-                    k2v = math.sin(q + 0.5 * h * k1q) * am
-                    k3q = v + 0.5 * h * k2v
-                    k3v = math.sin(q + 0.5 * h * k2q) * am
-                    k4q = v + h * k3v
-                    k4v = math.sin(q + h * k3q) * a
-                    q = q + h / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
-                    v = v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+                        am = a; continue
+                    # one RK4 step in s over [s - hs, s]; dq/ds = v dt/ds, dv/ds = a sin q
+                    ta, tmid, tb = w * du[j - 2], w * du[j - 1], w * du[j]
+                    k1q, k1v = v * ta, math.sin(q) * a0 * ta
+                    v2 = v + 0.5 * hs * k1v
+                    k2q, k2v = v2 * tmid, math.sin(q + 0.5 * hs * k1q) * am * tmid
+                    v3 = v + 0.5 * hs * k2v
+                    k3q, k3v = v3 * tmid, math.sin(q + 0.5 * hs * k2q) * am * tmid
+                    v4 = v + hs * k3v
+                    k4q, k4v = v4 * tb, math.sin(q + hs * k3q) * a * tb
+                    q = q + hs / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
+                    v = v + hs / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
                     a0 = a
-            out_q[i] = q
-            out_v[i] = v
+            out_q[i] = q; out_v[i] = v
 
 
-def passive_end_states(x_start, q1d, b1, b2, tm, tf, coupling, p2=1.0, d2=1.8, n_steps=150):
+def passive_end_states(x_start, q1d, b1, b2, tm, tf, coupling, p2=1.0, d2=1.8, n_steps=40,
+                       grid_beta=3.0):
     """
     Return (q2(tf), q̇2(tf)) arrays (rad, rad/s) for candidate arrays b1, b2 (m), tm, tf (s).
 
     ``x_start`` is the stage-1 end state [q1, q2, q̇1, q̇2]; ``coupling`` the factor c of
-    eq. (2) in 1/m; P2, D2 the stage-2 gains; ``n_steps`` RK4 steps per pulse. Uses the numba
-    kernel when numba is importable, else :func:`passive_end_states_numpy`.
+    eq. (2) in 1/m; P2, D2 the stage-2 gains; ``n_steps`` RK4 steps per pulse on the grid of
+    :func:`stage_grid` (``grid_beta``). Uses the numba kernel when numba is importable, else
+    :func:`passive_end_states_numpy` on a uniform grid of 4 × ``n_steps`` (similar accuracy).
     """
-    if not HAVE_NUMBA:
-        return passive_end_states_numpy(x_start, q1d, b1, b2, tm, tf, coupling, p2, d2, n_steps)
+    if not HAVE_NUMBA:  # pragma: no cover - exercised only where numba is missing
+        return passive_end_states_numpy(x_start, q1d, b1, b2, tm, tf, coupling, p2, d2,
+                                        4 * n_steps)
     x_start = np.asarray(x_start, dtype=float)
     b1, b2, tm, tf = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (b1, b2, tm, tf))
     b1, b2, tm, tf = (np.ascontiguousarray(a) for a in np.broadcast_arrays(b1, b2, tm, tf))
     kind, sigma, omega, _, _ = transient_coefficients(0.0, 0.0, p2, d2)
+    u, du, phi = stage_grid(int(n_steps), float(grid_beta))
     out_q, out_v = np.empty(b1.shape), np.empty(b1.shape)
     _kernel(float(x_start[1]), float(x_start[3]), float(x_start[0]), float(x_start[2]),
             float(q1d), b1, b2, tm, tf, float(coupling), kind, sigma, omega, float(p2),
-            float(d2), int(n_steps), out_q, out_v)
+            float(d2), u, du, phi, out_q, out_v)
     return out_q, out_v
 
 

@@ -62,30 +62,42 @@ class PlannerParams:
         'doc': 'DE crossover probability CR (paper: p_c = 0.7)', 'range': (0.0, 1.0)})
     epsilon: float = field(default=4e-4, metadata={
         'doc': 'success threshold ε1 on k of eq. (8), rad + rad/s', 'range': (1e-12, 10.0)})
-    b_min: float = field(default=-1.0, metadata={'doc': 'm, lower bound on B1 and B2',
+    b_min: float = field(default=-1.5, metadata={'doc': 'm, lower bound on B1 and B2',
                                                  'range': (-100.0, 100.0)})
-    b_max: float = field(default=1.0, metadata={'doc': 'm, upper bound on B1 and B2',
+    b_max: float = field(default=1.5, metadata={'doc': 'm, upper bound on B1 and B2',
                                                 'range': (-100.0, 100.0)})
     w_min: float = field(default=3.0, metadata={'doc': 's, shortest pulse (tm − t1, tf − tm)',
                                                 'range': (1e-3, 1e3)})
     w_max: float = field(default=8.0, metadata={'doc': 's, longest pulse', 'range': (1e-3, 1e3)})
+    goal_turns: int = field(default=1, metadata={
+        'doc': 'equivalent goals q2d + 2πn tried: the nearest to the start angle ± this many',
+        'range': (0, 100)})
     popsize: int = field(default=10, metadata={
         'doc': 'population = popsize × 4 parameters', 'range': (2, 1000)})
-    maxiter: int = field(default=300, metadata={'doc': 'generations per DE run',
+    maxiter: int = field(default=300, metadata={'doc': 'generations per DE run at most',
                                                 'range': (1, 100000)})
-    restarts: int = field(default=8, metadata={'doc': 'DE runs at most (fresh population each)',
-                                               'range': (1, 1000)})
+    restarts: int = field(default=20, metadata={
+        'doc': 'DE runs at most (each a fresh population)', 'range': (1, 10000)})
+    stall_generations: int = field(default=25, metadata={
+        'doc': 'restart a DE run whose best k has not improved for this many generations',
+        'range': (1, 100000)})
+    stall_rtol: float = field(default=0.01, metadata={
+        'doc': 'relative decrease of the best k that counts as an improvement',
+        'range': (0.0, 1.0)})
+    polish_below: float = field(default=0.2, metadata={
+        'doc': 'rad, polish (Gauss-Newton) a new DE best once its k is below this',
+        'range': (0.0, 100.0)})
     time_budget_s: float = field(default=2.0, metadata={'doc': 's, wall-time budget of one plan',
                                                         'range': (1e-6, 3600.0)})
     seed: int = field(default=0, metadata={'doc': 'default RNG seed', 'range': (0, 2 ** 32 - 1)})
-    search_steps: int = field(default=60, metadata={
+    search_steps: int = field(default=40, metadata={
         'doc': 'RK4 steps per pulse in the global search', 'range': (4, 100000)})
-    final_steps: int = field(default=1200, metadata={
-        'doc': 'RK4 steps per pulse of the exact final polish and reported cost',
+    final_steps: int = field(default=600, metadata={
+        'doc': 'RK4 steps per pulse of the final polish and the reported cost',
         'range': (4, 1000000)})
-    polish_below: float = field(default=0.1, metadata={
-        'doc': 'hand the DE best to the Newton polish once its k is below this',
-        'range': (0.0, 100.0)})
+    grid_beta: float = field(default=3.0, metadata={
+        'doc': 'crowding of the RK4 grid into the middle of each pulse (0 = uniform)',
+        'range': (0.0, 10.0)})
 
 
 @dataclass(frozen=True)
@@ -124,8 +136,9 @@ class _Stop(Exception):
 class _Problem:
     """The cost of one plan request, counting evaluations (vectorised over candidates)."""
 
-    def __init__(self, x_start, q1d, coupling, p2, d2):
+    def __init__(self, x_start, q1d, coupling, p2, d2, grid_beta):
         self.x_start = x_start
+        self.grid_beta = grid_beta
         self.q1d = q1d
         self.coupling = coupling
         self.p2, self.d2 = p2, d2
@@ -136,7 +149,8 @@ class _Problem:
         x = np.atleast_2d(x)
         self.evaluations += x.shape[0]
         return passive_end_states(self.x_start, self.q1d, x[:, 0], x[:, 1], x[:, 2],
-                                  x[:, 2] + x[:, 3], self.coupling, self.p2, self.d2, n_steps)
+                                  x[:, 2] + x[:, 3], self.coupling, self.p2, self.d2, n_steps,
+                                  self.grid_beta)
 
 
 def _run_de(func, bounds, mutation, crossover, popsize, maxiter, rng, callback):
@@ -154,24 +168,38 @@ def _newton_polish(problem: _Problem, x0: FloatArray, goal: float, lo: FloatArra
 
     The two residuals of eq. (8) in four unknowns: each step is the least-norm solution of the
     linearised system in bound-scaled coordinates, with a forward-difference Jacobian (the
-    point and its four perturbations in one vectorised call) and step halving. Returns
-    (x, k) with k = |r|₁ at the best point seen.
+    point and its four perturbations in one vectorised call), step halving, and parameters
+    that sit on a bound and would be pushed across it frozen for that step (active set).
+    Returns (x, k) with k = |r|₁ at the best point seen.
     """
     scale = hi - lo
     x = np.clip(x0, lo, hi)
     fd = 1e-6
     best_x, best_k = x, math.inf
     for _ in range(max_iter):
-        pts = np.vstack([x, x + np.diag(fd * scale)])
+        # perturb inwards so that every Jacobian sample lies inside the box
+        sign = np.where(x + fd * scale > hi, -1.0, 1.0)
+        pts = np.vstack([x, x + np.diag(sign * fd * scale)])
         q, v = problem.end_states(pts, n_steps)
         r = np.array([q[0] - goal, v[0]])
         k = float(np.abs(r).sum())
+        if not math.isfinite(k):
+            break
         if k < best_k:
             best_x, best_k = x, k
         if k <= tol:
             break
-        jac = np.vstack([(q[1:] - q[0]) / fd, (v[1:] - v[0]) / fd])   # d r / d(x/scale)
-        step = -np.linalg.lstsq(jac, r, rcond=None)[0] * scale
+        jac = np.vstack([(q[1:] - q[0]), (v[1:] - v[0])]) / (sign * fd)   # dr / d(x/scale)
+        free = np.ones(4, dtype=bool)
+        for _ in range(3):
+            step = np.zeros(4)
+            step[free] = -np.linalg.lstsq(jac[:, free], r, rcond=None)[0]
+            z = (x - lo) / scale + step
+            pushed = free & (((z < 0.0) & (x <= lo)) | ((z > 1.0) & (x >= hi)))
+            if not pushed.any() or free.sum() - pushed.sum() < 2:
+                break
+            free &= ~pushed
+        step = step * scale
         lam = 1.0
         for _ in range(6):
             trial = np.clip(x + lam * step, lo, hi)
@@ -258,72 +286,83 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
         if not math.isfinite(value) or value < 0.0:
             return _fail(f'bad planner.{name} = {value}', seed, t0)
 
-    problem = _Problem(xs, q1d, coupling, p2, d2)
+    problem = _Problem(xs, q1d, coupling, p2, d2, pp.grid_beta)
     rng = np.random.default_rng(seed)
     deadline = t0 + budget
     eps = pp.epsilon
-    generations = 0
-    best = {'k': math.inf, 'x': None, 'goal': math.nan}
+    # the equivalent goals q2d + 2πn considered: the nearest to the start angle and
+    # goal_turns more on either side
+    n0 = round((xs[1] - q2d) / TWO_PI)
+    goals = q2d + TWO_PI * np.arange(n0 - pp.goal_turns, n0 + pp.goal_turns + 1)
+    state = {'generations': 0, 'best_k': math.inf, 'k': math.inf, 'x': None,
+             'goal': math.nan, 'tried': 0}
 
-    def goal_for(q2_end: float) -> float:
-        return q2d + TWO_PI * round((q2_end - q2d) / TWO_PI)
+    def nearest_goal(q2_end: float) -> float:
+        return float(goals[np.argmin(np.abs(goals - q2_end))])
 
     def search_cost(pop_t: FloatArray) -> FloatArray:
         q, v = problem.end_states(pop_t.T, pp.search_steps)
-        k = cost_k(q, v, q2d, modulo=True)
+        k = np.min(np.abs(q[:, None] - goals[None, :]), axis=1) + np.abs(v)
         return np.where(np.isfinite(k), k, 1e9)
 
     def try_polish(x: FloatArray) -> bool:
+        """Newton from x on the search grid, then on the fine grid; keep the best exact k."""
+        state['tried'] += 1
         q, _ = problem.end_states(x, pp.search_steps)
-        goal = goal_for(float(q[0]))
+        goal = nearest_goal(float(q[0]))
         xc, kc = _newton_polish(problem, x, goal, lo, hi, pp.search_steps, tol=1e-3 * eps)
-        if kc > eps:
+        if kc > 0.5 * eps:
             return False
-        xf, kf = _newton_polish(problem, xc, goal, lo, hi, pp.final_steps, tol=1e-3 * eps,
+        xf, kf = _newton_polish(problem, xc, goal, lo, hi, pp.final_steps, tol=1e-2 * eps,
                                 max_iter=4)
-        if kf < best['k']:
-            best.update(k=kf, x=xf, goal=goal)
+        if kf < state['k']:
+            state.update(k=kf, x=xf, goal=goal)
         return kf <= eps
 
-    found = False
-    run_best_k = math.inf
-    for run in range(pp.restarts):
+    for _ in range(pp.restarts):
         if time.perf_counter() >= deadline:
             break
+        run = {'best': math.inf, 'since': 0, 'polished': math.inf}
 
         def callback(intermediate_result):
-            nonlocal generations, run_best_k
-            generations += 1
+            state['generations'] += 1
             k = float(intermediate_result.fun)
-            run_best_k = min(run_best_k, k)
+            state['best_k'] = min(state['best_k'], k)
             if progress is not None:
-                progress(generations, k)
-            if k <= pp.polish_below and try_polish(np.asarray(intermediate_result.x)):
-                raise _Stop
-            if time.perf_counter() >= deadline:
+                progress(state['generations'], k)
+            if k < run['best'] * (1.0 - pp.stall_rtol):
+                run['best'], run['since'] = k, 0
+            else:
+                run['since'] += 1
+            # polish each new best once it is promising (and clearly better than the last try)
+            if k <= pp.polish_below and k < 0.5 * run['polished']:
+                run['polished'] = k
+                if try_polish(np.asarray(intermediate_result.x, dtype=float)):
+                    raise _Stop
+            if run['since'] >= pp.stall_generations or time.perf_counter() >= deadline:
                 raise _Stop
 
         try:
             res = _run_de(search_cost, list(zip(lo, hi)), pp.mutation, pp.crossover,
                           pp.popsize, pp.maxiter, rng, callback)
-            run_best_k = min(run_best_k, float(res.fun))
-            if try_polish(np.asarray(res.x)):
-                found = True
+            state['best_k'] = min(state['best_k'], float(res.fun))
+            try_polish(np.asarray(res.x, dtype=float))
         except _Stop:
-            found = best['k'] <= eps
-        if found:
+            pass
+        if state['k'] <= eps:
             break
 
     wall = time.perf_counter() - t0
-    common = dict(evaluations=problem.evaluations, generations=generations, wall_s=wall,
-                  seed=seed)
-    if best['x'] is None or best['k'] > eps:
-        k_best = min(best['k'], run_best_k)
-        why = ('out of time' if time.perf_counter() >= deadline else
-               "not reachable within the planner's bounds")
-        return PlanResult(success=False, reason=f'{why} (best k={k_best:.3g})', cost=k_best,
-                          q2_goal=best['goal'], **common)
-    x = best['x']
+    common = dict(evaluations=problem.evaluations, generations=state['generations'],
+                  wall_s=wall, seed=seed)
+    if state['x'] is None or state['k'] > eps:
+        k_best = min(state['best_k'], state['k'])
+        why = (f'out of the {budget:g} s time budget' if time.perf_counter() >= deadline else
+               f'after {pp.restarts} DE runs')
+        return PlanResult(success=False,
+                          reason=f"not reachable within the planner's bounds (best k={k_best:.3g}"
+                                 f', {why})', cost=k_best, q2_goal=state['goal'], **common)
+    x = state['x']
     return PlanResult(success=True, reason='ok', b1=float(x[0]), b2=float(x[1]),
-                      tm=float(x[2]), tf=float(x[2] + x[3]), cost=float(best['k']),
-                      q2_goal=float(best['goal']), **common)
+                      tm=float(x[2]), tf=float(x[2] + x[3]), cost=float(state['k']),
+                      q2_goal=float(state['goal']), **common)
