@@ -25,3 +25,28 @@ pr_controller:
       e2: 5.0e-05        # m/s, ... and |q1_dot| <= e2
       max_effort: 0.0    # N, |tau1| saturation; 0.0 = none (the paper has none)
       hold_s: 10.0       # s, hold q1 at q1d after tf, then report DONE
+
+pr_planner:
+  ros__parameters:
+    # Stage-2 planner (§3): DE over (B1, B2, tm - t1, tf - tm) on k of eq. (8), then a
+    # Gauss-Newton polish of the two residuals (docs/planner.md). Schema: PlannerParams.
+    planner:
+      mutation: 0.3          # DE differential weight F (paper: p_m = 0.3)
+      crossover: 0.7         # DE crossover probability CR (paper: p_c = 0.7)
+      epsilon: 0.0004        # success when k <= epsilon (paper: eps1 = 0.0004)
+      b_min: -1.5            # m, bounds on the amplitudes B1, B2
+      b_max: 1.5             # m
+      w_min: 3.0             # s, bounds on each pulse's duration (tm - t1 and tf - tm)
+      w_max: 8.0             # s
+      goal_turns: 1          # goals q2d + 2 pi n tried: nearest to the start angle, +- this many
+      popsize: 10            # population = popsize x 4
+      maxiter: 300           # generations per DE run at most
+      restarts: 20           # DE runs at most (fresh population each)
+      stall_generations: 25  # restart a run whose best k stalls this many generations
+      stall_rtol: 0.01       # relative decrease of best k that counts as progress
+      polish_below: 0.2      # polish a new DE best once its k is below this
+      time_budget_s: 2.0     # s, wall-time budget of one plan
+      seed: 0                # default RNG seed
+      search_steps: 40       # RK4 steps per pulse in the global search
+      final_steps: 600       # RK4 steps per pulse for the polish and the reported cost
+      grid_beta: 3.0         # crowding of the RK4 grid into each pulse's middle (0 = uniform)

@@ -42,7 +42,7 @@ import scipy.optimize
 
 from pr_robot_planner.cost import cost_k, passive_end_states, TWO_PI
 from pr_robot_planner.sech_trajectory import SechTrajectory
-from pr_robot_sim.params import RobotParams
+from pr_robot_sim.params import from_section, load_section, RobotParams
 
 FloatArray = npt.NDArray[np.float64]
 Progress = Callable[[int, float], None]
@@ -366,3 +366,8 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
     return PlanResult(success=True, reason='ok', b1=float(x[0]), b2=float(x[1]),
                       tm=float(x[2]), tf=float(x[2] + x[3]), cost=float(state['k']),
                       q2_goal=float(state['goal']), **common)
+
+
+def load_planner_params(path=None) -> PlannerParams:
+    """Return the ``planner.*`` keys of the ``pr_planner`` section of ``config/pr_robot.yaml``."""
+    return from_section(PlannerParams, load_section('pr_planner', path), 'planner')
