@@ -124,4 +124,5 @@ def stage1_done(x: FloatArray, q1d: float, e1: float, e2: float) -> bool:
 
 def is_finite_state(x: FloatArray) -> bool:
     """Return True when all four entries of the state are finite numbers."""
-    return len(x) == 4 and all(math.isfinite(float(v)) for v in x)
+    # A sum of floats is finite exactly when every term is (inf − inf is NaN).
+    return len(x) == 4 and math.isfinite(float(x[0]) + float(x[1]) + float(x[2]) + float(x[3]))

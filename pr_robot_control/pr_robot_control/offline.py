@@ -1,0 +1,290 @@
+"""
+The whole two-stage move without a ROS graph: stage 1 → plan → stage 2 → hold.
+
+System state / input / parameters
+---------------------------------
+x = [q1, q2, q1_dot, q2_dot] in m, rad, m/s, rad/s; tau1 in N; time t in s from the start of
+the run (t = 0 at x0). Model :class:`pr_robot_sim.params.RobotParams`, gains
+:class:`pr_robot_control.laws.ControlGains`, planner settings ``PlannerParams`` of
+:mod:`pr_robot_planner.de_planner`.
+
+The run drives exactly the :class:`pr_robot_control.stages.TwoStageController` that the
+controller node wraps, with the suite's one integrator
+:func:`pr_robot_sim.dynamics.rk4_step`:
+
+* default (``control_period=None``): the law is evaluated at every RK4 stage inside each step,
+  the continuous controller of the paper's Simulink model;
+* ``control_period=T``: tau1 is computed once every T seconds and held over the steps in
+  between (zero-order hold, what the nodes do).
+
+The stage machine is updated at every sample. Planning takes zero simulated time: at the
+sample where eq. (19) first holds, the planner is called with that measured state and stage 2
+starts at the same instant (trajectory clock t1 = 0 there). Steps are shortened so that a
+sample falls exactly on tf (the "final" state of the summary) and on the end of the hold.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+import math
+import time  # wall time of a run, for the report only (the simulation never reads it)
+from typing import Any, Optional
+
+import numpy as np
+import numpy.typing as npt
+
+from pr_robot_control.laws import ControlGains
+from pr_robot_control.stages import Stage, TwoStageController
+from pr_robot_planner.sech_trajectory import sech_reference
+from pr_robot_sim.dynamics import rk4_step
+from pr_robot_sim.params import RobotParams
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Planner signature: plan(x_start, q1d, q2d, robot, planner_params, p2=, d2=, seed=) -> result.
+PlanFn = Callable[..., Any]
+
+#: Give up (stage SAFE) if stage 1 has not met eq. (19) after this long (s); the PD of eq. (13)
+#: settles to 5e-5 in ~12 s from 1 m, so this only ever fires on a broken configuration.
+STAGE1_TIMEOUT_S = 200.0
+
+
+def _number(value: Any) -> Optional[float]:
+    """Return ``value`` as a float, or None when it is missing or not finite (JSON-safe)."""
+    if value is None:
+        return None
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def default_planner() -> PlanFn:
+    """Return ``pr_robot_planner.de_planner.plan_move`` (imported only when needed)."""
+    from pr_robot_planner.de_planner import plan_move
+    return plan_move
+
+
+@dataclass
+class SimResult:
+    """
+    A finished offline run: the trace sampled at every step, the plan and the key instants.
+
+    ``t`` (N,) s; ``x`` (N, 4) states; ``tau1`` (N,) N, the force at each sample (for a held
+    force the value held from that sample on); ``stage`` (N,) int :class:`Stage` used from that
+    sample on; ``plan`` the planner's result (None if stage 1 never ended).
+    """
+
+    case: str
+    x0: list[float]
+    target: list[float]
+    seed: Optional[int]
+    t: FloatArray
+    x: FloatArray
+    tau1: FloatArray
+    stage: npt.NDArray[np.int_]
+    plan: Any
+    stage_times: dict[Stage, float]
+    final_stage: Stage
+    reason: str
+    q2_goal: float
+    hold_s: float
+    control_period: Optional[float]
+    dt: float
+    wall_s: float = field(default=math.nan)
+
+    @property
+    def success(self) -> bool:
+        """True when the move went through stage 2 and the hold and reported DONE."""
+        return self.final_stage is Stage.DONE
+
+    def _index_at(self, time_s: float) -> int:
+        return int(np.argmin(np.abs(self.t - time_s)))
+
+    def _state_at(self, time_s: Optional[float]) -> Optional[list[float]]:
+        if time_s is None or not math.isfinite(time_s):
+            return None
+        return [float(v) for v in self.x[self._index_at(time_s)]]
+
+    def _max_force(self, stage: Stage) -> Optional[float]:
+        mask = self.stage == int(stage)
+        return float(np.max(np.abs(self.tau1[mask]))) if np.any(mask) else None
+
+    @property
+    def switch_s(self) -> Optional[float]:
+        """Time (s) at which stage 1 ended (eq. 19), None if it never did."""
+        return self.stage_times.get(Stage.AWAIT_PLAN)
+
+    @property
+    def tf_s(self) -> Optional[float]:
+        """Time (s) at which stage 2 ended (t0 + tf of the plan), None without stage 2."""
+        if Stage.STAGE2 not in self.stage_times:
+            return None
+        return self.stage_times[Stage.STAGE2] + float(self.plan.tf)
+
+    def events(self) -> list[tuple[float, str]]:
+        """Return the stage switches as (time s, label) for :func:`plotting.plot_run`."""
+        labels = {Stage.STAGE1: 'stage 1', Stage.STAGE2: 'stage 2', Stage.HOLD: 'hold',
+                  Stage.DONE: 'done', Stage.FAILED: 'failed', Stage.SAFE: 'safe'}
+        out = [(t, labels[s]) for s, t in sorted(self.stage_times.items(), key=lambda i: i[1])
+               if s in labels]
+        return out
+
+    def reference(self, n: int = 2000) -> Optional[tuple[FloatArray, FloatArray]]:
+        """Return (t s, Tr m) of the planned stage-2 reference on the run's clock, or None."""
+        if Stage.STAGE2 not in self.stage_times:
+            return None
+        t0 = self.stage_times[Stage.STAGE2]
+        tt = np.linspace(0.0, float(self.plan.tf), n)
+        pos, _, _ = sech_reference(tt, self.target[0], float(self.plan.b1),
+                                   float(self.plan.b2), float(self.plan.tm),
+                                   float(self.plan.tf))
+        return tt + t0, np.asarray(pos, dtype=float)
+
+    def summary(self) -> dict[str, Any]:
+        """
+        Return the run as the JSON object of issue 2 (SI units, times from the run's start).
+
+        "final" is the state at tf with errors against q1d and the plan's q2_goal; "hold" is
+        the state at the end of the hold. Entries that do not exist for a failed run are None.
+        """
+        q1d = self.target[0]
+        switch = self.switch_s
+        tf_s = self.tf_s
+        plan = self.plan
+        plan_d = {k: None for k in ('b1', 'b2', 'tm', 'tf', 'cost', 'evaluations', 'wall_s',
+                                     'q2_goal')}
+        if plan is not None:
+            for key in plan_d:
+                value = getattr(plan, key, None)
+                plan_d[key] = int(value) if key == 'evaluations' else _number(value)
+        final_state = self._state_at(tf_s)
+        if final_state is not None:
+            error = {'q1': final_state[0] - q1d, 'q2': final_state[1] - self.q2_goal,
+                     'dq1': final_state[2], 'dq2': final_state[3]}
+        else:
+            error = {'q1': None, 'q2': None, 'dq1': None, 'dq2': None}
+        hold_start = self.stage_times.get(Stage.HOLD)
+        hold_end = self.stage_times.get(Stage.DONE)
+        return {
+            'case': self.case,
+            'x0': [float(v) for v in self.x0],
+            'target': [float(v) for v in self.target],
+            'success': bool(self.success),
+            'stage1': {'end_s': switch, 'state': self._state_at(switch),
+                       'max_abs_force': self._max_force(Stage.STAGE1)},
+            'plan': plan_d,
+            'stage2': {'end_s': tf_s, 'max_abs_force': self._max_force(Stage.STAGE2)},
+            'final': {'t_s': tf_s, 'state': final_state, 'error': error},
+            'hold': {'duration_s': (hold_end - hold_start) if hold_end is not None else None,
+                     'state': self._state_at(hold_end)},
+        }
+
+
+def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
+             gains: ControlGains, planner_params: Any, seed: Optional[int],
+             dt: float = 1e-3, control_period: Optional[float] = None,
+             hold_s: Optional[float] = None, case: str = 'custom',
+             plan_fn: Optional[PlanFn] = None) -> SimResult:
+    """
+    Run one whole move from ``x0`` to ``target`` = (q1d, q2d) and return its :class:`SimResult`.
+
+    Parameters
+    ----------
+    x0 : sequence of 4 floats
+        Initial state [q1, q2, q1_dot, q2_dot] (m, rad, m/s, rad/s).
+    target : sequence of 2 floats
+        (q1d, q2d) in m, rad.
+    robot, gains, planner_params
+        Model, controller gains and the planner's settings (passed on to ``plan_fn``).
+    seed : int or None
+        Planner seed (the run is deterministic given it).
+    dt : float
+        Integration step (s).
+    control_period : float or None
+        None: law evaluated inside each RK4 step; otherwise the force is held for this many
+        seconds (≥ dt is sensible; steps are cut to land on each control instant).
+    hold_s : float or None
+        Hold after tf (s); default ``gains.hold_s``.
+    case : str
+        Label copied into the summary.
+    plan_fn : callable, optional
+        The planner (default :func:`pr_robot_planner.de_planner.plan_move`); tests inject one.
+
+    """
+    wall0 = time.perf_counter()
+    if not (dt > 0.0 and math.isfinite(dt)):
+        raise ValueError(f'dt must be > 0, got {dt!r}')
+    if control_period is not None and not (control_period > 0.0
+                                           and math.isfinite(control_period)):
+        raise ValueError(f'control_period must be > 0, got {control_period!r}')
+    x = np.asarray(x0, dtype=float).reshape(4)
+    q1d, q2d = (float(v) for v in target)
+    if not (np.all(np.isfinite(x)) and math.isfinite(q1d) and math.isfinite(q2d)):
+        raise ValueError(f'x0 and target must be finite, got {list(x0)}, {list(target)}')
+    plan_fn = plan_fn or default_planner()
+    ctl = TwoStageController(robot, gains, hold_s)
+    ctl.start(q1d, q2d, 0.0)
+
+    ts: list[float] = []
+    xs: list[FloatArray] = []
+    taus: list[float] = []
+    stages: list[int] = []
+    plan = None
+    t = 0.0
+    tick, next_tick = 0, 0.0
+    origin, n_steps = 0.0, 0
+    held = 0.0
+    eps = 1e-12
+    while True:
+        stage = ctl.update(t, x)
+        if ctl.wants_plan():
+            req = ctl.plan_request()
+            plan = plan_fn(np.array(req.x_start), q1d, q2d, robot, planner_params,
+                           p2=req.p2, d2=req.d2, seed=seed)
+            ctl.accept_plan(plan, t)
+            stage = ctl.stage
+        elif stage is Stage.STAGE1 and t > STAGE1_TIMEOUT_S:
+            ctl.go_safe(f'stage 1 did not meet eq. (19) within {STAGE1_TIMEOUT_S} s')
+            stage = ctl.stage
+        if control_period is None:
+            tau = ctl.force(t, x)
+            law: Any = ctl.force
+        else:
+            if t >= next_tick - eps:  # a control instant: compute the force and hold it
+                held = ctl.force(t, x)
+                while next_tick <= t + eps:
+                    tick += 1
+                    next_tick = tick * control_period
+            tau = law = held
+        ts.append(t)
+        xs.append(x)
+        taus.append(tau)
+        stages.append(int(stage))
+        if stage not in (Stage.STAGE1, Stage.STAGE2, Stage.HOLD):
+            break
+        h = dt
+        if control_period is not None:
+            h = min(h, next_tick - t)
+        if stage is Stage.STAGE2:
+            h = min(h, ctl.stage2_end - t)
+        elif stage is Stage.HOLD:
+            h = min(h, ctl.hold_end - t)
+        h = max(h, eps)  # deadlines within TIME_EPS_S were already taken by update()
+        x = rk4_step(x, t, h, law, robot)
+        if h == dt:  # count full steps from the last cut so the sample times do not drift
+            n_steps += 1
+            t = origin + n_steps * dt
+        else:
+            origin, n_steps = t + h, 0
+            t = origin
+        if stage is Stage.STAGE2 and abs(t - ctl.stage2_end) < 1e-9:
+            t = ctl.stage2_end
+        elif stage is Stage.HOLD and abs(t - ctl.hold_end) < 1e-9:
+            t = ctl.hold_end
+
+    return SimResult(
+        case=case, x0=[float(v) for v in x0], target=[q1d, q2d], seed=seed,
+        t=np.array(ts), x=np.array(xs), tau1=np.array(taus),
+        stage=np.array(stages, dtype=int), plan=plan, stage_times=ctl.stage_times,
+        final_stage=ctl.stage, reason=ctl.reason, q2_goal=ctl.q2_goal, hold_s=ctl.hold_s,
+        control_period=control_period, dt=dt, wall_s=time.perf_counter() - wall0)

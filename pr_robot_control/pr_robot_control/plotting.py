@@ -1,0 +1,138 @@
+"""
+The paper-style figure of one move (Figures 2-4): q, q̇ and tau1 against time, stages marked.
+
+System state / input / parameters
+---------------------------------
+Arrays only, so a simulated run and a recorded bag plot the same way: ``t`` (N,) s,
+``x`` (N, 4) = [q1, q2, q1_dot, q2_dot] in m, rad, m/s, rad/s, ``tau1`` (N,) N, ``events`` a
+list of (time s, label) stage switches. matplotlib is imported inside :func:`plot_run` with the
+Agg backend, so importing this module costs nothing and needs no display.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+import math
+import os
+from typing import Optional
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+
+_Q1_COLOUR = 'tab:blue'
+_Q2_COLOUR = 'tab:red'
+_REF_COLOUR = 'tab:green'
+_TAU_COLOUR = 'black'
+_EVENT_COLOUR = '0.45'
+
+
+def _finite(value: Optional[float]) -> bool:
+    return value is not None and math.isfinite(value)
+
+
+def plot_run(t: Sequence[float], x: Sequence[Sequence[float]], tau1: Sequence[float],
+             events: Sequence[tuple[float, str]],
+             reference: Optional[tuple[Sequence[float], Sequence[float]]] = None,
+             path: str | os.PathLike = 'run.png', title: str = '',
+             q1d: Optional[float] = None, q2d: Optional[float] = None,
+             q2_goal: Optional[float] = None, dpi: int = 110) -> str:
+    """
+    Draw positions, velocities and the slider force of one move and save it as ``path``.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Sample times (s).
+    x : array_like, shape (N, 4)
+        States [q1, q2, q1_dot, q2_dot] (m, rad, m/s, rad/s).
+    tau1 : array_like, shape (N,)
+        Slider force (N).
+    events : sequence of (float, str)
+        Stage switches (time s, label), drawn as vertical lines on all three axes.
+    reference : (array_like, array_like), optional
+        The planned stage-2 reference (t s, Tr m), overlaid on q1.
+    path : path-like
+        Output image (the extension picks the format; PNG recommended).
+    title : str
+        Figure title.
+    q1d, q2d, q2_goal : float, optional
+        Slider target (m), requested link angle and the equivalent goal used (rad), drawn as
+        dashed lines (q2_goal only when it differs from q2d).
+    dpi : int
+        Resolution of the saved image.
+
+    Returns
+    -------
+    str
+        The path written.
+
+    """
+    import matplotlib
+    matplotlib.use('Agg')
+    from matplotlib import pyplot as plt
+
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float).reshape(-1, 4)
+    tau1 = np.asarray(tau1, dtype=float)
+    fig, axes = plt.subplots(3, 1, figsize=(8.0, 7.6), sharex=True, layout='constrained')
+    ax_q, ax_v, ax_f = axes
+    ax_q2 = ax_q.twinx()
+
+    if reference is not None:  # drawn first and wider, so q1 on top shows the tracking
+        ax_q.plot(np.asarray(reference[0]), np.asarray(reference[1]), color=_REF_COLOUR,
+                  lw=3.2, alpha=0.45, label='$T_r$ planned (m)')
+    ax_q.plot(t, x[:, 0], color=_Q1_COLOUR, lw=1.4, label='$q_1$ (m)')
+    if _finite(q1d):
+        ax_q.axhline(q1d, color=_Q1_COLOUR, lw=0.8, ls='--', alpha=0.7)
+    ax_q2.plot(t, x[:, 1], color=_Q2_COLOUR, lw=1.6, label='$q_2$ (rad)')
+    if _finite(q2d):
+        ax_q2.axhline(q2d, color=_Q2_COLOUR, lw=0.8, ls='--', alpha=0.7,
+                      label=f'$q_{{2d}}$ = {q2d:.4g} rad')
+    if _finite(q2_goal) and not (_finite(q2d) and abs(q2_goal - q2d) < 1e-9):
+        ax_q2.axhline(q2_goal, color=_Q2_COLOUR, lw=0.8, ls=':',
+                      label=f'$q_2$ goal = {q2_goal:.4g} rad')
+    ax_q.set_ylabel('$q_1$ (m)', color=_Q1_COLOUR)
+    ax_q2.set_ylabel('$q_2$ (rad)', color=_Q2_COLOUR)
+    ax_q.tick_params(axis='y', colors=_Q1_COLOUR)
+    ax_q2.tick_params(axis='y', colors=_Q2_COLOUR)
+    handles = ax_q.get_legend_handles_labels()
+    handles2 = ax_q2.get_legend_handles_labels()
+    ax_q.legend(handles[0] + handles2[0], handles[1] + handles2[1], loc='best', fontsize=8,
+                framealpha=0.9, ncol=2)
+
+    ax_v.plot(t, x[:, 2], color=_Q1_COLOUR, lw=1.4, label=r'$\dot q_1$ (m/s)')
+    ax_v.plot(t, x[:, 3], color=_Q2_COLOUR, lw=1.4, label=r'$\dot q_2$ (rad/s)')
+    ax_v.axhline(0.0, color='0.6', lw=0.6)
+    ax_v.set_ylabel('velocity (m/s, rad/s)')
+    ax_v.legend(loc='best', fontsize=8, framealpha=0.85)
+
+    ax_f.plot(t, tau1, color=_TAU_COLOUR, lw=1.2, label=r'$\tau_1$ (N)')
+    ax_f.axhline(0.0, color='0.6', lw=0.6)
+    ax_f.set_ylabel(r'$\tau_1$ (N)')
+    ax_f.set_xlabel('time (s)')
+
+    for ax in axes:
+        ax.grid(True, lw=0.4, alpha=0.5)
+    events = sorted(events)
+    for k, (time_s, label) in enumerate(events):
+        for ax in axes:
+            ax.axvline(time_s, color=_EVENT_COLOUR, lw=0.9, ls='-.')
+        if label == 'stage 2':  # shade the tracked part up to the next switch
+            end = events[k + 1][0] if k + 1 < len(events) else (t[-1] if len(t) else time_s)
+            for ax in axes:
+                ax.axvspan(time_s, end, color=_REF_COLOUR, alpha=0.06, lw=0)
+        at_right_edge = len(t) and time_s > t[0] + 0.93 * (t[-1] - t[0])
+        ax_q.annotate(f'{label} {time_s:.2f} s', xy=(time_s, 1.0),
+                      xycoords=('data', 'axes fraction'), xytext=(-2 if at_right_edge else 2, 2),
+                      textcoords='offset points', va='bottom',
+                      ha='right' if at_right_edge else 'left', fontsize=8, color='0.2',
+                      annotation_clip=False)
+    if len(t):
+        ax_f.set_xlim(float(t[0]), float(t[-1]))
+    if title:
+        fig.suptitle(title, fontsize=10.5)
+    fig.savefig(path, dpi=dpi, bbox_inches='tight')
+    plt.close(fig)
+    return str(path)

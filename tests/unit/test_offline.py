@@ -1,0 +1,234 @@
+"""
+The offline simulator: the whole move, its summary contract, and the paper's three cases.
+
+The case runs use the real planner (``pr_robot_planner.de_planner.plan_move``) in-process,
+two at a time on a process pool (the CI machine has 2 cores): 3 cases × 20 seeds.
+"""
+
+from dataclasses import dataclass, replace
+import json
+import math
+from multiprocessing import get_context
+
+import numpy as np
+import pytest
+
+from pr_robot_control import offline
+from pr_robot_control.laws import ControlGains, load_gains
+from pr_robot_control.simulate_cmd import load_planner_params
+from pr_robot_control.stages import Stage
+from pr_robot_planner.sech_trajectory import SechTrajectory
+from pr_robot_sim.params import load_cases, load_robot, RobotParams
+
+ROBOT = RobotParams()
+CASES = load_cases()
+SEEDS = range(20)
+TOL = 1e-3
+#: The wall-time budget of one plan is raised in tests so that a busy CI machine cannot turn
+#: a slow plan into an 'out of time' failure: the cases must succeed on their merits.
+BUDGET_S = 60.0
+
+SUMMARY_KEYS = {
+    'case': None, 'x0': None, 'target': None, 'success': None,
+    'stage1': {'end_s', 'state', 'max_abs_force'},
+    'plan': {'b1', 'b2', 'tm', 'tf', 'cost', 'evaluations', 'wall_s', 'q2_goal'},
+    'stage2': {'end_s', 'max_abs_force'},
+    'final': {'t_s', 'state', 'error'},
+    'hold': {'duration_s', 'state'},
+}
+
+
+@dataclass(frozen=True)
+class HandPlan:
+    """A fixed plan shaped like the planner's result, for tests that need no optimiser."""
+
+    b1: float = 0.3
+    b2: float = -0.25
+    tm: float = 5.0
+    tf: float = 11.0
+    q2_goal: float = 0.3
+    success: bool = True
+    reason: str = 'ok'
+    cost: float = 0.0
+    evaluations: int = 0
+    wall_s: float = 0.0
+
+    def trajectory(self, q1d):
+        return SechTrajectory(q1d, self.b1, self.b2, self.tm, self.tf)
+
+
+def hand_planner(calls):
+    def plan(x_start, q1d, q2d, robot, params, p2, d2, seed):
+        calls.append((np.array(x_start), q1d, q2d, p2, d2, seed))
+        return HandPlan(q2_goal=q2d)
+    return plan
+
+
+def check_summary_shape(summary):
+    assert set(summary) == set(SUMMARY_KEYS)
+    for key, sub in SUMMARY_KEYS.items():
+        if sub is not None:
+            assert set(summary[key]) == sub, key
+    assert set(summary['final']['error']) == {'q1', 'q2', 'dq1', 'dq2'}
+    json.loads(json.dumps(summary, allow_nan=False))
+
+
+def test_run_with_a_hand_made_plan():
+    calls = []
+    x0, target = [0.2, -0.1, 0.0, 0.0], [-0.3, 0.3]
+    res = offline.simulate(x0, target, ROBOT, ControlGains(), None, seed=5, hold_s=3.0,
+                           case='hand', plan_fn=hand_planner(calls))
+    assert res.success and res.final_stage is Stage.DONE
+    # The planner was asked once, with the state measured at the switch.
+    assert len(calls) == 1
+    x_start, q1d, q2d, p2, d2, seed = calls[0]
+    switch = res.switch_s
+    k = int(np.argmin(np.abs(res.t - switch)))
+    assert np.array_equal(x_start, res.x[k]) and (q1d, q2d, p2, d2, seed) == (-0.3, 0.3, 1.0,
+                                                                           1.8, 5)
+    assert abs(x_start[0] + 0.3) <= 5e-5 and abs(x_start[2]) <= 5e-5
+    # Eq. (19) held at the switch sample and at no sample before it.
+    before = res.t < switch
+    assert np.all((np.abs(res.x[before, 0] + 0.3) > 5e-5) | (np.abs(res.x[before, 2]) > 5e-5))
+    # A sample falls exactly on tf and on the end of the hold.
+    assert res.tf_s == pytest.approx(switch + 11.0, abs=1e-12)
+    assert np.min(np.abs(res.t - res.tf_s)) < 1e-12
+    assert res.t[-1] == pytest.approx(res.tf_s + 3.0, abs=1e-9)
+    # The time grid does not drift: full steps of 1 ms before the switch.
+    assert np.allclose(np.diff(res.t[res.t <= switch]), 1e-3, atol=1e-12)
+    # Stage per sample: 1 before the switch, 3 inside stage 2, 4 in the hold, 5 at the end.
+    stages = res.stage
+    assert set(stages[before]) == {int(Stage.STAGE1)}
+    assert set(stages[(res.t >= switch) & (res.t < res.tf_s - 1e-9)]) == {int(Stage.STAGE2)}
+    assert stages[-1] == int(Stage.DONE)
+    s = res.summary()
+    check_summary_shape(s)
+    assert s['final']['t_s'] == res.tf_s and s['hold']['duration_s'] == pytest.approx(3.0)
+    assert s['stage1']['max_abs_force'] == pytest.approx(
+        np.max(np.abs(res.tau1[stages == int(Stage.STAGE1)])))
+    # The slider tracks Tr in stage 2 (the reference handed to the plot is the one tracked).
+    ref_t, ref_q1 = res.reference()
+    assert np.max(np.abs(np.interp(ref_t, res.t, res.x[:, 0]) - ref_q1)) < 2e-3
+    assert s['final']['error']['q1'] == pytest.approx(res.x[np.argmin(np.abs(res.t - res.tf_s)),
+                                                            0] + 0.3)
+
+
+def test_held_force_mode_is_a_zero_order_hold():
+    calls = []
+    x0, target = [0.2, -0.1, 0.0, 0.0], [-0.3, 0.3]
+    cont = offline.simulate(x0, target, ROBOT, ControlGains(), None, seed=0, hold_s=1.0,
+                            plan_fn=hand_planner(calls))
+    held = offline.simulate(x0, target, ROBOT, ControlGains(), None, seed=0, hold_s=1.0,
+                            control_period=0.004, plan_fn=hand_planner(calls))
+    assert held.success
+    # Within a control period the recorded force is constant.
+    stage1 = held.t < held.switch_s
+    taus = held.tau1[stage1]
+    assert np.all(taus[1:4] == taus[0]) and taus[4] != taus[0]
+    # The sampled controller is close to, but not the same as, the continuous one.
+    n = min(len(cont.t), len(held.t)) // 2
+    diff = np.max(np.abs(cont.x[:n] - held.x[:n]))
+    assert 1e-6 < diff < 1e-2
+
+
+def test_failed_plan_is_reported_not_raised():
+    def refuse(*args, **kwargs):
+        return HandPlan(success=False, reason="not reachable within the planner's bounds",
+                        b1=math.nan, cost=0.7)
+    res = offline.simulate([0.0, 0.0, 0.0, 0.0], [0.0, math.pi], ROBOT, ControlGains(), None,
+                           seed=0, plan_fn=refuse)
+    assert not res.success and res.final_stage is Stage.FAILED
+    assert 'not reachable' in res.reason
+    s = res.summary()
+    check_summary_shape(s)
+    assert s['success'] is False and s['plan']['b1'] is None and s['plan']['cost'] == 0.7
+    assert s['final']['t_s'] is None and s['stage1']['end_s'] == 0.0
+
+
+@pytest.mark.parametrize('bad', [dict(dt=0.0), dict(control_period=-1.0),
+                                 dict(x0=[0.0, math.nan, 0.0, 0.0])])
+def test_bad_arguments_raise(bad):
+    kwargs = dict(x0=[0.0, 0.0, 0.0, 0.0], target=[0.1, 0.2], robot=ROBOT,
+                  gains=ControlGains(), planner_params=None, seed=0,
+                  plan_fn=hand_planner([]))
+    kwargs.update(bad)
+    with pytest.raises(ValueError):
+        offline.simulate(**kwargs)
+
+
+# ------------------------------------------------------------------ with the real planner
+def _run_case(args):
+    name, seed, control_period = args
+    params = replace(load_planner_params(None), time_budget_s=BUDGET_S)
+    res = offline.simulate(CASES[name]['x0'], CASES[name]['target'], load_robot(),
+                           load_gains(), params, seed, control_period=control_period,
+                           case=name, hold_s=1.0)
+    return name, seed, res.reason, res.summary()
+
+
+@pytest.fixture(scope='module')
+def case_runs():
+    jobs = [(name, seed, None) for name in ('case1', 'case2', 'case3') for seed in SEEDS]
+    with get_context('spawn').Pool(2) as pool:
+        return pool.map(_run_case, jobs)
+
+
+def test_cases_reach_the_target_for_every_seed(case_runs):
+    bad = []
+    for name, seed, reason, s in case_runs:
+        check_summary_shape(s)
+        err = s['final']['error']
+        ok = s['success'] and all(abs(err[k]) <= TOL for k in ('q1', 'q2', 'dq2'))
+        # q̇1(tf) is the plan's own end velocity Ṫr(tf) = −18 B2 sech 9 tanh 9 / (tf − tm) plus
+        # a decayed tracking error: the controller must deliver exactly that.
+        plan = s['plan']
+        if ok:
+            ref = SechTrajectory(s['target'][0], plan['b1'], plan['b2'], plan['tm'],
+                                 plan['tf'])
+            _, ref_vel, _ = ref.sample(plan['tf'])
+            ok = abs(err['dq1'] - ref_vel) <= 1e-4 and abs(ref_vel) < 2.5e-3
+        if not ok:
+            bad.append((name, seed, reason, err))
+    assert not bad, f'{len(bad)} of {len(case_runs)} runs missed the target: {bad}'
+
+
+def test_case_switch_matches_the_model(case_runs):
+    """The stage-1 end does not depend on the seed; case 3's link is at 3.39 rad there."""
+    by_case = {}
+    for name, _, _, s in case_runs:
+        by_case.setdefault(name, set()).add(round(s['stage1']['end_s'], 9))
+    assert all(len(v) == 1 for v in by_case.values())
+    switch = {name: s['stage1'] for name, seed, _, s in case_runs if seed == 0}
+    assert switch['case3']['state'][1] == pytest.approx(3.39, abs=0.01)
+    assert switch['case1']['state'][1] == pytest.approx(0.11, abs=0.005)
+    assert switch['case1']['state'][3] == pytest.approx(0.017, abs=0.002)
+
+
+def test_case_goal_is_equivalent_to_the_target(case_runs):
+    for name, _, _, s in case_runs:
+        turns = (s['plan']['q2_goal'] - s['target'][1]) / (2 * math.pi)
+        assert turns == pytest.approx(round(turns), abs=1e-9)
+
+
+def test_arbitrary_moves_succeed_or_fail_clearly():
+    """Random (x0, target) with q1 in [−1, 1], q2 in [−π, π]: DONE, or a clear failure."""
+    rng = np.random.default_rng(20261214)
+    lo = np.array([-1.0, -math.pi, 0.0, 0.0])
+    hi = np.array([1.0, math.pi, 0.0, 0.0])
+    moves = [(rng.uniform(lo, hi), rng.uniform([-1.0, -math.pi], [1.0, math.pi]))
+             for _ in range(4)]
+    # sin q2 = 0 all along: the link cannot be moved at all (a documented limit).
+    moves.append((np.array([0.0, 0.0, 0.0, 0.0]), np.array([0.5, 1.0])))
+    params = replace(load_planner_params(None), time_budget_s=BUDGET_S)
+    outcomes = []
+    for x0, target in moves:
+        res = offline.simulate(x0, target, ROBOT, load_gains(), params, seed=1, hold_s=0.5)
+        s = res.summary()
+        check_summary_shape(s)
+        if res.success:
+            err = s['final']['error']
+            assert abs(err['q1']) <= TOL and abs(err['q2']) <= TOL
+        else:
+            assert "not reachable within the planner's bounds" in res.reason, res.reason
+        outcomes.append(res.success)
+    assert outcomes[-1] is False
