@@ -41,10 +41,10 @@ pr_planner:
       goal_turns: 1          # goals q2d + 2 pi n tried: nearest to the start angle, +- this many
       popsize: 10            # population = popsize x 4
       maxiter: 300           # generations per DE run at most
-      restarts: 20           # DE runs at most (fresh population each)
-      stall_generations: 25  # restart a run whose best k stalls this many generations
-      stall_rtol: 0.01       # relative decrease of best k that counts as progress
-      polish_below: 0.2      # polish a new DE best once its k is below this
+      restarts: 60           # DE runs at most (fresh population each)
+      stall_generations: 6   # restart a run whose best k has not improved for this many generations
+      stall_rtol: 0.5        # relative decrease of best k that counts as progress (0.5: halving)
+      polish_below: 1.0      # polish a new DE best once its k is below this
       time_budget_s: 2.0     # s, wall-time budget of one plan
       seed: 0                # default RNG seed
       search_steps: 40       # RK4 steps per pulse in the global search

@@ -38,7 +38,6 @@ from typing import Optional
 
 import numpy as np
 import numpy.typing as npt
-import scipy.optimize
 
 from pr_robot_planner.cost import cost_k, passive_end_states, TWO_PI
 from pr_robot_planner.sech_trajectory import SechTrajectory
@@ -76,15 +75,15 @@ class PlannerParams:
         'doc': 'population = popsize × 4 parameters', 'range': (2, 1000)})
     maxiter: int = field(default=300, metadata={'doc': 'generations per DE run at most',
                                                 'range': (1, 100000)})
-    restarts: int = field(default=20, metadata={
+    restarts: int = field(default=60, metadata={
         'doc': 'DE runs at most (each a fresh population)', 'range': (1, 10000)})
-    stall_generations: int = field(default=25, metadata={
+    stall_generations: int = field(default=6, metadata={
         'doc': 'restart a DE run whose best k has not improved for this many generations',
         'range': (1, 100000)})
-    stall_rtol: float = field(default=0.01, metadata={
-        'doc': 'relative decrease of the best k that counts as an improvement',
+    stall_rtol: float = field(default=0.5, metadata={
+        'doc': 'relative decrease of the best k that counts as an improvement (0.5: halving)',
         'range': (0.0, 1.0)})
-    polish_below: float = field(default=0.2, metadata={
+    polish_below: float = field(default=1.0, metadata={
         'doc': 'rad, polish (Gauss-Newton) a new DE best once its k is below this',
         'range': (0.0, 100.0)})
     time_budget_s: float = field(default=2.0, metadata={'doc': 's, wall-time budget of one plan',
@@ -129,10 +128,6 @@ class PlanResult:
         return SechTrajectory(q1d=q1d, b1=self.b1, b2=self.b2, tm=self.tm, tf=self.tf)
 
 
-class _Stop(Exception):
-    """Raised inside the DE callback to end the search early."""
-
-
 class _Problem:
     """The cost of one plan request, counting evaluations (vectorised over candidates)."""
 
@@ -153,12 +148,53 @@ class _Problem:
                                   self.grid_beta)
 
 
-def _run_de(func, bounds, mutation, crossover, popsize, maxiter, rng, callback):
-    """Run scipy's DE (1.17 API: ``rng=``), vectorised, no built-in polish, never tol-stopped."""
-    return scipy.optimize.differential_evolution(
-        func, bounds, mutation=mutation, recombination=crossover, popsize=popsize,
-        maxiter=maxiter, tol=0.0, atol=0.0, polish=False, rng=rng, callback=callback,
-        vectorized=True, updating='deferred', init='latinhypercube')
+def differential_evolution(func: Callable[[FloatArray], FloatArray], lo: FloatArray,
+                           hi: FloatArray, mutation: float, crossover: float, npop: int,
+                           maxiter: int, rng: np.random.Generator,
+                           on_generation: Callable[[int, FloatArray, float], bool]):
+    """
+    Minimise ``func`` over the box [lo, hi] by DE/best/1/bin (Storn & Price 1997).
+
+    The classic scheme of scipy's default ``best1bin`` with deferred (generation-wise)
+    updating, written out so the whole population is one vectorised cost call per generation
+    and the search can be stopped, restarted and polished from the caller: ``func`` maps a
+    (P, D) array to P costs; mutant = best + F (x_r1 − x_r2) with r1 ≠ r2 ≠ i, binomial
+    crossover with probability CR (one gene always from the mutant), genes leaving the box
+    redrawn uniformly inside it, greedy selection. The initial population is a Latin
+    hypercube. ``on_generation(generation, best_x, best_cost)`` is called after the initial
+    population and after every generation; returning True ends the run. Returns
+    (best_x, best_cost, generations).
+    """
+    dim = lo.size
+    width = hi - lo
+    # Latin hypercube: one sample in each of npop strata per dimension, strata shuffled
+    strata = np.argsort(rng.random((npop, dim)), axis=0)
+    pop = lo + width * (strata + rng.random((npop, dim))) / npop
+    energy = func(pop)
+    rows = np.arange(npop)
+    generation = 0
+    best = int(np.argmin(energy))
+    if on_generation(generation, pop[best], float(energy[best])):
+        return pop[best], float(energy[best]), generation
+    for generation in range(1, maxiter + 1):
+        keys = rng.random((npop, npop))
+        keys[rows, rows] = 2.0
+        pick = np.argpartition(keys, 2, axis=1)[:, :2]          # two distinct others per member
+        mutant = pop[best] + mutation * (pop[pick[:, 0]] - pop[pick[:, 1]])
+        cross = rng.random((npop, dim)) < crossover
+        cross[rows, rng.integers(0, dim, npop)] = True
+        trial = np.where(cross, mutant, pop)
+        outside = (trial < lo) | (trial > hi)
+        if outside.any():
+            trial = np.where(outside, lo + width * rng.random((npop, dim)), trial)
+        trial_energy = func(trial)
+        better = trial_energy <= energy
+        pop[better] = trial[better]
+        energy[better] = trial_energy[better]
+        best = int(np.argmin(energy))
+        if on_generation(generation, pop[best], float(energy[best])):
+            break
+    return pop[best], float(energy[best]), generation
 
 
 def _newton_polish(problem: _Problem, x0: FloatArray, goal: float, lo: FloatArray,
@@ -300,8 +336,8 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
     def nearest_goal(q2_end: float) -> float:
         return float(goals[np.argmin(np.abs(goals - q2_end))])
 
-    def search_cost(pop_t: FloatArray) -> FloatArray:
-        q, v = problem.end_states(pop_t.T, pp.search_steps)
+    def search_cost(pop: FloatArray) -> FloatArray:
+        q, v = problem.end_states(pop, pp.search_steps)
         k = np.min(np.abs(q[:, None] - goals[None, :]), axis=1) + np.abs(v)
         return np.where(np.isfinite(k), k, 1e9)
 
@@ -324,31 +360,28 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
             break
         run = {'best': math.inf, 'since': 0, 'polished': math.inf}
 
-        def callback(intermediate_result):
-            state['generations'] += 1
-            k = float(intermediate_result.fun)
+        def on_generation(generation: int, x: FloatArray, k: float) -> bool:
+            if generation > 0:
+                state['generations'] += 1
+                if progress is not None:
+                    progress(state['generations'], k)
             state['best_k'] = min(state['best_k'], k)
-            if progress is not None:
-                progress(state['generations'], k)
             if k < run['best'] * (1.0 - pp.stall_rtol):
                 run['best'], run['since'] = k, 0
             else:
                 run['since'] += 1
-            # polish each new best once it is promising (and clearly better than the last try)
+            # polish a new best once it is promising and clearly better than the last try
             if k <= pp.polish_below and k < 0.5 * run['polished']:
                 run['polished'] = k
-                if try_polish(np.asarray(intermediate_result.x, dtype=float)):
-                    raise _Stop
-            if run['since'] >= pp.stall_generations or time.perf_counter() >= deadline:
-                raise _Stop
+                if try_polish(x.copy()):
+                    return True
+            return run['since'] >= pp.stall_generations or time.perf_counter() >= deadline
 
-        try:
-            res = _run_de(search_cost, list(zip(lo, hi)), pp.mutation, pp.crossover,
-                          pp.popsize, pp.maxiter, rng, callback)
-            state['best_k'] = min(state['best_k'], float(res.fun))
-            try_polish(np.asarray(res.x, dtype=float))
-        except _Stop:
-            pass
+        x_best, k_best, _ = differential_evolution(
+            search_cost, lo, hi, pp.mutation, pp.crossover, pp.popsize * lo.size, pp.maxiter,
+            rng, on_generation)
+        if state['k'] > eps and k_best < run['polished']:
+            try_polish(x_best.copy())
         if state['k'] <= eps:
             break
 
