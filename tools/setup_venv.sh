@@ -1,0 +1,157 @@
+#!/usr/bin/env bash
+# Build or refresh the project venv (.venv) — what `make setup` runs. Idempotent and quick when
+# nothing changed. Steps, each keyed on a hash of its inputs (stored under .venv/.setup/):
+#   venv        python -m venv + pip install of requirements*.txt with constraints.txt
+#               (inputs changed -> the venv is recreated from scratch)
+#   fixup       tools/fix_ros_wheels.py: rewrite the wheels' hard-coded build prefix (fix-up A)
+#   interfaces  cmake configure/build/install of pr_robot_msgs_py (rosidl) into the venv
+#   packages    pr_robot_sim/_planner/_control installed editable in one pip command, pip check
+#   smoke       a fresh interpreter with no ROS env vars imports rclpy and pr_robot_msgs
+# The marker .venv/.setup/ok (the overall key) is written last and removed before any step runs,
+# so a failed or interrupted run never leaves a venv that the make targets take as good.
+# Environment: PYTHON (default python3.11), SETUP_JOBS (default: number of cores).
+set -euo pipefail
+
+cd "$(dirname "$0")/.."
+ROOT=$PWD
+VENV=$ROOT/.venv
+STATE=$VENV/.setup
+LOGS=$ROOT/build/setup-logs
+BUILD_MSGS=$ROOT/build/pr_robot_msgs
+PYTHON=${PYTHON:-python3.11}
+JOBS=${SETUP_JOBS:-$(nproc 2>/dev/null || echo 2)}
+PKGS=(pr_robot_sim pr_robot_planner pr_robot_control)
+
+hash_files() {  # hash_files FILE...: one sha256 over the names and contents of the files
+    local f
+    for f in "$@"; do printf '%s\n' "$f"; cat "$f"; done | sha256sum | cut -c1-64
+}
+hash_text() { printf '%s' "$1" | sha256sum | cut -c1-64; }
+
+py_id=$("$PYTHON" -c 'import platform, sys; print(sys.version.split()[0], platform.machine())') \
+    || { echo "make setup: FAILED at step 'python': '$PYTHON' does not run" >&2; exit 1; }
+case $py_id in
+    3.11.*' x86_64') ;;
+    *) echo "make setup: FAILED at step 'python': need CPython 3.11 on x86_64 (the ros-* wheels" \
+            "are cp311-manylinux_2_28_x86_64); '$PYTHON' is $py_id" >&2; exit 1 ;;
+esac
+
+mapfile -t msg_files < <(ls pr_robot_msgs_py/CMakeLists.txt pr_robot_msgs_py/package.xml \
+    pr_robot_msgs_py/msg/*.msg pr_robot_msgs_py/srv/*.srv pr_robot_msgs_py/action/*.action)
+mapfile -t pkg_files < <(for p in "${PKGS[@]}"; do
+    printf '%s\n' "$p/setup.py" "$p/setup.cfg" "$p/package.xml" "$p/resource/$p"; done)
+
+# Bump a step's recipe version when its commands below change in a way that needs a rerun
+# (editing this script does not by itself invalidate a good venv).
+RECIPE_VENV=1
+RECIPE_FIXUP=1
+RECIPE_INTERFACES=1
+RECIPE_PACKAGES=2
+key_venv=$(hash_text "$RECIPE_VENV $py_id $(hash_files constraints.txt requirements*.txt)")
+key_fixup=$(hash_text "$RECIPE_FIXUP $key_venv $(hash_files tools/fix_ros_wheels.py)")
+key_interfaces=$(hash_text "$RECIPE_INTERFACES $key_fixup $(hash_files "${msg_files[@]}")")
+key_packages=$(hash_text "$RECIPE_PACKAGES $key_interfaces $(hash_files "${pkg_files[@]}")")
+key_ok=$key_packages
+
+elapsed() { awk -v a="$1" -v b="$EPOCHREALTIME" 'BEGIN { printf "%.1f", b - a }'; }
+stored() { cat "$STATE/$1" 2>/dev/null || true; }
+
+if [[ -x $VENV/bin/python && "$(stored ok)" == "$key_ok" ]]; then
+    echo 'make setup: .venv is up to date'
+    exit 0
+fi
+
+mkdir -p "$LOGS"
+step=''
+step_log=''
+t_all=$EPOCHREALTIME
+on_error() {
+    local rc=$?
+    echo "make setup: FAILED at step '$step' (exit $rc); last lines of $step_log:" >&2
+    [[ -f $step_log ]] && tail -n 40 "$step_log" >&2
+    echo "make setup: FAILED at step '$step'; .venv is not marked good (rerun make setup)" >&2
+    exit "$rc"
+}
+trap on_error ERR
+
+begin() {  # begin STEP: announce, open its log
+    step=$1
+    step_log=$LOGS/$1.log
+    : > "$step_log"
+    t_step=$EPOCHREALTIME
+    printf 'make setup: %-10s ... ' "$step"
+}
+done_step() {  # done_step KEY: record the step's key, print its time
+    printf '%s\n' "$1" > "$STATE/$step"
+    echo "ok ($(elapsed "$t_step") s)"
+}
+
+# Whatever happens below, the venv is not good until the end.
+rm -f "$STATE/ok"
+
+if [[ ! -x $VENV/bin/python || "$(stored venv)" != "$key_venv" ]]; then
+    begin venv
+    rm -rf "$VENV" "$BUILD_MSGS"
+    "$PYTHON" -m venv "$VENV" >> "$step_log" 2>&1
+    mkdir -p "$STATE"
+    # colcon must not crawl into the venv when the repo is used as a workspace.
+    touch "$VENV/COLCON_IGNORE"
+    "$VENV/bin/python" -m pip install --no-input --progress-bar off -c constraints.txt \
+        -r requirements-ros.txt -r requirements.txt -r requirements-dev.txt >> "$step_log" 2>&1
+    done_step "$key_venv"
+fi
+
+if [[ "$(stored fixup)" != "$key_fixup" ]]; then
+    begin fixup
+    "$VENV/bin/python" tools/fix_ros_wheels.py >> "$step_log" 2>&1
+    "$VENV/bin/python" tools/fix_ros_wheels.py --check >> "$step_log" 2>&1
+    done_step "$key_fixup"
+fi
+
+if [[ "$(stored interfaces)" != "$key_interfaces" ]]; then
+    begin interfaces
+    # Remove what an earlier install put into the venv (a deleted .msg must not linger).
+    if [[ -f $BUILD_MSGS/install_manifest.txt ]]; then
+        while IFS= read -r f; do
+            [[ $f == "$VENV"/* ]] && rm -f -- "$f"
+        done < "$BUILD_MSGS/install_manifest.txt"
+    fi
+    rm -rf "$BUILD_MSGS"
+    mkdir -p "$ROOT/build"
+    touch "$ROOT/build/COLCON_IGNORE"
+    # -O1: the generated typesupport code builds in ~30 s instead of ~50 s at -O2 (2 cores).
+    "$VENV/bin/python" -c 'pass'  # the bootstrapper is in place before cmake runs python
+    cmake -S pr_robot_msgs_py -B "$BUILD_MSGS" -DCMAKE_BUILD_TYPE=Release \
+        -DCMAKE_C_FLAGS_RELEASE='-O1 -DNDEBUG' -DCMAKE_CXX_FLAGS_RELEASE='-O1 -DNDEBUG' \
+        -DCMAKE_PREFIX_PATH="$VENV" -DCMAKE_INSTALL_PREFIX="$VENV" \
+        -DPython3_EXECUTABLE="$VENV/bin/python3" -DBUILD_TESTING=OFF >> "$step_log" 2>&1
+    cmake --build "$BUILD_MSGS" -j "$JOBS" >> "$step_log" 2>&1
+    cmake --install "$BUILD_MSGS" >> "$step_log" 2>&1
+    done_step "$key_interfaces"
+fi
+
+if [[ "$(stored packages)" != "$key_packages" ]]; then
+    begin packages
+    editable=()
+    for p in "${PKGS[@]}"; do editable+=(-e "./$p"); done
+    "$VENV/bin/python" -m pip install --no-input --progress-bar off --no-build-isolation --use-pep517 \
+        -c constraints.txt "${editable[@]}" >> "$step_log" 2>&1
+    "$VENV/bin/python" -m pip check >> "$step_log" 2>&1
+    done_step "$key_packages"
+fi
+
+begin smoke
+(cd / && env -u LD_LIBRARY_PATH -u PYTHONPATH -u AMENT_PREFIX_PATH -u ROS_DOMAIN_ID \
+    -u _ROS_WHEELS_BOOTSTRAP_COMPLETE "$VENV/bin/python" -c '
+import rclpy, std_srvs.srv, sensor_msgs.msg, rosgraph_msgs.msg
+import pr_robot_msgs.msg, pr_robot_msgs.srv, pr_robot_msgs.action
+import pr_robot_sim, pr_robot_planner, pr_robot_control
+print("imports ok")') >> "$step_log" 2>&1
+for script in pr_sim pr_planner pr_controller pr_record pr-robot; do
+    [[ -x $VENV/bin/$script ]] || { echo "missing console script .venv/bin/$script" >> "$step_log"; false; }
+done
+printf 'ok\n'
+
+trap - ERR
+printf '%s\n' "$key_ok" > "$STATE/ok"
+echo "make setup: done in $(elapsed "$t_all") s"
