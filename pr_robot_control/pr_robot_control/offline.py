@@ -269,6 +269,8 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
             h = min(h, ctl.stage2_end - t)
         elif stage is Stage.HOLD:
             h = min(h, ctl.hold_end - t)
+        if h > dt - eps:  # a full step (cuts that differ from dt by rounding count as none)
+            h = dt
         h = max(h, eps)  # deadlines within TIME_EPS_S were already taken by update()
         x = rk4_step(x, t, h, law, robot)
         if h == dt:  # count full steps from the last cut so the sample times do not drift

@@ -125,6 +125,8 @@ def test_held_force_mode_is_a_zero_order_hold():
     stage1 = held.t < held.switch_s
     taus = held.tau1[stage1]
     assert np.all(taus[1:4] == taus[0]) and taus[4] != taus[0]
+    assert np.allclose(np.diff(held.t[stage1]), 1e-3, atol=1e-12)
+    assert held.switch_s == pytest.approx(round(held.switch_s / 1e-3) * 1e-3, abs=1e-12)
     # The sampled controller is close to, but not the same as, the continuous one.
     n = min(len(cont.t), len(held.t)) // 2
     diff = np.max(np.abs(cont.x[:n] - held.x[:n]))
