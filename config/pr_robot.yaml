@@ -42,11 +42,12 @@ pr_planner:
       popsize: 10            # population = popsize x 4
       maxiter: 300           # generations per DE run at most
       restarts: 60           # DE runs at most (fresh population each)
-      stall_generations: 6   # restart a run whose best k has not improved for this many generations
+      stall_generations: 6   # restart a DE run whose best k has not improved this long
       stall_rtol: 0.5        # relative decrease of best k that counts as progress (0.5: halving)
       polish_below: 1.0      # polish a new DE best once its k is below this
       time_budget_s: 2.0     # s, wall-time budget of one plan
       seed: 0                # default RNG seed
       search_steps: 40       # RK4 steps per pulse in the global search
       final_steps: 600       # RK4 steps per pulse for the polish and the reported cost
+      max_end_speed: 0.0005  # m/s, |dTr/dt(tf)| = 18 |B2| sech9 tanh9 / (tf - tm) <= this
       grid_beta: 3.0         # crowding of the RK4 grid into each pulse's middle (0 = uniform)

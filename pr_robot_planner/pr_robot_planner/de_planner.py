@@ -40,7 +40,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pr_robot_planner.cost import cost_k, passive_end_states, TWO_PI
-from pr_robot_planner.sech_trajectory import SechTrajectory
+from pr_robot_planner.sech_trajectory import SechTrajectory, THETA_HALF
 from pr_robot_sim.params import from_section, load_section, RobotParams
 
 FloatArray = npt.NDArray[np.float64]
@@ -94,6 +94,10 @@ class PlannerParams:
     final_steps: int = field(default=600, metadata={
         'doc': 'RK4 steps per pulse of the final polish and the reported cost',
         'range': (4, 1000000)})
+    max_end_speed: float = field(default=5e-4, metadata={
+        'doc': 'm/s, bound on the slider speed of the reference itself at tf, |Ṫr(tf)| = '
+               '18 |B2| sech 9 tanh 9 / (tf − tm) (eq. 6): caps |B2| for short last pulses',
+        'range': (1e-12, 1e3)})
     grid_beta: float = field(default=3.0, metadata={
         'doc': 'crowding of the RK4 grid into the middle of each pulse (0 = uniform)',
         'range': (0.0, 10.0)})
@@ -128,20 +132,41 @@ class PlanResult:
         return SechTrajectory(q1d=q1d, b1=self.b1, b2=self.b2, tm=self.tm, tf=self.tf)
 
 
-class _Problem:
-    """The cost of one plan request, counting evaluations (vectorised over candidates)."""
+#: |Ṫr(tf)| per unit of B2 / (tf − tm): 18 sech 9 tanh 9 (eq. 6 at θ1 = 9), in 1 (m/s per m/s)
+END_SPEED_PER_B2_OVER_W2 = 2.0 * THETA_HALF / math.cosh(THETA_HALF) * math.tanh(THETA_HALF)
 
-    def __init__(self, x_start, q1d, coupling, p2, d2, grid_beta):
+
+class _Problem:
+    """
+    The cost of one plan request, counting evaluations (vectorised over candidates).
+
+    The search vector is z = (B1, y2, w1, w2): B1 (m), the pulse durations w1 = tm, w2 = tf − tm
+    (s), and y2 ∈ [0, 1] placing B2 inside [max(b_min, −κ w2), min(b_max, κ w2)], where
+    κ = max_end_speed / (18 sech 9 tanh 9) keeps the reference's own end speed |Ṫr(tf)| (eq. 6)
+    below max_end_speed: every z in the box is an admissible trajectory.
+    """
+
+    def __init__(self, x_start, q1d, coupling, p2, d2, grid_beta, b_min, b_max,
+                 max_end_speed):
         self.x_start = x_start
         self.grid_beta = grid_beta
         self.q1d = q1d
         self.coupling = coupling
         self.p2, self.d2 = p2, d2
+        self.b_min, self.b_max = b_min, b_max
+        self.kappa = max_end_speed / END_SPEED_PER_B2_OVER_W2
         self.evaluations = 0
 
-    def end_states(self, x: FloatArray, n_steps: int):
-        """Return (q2(tf), q̇2(tf)) for candidates x of shape (P, 4) = (B1, B2, w1, w2)."""
-        x = np.atleast_2d(x)
+    def decode(self, z: FloatArray) -> FloatArray:
+        """Return (B1, B2, w1, w2) rows (m, m, s, s) for search vectors z of shape (P, 4)."""
+        z = np.atleast_2d(z)
+        lo2 = np.maximum(self.b_min, -self.kappa * z[:, 3])
+        hi2 = np.minimum(self.b_max, self.kappa * z[:, 3])
+        return np.column_stack([z[:, 0], lo2 + (hi2 - lo2) * z[:, 1], z[:, 2], z[:, 3]])
+
+    def end_states(self, z: FloatArray, n_steps: int):
+        """Return (q2(tf), q̇2(tf)) (rad, rad/s) for search vectors z of shape (P, 4)."""
+        x = self.decode(z)
         self.evaluations += x.shape[0]
         return passive_end_states(self.x_start, self.q1d, x[:, 0], x[:, 1], x[:, 2],
                                   x[:, 2] + x[:, 3], self.coupling, self.p2, self.d2, n_steps,
@@ -311,18 +336,23 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
     coupling = robot.coupling_gain
     if not (math.isfinite(coupling)):
         return _fail('robot coupling gain is not finite', seed, t0)
-    lo = np.array([pp.b_min, pp.b_min, pp.w_min, pp.w_min], dtype=float)
-    hi = np.array([pp.b_max, pp.b_max, pp.w_max, pp.w_max], dtype=float)
-    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo < hi)
-            and pp.w_min > 0.0):
+    lo = np.array([pp.b_min, 0.0, pp.w_min, pp.w_min], dtype=float)
+    hi = np.array([pp.b_max, 1.0, pp.w_max, pp.w_max], dtype=float)
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and pp.b_min < 0.0 < pp.b_max
+            and 0.0 < pp.w_min < pp.w_max):
+        # w_min <= 0 would allow tf <= tm
         return _fail(f'bad bounds: B in [{pp.b_min}, {pp.b_max}] m, pulse durations in '
-                     f'[{pp.w_min}, {pp.w_max}] s (need min < max, durations > 0)', seed, t0)
+                     f'[{pp.w_min}, {pp.w_max}] s (need b_min < 0 < b_max and '
+                     f'0 < w_min < w_max, so that 0 < tm < tf)', seed, t0)
+    if not (math.isfinite(pp.max_end_speed) and pp.max_end_speed > 0.0):
+        return _fail(f'bad planner.max_end_speed = {pp.max_end_speed}', seed, t0)
     for name in ('mutation', 'crossover', 'epsilon'):
         value = getattr(pp, name)
         if not math.isfinite(value) or value < 0.0:
             return _fail(f'bad planner.{name} = {value}', seed, t0)
 
-    problem = _Problem(xs, q1d, coupling, p2, d2, pp.grid_beta)
+    problem = _Problem(xs, q1d, coupling, p2, d2, pp.grid_beta, pp.b_min, pp.b_max,
+                       pp.max_end_speed)
     rng = np.random.default_rng(seed)
     deadline = t0 + budget
     eps = pp.epsilon
@@ -395,7 +425,7 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
         return PlanResult(success=False,
                           reason=f"not reachable within the planner's bounds (best k={k_best:.3g}"
                                  f', {why})', cost=k_best, q2_goal=state['goal'], **common)
-    x = state['x']
+    x = problem.decode(state['x'])[0]
     return PlanResult(success=True, reason='ok', b1=float(x[0]), b2=float(x[1]),
                       tm=float(x[2]), tf=float(x[2] + x[3]), cost=float(state['k']),
                       q2_goal=float(state['goal']), **common)
