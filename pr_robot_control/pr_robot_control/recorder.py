@@ -1,0 +1,257 @@
+"""
+Recorder component: attach to any rclpy node and record topics to a rosbag2-compatible MCAP.
+
+Shaped like tf2's ``TransformListener``: ``Recorder(node, path, ...)`` creates its subscriptions
+and timer on the given node and does nothing else to it; ``close()`` finishes the file (call it
+in ``finally``). Subscriptions are raw (``raw=True``): the CDR bytes DDS delivers are written
+untouched (no decode/re-encode). Callbacks take one argument, because rclpy's EventsExecutor
+crashes on two-argument (message-info) callbacks (shared/notes/ros_toolchain.md §3); so the
+``publish_time`` of a record is its ``log_time``.
+
+``log_time`` is ``node.get_clock().now()``: sim time when the node has ``use_sim_time`` set.
+As ``ros2 bag record --use-sim-time`` does, nothing is written before the first ``/clock``
+(messages arriving while the sim clock reads 0 are counted in ``dropped_before_clock``).
+
+Topics are found by polling the graph every ``poll_period_s`` (default 0.5 s): a topic that
+appears later in the run is attached when it is first seen, with the QoS adapted to its
+publishers as rosbag2 does (reliable only if every publisher is, transient-local only if every
+publisher is) and its publishers' offered profiles written to the channel metadata.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import re
+from typing import Any, Iterable
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from pr_robot_control import mcap_io
+
+#: Default history depth of the recorder's subscriptions: deep enough that a 1 kHz topic
+#: survives a ~1 s stall of the recorder's executor under reliable QoS.
+DEFAULT_QOS_DEPTH = 1000
+
+
+def message_class(type_name: str) -> type:
+    """Import ``pkg/msg/Type`` (the Python typesupport) by name; raises ImportError."""
+    pkg, ns, name = mcap_io.split_type(type_name)
+    try:
+        module = importlib.import_module(f'{pkg}.{ns}')
+        return getattr(module, name)
+    except (ImportError, AttributeError) as exc:
+        raise ImportError(f'no Python typesupport for {type_name}: {exc}') from exc
+
+
+def _policy_name(value: Any) -> str:
+    name = getattr(value, 'name', str(value))
+    return str(name).lower()
+
+
+def qos_to_profile(qos: QoSProfile) -> dict[str, Any]:
+    """Convert an rclpy ``QoSProfile`` (e.g. from endpoint info) to :func:`mcap_io.qos_profile`."""
+    return mcap_io.qos_profile(
+        history=_policy_name(qos.history), depth=int(qos.depth),
+        reliability=_policy_name(qos.reliability), durability=_policy_name(qos.durability),
+        deadline_ns=qos.deadline.nanoseconds, lifespan_ns=qos.lifespan.nanoseconds,
+        liveliness=_policy_name(qos.liveliness),
+        liveliness_lease_duration_ns=qos.liveliness_lease_duration.nanoseconds,
+        avoid_ros_namespace_conventions=bool(qos.avoid_ros_namespace_conventions))
+
+
+def profile_to_qos(profile: dict[str, Any], depth: int = 10) -> QoSProfile:
+    """Return a publisher QoS for a recorded offered profile (``bag play``): keep_last(depth)."""
+    rel = (ReliabilityPolicy.BEST_EFFORT if profile.get('reliability') == 'best_effort'
+           else ReliabilityPolicy.RELIABLE)
+    dur = (DurabilityPolicy.TRANSIENT_LOCAL if profile.get('durability') == 'transient_local'
+           else DurabilityPolicy.VOLATILE)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=rel,
+                      durability=dur)
+
+
+def adapted_qos(offers: list[QoSProfile], depth: int) -> QoSProfile:
+    """rosbag2's ``adapt_request_to_offers``: the request that matches every publisher."""
+    reliable = bool(offers) and all(o.reliability == ReliabilityPolicy.RELIABLE for o in offers)
+    latched = bool(offers) and all(o.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                                   for o in offers)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+class Recorder:
+    """
+    Record topics of the graph ``node`` lives in to ``path`` (see the module docstring).
+
+    Parameters
+    ----------
+    node
+        Any rclpy node; its clock gives ``log_time``.
+    path
+        Output ``.mcap`` file.
+    topics
+        Topic names to record (relative names are resolved in the node's namespace); hidden
+        topics are allowed when named.
+    regex
+        Record every visible topic whose name ``re.search``-matches this pattern.
+    all_topics
+        Record every visible (non-hidden) topic.
+    exclude
+        Pattern of topics never recorded (``re.search``), applied after the selection.
+    custom_data
+        String map for the ``rosbag2`` record's ``custom_data`` (the run's parameters).
+    poll_period_s
+        Graph poll and chunk-flush timer period, wall time (s).
+    qos_depth
+        History depth of the subscriptions.
+    writer_kwargs
+        Passed to :class:`mcap_io.BagWriter` (``chunk_size``, ``flush_period_s``, ...).
+
+    With none of ``topics``, ``regex``, ``all_topics`` given nothing is recorded.
+
+    """
+
+    def __init__(self, node: Node, path: str | os.PathLike,
+                 topics: Iterable[str] | None = None, regex: str | None = None,
+                 all_topics: bool = False, exclude: str | None = None,
+                 custom_data: dict[str, Any] | None = None, poll_period_s: float = 0.5,
+                 qos_depth: int = DEFAULT_QOS_DEPTH, **writer_kwargs: Any) -> None:
+        self._node = node
+        self._topics = {node.resolve_topic_name(t) for t in (topics or [])}
+        self._regex = re.compile(regex) if regex else None
+        self._all = bool(all_topics)
+        self._exclude = re.compile(exclude) if exclude else None
+        self._depth = int(qos_depth)
+        self.writer = mcap_io.BagWriter(path, custom_data=custom_data, **writer_kwargs)
+        self.path = self.writer.path
+        self._subs: dict[str, Any] = {}
+        self._skipped: dict[str, str] = {}
+        self._sim_time = bool(node.get_parameter('use_sim_time').value) \
+            if node.has_parameter('use_sim_time') else False
+        self.dropped_before_clock = 0
+        self._closed = False
+        self._timer = node.create_timer(poll_period_s, self._on_timer)
+        self.poll()
+
+    # -- graph -----------------------------------------------------------------------------
+    def wanted(self, topic: str) -> bool:
+        """True if ``topic`` (absolute name) is selected for recording."""
+        if self._exclude is not None and self._exclude.search(topic):
+            return False
+        if topic in self._topics:
+            return True
+        hidden = any(part.startswith('_') for part in topic.split('/'))
+        if hidden:
+            return False
+        if self._all:
+            return True
+        return bool(self._regex is not None and self._regex.search(topic))
+
+    def poll(self) -> list[str]:
+        """Attach to every wanted topic that has publishers now; return the new ones."""
+        if self._closed:
+            return []
+        new = []
+        for topic, types in self._node.get_topic_names_and_types():
+            if topic in self._subs or topic in self._skipped or not self.wanted(topic):
+                continue
+            if not types:
+                continue
+            infos = self._node.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue  # only subscribers so far: wait for a publisher to learn the QoS
+            type_name = types[0]
+            try:
+                cls = message_class(type_name)
+            except ImportError as exc:
+                self._skipped[topic] = str(exc)
+                self._node.get_logger().warning(f'not recording {topic}: {exc}')
+                continue
+            offers = [i.qos_profile for i in infos]
+            self.writer.add_topic(
+                topic, type_name, [qos_to_profile(q) for q in offers],
+                type_hash=_hash_from_endpoints(infos) or None)
+            self._subs[topic] = self._node.create_subscription(
+                cls, topic, self._make_callback(topic), adapted_qos(offers, self._depth),
+                raw=True)
+            new.append(topic)
+        return new
+
+    def _make_callback(self, topic: str):
+        writer = self.writer
+        clock = self._node.get_clock()
+        sim = self._sim_time
+
+        def on_message(data: bytes) -> None:  # one argument: EventsExecutor-safe
+            if self._closed:
+                return
+            t = clock.now().nanoseconds
+            if sim and t == 0:
+                self.dropped_before_clock += 1
+                return
+            writer.write(topic, data, t, t)
+
+        return on_message
+
+    def _on_timer(self) -> None:
+        if self._closed:
+            return
+        self.poll()
+        self.writer.maybe_flush()
+
+    # -- state -----------------------------------------------------------------------------
+    @property
+    def recorded_topics(self) -> list[str]:
+        """Topics attached so far."""
+        return sorted(self._subs)
+
+    @property
+    def skipped_topics(self) -> dict[str, str]:
+        """Topics that could not be recorded, with the reason (e.g. no typesupport)."""
+        return dict(self._skipped)
+
+    @property
+    def message_count(self) -> int:
+        """Messages written so far."""
+        return self.writer.message_count
+
+    def close(self) -> None:
+        """Stop recording, destroy the subscriptions and finish the file. Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            try:
+                self._node.destroy_timer(self._timer)
+                for sub in self._subs.values():
+                    self._node.destroy_subscription(sub)
+            except Exception:  # node or context already gone: the file still gets finished
+                pass
+        finally:
+            self.writer.finish()
+
+    def __enter__(self) -> 'Recorder':
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _hash_from_endpoints(infos: list[Any]) -> str:
+    """Return the RIHS01 hash DDS reports for the topic's publishers, or ''."""
+    for info in infos:
+        th = getattr(info, 'topic_type_hash', None)
+        if th is None:
+            continue
+        text = str(th)
+        m = re.search(r'RIHS01_[0-9a-f]{64}', text)
+        if m:
+            return m.group(0)
+        value = getattr(th, 'value', None)
+        version = getattr(th, 'version', None)
+        if value is not None and version == 1:
+            return 'RIHS01_' + bytes(value).hex()
+    return ''

@@ -1,0 +1,186 @@
+"""
+``pr_record``: a node that records the suite's topics to a rosbag2-compatible MCAP file.
+
+Usage::
+
+    pr_record --ros-args --params-file config/pr_robot.yaml -p output:=runs/x.mcap \\
+        -p topics:='[joint_states, controller/status]' -p regex:='' -p all:=false \\
+        -p use_sim_time:=true -p case:=case1 -p seed:=7
+
+SIGINT or SIGTERM finishes the file (summary, indexes, statistics) and exits 0. The run's
+parameters go into the ``rosbag2`` record's ``custom_data``: every key of the ``/**``,
+``pr_sim``, ``pr_planner`` and ``pr_controller`` sections of ``params_file`` (default: the
+suite's ``config/pr_robot.yaml``) as ``<section>.<key>`` (``/**`` keys unprefixed, e.g.
+``robot.m1``), then ``case``, ``seed`` and every ``KEY=VALUE`` of ``custom_data``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+import sys
+import time
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+
+from pr_robot_control import mcap_io
+from pr_robot_control.recorder import DEFAULT_QOS_DEPTH, Recorder
+
+#: The suite's topics (relative names: ``-r __ns:=/r1`` records robot r1).
+SUITE_TOPICS = ('joint_states', 'effort_controller/commands', 'controller/status',
+                'planner/plans', 'sim/status')
+#: Parameter-file sections copied into ``custom_data``.
+RUN_SECTIONS = ('/**', 'pr_sim', 'pr_planner', 'pr_controller')
+
+
+@dataclass(frozen=True)
+class RecordParams:
+    """
+    Parameters of ``pr_record`` (section ``pr_record`` of ``config/pr_robot.yaml``).
+
+    Names are unprefixed so ``-p output:=...`` works as in the launcher's command line.
+    """
+
+    output: str = field(default='', metadata={
+        'doc': "output .mcap path; '' = runs/<UTC timestamp>[_<case>].mcap"})
+    topics: tuple[str, ...] = field(default=SUITE_TOPICS, metadata={
+        'doc': 'topics to record (relative names resolve in the node namespace)'})
+    regex: str = field(default='', metadata={'doc': 'also record topics matching this regex'})
+    all: bool = field(default=False, metadata={'doc': 'record every visible topic'})
+    exclude: str = field(default='', metadata={'doc': 'never record topics matching this'})
+    case: str = field(default='', metadata={'doc': 'case name, stored in custom_data'})
+    seed: int = field(default=-1, metadata={'doc': 'planner seed of the run; < 0 = not given'})
+    custom_data: tuple[str, ...] = field(default=(), metadata={
+        'doc': 'extra KEY=VALUE strings for custom_data'})
+    params_file: str = field(default='', metadata={
+        'doc': "parameter file copied into custom_data; '' = the suite's config"})
+    chunk_size: int = field(default=mcap_io.DEFAULT_CHUNK_SIZE, metadata={
+        'doc': 'bytes per MCAP chunk before compression (bounds crash loss)'})
+    flush_period_s: float = field(default=mcap_io.DEFAULT_FLUSH_PERIOD_S, metadata={
+        'doc': 's wall time after which an open chunk is written anyway'})
+    qos_depth: int = field(default=DEFAULT_QOS_DEPTH, metadata={
+        'doc': 'history depth of the recording subscriptions'})
+    poll_period_s: float = field(default=0.5, metadata={'doc': 's between graph polls'})
+
+
+_ROS_TYPES = {str: ParameterType.PARAMETER_STRING, bool: ParameterType.PARAMETER_BOOL,
+              int: ParameterType.PARAMETER_INTEGER, float: ParameterType.PARAMETER_DOUBLE}
+
+
+def declare_record_params(node: Node) -> RecordParams:
+    """Declare every :class:`RecordParams` field on ``node`` and return the values."""
+    values: dict[str, Any] = {}
+    for f in fields(RecordParams):
+        default = f.default
+        if isinstance(default, tuple):
+            desc = ParameterDescriptor(description=f.metadata['doc'],
+                                       type=ParameterType.PARAMETER_STRING_ARRAY)
+            value = node.declare_parameter(f.name, list(default), desc).value
+            values[f.name] = tuple(str(v) for v in (value or []))
+        else:
+            desc = ParameterDescriptor(description=f.metadata['doc'],
+                                       type=_ROS_TYPES[type(default)])
+            value = node.declare_parameter(f.name, default, desc).value
+            values[f.name] = type(default)(value)
+    return RecordParams(**values)
+
+
+def run_custom_data(params: RecordParams) -> dict[str, str]:
+    """Return the ``custom_data`` map of a run (see the module docstring)."""
+    from pr_robot_sim.params import config_dir, load_section
+
+    out: dict[str, str] = {}
+    try:
+        path = params.params_file or str(config_dir() / 'pr_robot.yaml')
+        out['params_file'] = path
+        for section in RUN_SECTIONS:
+            own = load_section(section, path) if section != '/**' else load_section('/**', path)
+            shared = load_section('/**', path) if section != '/**' else {}
+            for key, value in own.items():
+                if section != '/**' and key in shared and shared[key] == value:
+                    continue  # the /** keys are stored once, unprefixed
+                name = key if section == '/**' else f'{section}.{key}'
+                out[name] = str(value)
+    except (OSError, ValueError) as exc:
+        out['params_file_error'] = str(exc)
+    if params.case:
+        out['case'] = params.case
+    if params.seed >= 0:
+        out['seed'] = str(params.seed)
+    for item in params.custom_data:
+        key, sep, value = item.partition('=')
+        if sep and key:
+            out[key.strip()] = value.strip()
+    return out
+
+
+def default_output(case: str = '') -> str:
+    """``runs/<UTC YYYYmmdd_HHMMSS>[_<case>].mcap`` relative to the working directory."""
+    stamp = time.strftime('%Y%m%d_%H%M%S', time.gmtime())
+    return f'runs/{stamp}_{case}.mcap' if case else f'runs/{stamp}.mcap'
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run ``pr_record`` until SIGINT/SIGTERM; the file is finished in ``finally``."""
+    rclpy.init(args=args if args is not None else sys.argv)
+    node = Node('pr_record')
+    recorder = None
+    code = 0
+    try:
+        p = declare_record_params(node)
+        output = p.output or default_output(p.case)
+        recorder = Recorder(node, output, topics=p.topics, regex=p.regex or None,
+                            all_topics=p.all, exclude=p.exclude or None,
+                            custom_data=run_custom_data(p), poll_period_s=p.poll_period_s,
+                            qos_depth=p.qos_depth, chunk_size=p.chunk_size,
+                            flush_period_s=p.flush_period_s)
+        node.get_logger().info(
+            f'recording to {recorder.path} (topics {list(p.topics)}, regex {p.regex!r}, '
+            f'all {p.all}; chunk {p.chunk_size} B / {p.flush_period_s} s)')
+        executor = _executor(node)
+        executor.add_node(node)
+        spin_until_shutdown(executor, node.context)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as exc:  # a broken run still leaves a finished file (finally)
+        node.get_logger().error(f'pr_record failed: {exc!r}')
+        code = 1
+    finally:
+        if recorder is not None:
+            recorder.close()
+            print(f'[pr_record] finished {recorder.path}: {recorder.message_count} messages on '
+                  f'{len(recorder.recorded_topics)} topics'
+                  + (f', {recorder.dropped_before_clock} before the first /clock'
+                     if recorder.dropped_before_clock else ''), flush=True)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def spin_until_shutdown(executor: Any, context: Any, step_s: float = 0.1) -> None:
+    """
+    Spin until the context shuts down (SIGINT/SIGTERM through rclpy's handlers).
+
+    ``EventsExecutor.spin()`` (rclpy 7.1.6) does not return when a signal shuts the context
+    down (measured: SIGINT and SIGTERM both left it spinning), while a ``spin_once`` loop
+    does, at the same 1 kHz timer rate; hence this loop instead of ``spin()``.
+    """
+    while context.ok():
+        executor.spin_once(timeout_sec=step_s)
+
+
+def _executor(node: Node):
+    """EventsExecutor (4x less CPU at 1 kHz, notes §3); SingleThreaded if it is missing."""
+    try:
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=node.context)
+    except ImportError:
+        from rclpy.executors import SingleThreadedExecutor
+        return SingleThreadedExecutor(context=node.context)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
