@@ -25,6 +25,7 @@ import os
 import re
 from typing import Any, Iterable
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -133,7 +134,9 @@ class Recorder:
             if node.has_parameter('use_sim_time') else False
         self.dropped_before_clock = 0
         self._closed = False
-        self._timer = node.create_timer(poll_period_s, self._on_timer)
+        # wall (steady) clock: a sim-time timer would not fire before the first /clock
+        self._timer = node.create_timer(poll_period_s, self._on_timer,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.poll()
 
     # -- graph -----------------------------------------------------------------------------

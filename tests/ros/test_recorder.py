@@ -1,0 +1,191 @@
+"""Recorder component on a real DDS graph (private context, the session's isolated domain).
+
+What a real publisher published must equal what independent readers decode from the file:
+mcap's reader + mcap-ros2-support for the standard types, rclpy deserialisation for the suite's
+own (pr_robot_msgs), message by message, in order.
+"""
+
+from __future__ import annotations
+
+import math
+
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+import pytest
+import yaml
+
+pytestmark = pytest.mark.ros
+
+N = 120
+
+
+def _nodes(ros_context, **rec_kwargs):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    pub_node = rclpy.create_node('rec_test_pub', context=ros_context)
+    rec_node = rclpy.create_node('rec_test_rec', context=ros_context, **rec_kwargs)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(pub_node)
+    ex.add_node(rec_node)
+    return pub_node, rec_node, ex
+
+
+def _joint_state(i, stamp):
+    from sensor_msgs.msg import JointState
+
+    m = JointState()
+    m.header.stamp = stamp
+    m.header.frame_id = 'base_link'
+    m.name = ['prismatic_joint', 'revolute_joint']
+    m.position = [0.001 * i, math.pi - 0.01 * i]
+    m.velocity = [0.5, -0.25 * i]
+    m.effort = [float(i), 0.0]
+    return m
+
+
+def test_round_trip_standard_and_suite_types(ros_context, tmp_path, spin_until):
+    from pr_robot_msgs.msg import ControllerStatus, Plan
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from pr_robot_control.recorder import Recorder
+
+    pub_node, rec_node, ex = _nodes(ros_context)
+    qos = QoSProfile(depth=N, reliability=ReliabilityPolicy.RELIABLE)
+    pubs = {
+        '/joint_states': pub_node.create_publisher(JointState, 'joint_states', qos),
+        '/effort_controller/commands': pub_node.create_publisher(
+            Float64MultiArray, 'effort_controller/commands', qos),
+        '/controller/status': pub_node.create_publisher(ControllerStatus, 'controller/status',
+                                                        qos),
+        '/planner/plans': pub_node.create_publisher(Plan, 'planner/plans', qos),
+    }
+    path = tmp_path / 'rt.mcap'
+    rec = Recorder(rec_node, path, topics=['joint_states', 'effort_controller/commands',
+                                           'controller/status', 'planner/plans'],
+                   poll_period_s=0.1, custom_data={'case': 'rt', 'seed': 3})
+    try:
+        assert spin_until(ex, lambda: len(rec.recorded_topics) == 4
+                          and all(p.get_subscription_count() > 0 for p in pubs.values()), 15.0)
+        sent: dict[str, list] = {k: [] for k in pubs}
+        for i in range(N):
+            stamp = pub_node.get_clock().now().to_msg()
+            msgs = {
+                '/joint_states': _joint_state(i, stamp),
+                '/effort_controller/commands': Float64MultiArray(data=[0.5 * i, -1.0]),
+            }
+            st = ControllerStatus()
+            st.header.stamp = stamp
+            st.stage = i % 8
+            st.stage_name = f'STAGE_{i % 8}'
+            st.state = [0.1 * i, 0.2, 0.3, float('nan')]
+            st.effort = -0.1 * i
+            st.reason = 'ü' * (i % 3)
+            msgs['/controller/status'] = st
+            if i % 10 == 0:
+                p = Plan()
+                p.header.stamp = stamp
+                p.success = True
+                p.b1, p.b2, p.tm, p.tf, p.seed = 0.1 * i, -0.2, 1.0, 2.5, i
+                msgs['/planner/plans'] = p
+            for topic, m in msgs.items():
+                pubs[topic].publish(m)
+                sent[topic].append(m)
+            ex.spin_once(timeout_sec=0.0)
+        total = sum(len(v) for v in sent.values())
+        assert spin_until(ex, lambda: rec.message_count >= total, 15.0), (
+            rec.message_count, total)
+    finally:
+        rec.close()
+        rec.close()  # idempotent
+    assert rec.message_count == total
+
+    with open(path, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        assert reader.get_header().profile == 'ros2'
+        assert summary.statistics.message_count == total
+        by_topic: dict[str, list] = {k: [] for k in pubs}
+        raw: dict[str, list] = {k: [] for k in pubs}
+        for sch, ch, msg in reader.iter_messages(log_time_order=True):
+            raw[ch.topic].append(msg.data)
+            assert ch.metadata['topic_type_hash'].startswith('RIHS01_')
+            prof = yaml.safe_load(ch.metadata['offered_qos_profiles'])
+            assert prof[0]['reliability'] == 'reliable'
+        f.seek(0)
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, ch, _, obj in reader.iter_decoded_messages(
+                topics=['/joint_states', '/effort_controller/commands']):
+            by_topic[ch.topic].append(obj)
+        meta = [m for m in reader.iter_metadata() if m.name == 'rosbag2'][-1]
+    rb = yaml.safe_load(meta.metadata['serialized_metadata'])
+    assert rb['custom_data'] == {'case': 'rt', 'seed': '3'}
+    # standard types: independent decoder vs what was published, in order
+    assert len(by_topic['/joint_states']) == N
+    for m, d in zip(sent['/joint_states'], by_topic['/joint_states']):
+        assert list(d.name) == list(m.name)
+        assert list(d.position) == list(m.position) and list(d.velocity) == list(m.velocity)
+        assert d.header.stamp.sec == m.header.stamp.sec
+        assert d.header.stamp.nanosec == m.header.stamp.nanosec
+    assert [list(d.data) for d in by_topic['/effort_controller/commands']] == [
+        list(m.data) for m in sent['/effort_controller/commands']]
+    # suite's types: rclpy deserialisation of the recorded bytes == the published message
+    for topic, cls in (('/controller/status', ControllerStatus), ('/planner/plans', Plan)):
+        got = [deserialize_message(b, cls) for b in raw[topic]]
+        assert len(got) == len(sent[topic])
+        for g, m in zip(got, sent[topic]):
+            assert serialize_message(g) == serialize_message(m)  # NaN-safe equality
+    # (the recorded bytes are what DDS delivered; they can differ from a local
+    # serialize_message in alignment padding only, so compare re-serialised content)
+    assert [serialize_message(deserialize_message(b, JointState)) for b in raw['/joint_states']
+            ] == [serialize_message(m) for m in sent['/joint_states']]
+
+
+def test_selection_late_topics_and_sim_time(ros_context, tmp_path, spin_until):
+    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64MultiArray, String
+
+    from pr_robot_control import mcap_io
+    from pr_robot_control.recorder import Recorder
+
+    pub_node, rec_node, ex = _nodes(
+        ros_context, parameter_overrides=[Parameter('use_sim_time', value=True)])
+    qos = QoSProfile(depth=50)
+    clock_pub = pub_node.create_publisher(Clock, '/clock', 10)
+    a = pub_node.create_publisher(Float64MultiArray, 'sel/a', qos)
+    skip = pub_node.create_publisher(Float64MultiArray, 'sel/skip_me', qos)
+    other = pub_node.create_publisher(String, 'other', qos)
+    path = tmp_path / 'sel.mcap'
+    rec = Recorder(rec_node, path, regex=r'^/sel/', exclude='skip', poll_period_s=0.1)
+    try:
+        assert spin_until(ex, lambda: rec.recorded_topics == ['/sel/a'], 15.0)
+        a.publish(Float64MultiArray(data=[-1.0]))  # before the first /clock: not written
+        assert spin_until(ex, lambda: rec.dropped_before_clock == 1, 10.0)
+        late = pub_node.create_publisher(Float64MultiArray, 'sel/late', qos)
+        assert spin_until(ex, lambda: rec.recorded_topics == ['/sel/a', '/sel/late']
+                          and late.get_subscription_count() > 0, 15.0)
+        stamps = []
+        for k in range(1, 21):
+            t_ns = 7_000_000_000 + k * 10_000_000  # sim time 7.01 .. 7.20 s
+            c = Clock()
+            c.clock.sec, c.clock.nanosec = divmod(t_ns, 1_000_000_000)
+            clock_pub.publish(c)
+            assert spin_until(ex, lambda t=t_ns: rec_node.get_clock().now().nanoseconds == t,
+                              5.0)
+            for p in (a, skip, late):
+                p.publish(Float64MultiArray(data=[float(k)]))
+            other.publish(String(data='x'))
+            assert spin_until(ex, lambda k=k: rec.message_count == 2 * k, 5.0)
+            stamps.append(t_ns)
+    finally:
+        rec.close()
+    msgs = list(mcap_io.read_messages(path))
+    assert {m.topic for m in msgs} == {'/sel/a', '/sel/late'}
+    assert [m.log_time_ns for m in msgs if m.topic == '/sel/a'] == stamps  # the sim clock
+    info = mcap_io.bag_info(path)
+    assert info['start_ns'] == stamps[0] and info['message_count'] == 40
