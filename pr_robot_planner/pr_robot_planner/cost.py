@@ -26,14 +26,22 @@ period) only has to replace :func:`slider_acceleration`.
 
 Integration
 -----------
-Fixed-step RK4 on a piecewise-uniform grid: ``n_steps`` steps over the first pulse [0, tm]
-and ``n_steps`` over the second [tm, tf]. In pulse coordinates θ (eq. 5) the passive dynamics
-of one pulse, d²q2/dθ² = c sin(q2) B φ''(θ) with φ = sech, do not depend on the pulse's
-duration (only the initial drift dq2/dθ = q̇2·w/18 does), so a fixed number of steps per pulse
-gives the same accuracy for every duration. Both pulses and the transient are evaluated at
-every RK stage (the tails of one pulse inside the other's interval are kept). Two kernels
-compute the same thing: a numba one (:func:`passive_end_states`, the fast path) and a plain
-numpy one (:func:`passive_end_states_numpy`, the reference and fallback).
+Fixed-step RK4, ``n_steps`` steps per pulse: over [0, tm] for the B1 pulse, then over [tm, tf]
+for the B2 pulse. In pulse coordinates θ (eq. 5) the passive dynamics of one pulse,
+d²q2/dθ² = c sin(q2) B φ''(θ) with φ = sech, do not depend on the pulse's duration (only the
+initial drift dq2/dθ = q̇2·w/18 does), so a fixed number of steps per pulse gives the same
+accuracy for every duration. The steps are uniform in s ∈ [0, 1] with
+u(s) = ½ (1 + sinh(β(2s − 1)) / sinh β) the fraction of the pulse (:func:`stage_grid`): they
+crowd where φ'' is large (β = 3: ~25 times smaller error than a uniform grid of the same
+size). Error of (q2, q̇2)(tf) against 6000 steps, 300 random candidates per case in the box
+|B| ≤ 1.5 m, 3-8 s pulses: 40 steps (the search) median 3-7e-4, worst 0.06-0.74 (violent
+spinning candidates; enough to rank them); 600 steps (the final polish) worst 1.2e-5; at the
+planned solutions ≤ 7e-8, far below ε1. φ''(θ) at the stage points is shared
+by all candidates; each stage also adds the other pulse's tail (kept exactly up to |θ| = 36)
+and the switch transient. Two kernels compute the same thing: a numba one
+(:func:`passive_end_states`, the fast path, ≈ 8 µs per candidate at 40 steps) and a plain numpy
+one on a uniform grid (:func:`passive_end_states_numpy`, the independent reference and the
+fallback without numba). The tests check both against solve_ivp of the full 4-state model.
 """
 
 from __future__ import annotations

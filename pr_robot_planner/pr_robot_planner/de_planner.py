@@ -8,18 +8,34 @@ k = |q2(tf) − q2_goal| + |q̇2(tf)| ≤ ε1 (paper: ε1 = 4e-4). The cost is :
 
 Search space
 ------------
-DE searches x = (B1, B2, w1, w2) with pulse durations w1 = tm − t1, w2 = tf − tm (s), so every
-candidate satisfies 0 < tm < tf by construction (no rejected corners as with (tm, tf) boxes).
+DE searches z = (B1, y2, w1, w2) with the pulse durations w1 = tm − t1, w2 = tf − tm (s), so every
+candidate satisfies 0 < tm < tf by construction (no rejected corners as with (tm, tf) boxes),
+and B2 = y2-th point of [max(b_min, −κ w2), min(b_max, κ w2)], κ = max_end_speed / (18 sech 9
+tanh 9): the reference's own slider speed at tf (eq. 6, ≈ 4.4e-3·B2/w2) stays below
+``max_end_speed``, which the closed loop inherits as |q̇1(tf)|.
 
 Goal modulo 2π
 --------------
-The target angle counts modulo 2π: the global search uses k with the angle error wrapped into
-[−π, π), i.e. it considers every equivalent goal q2d + 2πn at once and DE settles on whichever
-is easiest to reach; the polish and the reported cost then use that one goal, q2_goal.
+The target angle counts modulo 2π. The goals considered are q2d + 2πn for the n nearest to the
+start angle and ``goal_turns`` more on either side; the search cost is the distance to the
+nearest of them, the polish and the reported cost use that one goal (``q2_goal``).
 
-Why plain DE stalls and what this planner does about it
---------------------------------------------------------
-(see ``docs/planner.md`` for the measurements)
+Why plain DE stalls, and the fix (measurements in ``docs/planner.md``)
+---------------------------------------------------------------------
+A sech pulse changes q̇2 by about −0.75 sin(2 q2) B²/w whatever the sign of B, so a pulse can
+only brake the link if it fires while sin 2q2 has the right sign. Whole regions of the box
+therefore have local minima of k on their boundary (a pulse at w_min or w_max, or B2 → 0, the
+second pulse switched off): Gauss-Newton started from the stalled DE bests does not lower k in
+11 of 12 stalls measured on case 3. DE/best/1 with F = 0.3 contracts the population onto the
+current best, so once it sits in such a basin it stays there (1000 generations at one k).
+The planner therefore (1) searches pulse durations, not (tm, tf); (2) allows |B| ≤ 1.5 m (with
+|B| ≤ 1 case 3 has solutions only at B1 ≈ 0.93-1.0, on the edge of the box); (3) runs short
+DE runs, restarted from a fresh Latin-hypercube population when the best k has not halved in
+``stall_generations`` generations; (4) polishes each new DE best below ``polish_below`` (that
+halves the last tried) by Gauss-Newton on the two residuals [q2(tf) − q2_goal, q̇2(tf)]
+(minimum-norm steps, active set at the bounds), first on the coarse search grid, then on the
+fine grid (``final_steps``) whose k is the one reported. DE finds the basin; Newton lands in
+it to ~1e-9. Measured: 100/100 seeds on each case, median 100-250 evaluations.
 
 Result
 ------
