@@ -83,10 +83,11 @@ def plot_run(t: Sequence[float], x: Sequence[Sequence[float]], tau1: Sequence[fl
     if reference is not None:  # drawn first and wider, so q1 on top shows the tracking
         ax_q.plot(np.asarray(reference[0]), np.asarray(reference[1]), color=_REF_COLOUR,
                   lw=3.2, alpha=0.45, label='$T_r$ planned (m)')
-    ax_q.plot(t, x[:, 0], color=_Q1_COLOUR, lw=1.4, label='$q_1$ (m)')
+    ax_q.plot(t, x[:, 0], color=_Q1_COLOUR, lw=1.4, label=r'$q_1$ (m), $\dot q_1$ (m/s)')
     if _finite(q1d):
-        ax_q.axhline(q1d, color=_Q1_COLOUR, lw=0.8, ls='--', alpha=0.7)
-    ax_q2.plot(t, x[:, 1], color=_Q2_COLOUR, lw=1.6, label='$q_2$ (rad)')
+        ax_q.axhline(q1d, color=_Q1_COLOUR, lw=0.8, ls='--', alpha=0.7,
+                     label=f'$q_{{1d}}$ = {q1d:.4g} m')
+    ax_q2.plot(t, x[:, 1], color=_Q2_COLOUR, lw=1.6, label=r'$q_2$ (rad), $\dot q_2$ (rad/s)')
     if _finite(q2d):
         ax_q2.axhline(q2d, color=_Q2_COLOUR, lw=0.8, ls='--', alpha=0.7,
                       label=f'$q_{{2d}}$ = {q2d:.4g} rad')
@@ -97,16 +98,10 @@ def plot_run(t: Sequence[float], x: Sequence[Sequence[float]], tau1: Sequence[fl
     ax_q2.set_ylabel('$q_2$ (rad)', color=_Q2_COLOUR)
     ax_q.tick_params(axis='y', colors=_Q1_COLOUR)
     ax_q2.tick_params(axis='y', colors=_Q2_COLOUR)
-    handles = ax_q.get_legend_handles_labels()
-    handles2 = ax_q2.get_legend_handles_labels()
-    ax_q.legend(handles[0] + handles2[0], handles[1] + handles2[1], loc='best', fontsize=8,
-                framealpha=0.9, ncol=2)
-
-    ax_v.plot(t, x[:, 2], color=_Q1_COLOUR, lw=1.4, label=r'$\dot q_1$ (m/s)')
-    ax_v.plot(t, x[:, 3], color=_Q2_COLOUR, lw=1.4, label=r'$\dot q_2$ (rad/s)')
+    ax_v.plot(t, x[:, 2], color=_Q1_COLOUR, lw=1.4)
+    ax_v.plot(t, x[:, 3], color=_Q2_COLOUR, lw=1.4)
     ax_v.axhline(0.0, color='0.6', lw=0.6)
-    ax_v.set_ylabel('velocity (m/s, rad/s)')
-    ax_v.legend(loc='best', fontsize=8, framealpha=0.85)
+    ax_v.set_ylabel(r'$\dot q_1$ (m/s), $\dot q_2$ (rad/s)')
 
     ax_f.plot(t, tau1, color=_TAU_COLOUR, lw=1.2, label=r'$\tau_1$ (N)')
     ax_f.axhline(0.0, color='0.6', lw=0.6)
@@ -131,6 +126,14 @@ def plot_run(t: Sequence[float], x: Sequence[Sequence[float]], tau1: Sequence[fl
                       annotation_clip=False)
     if len(t):
         ax_f.set_xlim(float(t[0]), float(t[-1]))
+    # One legend for the figure, under the time axis, so it never hides a curve.
+    handles, labels = [], []
+    for ax in (ax_q, ax_q2, ax_f):
+        h, lab = ax.get_legend_handles_labels()
+        handles += h
+        labels += lab
+    fig.legend(handles, labels, loc='outside lower center', ncol=min(len(labels), 4),
+               fontsize=8, frameon=False)
     if title:
         fig.suptitle(title, fontsize=10.5)
     fig.savefig(path, dpi=dpi, bbox_inches='tight')
