@@ -181,7 +181,7 @@ def run_arrays(path: str | os.PathLike) -> dict[str, Any]:
     unknown: dict[str, str] = {}
     t_js, xs, t_cmd, u, stages, plan_msgs = [], [], [], [], [], []
     order = None
-    for m in mcap_io.decode_messages(path, wanted, unknown):
+    for m in mcap_io.decode_messages(path, wanted, unknown, decoder_for=rclpy_decoder):
         if m.topic == js:
             msg = m.msg
             if order is None:
@@ -242,6 +242,19 @@ def run_arrays(path: str | os.PathLike) -> dict[str, Any]:
     return {'t': t, 'x': x, 'tau1': tau1, 'events': events, 'reference': reference,
             'q1d': q1d, 'q2d': q2d, 'q2_goal': q2_goal, 'unknown': unknown, 't0_ns': t0,
             'topics': {'joint_states': js, 'commands': cmd, 'status': status, 'plans': plans}}
+
+
+def rclpy_decoder(type_name: str):
+    """rclpy's C deserialiser for ``type_name`` if rclpy and its typesupport import, else None."""
+    try:
+        from rclpy.serialization import deserialize_message
+
+        from pr_robot_control.recorder import message_class
+
+        cls = message_class(type_name)
+    except (ImportError, ValueError):
+        return None
+    return lambda data: deserialize_message(data, cls)
 
 
 def _joint_order(names: list[str]) -> tuple[int, int]:
@@ -368,8 +381,9 @@ def cmd_play(args: argparse.Namespace) -> int:
             return _fail('nothing to play (no topic with an importable type)')
         if args.wait_for_subscribers > 0:
             deadline = time.monotonic() + args.wait_for_subscribers
+            waited = list(pubs.values()) + ([clock_pub] if clock_pub is not None else [])
             while time.monotonic() < deadline and not all(
-                    p.get_subscription_count() > 0 for p in pubs.values()):
+                    p.get_subscription_count() > 0 for p in waited):
                 time.sleep(0.02)
         if args.delay > 0:
             time.sleep(args.delay)

@@ -651,20 +651,25 @@ def read_messages(path: str | os.PathLike,
     """
     Yield :class:`BagMessage` in log-time order (ties in file order).
 
-    Finished files are read through their indexes; a truncated or unindexed file is scanned
-    with :func:`scan_records` (everything in complete chunks) and sorted in memory.
+    Finished files are read through their indexes (only chunks holding wanted topics); a
+    truncated or unindexed file is scanned with :func:`scan_records` (everything in complete
+    chunks). Either way the messages are read in file order and stably sorted in memory:
+    mcap's own log-time-order heap costs ~5x more for files that are already (nearly) in
+    order, as recorded files are; memory is about the uncompressed size of the selection.
     """
     wanted = set(topics) if topics is not None else None
     with open(path, 'rb') as f:
         reader, summary = _open_indexed(f)
-        if reader is not None:
-            for sch, ch, msg in reader.iter_messages(
-                    topics=sorted(wanted) if wanted is not None else None,
-                    log_time_order=True):
-                yield BagMessage(ch.topic, sch.name if sch else '', msg.log_time,
-                                 msg.publish_time, msg.data)
+        if reader is None:
+            yield from _scan_messages(f, wanted)
             return
-        yield from _scan_messages(f, wanted)
+        out = [BagMessage(ch.topic, sch.name if sch else '', msg.log_time, msg.publish_time,
+                          msg.data)
+               for sch, ch, msg in reader.iter_messages(
+                   topics=sorted(wanted) if wanted is not None else None,
+                   log_time_order=False)]
+    out.sort(key=lambda m: m.log_time_ns)
+    yield from out
 
 
 # ----------------------------------------------------------------------------------------------
@@ -683,12 +688,16 @@ class DecodedMessage(NamedTuple):
 
 
 def decode_messages(path: str | os.PathLike, topics: Iterable[str] | None = None,
-                    unknown: dict[str, str] | None = None) -> Iterator[DecodedMessage]:
+                    unknown: dict[str, str] | None = None,
+                    decoder_for: Callable[[str], Callable[[bytes], Any] | None] | None = None
+                    ) -> Iterator[DecodedMessage]:
     """
     Yield decoded messages in log-time order; topics that cannot be decoded are skipped.
 
     Each skipped topic is put in ``unknown`` as ``{topic: reason}`` (no schema, an encoding
     other than ``ros2msg``, or a definition mcap-ros2-support cannot parse) instead of raising.
+    ``decoder_for(type_name)`` may supply a faster decoder (e.g. rclpy's C deserialiser, about
+    10x faster); when it returns None the schema-text decoder of mcap-ros2-support is used.
     """
     from mcap_ros2.decoder import DecoderFactory
 
@@ -701,7 +710,10 @@ def decode_messages(path: str | os.PathLike, topics: Iterable[str] | None = None
             sch, enc = schemas.get(m.topic, (None, ''))
             dec = None
             try:
-                dec = factory.decoder_for(enc or 'cdr', sch)
+                if decoder_for is not None and m.type:
+                    dec = decoder_for(m.type)
+                if dec is None:
+                    dec = factory.decoder_for(enc or 'cdr', sch)
                 if dec is None:
                     unknown[m.topic] = (f'type {m.type or "?"}: no ros2msg schema '
                                         f'(encoding {sch.encoding if sch else "none"!r})')

@@ -1,0 +1,103 @@
+"""Write a bag shaped like a recorded move, from the offline simulator (tests and bench only).
+
+The messages are what the ROS nodes publish (design.md topics) at every simulation step:
+``/joint_states`` and ``/effort_controller/commands`` at 1/dt, ``/controller/status`` every
+``status_every`` steps and at each stage change, one ``/planner/plans`` at the stage-2 start,
+with log times on the sim clock. They are CDR-encoded with mcap-ros2-support's dynamic encoder
+from the installed ``.msg`` definitions, so no rclpy is needed.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from mcap_ros2._dynamic import serialize_dynamic
+import numpy as np
+
+from pr_robot_control import mcap_io
+
+TYPES = {
+    '/joint_states': 'sensor_msgs/msg/JointState',
+    '/effort_controller/commands': 'std_msgs/msg/Float64MultiArray',
+    '/controller/status': 'pr_robot_msgs/msg/ControllerStatus',
+    '/planner/plans': 'pr_robot_msgs/msg/Plan',
+}
+STAGE_NAMES = {0: 'STAGE_IDLE', 1: 'STAGE_1', 2: 'STAGE_AWAIT_PLAN', 3: 'STAGE_2',
+               4: 'STAGE_HOLD', 5: 'STAGE_DONE', 6: 'STAGE_FAILED', 7: 'STAGE_SAFE'}
+
+
+def offline_run(case: str = 'case1', seed: int = 0):
+    """Run the offline simulator for ``case`` with the suite's config."""
+    from pr_robot_control.laws import load_gains
+    from pr_robot_control.offline import simulate
+    from pr_robot_planner.de_planner import load_planner_params
+    from pr_robot_sim.params import load_cases, load_robot
+
+    c = load_cases()[case]
+    return simulate(c['x0'], c['target'], load_robot(), load_gains(), load_planner_params(),
+                    seed, case=case)
+
+
+def _stamp(t_ns: int) -> dict:
+    return {'sec': int(t_ns // 1_000_000_000), 'nanosec': int(t_ns % 1_000_000_000)}
+
+
+def write_move_bag(path: str | Path, result=None, case: str = 'case1', seed: int = 0,
+                   status_every: int = 20, t0_ns: int = 0) -> dict:
+    """Write ``path``; return ``{'result', 'counts', 'path'}`` (counts per topic)."""
+    result = result if result is not None else offline_run(case, seed)
+    enc = {}
+    for topic, type_name in TYPES.items():
+        _, text = mcap_io.message_definition(type_name)
+        enc[topic] = serialize_dynamic(type_name, text)[type_name]
+    custom = {'case': result.case, 'seed': str(seed), 'source': 'offline simulator'}
+    counts = {t: 0 for t in TYPES}
+    q1d, q2d = (float(v) for v in result.target)
+    with mcap_io.BagWriter(path, custom_data=custom) as w:
+        for topic, type_name in TYPES.items():
+            w.add_topic(topic, type_name, [mcap_io.qos_profile()])
+
+        def put(topic, msg, t_ns):
+            w.write(topic, enc[topic](msg), t_ns)
+            counts[topic] += 1
+
+        t_ns_all = t0_ns + np.round(np.asarray(result.t) * 1e9).astype(np.int64)
+        stage_start = {}
+        last_stage = None
+        plan_sent = False
+        for i, t_ns in enumerate(t_ns_all):
+            t_ns = int(t_ns)
+            x = [float(v) for v in result.x[i]]
+            tau = float(result.tau1[i])
+            stage = int(result.stage[i])
+            put('/joint_states', {
+                'header': {'stamp': _stamp(t_ns), 'frame_id': 'base_link'},
+                'name': ['prismatic_joint', 'revolute_joint'],
+                'position': x[:2], 'velocity': x[2:], 'effort': [tau, 0.0]}, t_ns)
+            put('/effort_controller/commands',
+                {'layout': {'dim': [], 'data_offset': 0}, 'data': [tau]}, t_ns)
+            if stage != last_stage:
+                stage_start[stage] = t_ns
+            if stage == 3 and not plan_sent and result.plan is not None:
+                p = result.plan
+                put('/planner/plans', {
+                    'header': {'stamp': _stamp(t_ns), 'frame_id': ''},
+                    'start_state': x, 'q1_target': q1d, 'q2_target': q2d,
+                    'success': bool(p.success), 'reason': str(p.reason), 'b1': float(p.b1),
+                    'b2': float(p.b2), 'tm': float(p.tm), 'tf': float(p.tf),
+                    'cost': float(p.cost), 'evaluations': int(p.evaluations),
+                    'generations': int(p.generations), 'wall_s': float(p.wall_s),
+                    'q2_goal': float(p.q2_goal), 'seed': int(p.seed)}, t_ns)
+                plan_sent = True
+            if stage != last_stage or i % status_every == 0:
+                put('/controller/status', {
+                    'header': {'stamp': _stamp(t_ns), 'frame_id': ''}, 'stage': stage,
+                    'stage_name': STAGE_NAMES.get(stage, str(stage)),
+                    'time_in_stage_s': (t_ns - stage_start[stage]) * 1e-9, 'state': x,
+                    'error': [x[0] - q1d, x[1] - float(result.q2_goal)
+                              if math.isfinite(result.q2_goal) else math.nan, x[2], x[3]],
+                    'effort': tau, 'q1_target': q1d, 'q2_target': q2d,
+                    'q2_goal': float(result.q2_goal), 'reason': ''}, t_ns)
+            last_stage = stage
+    return {'result': result, 'counts': counts, 'path': str(path)}

@@ -1,0 +1,323 @@
+"""End-to-end: ``pr_record`` and ``pr-robot bag`` as processes (isolated ROS domain, ended by PID).
+
+- SIGINT to ``pr_record`` gives a finished file the indexed reader opens, with no gap in a
+  1 kHz sequence-numbered stream;
+- SIGKILL mid-run: ``bag recover`` keeps everything but (at most) the open chunk;
+- ``bag play --clock`` drives a fresh sim-time subscriber with the recorded bytes and timing,
+  and ``--rate 10`` is ~10x faster;
+- ``bag info/export/plot/recover`` on a move shaped like a recorded one (offline simulator).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+import signal
+import struct
+import subprocess
+import sys
+import time
+
+from mcap.reader import make_reader
+import numpy as np
+import pytest
+
+from pr_robot_control import mcap_io
+
+pytestmark = pytest.mark.e2e
+
+BIN = Path(sys.executable).parent
+RECORD_TOPICS = '[joint_states, effort_controller/commands]'
+
+# A 1 kHz publisher of sequence-numbered JointState (position[0] = seq, header.stamp = wall
+# time of the publish) and Float64MultiArray commands; runs until SIGINT.
+PUBLISHER = r'''
+import time, rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+rclpy.init()
+node = rclpy.create_node('bag_e2e_pub')
+qos = QoSProfile(depth=100)
+js = node.create_publisher(JointState, 'joint_states', qos)
+cmd = node.create_publisher(Float64MultiArray, 'effort_controller/commands', qos)
+seq = [0]
+def tick():
+    m = JointState()
+    t = time.time_ns()
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(t, 1_000_000_000)
+    m.name = ['prismatic_joint', 'revolute_joint']
+    m.position = [float(seq[0]), 0.5]
+    m.velocity = [0.0, 0.0]
+    m.effort = [0.0, 0.0]
+    js.publish(m)
+    cmd.publish(Float64MultiArray(data=[float(seq[0])]))
+    seq[0] += 1
+node.create_timer(0.001, tick)
+ex = EventsExecutor(context=node.context)
+ex.add_node(node)
+print('publishing', flush=True)
+try:
+    while node.context.ok():
+        ex.spin_once(timeout_sec=0.1)
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass
+print('published', seq[0], flush=True)
+'''
+
+
+def _seqs(path: Path) -> tuple[list[int], list[int]]:
+    """Sequence numbers and publish wall stamps (ns) of the recorded joint_states."""
+    from mcap_ros2.decoder import DecoderFactory
+
+    seqs, stamps = [], []
+    with open(path, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, _, _, m in reader.iter_decoded_messages(topics=['/joint_states']):
+            seqs.append(int(m.position[0]))
+            stamps.append(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)
+    return seqs, stamps
+
+
+def _start_pair(processes, tmp_path, out, *extra):
+    script = tmp_path / 'bag_e2e_pub.py'
+    script.write_text(PUBLISHER)
+    pub = processes.start([sys.executable, str(script)], name='pub')
+    rec = processes.start([str(BIN / 'pr_record'), '--ros-args', '-p', f'output:={out}',
+                           '-p', f'topics:={RECORD_TOPICS}', '-p', 'case:=e2e', '-p', 'seed:=11',
+                           *extra], name='pr_record')
+    assert rec.wait_for_output('recording to', 30.0), processes.describe()
+    assert pub.wait_for_output('publishing', 30.0), processes.describe()
+    return pub, rec
+
+
+def _scanned_count(path: Path) -> int:
+    try:
+        return mcap_io.bag_info(path)['message_count']
+    except (OSError, ValueError):
+        return 0
+
+
+def test_sigint_gives_finished_file_without_gaps(processes, tmp_path):
+    from rosutil import wait_until
+
+    out = tmp_path / 'sigint.mcap'
+    pub, rec = _start_pair(processes, tmp_path, out)
+    assert wait_until(lambda: _scanned_count(out) > 4000, 40.0), processes.describe()
+    assert processes.stop(rec) == 0, rec.output()  # SIGINT first: must end there, exit 0
+    assert 'finished' in rec.output()
+    processes.stop(pub)
+    with open(out, 'rb') as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()  # raises if the file was not finished
+        assert summary is not None and summary.statistics.message_count > 4000
+        assert reader.get_header().profile == 'ros2'
+    seqs, _ = _seqs(out)
+    assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))  # every message, in order
+    info = mcap_io.bag_info(out)
+    assert info['indexed']
+    assert info['metadata']['rosbag2']['custom_data']['case'] == 'e2e'
+    assert info['metadata']['rosbag2']['custom_data']['seed'] == '11'
+    assert info['metadata']['rosbag2']['custom_data']['robot.m1'] == '1.0'
+    rates = {t['name']: t['rate_hz'] for t in info['topics']}
+    assert rates['/joint_states'] == pytest.approx(1000.0, rel=0.05)
+
+
+def test_sigterm_gives_finished_file(processes, tmp_path):
+    from rosutil import wait_until
+
+    out = tmp_path / 'sigterm.mcap'
+    pub, rec = _start_pair(processes, tmp_path, out)
+    assert wait_until(lambda: _scanned_count(out) > 1000, 40.0), processes.describe()
+    os.kill(rec.pid, signal.SIGTERM)
+    assert rec.popen.wait(timeout=15) == 0, rec.output()
+    processes.stop(pub)
+    assert mcap_io.bag_info(out)['indexed']
+
+
+def test_sigkill_then_recover_loses_at_most_the_open_chunk(processes, tmp_path):
+    from rosutil import wait_until
+
+    out = tmp_path / 'killed.mcap'
+    pub, rec = _start_pair(processes, tmp_path, out)
+    assert wait_until(lambda: _scanned_count(out) > 6000, 40.0), processes.describe()
+    os.kill(rec.pid, signal.SIGKILL)
+    t_kill = time.time_ns()
+    assert rec.popen.wait(timeout=10) == -signal.SIGKILL
+    processes.stop(pub)
+    with open(out, 'rb') as f, pytest.raises(Exception):
+        make_reader(f).get_summary()  # no footer: the indexed reader refuses it
+    res = subprocess.run([str(BIN / 'pr-robot'), 'bag', 'recover', str(out)], env=processes.env,
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    fixed = out.with_name('killed.recovered.mcap')
+    info = mcap_io.bag_info(fixed)
+    assert info['indexed'] and info['message_count'] > 6000
+    seqs, stamps = _seqs(fixed)
+    assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
+    # Lost = what the recorder had received after the last recovered message: the publisher
+    # stamps wall time, so that is (t_kill - stamp of the last recovered) of 2 topics at 1 kHz.
+    lost_s = (t_kill - stamps[-1]) * 1e-9
+    with open(fixed, 'rb') as f:
+        sizes = [len(m.data) + 31 for _, _, m in make_reader(f).iter_messages()]
+    per_chunk_s = mcap_io.DEFAULT_CHUNK_SIZE / (np.mean(sizes) * 2000.0)
+    bound_s = min(per_chunk_s, mcap_io.DEFAULT_FLUSH_PERIOD_S) + 0.05  # + delivery/kill latency
+    print(f'SIGKILL loss: {lost_s * 1e3:.0f} ms of data (~{lost_s * 2000:.0f} messages); '
+          f'one chunk = {per_chunk_s * 1e3:.0f} ms')
+    assert 0.0 <= lost_s <= bound_s
+
+
+# ---------------------------------------------------------------------------------------------
+# play
+# ---------------------------------------------------------------------------------------------
+
+PLAY_N = 400
+PLAY_DT_NS = 5_000_000  # 200 Hz
+PLAY_T0_NS = 5_000_000_000  # the bag's clock starts at 5 s (a sim-time recording)
+
+
+def _play_bag(path: Path) -> list[tuple[int, bytes]]:
+    from mcap_ros2._dynamic import serialize_dynamic
+
+    _, text = mcap_io.message_definition('sensor_msgs/msg/JointState')
+    enc = serialize_dynamic('sensor_msgs/msg/JointState', text)['sensor_msgs/msg/JointState']
+    out = []
+    with mcap_io.BagWriter(path) as w:
+        w.add_topic('/joint_states', 'sensor_msgs/msg/JointState', [mcap_io.qos_profile()])
+        for i in range(PLAY_N):
+            t = PLAY_T0_NS + i * PLAY_DT_NS
+            data = enc({'header': {'stamp': {'sec': t // 10**9, 'nanosec': t % 10**9},
+                                   'frame_id': ''}, 'name': ['prismatic_joint'],
+                        'position': [float(i)], 'velocity': [], 'effort': []})
+            w.write('/joint_states', data, t)
+            out.append((t, data))
+    return out
+
+
+def _play_and_receive(processes, ros_context, bag: Path, *args: str):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile
+    from sensor_msgs.msg import JointState
+
+    from rosutil import spin_until
+
+    node = rclpy.create_node('bag_play_probe', context=ros_context,
+                             parameter_overrides=[Parameter('use_sim_time', value=True)])
+    got = []
+
+    def on_msg(data: bytes) -> None:
+        got.append((time.monotonic(), data, node.get_clock().now().nanoseconds))
+
+    node.create_subscription(JointState, '/joint_states', on_msg, QoSProfile(depth=1000),
+                             raw=True)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    try:
+        play = processes.start([str(BIN / 'pr-robot'), 'bag', 'play', str(bag), '--clock',
+                                '--wait-for-subscribers', '30', *args], name='play')
+        assert spin_until(ex, lambda: play.poll() is not None and len(got) >= PLAY_N, 60.0,
+                          step_s=0.001), (len(got), processes.describe())
+        spin_until(ex, lambda: False, 0.2, step_s=0.001)  # drain what is still queued
+        assert play.poll() == 0, play.output()
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+    return got
+
+
+def test_play_clock_timing_and_rate(processes, ros_context, tmp_path):
+    bag = tmp_path / 'play.mcap'
+    sent = _play_bag(bag)
+    got = _play_and_receive(processes, ros_context, bag)
+    assert [d for _, d, _ in got] == [d for _, d in sent]  # same bytes, same order
+    wall = np.array([w for w, _, _ in got])
+    bag_s = np.array([(t - sent[0][0]) * 1e-9 for t, _ in sent])
+    err = (wall - wall[0]) - bag_s
+    err -= np.median(err)
+    print(f'play timing error: p50 {np.median(np.abs(err)) * 1e3:.2f} ms, '
+          f'p95 {np.percentile(np.abs(err), 95) * 1e3:.2f} ms, max {np.abs(err).max() * 1e3:.2f} ms')
+    assert np.percentile(np.abs(err), 95) <= 0.010  # stated tolerance: 10 ms p95
+    assert np.abs(err).max() <= 0.100
+    # the sim-time probe's clock follows the bag: /clock is published before each message
+    sim = np.array([c for _, _, c in got])
+    lag = np.array([t for t, _ in sent]) - sim
+    assert np.all(sim > 0)
+    assert np.percentile(np.abs(lag), 95) <= 10_000_000  # one 100 Hz clock period
+    span_1 = wall[-1] - wall[0]
+    got10 = _play_and_receive(processes, ros_context, bag, '--rate', '10')
+    assert [d for _, d, _ in got10] == [d for _, d in sent]
+    span_10 = got10[-1][0] - got10[0][0]
+    print(f'play span: rate 1 {span_1:.3f} s, rate 10 {span_10:.3f} s')
+    assert span_1 == pytest.approx(bag_s[-1], rel=0.05)
+    assert 8.0 <= span_1 / span_10 <= 12.0
+
+
+# ---------------------------------------------------------------------------------------------
+# info / export / plot / recover on a move
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope='module')
+def move_bag(tmp_path_factory):
+    import bagsynth
+
+    path = tmp_path_factory.mktemp('move') / 'case1.mcap'
+    return bagsynth.write_move_bag(path, case='case1', seed=0)
+
+
+def _cli(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
+    return subprocess.run([str(BIN / 'pr-robot'), 'bag', *args], capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def test_info_export_plot_recover_cli(move_bag, tmp_path):
+    path = Path(move_bag['path'])
+    res = _cli('info', str(path), '--json')
+    assert res.returncode == 0, res.stderr
+    info = json.loads(res.stdout)
+    counts = move_bag['counts']
+    assert info['message_count'] == sum(counts.values())
+    assert {t['name']: t['count'] for t in info['topics']} == counts
+    assert info['duration_s'] == pytest.approx(float(move_bag['result'].t[-1]), abs=1e-6)
+    assert {t['name']: t['type'] for t in info['topics']}['/planner/plans'] == \
+        'pr_robot_msgs/msg/Plan'
+    assert info['metadata']['rosbag2']['custom_data']['case'] == 'case1'
+    text = _cli('info', str(path))
+    assert text.returncode == 0 and 'Topic: /controller/status' in text.stdout
+
+    res = _cli('export', str(path), '--csv', str(tmp_path / 'csv'))
+    assert res.returncode == 0, res.stderr
+    lines = (tmp_path / 'csv' / 'controller__status.csv').read_text().splitlines()
+    assert len(lines) == counts['/controller/status'] + 1 and 'stage_name' in lines[0]
+
+    png = tmp_path / 'case1.png'
+    res = _cli('plot', str(path), '-o', str(png))
+    assert res.returncode == 0, res.stderr
+    assert 'plan overlaid' in res.stdout
+    head = png.read_bytes()[:24]
+    assert head[:8] == b'\x89PNG\r\n\x1a\n'
+    w, h = struct.unpack('>II', head[16:24])
+    assert w > 600 and h > 600 and png.stat().st_size > 30_000
+
+    cut = tmp_path / 'cut.mcap'
+    data = path.read_bytes()
+    cut.write_bytes(data[:len(data) // 2])
+    res = _cli('recover', str(cut), '-o', str(tmp_path / 'fixed.mcap'))
+    assert res.returncode == 0, res.stderr
+    fixed = mcap_io.bag_info(tmp_path / 'fixed.mcap')
+    assert fixed['indexed'] and 0.3 * info['message_count'] < fixed['message_count'] < \
+        0.7 * info['message_count']
+
+
+def test_cli_errors(tmp_path):
+    assert _cli('info', str(tmp_path / 'missing.mcap')).returncode == 1
+    junk = tmp_path / 'junk.mcap'
+    junk.write_bytes(b'not an mcap file at all')
+    assert _cli('info', str(junk)).returncode == 1
+    assert _cli('recover', str(junk)).returncode == 1
+    assert _cli('frobnicate', str(junk)).returncode == 2
