@@ -49,5 +49,19 @@ pr_planner:
       seed: 0                # default RNG seed
       search_steps: 40       # RK4 steps per pulse in the global search
       final_steps: 600       # RK4 steps per pulse for the polish and the reported cost
+      duration_weight: 0.05  # 1/s, search-cost bias to short stage 2: + weight (tf - 2 w_min)
       max_end_speed: 0.0005  # m/s, |dTr/dt(tf)| = 18 |B2| sech9 tanh9 / (tf - tm) <= this
       grid_beta: 3.0         # crowding of the RK4 grid into each pulse's middle (0 = uniform)
+
+pr_record:
+  ros__parameters:
+    # MCAP recorder (pr_robot_control/recorder_node.py, docs/recording.md). Schema: RecordParams.
+    output: ''                 # '' = runs/<UTC YYYYmmdd_HHMMSS>[_<case>].mcap
+    topics: [joint_states, effort_controller/commands, controller/status, planner/plans, sim/status]
+    regex: ''                  # also record topics matching this (re.search); '' = none
+    all: false                 # record every visible (non-hidden) topic
+    exclude: ''                # never record topics matching this; '' = none
+    chunk_size: 65536          # bytes of records per zstd chunk: a SIGKILL loses at most one
+    flush_period_s: 1.0        # s (wall), an open chunk is written after this at the latest
+    qos_depth: 1000            # history depth of the recording subscriptions
+    poll_period_s: 0.5         # s (wall) between graph polls for new topics

@@ -253,7 +253,8 @@ if HAVE_NUMBA:
                         dec = math.exp(-sigma * t)
                         cs, sn = math.cos(omega * t), math.sin(omega * t)
                         e = dec * (c1 * cs + c2 * sn)
-                        de = dec * ((c2 * omega - sigma * c1) * cs - (c1 * omega + sigma * c2) * sn)
+                        de = dec * ((c2 * omega - sigma * c1) * cs
+                                    - (c1 * omega + sigma * c2) * sn)
                     elif kind == 1:
                         dec = math.exp(-sigma * t)
                         e = dec * (c1 + c2 * t)
@@ -283,6 +284,38 @@ if HAVE_NUMBA:
             out_q[i] = q; out_v[i] = v
 
 
+class PassiveEndStates:
+    """
+    The cost's integrator bound to one plan request: call with candidate arrays.
+
+    ``PassiveEndStates(x_start, q1d, coupling, p2, d2, grid_beta)(b1, b2, tm, tf, n_steps)``
+    returns (q2(tf), q̇2(tf)) like :func:`passive_end_states`, with the per-request constants
+    converted once (the planner calls it thousands of times with small batches).
+    """
+
+    def __init__(self, x_start, q1d: float, coupling: float, p2: float = 1.0,
+                 d2: float = 1.8, grid_beta: float = 3.0) -> None:
+        x_start = np.asarray(x_start, dtype=float).reshape(4)
+        self._consts = (float(x_start[1]), float(x_start[3]), float(x_start[0]),
+                        float(x_start[2]), float(q1d))
+        kind, sigma, omega, _, _ = transient_coefficients(0.0, 0.0, p2, d2)
+        self._gains = (float(coupling), kind, sigma, omega, float(p2), float(d2))
+        self._x_start, self._q1d = x_start, float(q1d)
+        self._grid_beta = float(grid_beta)
+
+    def __call__(self, b1, b2, tm, tf, n_steps: int):
+        """Return (q2(tf), q̇2(tf)) for 1-D float arrays b1, b2 (m), tm, tf (s)."""
+        if not HAVE_NUMBA:  # pragma: no cover - exercised only where numba is missing
+            coupling, _, _, _, p2, d2 = self._gains
+            return passive_end_states_numpy(self._x_start, self._q1d, b1, b2, tm, tf,
+                                            coupling, p2, d2, 4 * n_steps)
+        b1, b2, tm, tf = (np.ascontiguousarray(a, dtype=float) for a in (b1, b2, tm, tf))
+        u, du, phi = stage_grid(int(n_steps), self._grid_beta)
+        out_q, out_v = np.empty(b1.shape), np.empty(b1.shape)
+        _kernel(*self._consts, b1, b2, tm, tf, *self._gains, u, du, phi, out_q, out_v)
+        return out_q, out_v
+
+
 def passive_end_states(x_start, q1d, b1, b2, tm, tf, coupling, p2=1.0, d2=1.8, n_steps=40,
                        grid_beta=3.0):
     """
@@ -292,20 +325,11 @@ def passive_end_states(x_start, q1d, b1, b2, tm, tf, coupling, p2=1.0, d2=1.8, n
     eq. (2) in 1/m; P2, D2 the stage-2 gains; ``n_steps`` RK4 steps per pulse on the grid of
     :func:`stage_grid` (``grid_beta``). Uses the numba kernel when numba is importable, else
     :func:`passive_end_states_numpy` on a uniform grid of 4 × ``n_steps`` (similar accuracy).
+    Arguments broadcast.
     """
-    if not HAVE_NUMBA:  # pragma: no cover - exercised only where numba is missing
-        return passive_end_states_numpy(x_start, q1d, b1, b2, tm, tf, coupling, p2, d2,
-                                        4 * n_steps)
-    x_start = np.asarray(x_start, dtype=float)
-    b1, b2, tm, tf = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (b1, b2, tm, tf))
-    b1, b2, tm, tf = (np.ascontiguousarray(a) for a in np.broadcast_arrays(b1, b2, tm, tf))
-    kind, sigma, omega, _, _ = transient_coefficients(0.0, 0.0, p2, d2)
-    u, du, phi = stage_grid(int(n_steps), float(grid_beta))
-    out_q, out_v = np.empty(b1.shape), np.empty(b1.shape)
-    _kernel(float(x_start[1]), float(x_start[3]), float(x_start[0]), float(x_start[2]),
-            float(q1d), b1, b2, tm, tf, float(coupling), kind, sigma, omega, float(p2),
-            float(d2), u, du, phi, out_q, out_v)
-    return out_q, out_v
+    b1, b2, tm, tf = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, dtype=float))
+                                           for v in (b1, b2, tm, tf)))
+    return PassiveEndStates(x_start, q1d, coupling, p2, d2, grid_beta)(b1, b2, tm, tf, n_steps)
 
 
 def wrap_angle(a):

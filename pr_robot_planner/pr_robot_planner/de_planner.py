@@ -55,7 +55,7 @@ from typing import Optional
 import numpy as np
 import numpy.typing as npt
 
-from pr_robot_planner.cost import cost_k, passive_end_states, TWO_PI
+from pr_robot_planner.cost import PassiveEndStates, TWO_PI
 from pr_robot_planner.sech_trajectory import SechTrajectory, THETA_HALF
 from pr_robot_sim.params import from_section, load_section, RobotParams
 
@@ -110,6 +110,9 @@ class PlannerParams:
     final_steps: int = field(default=600, metadata={
         'doc': 'RK4 steps per pulse of the final polish and the reported cost',
         'range': (4, 1000000)})
+    duration_weight: float = field(default=0.05, metadata={
+        'doc': '1/s, search-cost bias towards short stage 2: adds this × (tf − 2 w_min)',
+        'range': (0.0, 10.0)})
     max_end_speed: float = field(default=5e-4, metadata={
         'doc': 'm/s, bound on the slider speed of the reference itself at tf, |Ṫr(tf)| = '
                '18 |B2| sech 9 tanh 9 / (tf − tm) (eq. 6): caps |B2| for short last pulses',
@@ -164,11 +167,7 @@ class _Problem:
 
     def __init__(self, x_start, q1d, coupling, p2, d2, grid_beta, b_min, b_max,
                  max_end_speed):
-        self.x_start = x_start
-        self.grid_beta = grid_beta
-        self.q1d = q1d
-        self.coupling = coupling
-        self.p2, self.d2 = p2, d2
+        self.integrate = PassiveEndStates(x_start, q1d, coupling, p2, d2, grid_beta)
         self.b_min, self.b_max = b_min, b_max
         self.kappa = max_end_speed / END_SPEED_PER_B2_OVER_W2
         self.evaluations = 0
@@ -176,17 +175,17 @@ class _Problem:
     def decode(self, z: FloatArray) -> FloatArray:
         """Return (B1, B2, w1, w2) rows (m, m, s, s) for search vectors z of shape (P, 4)."""
         z = np.atleast_2d(z)
+        x = z.copy()
         lo2 = np.maximum(self.b_min, -self.kappa * z[:, 3])
         hi2 = np.minimum(self.b_max, self.kappa * z[:, 3])
-        return np.column_stack([z[:, 0], lo2 + (hi2 - lo2) * z[:, 1], z[:, 2], z[:, 3]])
+        x[:, 1] = lo2 + (hi2 - lo2) * z[:, 1]
+        return x
 
     def end_states(self, z: FloatArray, n_steps: int):
         """Return (q2(tf), q̇2(tf)) (rad, rad/s) for search vectors z of shape (P, 4)."""
         x = self.decode(z)
         self.evaluations += x.shape[0]
-        return passive_end_states(self.x_start, self.q1d, x[:, 0], x[:, 1], x[:, 2],
-                                  x[:, 2] + x[:, 3], self.coupling, self.p2, self.d2, n_steps,
-                                  self.grid_beta)
+        return self.integrate(x[:, 0], x[:, 1], x[:, 2], x[:, 2] + x[:, 3], n_steps)
 
 
 def differential_evolution(func: Callable[[FloatArray], FloatArray], lo: FloatArray,
@@ -239,7 +238,8 @@ def differential_evolution(func: Callable[[FloatArray], FloatArray], lo: FloatAr
 
 
 def _newton_polish(problem: _Problem, x0: FloatArray, goal: float, lo: FloatArray,
-                   hi: FloatArray, n_steps: int, tol: float, max_iter: int = 12):
+                   hi: FloatArray, n_steps: int, tol: float, max_iter: int = 12,
+                   chord_steps: Optional[int] = None):
     """
     Solve r(x) = [q2(tf) − goal, q̇2(tf)] = 0 from x0 by Gauss-Newton (minimum-norm steps).
 
@@ -247,26 +247,44 @@ def _newton_polish(problem: _Problem, x0: FloatArray, goal: float, lo: FloatArra
     linearised system in bound-scaled coordinates, with a forward-difference Jacobian (the
     point and its four perturbations in one vectorised call), step halving, and parameters
     that sit on a bound and would be pushed across it frozen for that step (active set).
-    Returns (x, k) with k = |r|₁ at the best point seen.
+    With ``chord_steps`` the Jacobian is computed once, on that (coarse) grid, and reused
+    (chord method): for the final polish from a coarse solution, where the residual on the
+    fine grid is small and one cheap evaluation per iteration suffices. Returns (x, k) with
+    k = |r|₁ on the ``n_steps`` grid at the best point seen.
     """
     scale = hi - lo
     x = np.clip(x0, lo, hi)
     fd = 1e-6
     best_x, best_k = x, math.inf
+    jac = None
+    known = None                              # (q, v) at x from the last line search
     for _ in range(max_iter):
         # perturb inwards so that every Jacobian sample lies inside the box
         sign = np.where(x + fd * scale > hi, -1.0, 1.0)
-        pts = np.vstack([x, x + np.diag(sign * fd * scale)])
-        q, v = problem.end_states(pts, n_steps)
-        r = np.array([q[0] - goal, v[0]])
+        if chord_steps is not None:
+            if jac is None:
+                qj, vj = problem.end_states(np.vstack([x, x + np.diag(sign * fd * scale)]),
+                                            chord_steps)
+                jac = np.vstack([qj[1:] - qj[0], vj[1:] - vj[0]]) / (sign * fd)
+            q0, v0 = known if known is not None else problem.end_states(x, n_steps)
+            q0, v0 = float(q0[0]), float(v0[0])
+        else:
+            if known is not None:
+                qp, vp = problem.end_states(x + np.diag(sign * fd * scale), n_steps)
+                q0, v0 = float(known[0][0]), float(known[1][0])
+            else:
+                qa, va = problem.end_states(np.vstack([x, x + np.diag(sign * fd * scale)]),
+                                            n_steps)
+                q0, v0, qp, vp = float(qa[0]), float(va[0]), qa[1:], va[1:]
+            jac = np.vstack([qp - q0, vp - v0]) / (sign * fd)       # dr / d(x/scale)
+        r = np.array([q0 - goal, v0])
         k = float(np.abs(r).sum())
-        if not math.isfinite(k):
+        if not (math.isfinite(k) and np.all(np.isfinite(jac))):
             break
         if k < best_k:
             best_x, best_k = x, k
         if k <= tol:
             break
-        jac = np.vstack([(q[1:] - q[0]), (v[1:] - v[0])]) / (sign * fd)   # dr / d(x/scale)
         free = np.ones(4, dtype=bool)
         for _ in range(3):
             step = np.zeros(4)
@@ -280,14 +298,17 @@ def _newton_polish(problem: _Problem, x0: FloatArray, goal: float, lo: FloatArra
         lam = 1.0
         for _ in range(6):
             trial = np.clip(x + lam * step, lo, hi)
-            qt, vt = problem.end_states(trial, n_steps)
-            kt = float(abs(qt[0] - goal) + abs(vt[0]))
-            if kt < k:
+            known = problem.end_states(trial, n_steps)
+            if float(abs(known[0][0] - goal) + abs(known[1][0])) < k:
                 break
             lam *= 0.5
         else:
             break
         x = trial
+    else:
+        kt = float(abs(known[0][0] - goal) + abs(known[1][0])) if known is not None else math.inf
+        if kt < best_k:
+            best_x, best_k = x, kt
     return best_x, best_k
 
 
@@ -376,7 +397,9 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
     # goal_turns more on either side
     n0 = round((xs[1] - q2d) / TWO_PI)
     goals = q2d + TWO_PI * np.arange(n0 - pp.goal_turns, n0 + pp.goal_turns + 1)
-    state = {'generations': 0, 'best_k': math.inf, 'k': math.inf, 'x': None,
+    # best_k: best search cost (with the duration bias); k_any: best unbiased k of any
+    # polish (search grid); k, x, goal: the best fine-grid result
+    state = {'generations': 0, 'best_k': math.inf, 'k_any': math.inf, 'k': math.inf, 'x': None,
              'goal': math.nan, 'tried': 0}
 
     def nearest_goal(q2_end: float) -> float:
@@ -385,6 +408,7 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
     def search_cost(pop: FloatArray) -> FloatArray:
         q, v = problem.end_states(pop, pp.search_steps)
         k = np.min(np.abs(q[:, None] - goals[None, :]), axis=1) + np.abs(v)
+        k = k + pp.duration_weight * (pop[:, 2] + pop[:, 3] - 2.0 * pp.w_min)
         return np.where(np.isfinite(k), k, 1e9)
 
     def try_polish(x: FloatArray) -> bool:
@@ -393,10 +417,11 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
         q, _ = problem.end_states(x, pp.search_steps)
         goal = nearest_goal(float(q[0]))
         xc, kc = _newton_polish(problem, x, goal, lo, hi, pp.search_steps, tol=1e-3 * eps)
+        state['k_any'] = min(state['k_any'], kc)
         if kc > 0.5 * eps:
             return False
         xf, kf = _newton_polish(problem, xc, goal, lo, hi, pp.final_steps, tol=1e-2 * eps,
-                                max_iter=4)
+                                max_iter=5, chord_steps=pp.search_steps)
         if kf < state['k']:
             state.update(k=kf, x=xf, goal=goal)
         return kf <= eps
@@ -435,7 +460,9 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
     common = dict(evaluations=problem.evaluations, generations=state['generations'],
                   wall_s=wall, seed=seed)
     if state['x'] is None or state['k'] > eps:
-        k_best = min(state['best_k'], state['k'])
+        k_best = min(state['k'], state['k_any'])
+        if not math.isfinite(k_best):
+            k_best = state['best_k']
         why = (f'out of the {budget:g} s time budget' if time.perf_counter() >= deadline else
                f'after {pp.restarts} DE runs')
         return PlanResult(success=False,
