@@ -65,3 +65,14 @@ pr_record:
     flush_period_s: 1.0        # s (wall), an open chunk is written after this at the latest
     qos_depth: 1000            # history depth of the recording subscriptions
     poll_period_s: 0.5         # s (wall) between graph polls for new topics
+
+pr_record:
+  ros__parameters:
+    # MCAP recorder (pr_robot_control/recorder_node.py, docs/recording.md). Schema: RecordParams.
+    # output, topics, regex, all, exclude, case, seed, custom_data are per-run: give them with
+    # -p on the command line. They are NOT set here, because a node section of a params file
+    # wins over a plain `-p name:=value` (rclpy applies `/**` overrides first, then the node's).
+    chunk_size: 65536          # bytes of records per zstd chunk: a SIGKILL loses at most one
+    flush_period_s: 1.0        # s (wall), an open chunk is written after this at the latest
+    qos_depth: 1000            # history depth of the recording subscriptions
+    poll_period_s: 0.5         # s (wall) between graph polls for new topics

@@ -189,3 +189,26 @@ def test_selection_late_topics_and_sim_time(ros_context, tmp_path, spin_until):
     assert [m.log_time_ns for m in msgs if m.topic == '/sel/a'] == stamps  # the sim clock
     info = mcap_io.bag_info(path)
     assert info['start_ns'] == stamps[0] and info['message_count'] == 40
+
+
+def test_record_params_schema_matches_config():
+    from dataclasses import fields
+
+    from pr_robot_sim.params import load_section
+
+    from pr_robot_control.recorder_node import RecordParams, run_custom_data
+
+    section = {k: v for k, v in load_section('pr_record').items() if not k.startswith('robot.')}
+    names = {f.name: f for f in fields(RecordParams)}
+    assert section and set(section) <= set(names)
+    for key, value in section.items():
+        assert type(value) is type(names[key].default), key  # 65536 not 65536.0, 1.0 not 1
+        assert value == names[key].default, key  # one default, written once
+    # per-run keys must stay out of the file: its node section would beat `-p key:=value`
+    assert not {'output', 'topics', 'regex', 'all', 'exclude', 'case', 'seed'} & set(section)
+    custom = run_custom_data(RecordParams(case='c', seed=4, custom_data=('a=1', 'b = x=y')))
+    assert custom['case'] == 'c' and custom['seed'] == '4'
+    assert custom['a'] == '1' and custom['b'] == 'x=y'
+    assert custom['robot.m1'] == str(load_section('/**')['robot.m1'])
+    assert any(k.startswith('pr_controller.controller.') for k in custom)
+    assert 'pr_controller.robot.m1' not in custom  # shared keys stored once, unprefixed
