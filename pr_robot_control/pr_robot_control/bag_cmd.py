@@ -27,8 +27,6 @@ import sys
 import time
 from typing import Any
 
-import numpy as np
-
 from pr_robot_control import mcap_io
 
 
@@ -171,6 +169,8 @@ def run_arrays(path: str | os.PathLike) -> dict[str, Any]:
     last successful plan on planner/plans (or None), ``q1d``, ``q2d``, ``q2_goal``,
     ``unknown`` ({topic: reason}), ``t0_ns``.
     """
+    import numpy as np  # here, so `bag info` does not pay for it
+
     info = mcap_io.bag_info(path)
     names = [t['name'] for t in info['topics']]
     js = _find_topic(names, 'joint_states')
