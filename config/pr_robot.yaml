@@ -49,22 +49,14 @@ pr_planner:
       seed: 0                # default RNG seed
       search_steps: 40       # RK4 steps per pulse in the global search
       final_steps: 600       # RK4 steps per pulse for the polish and the reported cost
-      duration_weight: 0.05  # 1/s, search-cost bias to short stage 2: + weight (tf - 2 w_min)
+      duration_weight: 0.0   # 1/s, search-cost bias to short stage 2: + weight (tf - 2 w_min)
+      accel_weight: 0.0      # s^2/m, bias to gentle motion: + weight * peak |d2Tr/dt2|
       max_end_speed: 0.0005  # m/s, |dTr/dt(tf)| = 18 |B2| sech9 tanh9 / (tf - tm) <= this
       grid_beta: 3.0         # crowding of the RK4 grid into each pulse's middle (0 = uniform)
-
-pr_record:
-  ros__parameters:
-    # MCAP recorder (pr_robot_control/recorder_node.py, docs/recording.md). Schema: RecordParams.
-    output: ''                 # '' = runs/<UTC YYYYmmdd_HHMMSS>[_<case>].mcap
-    topics: [joint_states, effort_controller/commands, controller/status, planner/plans, sim/status]
-    regex: ''                  # also record topics matching this (re.search); '' = none
-    all: false                 # record every visible (non-hidden) topic
-    exclude: ''                # never record topics matching this; '' = none
-    chunk_size: 65536          # bytes of records per zstd chunk: a SIGKILL loses at most one
-    flush_period_s: 1.0        # s (wall), an open chunk is written after this at the latest
-    qos_depth: 1000            # history depth of the recording subscriptions
-    poll_period_s: 0.5         # s (wall) between graph polls for new topics
+    # Node-only keys of pr_planner (planner_node.py, docs/nodes.md). Schema: PlannerNodeParams.
+    node:
+      workers: 2             # plans that run at once (threads); further requests queue (FIFO)
+      progress_every: 10     # log DE progress (generation, best k) every this many generations
 
 pr_record:
   ros__parameters:
@@ -76,3 +68,18 @@ pr_record:
     flush_period_s: 1.0        # s (wall), an open chunk is written after this at the latest
     qos_depth: 1000            # history depth of the recording subscriptions
     poll_period_s: 0.5         # s (wall) between graph polls for new topics
+
+pr_sim:
+  ros__parameters:
+    # Simulator node (pr_robot_sim/sim_node.py, docs/nodes.md). Schema: SimNodeParams.
+    sim:
+      mode: lockstep             # lockstep: one step per controller answer; realtime: wall timer
+      dt_s: 0.001                # s, RK4 step, force held over the step (zero-order hold)
+      real_time_factor: 1.0      # realtime: simulated seconds per wall second
+      publish_clock: true        # publish /clock (the nodes run with use_sim_time)
+      command_timeout_s: 0.1     # s (sim), realtime: last good command kept this long, then 0
+      x0: [0.0, 0.0, 0.0, 0.0]   # initial state [q1, q2, q1_dot, q2_dot] (m, rad, m/s, rad/s)
+      frame_id: base_link        # header.frame_id of joint_states
+      start_paused: false        # start paused (call ~/pause with data=false to run)
+      resend_period_s: 0.2       # s (wall), lockstep: re-send an unanswered state this often
+      status_period_s: 0.5       # s (wall), period of sim/status (also sent on each change)

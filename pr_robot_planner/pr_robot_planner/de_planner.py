@@ -110,9 +110,12 @@ class PlannerParams:
     final_steps: int = field(default=600, metadata={
         'doc': 'RK4 steps per pulse of the final polish and the reported cost',
         'range': (4, 1000000)})
-    duration_weight: float = field(default=0.05, metadata={
+    duration_weight: float = field(default=0.0, metadata={
         'doc': '1/s, search-cost bias towards short stage 2: adds this × (tf − 2 w_min)',
         'range': (0.0, 10.0)})
+    accel_weight: float = field(default=0.0, metadata={
+        'doc': 's²/m, search-cost bias towards gentle motion: adds this × the peak reference '
+               'acceleration 324 max(|B1|/w1², |B2|/w2²)', 'range': (0.0, 10.0)})
     max_end_speed: float = field(default=5e-4, metadata={
         'doc': 'm/s, bound on the slider speed of the reference itself at tf, |Ṫr(tf)| = '
                '18 |B2| sech 9 tanh 9 / (tf − tm) (eq. 6): caps |B2| for short last pulses',
@@ -153,6 +156,12 @@ class PlanResult:
 
 #: |Ṫr(tf)| per unit of B2 / (tf − tm): 18 sech 9 tanh 9 (eq. 6 at θ1 = 9), in 1 (m/s per m/s)
 END_SPEED_PER_B2_OVER_W2 = 2.0 * THETA_HALF / math.cosh(THETA_HALF) * math.tanh(THETA_HALF)
+
+
+def peak_reference_acceleration(b1, b2, w1, w2):
+    """Return max |T̈r| (m/s²) ≈ 324 max(|B1|/w1², |B2|/w2²) (eq. 7 at θ = 0, tails ignored)."""
+    k = (2.0 * THETA_HALF) ** 2
+    return k * np.maximum(np.abs(b1) / w1 ** 2, np.abs(b2) / w2 ** 2)
 
 
 class _Problem:
@@ -409,6 +418,10 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
         q, v = problem.end_states(pop, pp.search_steps)
         k = np.min(np.abs(q[:, None] - goals[None, :]), axis=1) + np.abs(v)
         k = k + pp.duration_weight * (pop[:, 2] + pop[:, 3] - 2.0 * pp.w_min)
+        if pp.accel_weight > 0.0:
+            x = problem.decode(pop)
+            k = k + pp.accel_weight * peak_reference_acceleration(x[:, 0], x[:, 1], x[:, 2],
+                                                                  x[:, 3])
         return np.where(np.isfinite(k), k, 1e9)
 
     def try_polish(x: FloatArray) -> bool:

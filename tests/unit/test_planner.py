@@ -213,3 +213,22 @@ def test_end_speed_constant():
 
 def test_yaml_matches_schema():
     assert load_planner_params() == PlannerParams()
+
+
+def test_search_biases_shorten_or_soften(switch_states):
+    """duration_weight trades effort for a shorter stage 2; accel_weight the other way."""
+    from pr_robot_planner.de_planner import peak_reference_acceleration
+    x_start, q1d, q2d = switch_states['case1']
+
+    def plans(**kw):
+        pp = dataclasses.replace(PARAMS, **kw)
+        out = [plan_move(x_start, q1d, q2d, ROBOT, pp, seed=s) for s in range(6)]
+        assert all(p.success for p in out)
+        return out
+
+    plain, short = plans(), plans(duration_weight=0.05)
+    gentle = plans(accel_weight=0.03, duration_weight=0.05)
+    assert np.median([p.tf for p in short]) < np.median([p.tf for p in plain]) - 1.0
+    peak = [[peak_reference_acceleration(p.b1, p.b2, p.tm, p.tf - p.tm) for p in ps]
+            for ps in (short, gentle)]
+    assert np.median(peak[1]) < 0.7 * np.median(peak[0])
