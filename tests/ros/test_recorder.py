@@ -51,6 +51,7 @@ def test_round_trip_standard_and_suite_types(ros_context, tmp_path, spin_until):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
+    from pr_robot_control import mcap_io
     from pr_robot_control.recorder import Recorder
 
     pub_node, rec_node, ex = _nodes(ros_context)
@@ -112,6 +113,8 @@ def test_round_trip_standard_and_suite_types(ros_context, tmp_path, spin_until):
         raw: dict[str, list] = {k: [] for k in pubs}
         for sch, ch, msg in reader.iter_messages(log_time_order=True):
             raw[ch.topic].append(msg.data)
+            # DDS endpoint info and the installed .json agree on the type hash
+            assert ch.metadata['topic_type_hash'] == mcap_io.topic_type_hash(sch.name)
             assert ch.metadata['topic_type_hash'].startswith('RIHS01_')
             prof = yaml.safe_load(ch.metadata['offered_qos_profiles'])
             assert prof[0]['reliability'] == 'reliable'
