@@ -57,6 +57,10 @@ pr_planner:
     node:
       workers: 2             # plans that run at once (threads); further requests queue (FIFO)
       progress_every: 10     # log DE progress (generation, best k) every this many generations
+    # Node-only keys of pr_planner (planner_node.py, docs/nodes.md). Schema: PlannerNodeParams.
+    node:
+      workers: 2             # plans that run at once (threads); further requests queue (FIFO)
+      progress_every: 10     # log DE progress (generation, best k) every this many generations
 
 pr_record:
   ros__parameters:
@@ -68,6 +72,21 @@ pr_record:
     flush_period_s: 1.0        # s (wall), an open chunk is written after this at the latest
     qos_depth: 1000            # history depth of the recording subscriptions
     poll_period_s: 0.5         # s (wall) between graph polls for new topics
+
+pr_sim:
+  ros__parameters:
+    # Simulator node (pr_robot_sim/sim_node.py, docs/nodes.md). Schema: SimNodeParams.
+    sim:
+      mode: lockstep             # lockstep: one step per controller answer; realtime: wall timer
+      dt_s: 0.001                # s, RK4 step, force held over the step (zero-order hold)
+      real_time_factor: 1.0      # realtime: simulated seconds per wall second
+      publish_clock: true        # publish /clock (the nodes run with use_sim_time)
+      command_timeout_s: 0.1     # s (sim), realtime: last good command kept this long, then 0
+      x0: [0.0, 0.0, 0.0, 0.0]   # initial state [q1, q2, q1_dot, q2_dot] (m, rad, m/s, rad/s)
+      frame_id: base_link        # header.frame_id of joint_states
+      start_paused: false        # start paused (call ~/pause with data=false to run)
+      resend_period_s: 0.2       # s (wall), lockstep: re-send an unanswered state this often
+      status_period_s: 0.5       # s (wall), period of sim/status (also sent on each change)
 
 pr_sim:
   ros__parameters:

@@ -1,0 +1,172 @@
+"""
+The planner node ``pr_planner``: the ``plan_move`` service over the core DE planner (§3).
+
+Interfaces (relative names)
+
+* service ``plan_move`` (pr_robot_msgs/PlanMove): runs
+  :func:`pr_robot_planner.de_planner.plan_move` from the request's measured state towards its
+  target; the trajectory parameters (B1, B2, tm, tf) come back relative to the request's
+  ``stamp``. A bad request (NaN state, unsupported option, ...) gets ``success=false`` and a
+  reason; no exception escapes to the caller.
+* publishes every answered request on ``planner/plans`` (pr_robot_msgs/Plan), so the recorder
+  captures each plan with the state it started from.
+
+Concurrency. The service callback is a coroutine: it hands the DE run to a thread pool of
+``node.workers`` threads and awaits it, so the executor stays free while DE runs — other
+PlanMove requests are accepted (up to ``node.workers`` plans run at once, more wait in the
+pool's FIFO queue and are answered in turn) and parameter services keep answering. DE's
+progress (generation, best k) is logged every ``node.progress_every`` generations.
+
+Executor: the SingleThreadedExecutor, because the EventsExecutor of rclpy 7.1.6 cannot send the
+response of a coroutine service callback (measured: TypeError in ``send_response``). The
+planner is not on the control loop's path, so its latency does not matter here.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+from dataclasses import dataclass, field
+import itertools
+import sys
+import time
+
+import rclpy
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.task import Future
+
+from pr_robot_msgs.msg import Plan
+from pr_robot_msgs.srv import PlanMove
+from pr_robot_planner import ros_io
+from pr_robot_planner.de_planner import plan_move, PlannerParams
+from pr_robot_sim.params import RobotParams
+from pr_robot_sim.ros_io import declare_schema, make_executor, spin_until_shutdown
+
+
+@dataclass(frozen=True)
+class PlannerNodeParams:
+    """Node-only settings of ``pr_planner``; YAML keys ``node.<field>`` in ``pr_planner``."""
+
+    workers: int = field(default=2, metadata={
+        'doc': 'plans that run at once (threads); more requests wait in FIFO order',
+        'range': (1, 64)})
+    progress_every: int = field(default=10, metadata={
+        'doc': 'log DE progress (generation, best k) every this many generations; 0 = never',
+        'range': (0, 100000)})
+
+
+class PlannerNode(Node):
+    """The planner node ``pr_planner`` (see the module docstring)."""
+
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__('pr_planner', **node_kwargs)
+        self.robot = declare_schema(self, RobotParams, 'robot')
+        self.planner_params = declare_schema(self, PlannerParams, 'planner')
+        self.node_params = declare_schema(self, PlannerNodeParams, 'node')
+        self._pool = cf.ThreadPoolExecutor(max_workers=self.node_params.workers,
+                                           thread_name_prefix='de')
+        self._ids = itertools.count(1)
+        self.running = 0            # plans in the pool (running or queued)
+        self._warm_up()
+        self._plans_pub = self.create_publisher(Plan, 'planner/plans', QoSProfile(depth=10))
+        # reentrant: a request awaiting its DE run must not keep the next one from being taken
+        self.create_service(PlanMove, 'plan_move', self._on_plan_move,
+                            callback_group=ReentrantCallbackGroup())
+        self.get_logger().info(f'plan_move ready ({self.node_params.workers} plans at once)')
+
+    def _warm_up(self) -> None:
+        """
+        Run one small plan before the service exists.
+
+        The first plan in a process loads (or compiles) the numba kernels: ~1 s here against
+        ~20 ms afterwards. Paying that before ``plan_move`` appears on the graph keeps it out
+        of the first request's time budget (which would otherwise make that plan depend on
+        the machine's load).
+        """
+        t0 = time.perf_counter()
+        plan_move((0.0, 0.5, 0.0, 0.0), 0.0, 0.6, self.robot, self.planner_params, seed=0,
+                  time_budget_s=30.0)
+        self.get_logger().info(f'warm-up plan took {time.perf_counter() - t0:.2f} s')
+
+    def destroy_node(self) -> None:
+        """Stop taking work and let running plans finish before the node goes away."""
+        self._pool.shutdown(wait=True, cancel_futures=True)
+        super().destroy_node()
+
+    def _progress(self, plan_id: int):
+        every = self.node_params.progress_every
+        logger = self.get_logger()
+
+        def report(generation: int, best_k: float) -> None:
+            if every and generation % every == 0:
+                logger.info(f'plan {plan_id}: generation {generation}, best k={best_k:.3g}')
+        return report
+
+    def _run(self, plan_id: int, job: ros_io.PlanJob):
+        """Worker thread: one DE run; never raises (a crash becomes a failed result)."""
+        try:
+            return plan_move(job.x_start, job.q1d, job.q2d, self.robot, job.params,
+                             seed=job.seed, time_budget_s=job.time_budget_s,
+                             progress=self._progress(plan_id))
+        except Exception as exc:  # noqa: BLE001 - reported to the caller, not swallowed
+            return ros_io.failure_result(f'planner error: {type(exc).__name__}: {exc}',
+                                         job.seed)
+
+    async def _on_plan_move(self, request: PlanMove.Request,
+                            response: PlanMove.Response) -> PlanMove.Response:
+        plan_id = next(self._ids)
+        try:
+            job, why = ros_io.job_from_request(request, self.planner_params)
+        except Exception as exc:  # noqa: BLE001 - a malformed request is a failure response
+            job, why = None, f'bad request: {type(exc).__name__}: {exc}'
+        if job is None:
+            result = ros_io.failure_result(why)
+        else:
+            done = Future(executor=self.executor)
+            executor = self.executor
+
+            def finished(worker: cf.Future) -> None:
+                done.set_result(worker.result())
+                executor.wake()  # the executor does not wake on a Future set from a thread
+
+            self.running += 1
+            self._pool.submit(self._run, plan_id, job).add_done_callback(finished)
+            try:
+                result = await done
+            finally:
+                self.running -= 1
+        ros_io.fill_response(response, result)
+        self._plans_pub.publish(ros_io.plan_msg(request, response))
+        if result.success:
+            self.get_logger().info(
+                f'plan {plan_id}: k={result.cost:.3g} tm={result.tm:.3f} s tf={result.tf:.3f} s '
+                f'({result.generations} generations, {result.wall_s * 1e3:.1f} ms)')
+        else:
+            self.get_logger().warning(f'plan {plan_id} failed: {response.reason}')
+        return response
+
+
+def main(args=None) -> None:
+    """Console script ``pr_planner``: ``pr_planner --ros-args --params-file config/...``."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PlannerNode()
+        executor = make_executor('single')
+        executor.add_node(node)
+        spin_until_shutdown(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as exc:
+        print(f'pr_planner: {exc}', file=sys.stderr)
+        sys.exit(2)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

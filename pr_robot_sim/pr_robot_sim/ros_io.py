@@ -1,0 +1,218 @@
+"""
+The ROS boundary of the simulator: message ⇄ numpy conversions and the parameter helper.
+
+Everything here is a small pure function over messages, except :func:`declare_schema`, the one
+helper every node of the suite uses to declare its ROS parameters from a frozen dataclass
+schema (``field(metadata={'doc': ..., 'range': (lo, hi), 'choices': (...)})``) and to get a
+validated instance of that schema back. The other packages' ``ros_io`` modules import from here
+(dependencies go sim ← planner ← control).
+
+State x = [q1, q2, q1_dot, q2_dot] in m, rad, m/s, rad/s; tau1 in N; time is integer
+nanoseconds at this boundary (``builtin_interfaces/Time``), float seconds in the core.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields, MISSING
+import math
+from typing import Any, Optional
+
+from builtin_interfaces.msg import Time
+import numpy as np
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from pr_robot_sim.params import from_section
+
+#: Joint names of the robot, in state order (ros2_control joint_state_broadcaster style).
+JOINT_NAMES = ('prismatic_joint', 'revolute_joint')
+NS_PER_S = 1_000_000_000
+
+
+# --------------------------------------------------------------------------------- parameters
+def _ros_default(value: Any) -> Any:
+    """Return the dataclass default as a value rclpy infers the right parameter type from."""
+    if isinstance(value, tuple):
+        return [float(v) for v in value]
+    return value
+
+
+def _descriptor(f, read_only: bool) -> ParameterDescriptor:
+    meta = f.metadata
+    desc = ParameterDescriptor(description=meta.get('doc', ''), read_only=read_only)
+    choices = meta.get('choices')
+    if choices:
+        desc.additional_constraints = 'one of: ' + ', '.join(choices)
+    lo_hi = meta.get('range')
+    if lo_hi is not None and f.type in ('float', float):
+        desc.floating_point_range = [FloatingPointRange(
+            from_value=float(lo_hi[0]), to_value=float(lo_hi[1]), step=0.0)]
+    elif lo_hi is not None and f.type in ('int', int):
+        desc.integer_range = [IntegerRange(from_value=int(lo_hi[0]), to_value=int(lo_hi[1]),
+                                           step=1)]
+    return desc
+
+
+def _plain(value: Any, default: Any) -> Any:
+    if isinstance(default, tuple):
+        return tuple(float(v) for v in value)
+    return value
+
+
+def declare_schema(node, cls, prefix: str, read_only: bool = True):
+    """
+    Declare one ROS parameter per field of the frozen dataclass ``cls`` and return an instance.
+
+    Parameter names are ``<prefix>.<field>`` (``prefix=''`` gives bare names), with the
+    dataclass default as the default value, so ``--params-file config/pr_robot.yaml`` and
+    ``-p name:=value`` override them; each gets a ``ParameterDescriptor`` with the field's
+    ``metadata['doc']`` as description, its ``range`` as floating-point/integer range and its
+    ``choices`` as additional constraints. Values are validated by
+    :func:`pr_robot_sim.params.from_section` (ranges) and against ``choices``; a bad value
+    raises ``ValueError``, so a node with a bad parameters file fails at start, loudly.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node to declare the parameters on.
+    cls : type
+        A frozen dataclass whose fields all have defaults (float, int, bool, str or a tuple
+        of floats, which becomes a DOUBLE_ARRAY parameter).
+    prefix : str
+        Dotted name prefix of the parameters (the YAML section key, e.g. ``'robot'``).
+    read_only : bool
+        Mark the parameters read-only (the nodes read them once at start).
+
+    Returns
+    -------
+    An instance of ``cls`` built from the declared values.
+
+    """
+    values = {}
+    for f in fields(cls):
+        if f.default is not MISSING:
+            default = f.default
+        elif f.default_factory is not MISSING:
+            default = f.default_factory()
+        else:
+            raise TypeError(f'{cls.__name__}.{f.name} has no default')
+        name = f'{prefix}.{f.name}' if prefix else f.name
+        param = node.declare_parameter(name, _ros_default(default), _descriptor(f, read_only))
+        value = _plain(param.value, default)
+        choices = f.metadata.get('choices')
+        if choices and value not in choices:
+            raise ValueError(f'parameter {name} = {value!r} is not one of {choices}')
+        values[f'{prefix}.{f.name}' if prefix else f'_.{f.name}'] = value
+    return from_section(cls, values, prefix if prefix else '_')
+
+
+# --------------------------------------------------------------------------------- time
+def time_msg(stamp_ns: int) -> Time:
+    """Return a ``builtin_interfaces/Time`` for ``stamp_ns`` (non-negative integer ns)."""
+    sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def stamp_ns(stamp: Time) -> int:
+    """Return the integer nanoseconds of a ``builtin_interfaces/Time``."""
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def clock_msg(now_ns: int) -> Clock:
+    """Return the ``rosgraph_msgs/Clock`` message for simulated time ``now_ns`` (ns)."""
+    return Clock(clock=time_msg(now_ns))
+
+
+# --------------------------------------------------------------------------------- joint states
+def joint_state_msg(x, tau1: float, now_ns: int, frame_id: str) -> JointState:
+    """
+    Return the ``sensor_msgs/JointState`` of state ``x`` at simulated time ``now_ns`` (ns).
+
+    Names :data:`JOINT_NAMES`; position [q1 (m), q2 (rad)], velocity [q̇1 (m/s), q̇2 (rad/s)],
+    effort [tau1 (N) applied over the step that led here, 0.0 (the revolute joint is passive)].
+    """
+    msg = JointState()
+    msg.header.stamp = time_msg(now_ns)
+    msg.header.frame_id = frame_id
+    msg.name = list(JOINT_NAMES)
+    msg.position = [float(x[0]), float(x[1])]
+    msg.velocity = [float(x[2]), float(x[3])]
+    msg.effort = [float(tau1), 0.0]
+    return msg
+
+
+def state_from_joint_state(msg: JointState) -> Optional[np.ndarray]:
+    """
+    Return x = [q1, q2, q̇1, q̇2] from a JointState, or None when it does not describe the robot.
+
+    The joints are looked up by name (any order, extra joints ignored); both joints need a
+    position and a velocity. Non-finite values are returned as they are (the caller decides).
+    """
+    names = list(msg.name)
+    try:
+        i1, i2 = names.index(JOINT_NAMES[0]), names.index(JOINT_NAMES[1])
+    except ValueError:
+        return None
+    n = len(names)
+    if len(msg.position) != n or len(msg.velocity) != n:
+        return None
+    return np.array([msg.position[i1], msg.position[i2], msg.velocity[i1], msg.velocity[i2]],
+                    dtype=float)
+
+
+# --------------------------------------------------------------------------------- commands
+def effort_command_msg(tau1: float) -> Float64MultiArray:
+    """Return the effort command ``Float64MultiArray(data=[tau1])`` (N), ros2_control style."""
+    return Float64MultiArray(data=[float(tau1)])
+
+
+def effort_from_command(msg: Float64MultiArray) -> tuple[Optional[float], str]:
+    """
+    Return ``(tau1, '')`` for a valid effort command, ``(None, reason)`` otherwise.
+
+    Valid means exactly one entry (one actuated joint) and a finite value; ros2_control's
+    forward_command_controller drops non-finite commands the same way.
+    """
+    data = list(msg.data)
+    if len(data) != 1:
+        return None, f'expected 1 value (prismatic_joint effort), got {len(data)}'
+    value = float(data[0])
+    if not math.isfinite(value):
+        return None, f'non-finite effort {value!r}'
+    return value, ''
+
+
+# --------------------------------------------------------------------------------- executors
+def make_executor(kind: str = 'events', context=None):
+    """
+    Return the executor a node of the suite spins on: ``'events'`` or ``'single'``.
+
+    ``'events'`` is ``rclpy.experimental.EventsExecutor`` (measured 1.3-4x faster round trips
+    and 4x less timer CPU than the SingleThreadedExecutor here; its subscription callbacks
+    must take one argument). ``'single'`` is the SingleThreadedExecutor, needed where a
+    callback is a coroutine (the EventsExecutor cannot send the response of an async service
+    callback) or for actions.
+    """
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    if kind == 'single':
+        from rclpy.executors import SingleThreadedExecutor
+        return SingleThreadedExecutor(context=context)
+    raise ValueError(f"executor must be 'events' or 'single', got {kind!r}")
+
+
+def spin_until_shutdown(executor, context=None, period_s: float = 0.25) -> None:
+    """
+    Spin ``executor`` until its context shuts down (SIGINT, SIGTERM, ``rclpy.shutdown``).
+
+    A loop of bounded ``spin_once`` calls rather than ``executor.spin()``: in rclpy 7.1.6 the
+    EventsExecutor's ``spin()`` (an infinite wait) busy-loops without running timers and
+    ignores shutdown, while ``spin_once(timeout_sec=...)`` behaves (measured).
+    """
+    import rclpy
+    context = context if context is not None else rclpy.get_default_context()
+    while context.ok():
+        executor.spin_once(timeout_sec=period_s)

@@ -1,0 +1,254 @@
+"""
+The simulator node ``pr_sim``: the PR robot's model integrated step by step on a ROS graph.
+
+State x = [q1, q2, q1_dot, q2_dot] (m, rad, m/s, rad/s), input tau1 (N) on the slider. Each
+step is :func:`pr_robot_sim.dynamics.rk4_step` with the commanded force held over the step
+(zero-order hold, the way a sampled controller drives a plant), so the node computes exactly
+what ``pr-robot simulate --control-period <dt>`` computes offline.
+
+Interfaces (relative names, so ``-r __ns:=/r1`` namespaces a robot; only ``/clock`` is global)
+
+* publishes ``joint_states`` (sensor_msgs/JointState: ``prismatic_joint``, ``revolute_joint``;
+  position, velocity, effort = the force applied over the step that led to the sample; stamped
+  in simulated time) and, with ``sim.publish_clock``, ``/clock`` (before each state);
+* subscribes ``effort_controller/commands`` (std_msgs/Float64MultiArray, ``data=[tau1]``); a
+  wrong length or a non-finite value is rejected with a throttled warning and counted on
+  ``sim/status`` (pr_robot_msgs/SimStatus);
+* services ``~/reset`` (pr_robot_msgs/ResetState: set the state) and ``~/pause``
+  (std_srvs/SetBool: ``data=true`` pauses, ``false`` resumes).
+
+Modes (``sim.mode``)
+
+* ``realtime`` — a steady-clock wall timer steps every ``dt_s / real_time_factor`` s with the
+  last good command; a command older than ``command_timeout_s`` (sim time) is replaced by zero.
+* ``lockstep`` — the state of step k is published and time stands still until the controller's
+  answer (the next command) arrives; then the step is integrated with it and step k+1 is
+  published. A run is deterministic and as fast as the two processes can exchange messages.
+  An unanswered state is re-sent every ``resend_period_s`` (wall) so a controller that starts
+  later still picks it up (the controller answers each stamp once).
+
+Executor: the EventsExecutor (rclpy.experimental), measured 1.3-4x faster round trips than the
+SingleThreadedExecutor here (``bench/graph_bench.py``, ``docs/nodes.md``); all callbacks take
+one argument, as it requires.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import sys
+
+import numpy as np
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool
+
+from pr_robot_msgs.msg import SimStatus
+from pr_robot_msgs.srv import ResetState
+from pr_robot_sim import ros_io
+from pr_robot_sim.dynamics import rk4_step
+from pr_robot_sim.params import RobotParams
+
+MODES = ('lockstep', 'realtime')
+
+
+@dataclass(frozen=True)
+class SimNodeParams:
+    """Settings of the simulator node; YAML keys ``sim.<field>`` in the ``pr_sim`` section."""
+
+    mode: str = field(default='lockstep', metadata={
+        'doc': "'lockstep': a step per controller answer; 'realtime': a wall timer steps",
+        'choices': MODES})
+    dt_s: float = field(default=0.001, metadata={
+        'doc': 's, integration step (RK4, force held over the step)', 'range': (1e-6, 1.0)})
+    real_time_factor: float = field(default=1.0, metadata={
+        'doc': 'realtime mode: simulated seconds per wall second', 'range': (1e-3, 1e3)})
+    publish_clock: bool = field(default=True, metadata={
+        'doc': 'publish /clock (the nodes run with use_sim_time on it)'})
+    command_timeout_s: float = field(default=0.1, metadata={
+        'doc': 's (sim time), realtime mode: the last good command is applied this long, '
+               'then zero', 'range': (0.0, 1e6)})
+    x0: tuple = field(default=(0.0, 0.0, 0.0, 0.0), metadata={
+        'doc': 'initial state [q1, q2, q1_dot, q2_dot] in m, rad, m/s, rad/s'})
+    frame_id: str = field(default='base_link', metadata={'doc': 'header.frame_id of joint_states'})
+    start_paused: bool = field(default=False, metadata={'doc': 'start paused (~/pause to run)'})
+    resend_period_s: float = field(default=0.2, metadata={
+        'doc': 's (wall), lockstep: re-send an unanswered state this often', 'range': (1e-3, 60.0)})
+    status_period_s: float = field(default=0.5, metadata={
+        'doc': 's (wall), period of sim/status (also sent on every change)',
+        'range': (1e-3, 60.0)})
+
+
+class SimNode(Node):
+    """The simulator node ``pr_sim`` (see the module docstring for its interfaces and modes)."""
+
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__('pr_sim', **node_kwargs)
+        self.robot = ros_io.declare_schema(self, RobotParams, 'robot')
+        self.params = p = ros_io.declare_schema(self, SimNodeParams, 'sim')
+        x0 = np.asarray(p.x0, dtype=float)
+        if x0.shape != (4,) or not np.all(np.isfinite(x0)):
+            raise ValueError(f'sim.x0 must be 4 finite numbers, got {p.x0!r}')
+        self.lockstep = p.mode == 'lockstep'
+        self._x = x0
+        self._k = 0                 # step index: simulated time t = k dt
+        self._steps = 0             # steps since start or the last reset (SimStatus.steps)
+        self._tau_applied = 0.0     # N, force over the step that led to the current state
+        self._answer = None         # lockstep: the command answering the current state
+        self._last_cmd = None       # realtime: last good command (N) and its step index
+        self._last_cmd_k = 0
+        self._rejected = 0
+        self._reject_reason = ''
+        self._paused = p.start_paused
+        self._resent_k = 0
+
+        qos = QoSProfile(depth=10)
+        self._clock_pub = (self.create_publisher(ClockMsg, '/clock', qos)
+                           if p.publish_clock else None)
+        self._js_pub = self.create_publisher(JointState, 'joint_states', qos)
+        self._status_pub = self.create_publisher(SimStatus, 'sim/status', qos)
+        self.create_subscription(Float64MultiArray, 'effort_controller/commands',
+                                 self._on_command, qos)
+        self.create_service(ResetState, '~/reset', self._on_reset)
+        self.create_service(SetBool, '~/pause', self._on_pause)
+        wall = Clock(clock_type=ClockType.STEADY_TIME)  # never the sim clock we drive
+        if self.lockstep:
+            self.create_timer(p.resend_period_s, self._on_resend, clock=wall)
+        else:
+            self.create_timer(p.dt_s / p.real_time_factor, self._on_tick, clock=wall)
+        self.create_timer(p.status_period_s, self._publish_status, clock=wall)
+        self.get_logger().info(
+            f'{p.mode} at dt={p.dt_s} s from x0={list(map(float, x0))}'
+            + (' (paused)' if self._paused else ''))
+
+    # ----------------------------------------------------------------------------- helpers
+    @property
+    def now_ns(self) -> int:
+        """Simulated time of the current state, ns."""
+        return round(self._k * self.params.dt_s * 1e9)
+
+    @property
+    def state(self) -> np.ndarray:
+        """The current state [q1, q2, q1_dot, q2_dot] (a copy)."""
+        return self._x.copy()
+
+    def _publish_state(self) -> None:
+        now = self.now_ns
+        if self._clock_pub is not None:
+            self._clock_pub.publish(ros_io.clock_msg(now))
+        self._js_pub.publish(ros_io.joint_state_msg(self._x, self._tau_applied, now,
+                                                    self.params.frame_id))
+
+    def _step(self, tau1: float) -> None:
+        t = self._k * self.params.dt_s
+        self._x = rk4_step(self._x, t, self.params.dt_s, tau1, self.robot)
+        self._k += 1
+        self._steps += 1
+        self._tau_applied = tau1
+        self._publish_state()
+
+    def _publish_status(self) -> None:
+        age = 0.0
+        if self._last_cmd is not None:
+            age = (self._k - self._last_cmd_k) * self.params.dt_s
+        msg = SimStatus(steps=self._steps, rejected_commands=self._rejected,
+                        last_reject_reason=self._reject_reason, paused=self._paused,
+                        lockstep=self.lockstep, command_age_s=age)
+        msg.header.stamp = ros_io.time_msg(self.now_ns)
+        self._status_pub.publish(msg)
+
+    # ----------------------------------------------------------------------------- callbacks
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        tau1, why = ros_io.effort_from_command(msg)
+        if tau1 is None:
+            self._rejected += 1
+            self._reject_reason = why
+            self.get_logger().warning(f'rejected effort command: {why}',
+                                      throttle_duration_sec=1.0)
+            self._publish_status()
+            return
+        self._last_cmd, self._last_cmd_k = tau1, self._k
+        if self.lockstep:
+            self._answer = tau1
+            if not self._paused:
+                self._answer = None
+                self._step(tau1)
+
+    def _on_tick(self) -> None:
+        """Realtime mode: one step with the last good command (zero once it is too old)."""
+        if self._paused:
+            return
+        tau1 = 0.0
+        if self._last_cmd is not None:
+            age = (self._k - self._last_cmd_k) * self.params.dt_s
+            if age <= self.params.command_timeout_s + 1e-12:
+                tau1 = self._last_cmd
+        self._step(tau1)
+
+    def _on_resend(self) -> None:
+        """Lockstep: re-publish a state nobody has answered since the last check."""
+        if not self._paused and self._k == self._resent_k:
+            self._publish_state()
+        self._resent_k = self._k
+
+    def _on_reset(self, request: ResetState.Request,
+                  response: ResetState.Response) -> ResetState.Response:
+        x = np.asarray(request.state, dtype=float)
+        if x.shape != (4,) or not np.all(np.isfinite(x)):
+            response.success = False
+            response.reason = f'state must be 4 finite numbers, got {list(request.state)}'
+            return response
+        # time never runs backwards (/clock): the new state is the sample one step later
+        self._x = x
+        self._k += 1
+        self._steps = 0
+        self._tau_applied = 0.0
+        self._answer = None
+        self._last_cmd = None
+        self.get_logger().info(f'reset to {x.tolist()}')
+        self._publish_state()
+        self._publish_status()
+        response.success = True
+        return response
+
+    def _on_pause(self, request: SetBool.Request, response: SetBool.Response):
+        self._paused = bool(request.data)
+        if not self._paused and self.lockstep:
+            if self._answer is not None:
+                tau1, self._answer = self._answer, None
+                self._step(tau1)
+            else:
+                self._publish_state()
+        self._publish_status()
+        response.success = True
+        response.message = 'paused' if self._paused else 'running'
+        return response
+
+
+def main(args=None) -> None:
+    """Console script ``pr_sim``: ``pr_sim --ros-args --params-file config/pr_robot.yaml``."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SimNode()
+        executor = ros_io.make_executor('events')
+        executor.add_node(node)
+        ros_io.spin_until_shutdown(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as exc:
+        print(f'pr_sim: {exc}', file=sys.stderr)
+        sys.exit(2)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

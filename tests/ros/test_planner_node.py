@@ -1,0 +1,136 @@
+"""The planner node's contract over real DDS: plan_move, planner/plans, bad requests, concurrency.
+
+The node runs in-process with the configured parameters; the probe is the client. The plan the
+service returns must be the plan the core computes for the same request and seed (the node
+only wraps it), and a long DE run must not keep the node from answering anything else.
+"""
+
+import math
+import time
+
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
+
+WAIT_S = 20.0
+# case 1's stage-1 end state (approximately) and target
+SWITCH = [-0.3, 0.11, 0.0, 0.017]
+TARGET = (-0.3, 0.3)
+
+
+def config_overrides(node_name):
+    """The node's section of config/pr_robot.yaml as parameter overrides (what --params-file does)."""
+    from rclpy.parameter import Parameter
+
+    from pr_robot_sim.params import load_section
+    return [Parameter(k, value=v) for k, v in load_section(node_name).items()]
+
+
+@pytest.fixture
+def planner(ros_context):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from pr_robot_msgs.msg import Plan
+    from pr_robot_planner.planner_node import PlannerNode
+
+    node = PlannerNode(context=ros_context, parameter_overrides=config_overrides('pr_planner'))
+    probe = rclpy.create_node('planner_probe', context=ros_context)
+    plans = []
+    probe.create_subscription(Plan, 'planner/plans', plans.append, 10)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    executor.add_node(probe)
+    try:
+        yield node, probe, executor, plans
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        node.destroy_node()
+
+
+def _request(state, target, seed=-1, budget=0.0, objective=0):
+    from pr_robot_msgs.srv import PlanMove
+
+    req = PlanMove.Request()
+    req.stamp.sec, req.stamp.nanosec = 9, 500_000_000
+    req.state = [float(v) for v in state]
+    req.q1_target, req.q2_target = target
+    req.options.seed = seed
+    req.options.time_budget_s = budget
+    req.options.objective = objective
+    return req
+
+
+def test_plan_move_returns_the_core_plan_and_publishes_it(planner, spin_until):
+    from pr_robot_msgs.srv import PlanMove
+    from pr_robot_planner.de_planner import load_planner_params, plan_move
+    from pr_robot_sim.params import load_robot
+
+    node, probe, executor, plans = planner
+    client = probe.create_client(PlanMove, 'plan_move')
+    assert client.wait_for_service(timeout_sec=WAIT_S)
+    future = client.call_async(_request(SWITCH, TARGET, seed=7))
+    assert spin_until(executor, future.done, WAIT_S)
+    resp = future.result()
+    core = plan_move(SWITCH, *TARGET, load_robot(), load_planner_params(), seed=7)
+    assert resp.success and core.success, resp.reason
+    for name in ('b1', 'b2', 'tm', 'tf', 'cost', 'q2_goal'):
+        assert getattr(resp, name) == getattr(core, name), name
+    assert resp.seed == 7 and resp.generations == core.generations
+    assert resp.evaluations == core.evaluations and resp.reason == ''
+    assert resp.cost <= 4e-4 and 0.0 < resp.tm < resp.tf
+    assert spin_until(executor, lambda: plans, WAIT_S), 'no plan on planner/plans'
+    msg = plans[-1]
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (9, 500_000_000)
+    assert list(msg.start_state) == SWITCH and (msg.q1_target, msg.q2_target) == TARGET
+    assert (msg.success, msg.b1, msg.tf, msg.seed) == (True, resp.b1, resp.tf, 7)
+
+
+def test_bad_requests_get_a_failure_with_a_reason(planner, spin_until):
+    from pr_robot_msgs.msg import PlanOptions
+    from pr_robot_msgs.srv import PlanMove
+
+    node, probe, executor, plans = planner
+    client = probe.create_client(PlanMove, 'plan_move')
+    assert client.wait_for_service(timeout_sec=WAIT_S)
+    cases = {
+        'nan state': (_request([math.nan, 0.0, 0.0, 0.0], TARGET), 'finite'),
+        'inf target': (_request(SWITCH, (math.inf, 0.3)), 'finite'),
+        'objective': (_request(SWITCH, TARGET, objective=PlanOptions.OBJECTIVE_MIN_TIME),
+                      'objective'),
+        'budget': (_request(SWITCH, TARGET, budget=-1.0), 'time_budget_s'),
+    }
+    futures = {name: client.call_async(req) for name, (req, _) in cases.items()}
+    assert spin_until(executor, lambda: all(f.done() for f in futures.values()), WAIT_S)
+    for name, (_, word) in cases.items():
+        resp = futures[name].result()
+        assert not resp.success and word in resp.reason, (name, resp.reason)
+    # the node is still serving
+    ok = client.call_async(_request(SWITCH, TARGET, seed=1))
+    assert spin_until(executor, ok.done, WAIT_S) and ok.result().success
+    assert spin_until(executor, lambda: len(plans) == len(cases) + 1, WAIT_S)
+
+
+def test_a_long_plan_does_not_block_other_requests_or_parameters(planner, spin_until):
+    from rcl_interfaces.srv import GetParameters
+
+    from pr_robot_msgs.srv import PlanMove
+
+    node, probe, executor, plans = planner
+    client = probe.create_client(PlanMove, 'plan_move')
+    params = probe.create_client(GetParameters, '/pr_planner/get_parameters')
+    assert client.wait_for_service(timeout_sec=WAIT_S)
+    assert params.wait_for_service(timeout_sec=WAIT_S)
+    # q2 = 0 and q2_dot = 0 never move (the coupling is sin q2): DE runs until it gives up
+    t0 = time.monotonic()
+    slow = client.call_async(_request([0.0, 0.0, 0.0, 0.0], (0.0, 1.0), budget=3.0))
+    assert spin_until(executor, lambda: node.running == 1, WAIT_S)
+    quick = client.call_async(_request(SWITCH, TARGET, seed=2))
+    query = params.call_async(GetParameters.Request(names=['node.workers']))
+    assert spin_until(executor, lambda: quick.done() and query.done(), WAIT_S)
+    assert not slow.done(), 'the long plan finished first: the test proves nothing'
+    assert quick.result().success and query.result().values[0].integer_value == 2
+    assert spin_until(executor, slow.done, WAIT_S)
+    assert not slow.result().success and 'not reachable' in slow.result().reason
+    assert time.monotonic() - t0 < WAIT_S
