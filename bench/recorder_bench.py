@@ -30,7 +30,7 @@ import time
 BIN = Path(sys.executable).parent
 TICK = os.sysconf('SC_CLK_TCK')
 
-PUBLISHER = r'''
+PUBLISHER = r"""
 import sys, time, rclpy
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
@@ -68,7 +68,7 @@ while True:
     n += 1
 print('sent', 2 * n, time.monotonic() - t0, flush=True)
 time.sleep(1.0)  # let the last messages reach the recorder
-'''
+"""
 
 
 def _cpu_s(pid: int) -> float:

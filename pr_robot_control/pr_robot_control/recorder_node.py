@@ -21,10 +21,10 @@ import sys
 import time
 from typing import Any
 
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 
 from pr_robot_control import mcap_io
 from pr_robot_control.recorder import DEFAULT_QOS_DEPTH, Recorder

@@ -32,7 +32,7 @@ RECORD_TOPICS = '[joint_states, effort_controller/commands]'
 
 # A 1 kHz publisher of sequence-numbered JointState (position[0] = seq, header.stamp = wall
 # time of the publish) and Float64MultiArray commands; runs until SIGINT.
-PUBLISHER = r'''
+PUBLISHER = r"""
 import time, rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
@@ -66,7 +66,7 @@ try:
 except (KeyboardInterrupt, ExternalShutdownException):
     pass
 print('published', seq[0], flush=True)
-'''
+"""
 
 
 def _seqs(path: Path) -> tuple[list[int], list[int]]:
@@ -202,9 +202,8 @@ def _play_and_receive(processes, ros_context, bag: Path, *args: str):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile
-    from sensor_msgs.msg import JointState
-
     from rosutil import spin_until
+    from sensor_msgs.msg import JointState
 
     node = rclpy.create_node('bag_play_probe', context=ros_context,
                              parameter_overrides=[Parameter('use_sim_time', value=True)])
@@ -239,8 +238,9 @@ def test_play_clock_timing_and_rate(processes, ros_context, tmp_path):
     bag_s = np.array([(t - sent[0][0]) * 1e-9 for t, _ in sent])
     err = (wall - wall[0]) - bag_s
     err -= np.median(err)
-    print(f'play timing error: p50 {np.median(np.abs(err)) * 1e3:.2f} ms, '
-          f'p95 {np.percentile(np.abs(err), 95) * 1e3:.2f} ms, max {np.abs(err).max() * 1e3:.2f} ms')
+    abs_ms = np.abs(err) * 1e3
+    print(f'play timing error: p50 {np.median(abs_ms):.2f} ms, '
+          f'p95 {np.percentile(abs_ms, 95):.2f} ms, max {abs_ms.max():.2f} ms')
     assert np.percentile(np.abs(err), 95) <= 0.010  # stated tolerance: 10 ms p95
     assert np.abs(err).max() <= 0.100
     # the sim-time probe's clock follows the bag: /clock is published before each message

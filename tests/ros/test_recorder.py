@@ -45,6 +45,7 @@ def _joint_state(i, stamp):
 
 
 def test_round_trip_standard_and_suite_types(ros_context, tmp_path, spin_until):
+    from pr_robot_control.recorder import Recorder
     from pr_robot_msgs.msg import ControllerStatus, Plan
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rclpy.serialization import deserialize_message, serialize_message
@@ -52,7 +53,6 @@ def test_round_trip_standard_and_suite_types(ros_context, tmp_path, spin_until):
     from std_msgs.msg import Float64MultiArray
 
     from pr_robot_control import mcap_io
-    from pr_robot_control.recorder import Recorder
 
     pub_node, rec_node, ex = _nodes(ros_context)
     qos = QoSProfile(depth=N, reliability=ReliabilityPolicy.RELIABLE)
@@ -148,13 +148,13 @@ def test_round_trip_standard_and_suite_types(ros_context, tmp_path, spin_until):
 
 
 def test_selection_late_topics_and_sim_time(ros_context, tmp_path, spin_until):
+    from pr_robot_control.recorder import Recorder
     from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64MultiArray, String
 
     from pr_robot_control import mcap_io
-    from pr_robot_control.recorder import Recorder
 
     pub_node, rec_node, ex = _nodes(
         ros_context, parameter_overrides=[Parameter('use_sim_time', value=True)])
@@ -197,9 +197,8 @@ def test_selection_late_topics_and_sim_time(ros_context, tmp_path, spin_until):
 def test_record_params_schema_matches_config():
     from dataclasses import fields
 
-    from pr_robot_sim.params import load_section
-
     from pr_robot_control.recorder_node import RecordParams, run_custom_data
+    from pr_robot_sim.params import load_section
 
     section = {k: v for k, v in load_section('pr_record').items() if not k.startswith('robot.')}
     names = {f.name: f for f in fields(RecordParams)}
