@@ -1,5 +1,7 @@
 #!/usr/bin/env python3
-"""Fix-up A for ROS 2 Jazzy PyPI wheels: rewrite the build machine's hard-coded prefix.
+"""Fix-ups of the ROS 2 Jazzy PyPI wheels in a venv: A (build prefix) and D (library path order).
+
+Fix-up A: rewrite the build machine's hard-coded prefix.
 
 The ``ros-*`` wheels were built under ``/opt/python/cp311-cp311``. Their CMake exports
 (``share/<pkg>/cmake/export_<pkg>__rosidl_generator_pyExport.cmake``) list that prefix's Python and
@@ -14,6 +16,15 @@ prefix, the numpy include path becomes ``numpy.get_include()``, the Python inclu
 ``sys.prefix``. A second run finds nothing to change. Re-run it after installing any new ``ros-*``
 message wheel.
 
+Fix-up D: ``ros-wheels-bootstrapper`` re-execs every Python started from the venv with an
+``LD_LIBRARY_PATH`` built from a *set* of the existing entries plus the venv's library
+directories, so the order (and with it which copy of a library wins) changes from run to run with
+string hash randomisation. In a colcon overlay over the venv (``source install/setup.bash``) an
+interface package present in both would load its C libraries from either copy at random. The
+rewrite keeps the existing entries first, in their order (overlay before underlay, as ROS does),
+then the venv's directories sorted. It is one line, rewritten only if the pinned version's line
+is found; any other bootstrapper version is reported and left alone.
+
 Usage: ``python tools/fix_ros_wheels.py [--prefix DIR] [--check]`` (run with the venv's python).
 """
 
@@ -22,10 +33,18 @@ from dataclasses import dataclass
 from pathlib import Path
 import sys
 import sysconfig
+from typing import Optional
 
 BUILD_PREFIX = '/opt/python/cp311-cp311'
 BUILD_PYTHON_INCLUDE = BUILD_PREFIX + '/include/python3.11'
 BUILD_NUMPY_INCLUDE = BUILD_PREFIX + '/lib/python3.11/site-packages/numpy/_core/include'
+
+# Fix-up D: the bootstrapper's ordering line (ros-wheels-bootstrapper 0.1.2) and its replacement.
+BOOTSTRAP_MODULE = 'ros_wheels_bootstrapper/__init__.py'
+BOOTSTRAP_OLD = ('    final_parts = list(ld_path_set)'
+                 ' # This set already includes the original parts\n')
+BOOTSTRAP_NEW = ('    final_parts = ld_path_parts + sorted(ld_path_set - set(ld_path_parts))'
+                 '  # pr_robot fix-up D: deterministic order\n')
 
 # Globs relative to the install prefix of the files that may hold the build prefix.
 CANDIDATE_GLOBS = (
@@ -82,6 +101,31 @@ def fix_tree(prefix: Path, repl: Replacement, dry_run: bool = False) -> list[Pat
     return changed
 
 
+def rewrite_bootstrapper_text(text: str) -> Optional[str]:
+    """Fix-up D on the bootstrapper's source; None if it is neither the known nor the fixed one."""
+    if BOOTSTRAP_NEW in text:
+        return text
+    if BOOTSTRAP_OLD in text:
+        return text.replace(BOOTSTRAP_OLD, BOOTSTRAP_NEW)
+    return None
+
+
+def fix_bootstrapper(site_packages: Path, dry_run: bool = False) -> tuple[list[Path], list[str]]:
+    """Apply fix-up D under ``site_packages``; return (changed files, warnings)."""
+    path = site_packages / BOOTSTRAP_MODULE
+    if not path.is_file():
+        return [], []
+    text = path.read_text(encoding='utf-8')
+    new_text = rewrite_bootstrapper_text(text)
+    if new_text is None:
+        return [], [f'{path}: unknown ros-wheels-bootstrapper version, fix-up D not applied']
+    if new_text == text:
+        return [], []
+    if not dry_run:
+        path.write_text(new_text, encoding='utf-8')
+    return [path], []
+
+
 def this_interpreter(prefix: Path) -> Replacement:
     """The replacement paths of the running interpreter, for install prefix ``prefix``."""
     import numpy  # imported here: the rewrite itself must be testable without the venv's numpy
@@ -102,6 +146,11 @@ def main(argv=None) -> int:
         print(f'fix_ros_wheels: {prefix}/share does not exist', file=sys.stderr)
         return 2
     changed = fix_tree(prefix, this_interpreter(prefix), dry_run=args.check)
+    site_packages = prefix / 'lib' / f'python{sys.version_info.major}.{sys.version_info.minor}'
+    boot_changed, warnings = fix_bootstrapper(site_packages / 'site-packages', args.check)
+    changed += boot_changed
+    for warning in warnings:
+        print(f'fix_ros_wheels: warning: {warning}', file=sys.stderr)
     verb = 'need' if args.check else 'rewrote'
     print(f'fix_ros_wheels: {verb} {len(changed)} file(s) under {prefix}')
     return 1 if (args.check and changed) else 0

@@ -110,12 +110,10 @@ fi
 
 if [[ "$(stored interfaces)" != "$key_interfaces" ]]; then
     begin interfaces
-    # Remove what an earlier install put into the venv (a deleted .msg must not linger).
-    if [[ -f $BUILD_MSGS/install_manifest.txt ]]; then
-        while IFS= read -r f; do
-            [[ $f == "$VENV"/* ]] && rm -f -- "$f"
-        done < "$BUILD_MSGS/install_manifest.txt"
-    fi
+    # The previous install stays usable until the new one overwrites it; afterwards, files only
+    # the previous install had (a deleted .msg) are removed.
+    old_manifest=$STATE/interfaces.manifest
+    [[ -f $BUILD_MSGS/install_manifest.txt ]] && cp "$BUILD_MSGS/install_manifest.txt" "$old_manifest"
     rm -rf "$BUILD_MSGS"
     mkdir -p "$ROOT/build"
     touch "$ROOT/build/COLCON_IGNORE"
@@ -127,6 +125,12 @@ if [[ "$(stored interfaces)" != "$key_interfaces" ]]; then
         -DPython3_EXECUTABLE="$VENV/bin/python3" -DBUILD_TESTING=OFF >> "$step_log" 2>&1
     cmake --build "$BUILD_MSGS" -j "$JOBS" >> "$step_log" 2>&1
     cmake --install "$BUILD_MSGS" >> "$step_log" 2>&1
+    if [[ -f $old_manifest ]]; then
+        while IFS= read -r f; do
+            if [[ $f == "$VENV"/* ]]; then rm -f -- "$f"; fi
+        done < <(sort "$old_manifest" | comm -23 - <(sort "$BUILD_MSGS/install_manifest.txt"))
+        rm -f "$old_manifest"
+    fi
     done_step "$key_interfaces"
 fi
 
@@ -134,8 +138,10 @@ if [[ "$(stored packages)" != "$key_packages" ]]; then
     begin packages
     editable=()
     for p in "${PKGS[@]}"; do editable+=(-e "./$p"); done
-    "$VENV/bin/python" -m pip install --no-input --progress-bar off --no-build-isolation --use-pep517 \
-        -c constraints.txt "${editable[@]}" >> "$step_log" 2>&1
+    # --use-pep517: PEP 660 editable installs, so the console scripts land in .venv/bin (the
+    # legacy `setup.py develop` path would follow setup.cfg's script_dir to .venv/lib/<pkg>).
+    "$VENV/bin/python" -m pip install --no-input --progress-bar off --no-build-isolation \
+        --use-pep517 -c constraints.txt "${editable[@]}" >> "$step_log" 2>&1
     "$VENV/bin/python" -m pip check >> "$step_log" 2>&1
     done_step "$key_packages"
 fi
@@ -148,7 +154,10 @@ import pr_robot_msgs.msg, pr_robot_msgs.srv, pr_robot_msgs.action
 import pr_robot_sim, pr_robot_planner, pr_robot_control
 print("imports ok")') >> "$step_log" 2>&1
 for script in pr_sim pr_planner pr_controller pr_record pr-robot; do
-    [[ -x $VENV/bin/$script ]] || { echo "missing console script .venv/bin/$script" >> "$step_log"; false; }
+    [[ -x $VENV/bin/$script ]] || {
+        echo "missing console script .venv/bin/$script" >> "$step_log"
+        false
+    }
 done
 printf 'ok\n'
 

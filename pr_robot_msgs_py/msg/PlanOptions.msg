@@ -1,5 +1,5 @@
 # Per-request overrides of the planner's configured settings (config/pr_robot.yaml, section
-# pr_planner). Every field's default (negative seed, zero otherwise) means "use the configured value".
+# pr_planner). Each field's default (negative seed, zero otherwise) means "the configured value".
 
 # Seed of the differential-evolution search (dimensionless). < 0: the planner's configured seed.
 int64 seed -1
