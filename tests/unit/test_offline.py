@@ -180,15 +180,16 @@ def test_cases_reach_the_target_for_every_seed(case_runs):
     for name, seed, reason, s in case_runs:
         check_summary_shape(s)
         err = s['final']['error']
-        ok = s['success'] and all(abs(err[k]) <= TOL for k in ('q1', 'q2', 'dq2'))
+        ok = s['success'] and all(abs(err[k]) <= TOL for k in ('q1', 'q2', 'dq1', 'dq2'))
         # q̇1(tf) is the plan's own end velocity Ṫr(tf) = −18 B2 sech 9 tanh 9 / (tf − tm) plus
         # a decayed tracking error: the controller must deliver exactly that.
         plan = s['plan']
         if ok:
             ref = SechTrajectory(s['target'][0], plan['b1'], plan['b2'], plan['tm'],
                                  plan['tf'])
-            _, ref_vel, _ = ref.sample(plan['tf'])
-            ok = abs(err['dq1'] - ref_vel) <= 1e-4 and abs(ref_vel) < 2.5e-3
+            ref_pos, ref_vel, _ = ref.sample(plan['tf'])
+            ok = (abs(err['dq1'] - ref_vel) <= 1e-4
+                  and abs(err['q1'] - (ref_pos - s['target'][0])) <= 1e-4)
         if not ok:
             bad.append((name, seed, reason, err))
     assert not bad, f'{len(bad)} of {len(case_runs)} runs missed the target: {bad}'
