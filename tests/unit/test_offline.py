@@ -235,3 +235,27 @@ def test_arbitrary_moves_succeed_or_fail_clearly():
             assert "not reachable within the planner's bounds" in res.reason, res.reason
         outcomes.append(res.success)
     assert outcomes[-1] is False
+
+
+def test_plot_run_takes_plain_arrays(tmp_path):
+    res = offline.simulate([0.2, -0.1, 0.0, 0.0], [-0.3, 0.3], ROBOT, ControlGains(), None,
+                           seed=0, hold_s=0.5, plan_fn=hand_planner([]))
+    from pr_robot_control.plotting import plot_run
+    path = tmp_path / 'run.png'
+    out = plot_run(res.t.tolist(), res.x.tolist(), res.tau1.tolist(), res.events(),
+                   reference=res.reference(), path=path, title='hand plan', q1d=-0.3,
+                   q2d=0.3, q2_goal=0.3 + 2 * math.pi)
+    assert out == str(path) and path.read_bytes()[:4] == b'\x89PNG'
+    assert [label for _, label in res.events()] == ['stage 1', 'stage 2', 'hold', 'done']
+
+
+def test_core_modules_import_neither_rclpy_nor_matplotlib():
+    import subprocess
+    import sys
+    code = ('import sys; sys.modules["rclpy"] = None\n'
+            'import pr_robot_control.laws, pr_robot_control.stages, pr_robot_control.offline\n'
+            'import pr_robot_control.plotting, pr_robot_control.cli, pr_robot_control.simulate_cmd\n'
+            'assert "matplotlib" not in sys.modules, "matplotlib imported at module level"\n')
+    proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          timeout=60, check=False)
+    assert proc.returncode == 0, proc.stderr
