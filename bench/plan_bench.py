@@ -46,19 +46,24 @@ def stage1_end(x0, q1d, robot, gains, dt=1e-3):
     return t, x
 
 
-def naive_end_states(x_start, q1d, b1, b2, tm, tf, coupling, p2=1.0, d2=1.8, n_steps=0,
-                     grid_beta=0.0):
+class NaiveEndStates:
     """The baseline cost: one scipy solve_ivp per candidate (same model, same transient)."""
-    b1, b2, tm, tf = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, float))
-                                           for v in (b1, b2, tm, tf)))
-    q_out, v_out = np.empty(b1.shape), np.empty(b1.shape)
-    for i in range(b1.size):
-        def rhs(t, y, i=i):
-            acc = cost.slider_acceleration(t, x_start, q1d, b1[i], b2[i], tm[i], tf[i], p2, d2)
-            return [y[1], coupling * math.sin(y[0]) * float(acc)]
-        sol = solve_ivp(rhs, (0.0, tf[i]), [x_start[1], x_start[3]], rtol=1e-8, atol=1e-10)
-        q_out[i], v_out[i] = sol.y[0, -1], sol.y[1, -1]
-    return q_out, v_out
+
+    def __init__(self, x_start, q1d, coupling, p2=1.0, d2=1.8, grid_beta=0.0):
+        self.x_start, self.q1d, self.coupling = np.asarray(x_start, float), q1d, coupling
+        self.p2, self.d2 = p2, d2
+
+    def __call__(self, b1, b2, tm, tf, n_steps):
+        q_out, v_out = np.empty(len(b1)), np.empty(len(b1))
+        for i in range(len(b1)):
+            def rhs(t, y, i=i):
+                acc = cost.slider_acceleration(t, self.x_start, self.q1d, b1[i], b2[i], tm[i],
+                                               tf[i], self.p2, self.d2)
+                return [y[1], self.coupling * math.sin(y[0]) * float(acc)]
+            sol = solve_ivp(rhs, (0.0, tf[i]), [self.x_start[1], self.x_start[3]], rtol=1e-8,
+                            atol=1e-10)
+            q_out[i], v_out[i] = sol.y[0, -1], sol.y[1, -1]
+        return q_out, v_out
 
 
 def jit_times() -> dict:
@@ -119,14 +124,14 @@ def main(argv=None) -> int:
     plan_move(*states['case1'], robot, pp)                 # warm-up (JIT load)
     fast = run_plans(states, pp, robot, range(args.seeds))
 
-    original = de_planner.passive_end_states
-    de_planner.passive_end_states = naive_end_states
+    original = de_planner.PassiveEndStates
+    de_planner.PassiveEndStates = NaiveEndStates
     try:
         # same search, but a budget that lets the slow cost finish
         naive = run_plans(states, dataclasses.replace(pp, time_budget_s=600.0), robot,
                           range(args.baseline_seeds))
     finally:
-        de_planner.passive_end_states = original
+        de_planner.PassiveEndStates = original
 
     report = {'fast': fast, 'naive': naive,
               'ratio_evals_per_s': {n: fast[n]['evals_per_s'] / naive[n]['evals_per_s']
