@@ -10,6 +10,11 @@ Runs (each in its own ROS domain, loopback discovery; every process ended by PID
    (reliable, depth 1000); reports the message rate the recorder wrote and its CPU share.
 3. ``info``: ``bag info`` on a 30 s, 1 kHz two-topic file (60 000 messages): in-process
    ``mcap_io.bag_info`` (median of 5) and the ``pr-robot bag info`` command (wall, incl. start-up).
+4. ``lockstep``: ``pr_sim`` in lockstep mode with a stand-in controller process (answers each
+   joint_states with a Float64MultiArray force at once, EventsExecutor, 1-argument callback), for
+   ``--seconds`` without and then with ``pr_record`` (use_sim_time, default topics): lockstep
+   steps/s in both runs, messages recorded and the recorder's CPU share. (``pr_controller`` did not
+   exist when this was written; the stand-in has the same topic traffic.)
 
 Usage: ``.venv/bin/python bench/recorder_bench.py [--seconds 10] [--rate-hz 1000] [--json]``.
 """
@@ -69,6 +74,88 @@ while True:
 print('sent', 2 * n, time.monotonic() - t0, flush=True)
 time.sleep(1.0)  # let the last messages reach the recorder
 """
+
+
+# Stand-in controller for the lockstep run: one command per joint_states, at once.
+CONTROLLER = r"""
+import math, sys, time, rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+seconds = float(sys.argv[1])
+rclpy.init()
+node = rclpy.create_node('bench_ctl')
+pub = node.create_publisher(Float64MultiArray, 'effort_controller/commands', QoSProfile(depth=10))
+n = [0]
+t = [None, None]
+def on_state(m):
+    if t[0] is None:
+        t[0] = time.monotonic()
+    n[0] += 1
+    q1, v1 = m.position[0], m.velocity[0]
+    s = m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+    pub.publish(Float64MultiArray(data=[0.5 * math.sin(s) - q1 - 2.0 * v1]))
+node.create_subscription(JointState, 'joint_states', on_state, QoSProfile(depth=10))
+ex = EventsExecutor(context=node.context)
+ex.add_node(node)
+print('ready', flush=True)
+while node.context.ok() and (t[0] is None or time.monotonic() - t[0] < seconds):
+    ex.spin_once(timeout_sec=0.05)
+print('steps', n[0], time.monotonic() - t[0], flush=True)
+"""
+
+
+def run_lockstep(seconds: float, domain: int, tmp: Path, record: bool) -> dict:
+    """Lockstep pr_sim + stand-in controller, with or without pr_record."""
+    from pr_robot_control import mcap_io
+
+    env = _env(domain)
+    repo = Path(__file__).resolve().parents[1]
+    params = str(repo / 'config' / 'pr_robot.yaml')
+    script = tmp / 'bench_ctl.py'
+    script.write_text(CONTROLLER)
+    out = tmp / 'bench_lockstep.mcap'
+    procs = []
+    try:
+        rec = None
+        if record:
+            rec = subprocess.Popen([str(BIN / 'pr_record'), '--ros-args', '--params-file', params,
+                                    '-p', f'output:={out}', '-p', 'use_sim_time:=true'],
+                                   env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                   text=True)
+            procs.append(rec)
+            rec.stdout.readline()
+        ctl = subprocess.Popen([sys.executable, str(script), str(seconds)], env=env,
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        procs.append(ctl)
+        ctl.stdout.readline()
+        sim = subprocess.Popen([str(BIN / 'pr_sim'), '--ros-args', '--params-file', params],
+                               env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        procs.append(sim)
+        cpu0 = _cpu_s(rec.pid) if rec else 0.0
+        wall0 = time.monotonic()
+        line = ''
+        while not line.startswith('steps'):
+            line = ctl.stdout.readline()
+            if not line:
+                raise RuntimeError('stand-in controller ended without a count')
+        wall1 = time.monotonic()
+        cpu1 = _cpu_s(rec.pid) if rec else 0.0
+        _, steps, ctl_s = line.split()
+    finally:
+        codes = [_stop(p) for p in reversed(procs)]
+    res = {'record': record, 'steps': int(steps), 'seconds': float(ctl_s),
+           'steps_per_s': int(steps) / float(ctl_s)}
+    if record:
+        info = mcap_io.bag_info(out)
+        res.update(recorded=info['message_count'],
+                   topics={t['name']: t['count'] for t in info['topics']},
+                   sim_duration_s=info['duration_s'],
+                   recorder_cpu_percent=100.0 * (cpu1 - cpu0) / (wall1 - wall0),
+                   recorder_exit=codes[-1])
+    return res
 
 
 def _cpu_s(pid: int) -> float:
@@ -182,7 +269,8 @@ def main() -> int:
     ap.add_argument('--seconds', type=float, default=10.0)
     ap.add_argument('--rate-hz', type=float, default=1000.0)
     ap.add_argument('--domain', type=int, default=120 + os.getpid() % 60)
-    ap.add_argument('--skip', nargs='*', default=[], choices=['rate', 'flood', 'info'])
+    ap.add_argument('--skip', nargs='*', default=[],
+                    choices=['rate', 'flood', 'info', 'lockstep'])
     ap.add_argument('--json', action='store_true')
     args = ap.parse_args()
     out = {'cores': os.cpu_count(), 'load_avg_1min_at_start': os.getloadavg()[0]}
@@ -194,6 +282,9 @@ def main() -> int:
             out['flood'] = run_pair(0.0, args.seconds, args.domain, tmp)
         if 'info' not in args.skip:
             out['info'] = run_info(tmp)
+        if 'lockstep' not in args.skip:
+            out['lockstep_without_recorder'] = run_lockstep(args.seconds, args.domain, tmp, False)
+            out['lockstep_with_recorder'] = run_lockstep(args.seconds, args.domain, tmp, True)
     if args.json:
         print(json.dumps(out, indent=2))
     else:

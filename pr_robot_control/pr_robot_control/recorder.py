@@ -108,6 +108,9 @@ class Recorder:
         Graph poll and chunk-flush timer period, wall time (s).
     qos_depth
         History depth of the subscriptions.
+    topic_types
+        ``{topic: type}`` of named topics to subscribe to at once, before any publisher exists
+        (the graph poll still adapts the QoS to the publishers when they appear).
     writer_kwargs
         Passed to :class:`mcap_io.BagWriter` (``chunk_size``, ``flush_period_s``, ...).
 
@@ -119,7 +122,8 @@ class Recorder:
                  topics: Iterable[str] | None = None, regex: str | None = None,
                  all_topics: bool = False, exclude: str | None = None,
                  custom_data: dict[str, Any] | None = None, poll_period_s: float = 0.5,
-                 qos_depth: int = DEFAULT_QOS_DEPTH, **writer_kwargs: Any) -> None:
+                 qos_depth: int = DEFAULT_QOS_DEPTH,
+                 topic_types: dict[str, str] | None = None, **writer_kwargs: Any) -> None:
         self._node = node
         self._topics = {node.resolve_topic_name(t) for t in (topics or [])}
         self._regex = re.compile(regex) if regex else None
@@ -129,11 +133,20 @@ class Recorder:
         self.writer = mcap_io.BagWriter(path, custom_data=custom_data, **writer_kwargs)
         self.path = self.writer.path
         self._subs: dict[str, Any] = {}
+        self._sub_types: dict[str, str] = {}
+        self._sub_qos: dict[str, tuple[Any, Any]] = {}
         self._skipped: dict[str, str] = {}
         self._sim_time = bool(node.get_parameter('use_sim_time').value) \
             if node.has_parameter('use_sim_time') else False
         self.dropped_before_clock = 0
         self._closed = False
+        # Topics named with a known type are subscribed now (reliable, volatile), so DDS matches
+        # them the moment a publisher appears instead of at the next graph poll: a lockstep
+        # move starts stepping at once and the first second would otherwise be missed.
+        for name, type_name in (topic_types or {}).items():
+            topic = node.resolve_topic_name(name)
+            if topic in self._topics and self.wanted(topic):
+                self._subscribe(topic, type_name, [])
         # wall (steady) clock: a sim-time timer would not fire before the first /clock
         self._timer = node.create_timer(poll_period_s, self._on_timer,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -153,34 +166,67 @@ class Recorder:
             return True
         return bool(self._regex is not None and self._regex.search(topic))
 
+    def _subscribe(self, topic: str, type_name: str, offers: list[QoSProfile]) -> bool:
+        try:
+            cls = message_class(type_name)
+        except (ImportError, ValueError) as exc:
+            self._skipped[topic] = str(exc)
+            self._node.get_logger().warning(f'not recording {topic}: {exc}')
+            return False
+        qos = adapted_qos(offers, self._depth) if offers else QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=self._depth,
+            reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+        old = self._subs.pop(topic, None)
+        if old is not None:
+            self._node.destroy_subscription(old)
+        self._subs[topic] = self._node.create_subscription(
+            cls, topic, self._make_callback(topic), qos, raw=True)
+        self._sub_types[topic] = type_name
+        self._sub_qos[topic] = (qos.reliability, qos.durability)
+        return True
+
+    def _register(self, topic: str, infos: list[Any] | None = None) -> None:
+        """Create the topic's channel with its publishers' offered QoS (once)."""
+        if topic in self.writer.topics:
+            return
+        if infos is None:
+            infos = self._node.get_publishers_info_by_topic(topic)
+        self.writer.add_topic(topic, self._sub_types[topic],
+                              [qos_to_profile(i.qos_profile) for i in infos],
+                              type_hash=_hash_from_endpoints(infos) or None)
+
     def poll(self) -> list[str]:
         """Attach to every wanted topic that has publishers now; return the new ones."""
         if self._closed:
             return []
         new = []
         for topic, types in self._node.get_topic_names_and_types():
-            if topic in self._subs or topic in self._skipped or not self.wanted(topic):
+            if topic in self._skipped or not types or not self.wanted(topic):
                 continue
-            if not types:
+            known = topic in self._subs
+            if known and topic in self.writer.topics:
                 continue
             infos = self._node.get_publishers_info_by_topic(topic)
             if not infos:
                 continue  # only subscribers so far: wait for a publisher to learn the QoS
             type_name = types[0]
-            try:
-                cls = message_class(type_name)
-            except ImportError as exc:
-                self._skipped[topic] = str(exc)
-                self._node.get_logger().warning(f'not recording {topic}: {exc}')
-                continue
             offers = [i.qos_profile for i in infos]
-            self.writer.add_topic(
-                topic, type_name, [qos_to_profile(q) for q in offers],
-                type_hash=_hash_from_endpoints(infos) or None)
-            self._subs[topic] = self._node.create_subscription(
-                cls, topic, self._make_callback(topic), adapted_qos(offers, self._depth),
-                raw=True)
-            new.append(topic)
+            if known:
+                if self._sub_types[topic] != type_name:
+                    self._skipped[topic] = (f'published as {type_name}, '
+                                            f'expected {self._sub_types[topic]}')
+                    self._node.get_logger().warning(f'not recording {topic}: '
+                                                    f'{self._skipped[topic]}')
+                    self._node.destroy_subscription(self._subs.pop(topic))
+                    continue
+                want = adapted_qos(offers, self._depth)
+                if (want.reliability, want.durability) != self._sub_qos[topic]:
+                    self._subscribe(topic, type_name, offers)  # e.g. a best-effort publisher
+                self._register(topic, infos)
+                continue
+            if self._subscribe(topic, type_name, offers):
+                self._register(topic, infos)
+                new.append(topic)
         return new
 
     def _make_callback(self, topic: str):
@@ -195,6 +241,8 @@ class Recorder:
             if sim and t == 0:
                 self.dropped_before_clock += 1
                 return
+            if topic not in writer.topics:
+                self._register(topic)  # pre-subscribed topic: first message before a poll
             writer.write(topic, data, t, t)
 
         return on_message
@@ -208,7 +256,12 @@ class Recorder:
     # -- state -----------------------------------------------------------------------------
     @property
     def recorded_topics(self) -> list[str]:
-        """Topics attached so far."""
+        """Topics with a channel in the file (a publisher was seen or a message arrived)."""
+        return sorted(self.writer.topics)
+
+    @property
+    def subscribed_topics(self) -> list[str]:
+        """Topics with a recording subscription (including pre-subscribed ones)."""
         return sorted(self._subs)
 
     @property

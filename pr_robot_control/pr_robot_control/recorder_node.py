@@ -32,6 +32,15 @@ from pr_robot_control.recorder import DEFAULT_QOS_DEPTH, Recorder
 #: The suite's topics (relative names: ``-r __ns:=/r1`` records robot r1).
 SUITE_TOPICS = ('joint_states', 'effort_controller/commands', 'controller/status',
                 'planner/plans', 'sim/status')
+#: Types of the suite's topics (design.md), subscribed before their publishers appear.
+SUITE_TYPES = {
+    'joint_states': 'sensor_msgs/msg/JointState',
+    'effort_controller/commands': 'std_msgs/msg/Float64MultiArray',
+    'controller/status': 'pr_robot_msgs/msg/ControllerStatus',
+    'planner/plans': 'pr_robot_msgs/msg/Plan',
+    'sim/status': 'pr_robot_msgs/msg/SimStatus',
+    '/clock': 'rosgraph_msgs/msg/Clock',
+}
 #: Parameter-file sections copied into ``custom_data``.
 RUN_SECTIONS = ('/**', 'pr_sim', 'pr_planner', 'pr_controller')
 
@@ -135,7 +144,8 @@ def main(args: list[str] | None = None) -> int:
         recorder = Recorder(node, output, topics=p.topics, regex=p.regex or None,
                             all_topics=p.all, exclude=p.exclude or None,
                             custom_data=run_custom_data(p), poll_period_s=p.poll_period_s,
-                            qos_depth=p.qos_depth, chunk_size=p.chunk_size,
+                            qos_depth=p.qos_depth, topic_types=SUITE_TYPES,
+                            chunk_size=p.chunk_size,
                             flush_period_s=p.flush_period_s)
         node.get_logger().info(
             f'recording to {recorder.path} (topics {list(p.topics)}, regex {p.regex!r}, '
