@@ -29,9 +29,8 @@ import os
 
 import numpy as np
 import numpy.typing as npt
-
-from pr_robot_sim.dynamics import drift_and_gain, DQ1, Q1
-from pr_robot_sim.params import from_section, load_section, RobotParams
+from pr_robot_sim.dynamics import DQ1, Q1, drift_and_gain
+from pr_robot_sim.params import RobotParams, from_section, load_section
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -33,12 +33,12 @@ from typing import Any, Optional
 
 import numpy as np
 import numpy.typing as npt
-
-from pr_robot_control.laws import ControlGains
-from pr_robot_control.stages import Stage, TwoStageController
 from pr_robot_planner.sech_trajectory import sech_reference
 from pr_robot_sim.dynamics import rk4_step
 from pr_robot_sim.params import RobotParams
+
+from pr_robot_control.laws import ControlGains
+from pr_robot_control.stages import Stage, TwoStageController
 
 FloatArray = npt.NDArray[np.float64]
 

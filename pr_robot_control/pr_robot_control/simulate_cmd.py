@@ -120,9 +120,10 @@ def run(args: argparse.Namespace) -> int:
                                       and (value > 0.0 or name == 'hold')):
             parser.error(f'--{name.replace("_", "-")} must be a positive number, got {value}')
 
+    from pr_robot_sim.params import load_robot
+
     from pr_robot_control.laws import load_gains
     from pr_robot_control.offline import simulate
-    from pr_robot_sim.params import load_robot
     try:
         robot = load_robot(args.params)
         gains = load_gains(args.params)

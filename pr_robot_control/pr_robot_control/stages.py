@@ -42,12 +42,17 @@ from typing import Any, Optional
 
 import numpy as np
 import numpy.typing as npt
-
-from pr_robot_control.laws import ControlGains, is_finite_state, stage1_done, stage1_force
-from pr_robot_control.laws import stage2_force
 from pr_robot_planner.sech_trajectory import SechTrajectory
 from pr_robot_sim.dynamics import DQ1, DQ2, Q1, Q2
 from pr_robot_sim.params import RobotParams
+
+from pr_robot_control.laws import (
+    ControlGains,
+    is_finite_state,
+    stage1_done,
+    stage1_force,
+    stage2_force,
+)
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -11,14 +11,14 @@ import math
 from multiprocessing import get_context
 
 import numpy as np
-import pytest
-
-from pr_robot_control import offline
 from pr_robot_control.laws import ControlGains, load_gains
 from pr_robot_control.simulate_cmd import load_planner_params
 from pr_robot_control.stages import Stage
 from pr_robot_planner.sech_trajectory import SechTrajectory
-from pr_robot_sim.params import load_cases, load_robot, RobotParams
+from pr_robot_sim.params import RobotParams, load_cases, load_robot
+import pytest
+
+from pr_robot_control import offline
 
 ROBOT = RobotParams()
 CASES = load_cases()
@@ -253,8 +253,9 @@ def test_core_modules_import_neither_rclpy_nor_matplotlib():
     import subprocess
     import sys
     code = ('import sys; sys.modules["rclpy"] = None\n'
-            'import pr_robot_control.laws, pr_robot_control.stages, pr_robot_control.offline\n'
-            'import pr_robot_control.plotting, pr_robot_control.cli, pr_robot_control.simulate_cmd\n'
+            'import pr_robot_control.laws, pr_robot_control.stages\n'
+            'import pr_robot_control.offline, pr_robot_control.plotting\n'
+            'import pr_robot_control.cli, pr_robot_control.simulate_cmd\n'
             'assert "matplotlib" not in sys.modules, "matplotlib imported at module level"\n')
     proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           timeout=60, check=False)

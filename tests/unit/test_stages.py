@@ -4,13 +4,13 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
-import pytest
-
-from pr_robot_control import laws
 from pr_robot_control.laws import ControlGains
 from pr_robot_control.stages import Stage, TwoStageController
 from pr_robot_planner.sech_trajectory import SechTrajectory
 from pr_robot_sim.params import RobotParams
+import pytest
+
+from pr_robot_control import laws
 
 ROBOT = RobotParams()
 GAINS = ControlGains()

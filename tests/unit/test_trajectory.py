@@ -3,9 +3,8 @@
 import math
 
 import numpy as np
+from pr_robot_planner.sech_trajectory import THETA_HALF, SechTrajectory, sech_reference
 import pytest
-
-from pr_robot_planner.sech_trajectory import sech_reference, SechTrajectory, THETA_HALF
 
 SECH9 = 1.0 / math.cosh(THETA_HALF)
 TRAJS = [SechTrajectory(q1d=-0.3, b1=0.42, b2=-0.37, tm=6.2, tf=13.5),
