@@ -21,8 +21,10 @@ where Tr is the sech reference of eq. (4)-(7) (:func:`sech_reference`). e(0) is 
 stage-1 exit tolerance plus B1·sech 9 ≈ 2.5e-4·B1) but the passive joint integrates it for
 the whole of stage 2: leaving it out gives final q2 errors of up to ~45 ε1 in the closed loop;
 with it the plan is exact for the continuous-time loop. The transient is solved analytically
-(:func:`switch_transient`). A later controller model (issue 7: force held over each control
-period) only has to replace :func:`slider_acceleration`.
+(:func:`switch_transient`). The q̈1 source is one function, :func:`slider_acceleration`, in
+the numpy kernel, and one marked block in the numba kernel: a later controller model (issue 7:
+force held over each control period) replaces those. Note that under a held force q̈1 also
+depends on q2 (through f1, g11), so that model has to integrate the full 4-state loop.
 
 Integration
 -----------
@@ -199,21 +201,25 @@ def stage_grid(n_steps: int, beta: float):
     return u, du, sech * (tanh ** 2 - sech ** 2)
 
 
-
 if HAVE_NUMBA:
     @numba.njit(cache=True)
     def _tail(th):
-        # phi''(th) = sech th (tanh^2 th - sech^2 th) for |th| >= 9, ~0 beyond 36
+        # φ''(θ) = sech θ (tanh² θ − sech² θ) = sech θ (1 − 2 sech² θ), via exp(−|θ|) so
+        # that the far tails neither overflow nor cost a cosh; |φ''| < 5e-16 beyond |θ| = 36
         a = abs(th)
         if a > 36.0:
             return 0.0
-        z = math.exp(-a); zz = z * z
+        z = math.exp(-a)
+        zz = z * z
         sech = 2.0 * z / (1.0 + zz)
         return sech * (1.0 - 2.0 * sech * sech)
 
-    @numba.njit(cache=True)
+    @numba.njit(cache=True, nogil=True)   # nogil: planner threads run in parallel
     def _kernel(q20, dq20, q1_0, dq1_0, q1d, b1, b2, tm, tf, coupling, kind, sigma, omega, p2,
                 d2, u, du, phi, out_q, out_v):
+        # One candidate after the other: e(0), ė(0) of the switch transient, then RK4 in s over
+        # the B1 pulse (seg 0, duration wa = tm) and the B2 pulse (seg 1, wb = tf − tm) on the
+        # shared stage grid u(s); state q = q2, v = q̇2 (d/dt), derivatives taken in s.
         n = b1.shape[0]
         m = u.shape[0]          # 2 n_steps + 1
         nst = (m - 1) // 2
@@ -234,7 +240,8 @@ if HAVE_NUMBA:
                 c1 = (de0 + (sigma + omega) * e0) / (2.0 * omega)
                 c2 = e0 - c1
             q, v = q20, dq20
-            a0 = 0.0; am = 0.0
+            a0 = 0.0
+            am = 0.0
             for seg in range(2):
                 w = wa if seg == 0 else wb
                 own = (b1[i] * ka * ka) if seg == 0 else (b2[i] * kb * kb)
@@ -263,12 +270,14 @@ if HAVE_NUMBA:
                         ea, eb = math.exp((-sigma + omega) * t), math.exp((-sigma - omega) * t)
                         e = c1 * ea + c2 * eb
                         de = (-sigma + omega) * c1 * ea + (-sigma - omega) * c2 * eb
-                    # q2'' in s: c sin(q2) q1''(t) (dt/ds)^2 ; write as dv/ds with v = dq2/dt
+                    # --- q̈1 source (same as slider_acceleration): T̈r + ë, times c ---
                     a = coupling * (own * phi[j] + other * _tail(tho) - d2 * de - p2 * e)
                     if seg == 0 and j == 0:
-                        a0 = a; continue
+                        a0 = a
+                        continue
                     if j % 2 == 1:
-                        am = a; continue
+                        am = a
+                        continue
                     # one RK4 step in s over [s - hs, s]; dq/ds = v dt/ds, dv/ds = a sin q
                     ta, tmid, tb = w * du[j - 2], w * du[j - 1], w * du[j]
                     k1q, k1v = v * ta, math.sin(q) * a0 * ta
@@ -281,7 +290,8 @@ if HAVE_NUMBA:
                     q = q + hs / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
                     v = v + hs / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
                     a0 = a
-            out_q[i] = q; out_v[i] = v
+            out_q[i] = q
+            out_v[i] = v
 
 
 class PassiveEndStates:

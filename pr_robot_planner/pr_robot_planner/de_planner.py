@@ -340,7 +340,8 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
     robot : the plant's parameters (only ``coupling_gain`` enters).
     planner_params : DE settings and bounds.
     p2, d2 : stage-2 gains of eq. (21) (1/s², 1/s), for the switch transient.
-    seed : RNG seed (default ``planner_params.seed``); the plan is deterministic given it.
+    seed : RNG seed (default ``planner_params.seed``); the plan is deterministic given it
+        (unless the time budget cuts the search short).
     time_budget_s : wall-time budget (default ``planner_params.time_budget_s``).
     progress : optional ``progress(generation, best_cost)`` called once per DE generation.
 
