@@ -197,7 +197,7 @@ def _play_bag(path: Path) -> list[tuple[int, bytes]]:
     return out
 
 
-def _play_and_receive(processes, ros_context, bag: Path, *args: str):
+def _play_and_receive(processes, ros_context, bag: Path, *args: str, expect: int = PLAY_N):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
@@ -209,8 +209,10 @@ def _play_and_receive(processes, ros_context, bag: Path, *args: str):
                              parameter_overrides=[Parameter('use_sim_time', value=True)])
     got = []
 
-    def on_msg(data: bytes) -> None:
-        got.append((time.monotonic(), data, node.get_clock().now().nanoseconds))
+    def on_msg(data: bytes, info: dict) -> None:
+        # DDS reception time (system clock): independent of how late this executor runs the
+        # callback on a loaded machine; 2-argument callbacks are fine on the ST executor
+        got.append((info['received_timestamp'] * 1e-9, data, node.get_clock().now().nanoseconds))
 
     node.create_subscription(JointState, '/joint_states', on_msg, QoSProfile(depth=1000),
                              raw=True)
@@ -219,7 +221,7 @@ def _play_and_receive(processes, ros_context, bag: Path, *args: str):
     try:
         play = processes.start([str(BIN / 'pr-robot'), 'bag', 'play', str(bag), '--clock',
                                 '--wait-for-subscribers', '30', *args], name='play')
-        assert spin_until(ex, lambda: play.poll() is not None and len(got) >= PLAY_N, 60.0,
+        assert spin_until(ex, lambda: play.poll() is not None and len(got) >= expect, 60.0,
                           step_s=0.001), (len(got), processes.describe())
         spin_until(ex, lambda: False, 0.2, step_s=0.001)  # drain what is still queued
         assert play.poll() == 0, play.output()
@@ -243,11 +245,14 @@ def test_play_clock_timing_and_rate(processes, ros_context, tmp_path):
           f'p95 {np.percentile(abs_ms, 95):.2f} ms, max {abs_ms.max():.2f} ms')
     assert np.percentile(np.abs(err), 95) <= 0.010  # stated tolerance: 10 ms p95
     assert np.abs(err).max() <= 0.100
-    # the sim-time probe's clock follows the bag: /clock is published before each message
+    # the sim-time probe's clock follows the bag: /clock is published before each message, so
+    # when a message is handled the probe's clock is never more than one 100 Hz clock period
+    # behind its log time (it can be ahead if the executor handled later /clock messages first)
     sim = np.array([c for _, _, c in got])
-    lag = np.array([t for t, _ in sent]) - sim
+    behind = np.array([t for t, _ in sent]) - sim
     assert np.all(sim > 0)
-    assert np.percentile(np.abs(lag), 95) <= 10_000_000  # one 100 Hz clock period
+    assert np.all(behind <= 10_000_000)
+    assert np.median(np.abs(behind)) <= 10_000_000
     span_1 = wall[-1] - wall[0]
     got10 = _play_and_receive(processes, ros_context, bag, '--rate', '10')
     assert [d for _, d, _ in got10] == [d for _, d in sent]
@@ -255,6 +260,11 @@ def test_play_clock_timing_and_rate(processes, ros_context, tmp_path):
     print(f'play span: rate 1 {span_1:.3f} s, rate 10 {span_10:.3f} s')
     assert span_1 == pytest.approx(bag_s[-1], rel=0.05)
     assert 8.0 <= span_1 / span_10 <= 12.0
+    # --start-offset 1.5 s keeps the last 100 messages; --loop --max-loops 2 plays them twice
+    got_loop = _play_and_receive(processes, ros_context, bag, '--rate', '5', '--start-offset',
+                                 '1.5', '--loop', '--max-loops', '2', expect=200)
+    tail = [d for _, d in sent[300:]]
+    assert [d for _, d, _ in got_loop] == tail + tail
 
 
 # ---------------------------------------------------------------------------------------------
