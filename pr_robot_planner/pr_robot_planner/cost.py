@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 
 import numpy as np
 import numpy.typing as npt
@@ -292,6 +293,27 @@ if HAVE_NUMBA:
                     a0 = a
             out_q[i] = q
             out_v[i] = v
+
+
+_WARM = []
+
+
+def warm_up() -> float:
+    """
+    Compile (or load from numba's on-disk cache) the kernel once; return the seconds it took.
+
+    The planner calls this before it starts its time budget, so a first plan in a fresh
+    process is not cut short by the JIT (measured: ~2-4 s to compile, ~0.5-1 s from the cache).
+    Later calls return 0.0 at once.
+    """
+    if _WARM or not HAVE_NUMBA:
+        return 0.0
+    t0 = time.perf_counter()
+    one = np.ones(1)
+    PassiveEndStates([0.0, 0.5, 0.0, 0.0], 0.0, 1.0)(0.1 * one, 0.1 * one, 3.0 * one,
+                                                      6.0 * one, 4)
+    _WARM.append(True)
+    return time.perf_counter() - t0
 
 
 class PassiveEndStates:

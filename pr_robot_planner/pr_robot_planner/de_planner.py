@@ -55,7 +55,7 @@ from typing import Optional
 import numpy as np
 import numpy.typing as npt
 
-from pr_robot_planner.cost import PassiveEndStates, TWO_PI
+from pr_robot_planner.cost import PassiveEndStates, TWO_PI, warm_up
 from pr_robot_planner.sech_trajectory import SechTrajectory, THETA_HALF
 from pr_robot_sim.params import from_section, load_section, RobotParams
 
@@ -342,7 +342,8 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
     p2, d2 : stage-2 gains of eq. (21) (1/s², 1/s), for the switch transient.
     seed : RNG seed (default ``planner_params.seed``); the plan is deterministic given it
         (unless the time budget cuts the search short).
-    time_budget_s : wall-time budget (default ``planner_params.time_budget_s``).
+    time_budget_s : wall-time budget (default ``planner_params.time_budget_s``); a first call's
+        numba compile/cache load is not charged to it (but is included in ``wall_s``).
     progress : optional ``progress(generation, best_cost)`` called once per DE generation.
 
     Returns
@@ -401,7 +402,8 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
     problem = _Problem(xs, q1d, coupling, p2, d2, pp.grid_beta, pp.b_min, pp.b_max,
                        pp.max_end_speed)
     rng = np.random.default_rng(seed)
-    deadline = t0 + budget
+    # the JIT (first plan of a process) counts in wall_s but not against the budget
+    deadline = t0 + warm_up() + budget
     eps = pp.epsilon
     # the equivalent goals q2d + 2πn considered: the nearest to the start angle and
     # goal_turns more on either side

@@ -20,7 +20,9 @@ from pr_robot_sim.dynamics import drift_and_gain, rk4_step, state_derivative
 from pr_robot_sim.params import load_cases, RobotParams
 
 ROBOT = RobotParams()
-PARAMS = PlannerParams()
+# the defaults, with a time budget that a loaded CI machine cannot hit (results must not depend
+# on the load; the budget itself is tested in test_time_budget_is_kept)
+PARAMS = PlannerParams(time_budget_s=60.0)
 TWO_PI = 2.0 * math.pi
 
 
