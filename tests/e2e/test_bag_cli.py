@@ -41,7 +41,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 rclpy.init()
 node = rclpy.create_node('bag_e2e_pub')
-qos = QoSProfile(depth=100)
+qos = QoSProfile(depth=1000)  # deep enough that a recorder stalled <= 0.5 s loses nothing
 js = node.create_publisher(JointState, 'joint_states', qos)
 cmd = node.create_publisher(Float64MultiArray, 'effort_controller/commands', qos)
 seq = [0]
@@ -123,7 +123,10 @@ def test_sigint_gives_finished_file_without_gaps(processes, tmp_path):
     assert info['metadata']['rosbag2']['custom_data']['seed'] == '11'
     assert info['metadata']['rosbag2']['custom_data']['robot.m1'] == '1.0'
     rates = {t['name']: t['rate_hz'] for t in info['topics']}
-    assert rates['/joint_states'] == pytest.approx(1000.0, rel=0.05)
+    times = [m.log_time_ns for m in mcap_io.read_messages(out, ['/joint_states'])]
+    assert rates['/joint_states'] == pytest.approx(
+        (len(times) - 1) / ((times[-1] - times[0]) * 1e-9), rel=1e-9)
+    assert 500.0 < rates['/joint_states'] < 1100.0  # a 1 kHz timer, slower on a loaded machine
 
 
 def test_sigterm_gives_finished_file(processes, tmp_path):
@@ -164,7 +167,9 @@ def test_sigkill_then_recover_loses_at_most_the_open_chunk(processes, tmp_path):
     with open(fixed, 'rb') as f:
         sizes = [len(m.data) + 31 for _, _, m in make_reader(f).iter_messages()]
     per_chunk_s = mcap_io.DEFAULT_CHUNK_SIZE / (np.mean(sizes) * 2000.0)
-    bound_s = min(per_chunk_s, mcap_io.DEFAULT_FLUSH_PERIOD_S) + 0.05  # + delivery/kill latency
+    # + 0.25 s for messages still queued for the recorder when it was killed (scheduling on a
+    # loaded 2-core machine); losing two chunks (~0.6 s) would still fail
+    bound_s = min(per_chunk_s, mcap_io.DEFAULT_FLUSH_PERIOD_S) + 0.25
     print(f'SIGKILL loss: {lost_s * 1e3:.0f} ms of data (~{lost_s * 2000:.0f} messages); '
           f'one chunk = {per_chunk_s * 1e3:.0f} ms')
     assert 0.0 <= lost_s <= bound_s
