@@ -34,8 +34,10 @@ DE runs, restarted from a fresh Latin-hypercube population when the best k has n
 ``stall_generations`` generations; (4) polishes each new DE best below ``polish_below`` (that
 halves the last tried) by Gauss-Newton on the two residuals [q2(tf) − q2_goal, q̇2(tf)]
 (minimum-norm steps, active set at the bounds), first on the coarse search grid, then on the
-fine grid (``final_steps``) whose k is the one reported. DE finds the basin; Newton lands in
-it to ~1e-9. Measured: 100/100 seeds on each case, median 100-250 evaluations.
+fine grid (``final_steps``, chord iterations) whose k is the one reported. DE finds the
+basin; Newton lands in it (reported k ≤ 1e-2 ε1). Measured: 100/100 seeds on each case,
+median 100-250 evaluations, at most 2.5k. Optional search biases (``duration_weight``,
+``accel_weight``, off by default) pick shorter or gentler basins; the polish still solves k = 0.
 
 Result
 ------
