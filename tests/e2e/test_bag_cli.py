@@ -129,16 +129,20 @@ def test_sigint_gives_finished_file_without_gaps(processes, tmp_path):
     assert 500.0 < rates['/joint_states'] < 1100.0  # a 1 kHz timer, slower on a loaded machine
 
 
-def test_sigterm_gives_finished_file(processes, tmp_path):
+@pytest.mark.parametrize('signals', [(signal.SIGTERM,), (signal.SIGINT, signal.SIGINT,
+                                                         signal.SIGTERM)])
+def test_sigterm_or_repeated_signals_give_finished_file(processes, tmp_path, signals):
     from rosutil import wait_until
 
     out = tmp_path / 'sigterm.mcap'
     pub, rec = _start_pair(processes, tmp_path, out)
     assert wait_until(lambda: _scanned_count(out) > 1000, 40.0), processes.describe()
-    os.kill(rec.pid, signal.SIGTERM)
+    for sig in signals:  # back to back: the later ones arrive while the file is being finished
+        os.kill(rec.pid, sig)
     assert rec.popen.wait(timeout=15) == 0, rec.output()
     processes.stop(pub)
-    assert mcap_io.bag_info(out)['indexed']
+    info = mcap_io.bag_info(out)
+    assert info['indexed'] and info['message_count'] > 1000
 
 
 def test_sigkill_then_recover_loses_at_most_the_open_chunk(processes, tmp_path):
