@@ -109,8 +109,9 @@ class Recorder:
     qos_depth
         History depth of the subscriptions.
     topic_types
-        ``{topic: type}`` of named topics to subscribe to at once, before any publisher exists
-        (the graph poll still adapts the QoS to the publishers when they appear).
+        ``{name: type}``: named topics whose name is, or ends with ``/`` + , a key are
+        subscribed to at once, before any publisher exists (``joint_states`` matches
+        ``/r1/joint_states``); the graph poll still adapts the QoS to the publishers.
     writer_kwargs
         Passed to :class:`mcap_io.BagWriter` (``chunk_size``, ``flush_period_s``, ...).
 
@@ -143,9 +144,9 @@ class Recorder:
         # Topics named with a known type are subscribed now (reliable, volatile), so DDS matches
         # them the moment a publisher appears instead of at the next graph poll: a lockstep
         # move starts stepping at once and the first second would otherwise be missed.
-        for name, type_name in (topic_types or {}).items():
-            topic = node.resolve_topic_name(name)
-            if topic in self._topics and self.wanted(topic):
+        for topic in sorted(self._topics):
+            type_name = known_type(topic, topic_types or {})
+            if type_name and self.wanted(topic):
                 self._subscribe(topic, type_name, [])
         # wall (steady) clock: a sim-time timer would not fire before the first /clock
         self._timer = node.create_timer(poll_period_s, self._on_timer,
@@ -294,6 +295,17 @@ class Recorder:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def known_type(topic: str, topic_types: dict[str, str]) -> str | None:
+    """Type of ``topic`` (absolute) from ``topic_types`` by exact name or ``/``-suffix."""
+    best = None
+    for key, type_name in topic_types.items():
+        k = key.strip('/')
+        if topic.strip('/') == k or topic.endswith('/' + k):
+            if best is None or len(k) > len(best[0]):
+                best = (k, type_name)
+    return best[1] if best else None
 
 
 def _hash_from_endpoints(infos: list[Any]) -> str:

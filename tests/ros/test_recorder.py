@@ -218,19 +218,21 @@ def test_record_params_schema_matches_config():
 
 def test_presubscribed_topic_records_from_the_first_message(ros_context, tmp_path, spin_until):
     """A named topic with a known type is subscribed before its publisher exists."""
-    from pr_robot_control.recorder import Recorder
+    from pr_robot_control.recorder import Recorder, known_type
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float64MultiArray
 
     from pr_robot_control import mcap_io
 
+    assert known_type('/r1/joint_states', {'joint_states': 'J', 'states': 'S'}) == 'J'
+    assert known_type('/r1/xjoint_states', {'joint_states': 'J'}) is None
     pub_node, rec_node, ex = _nodes(ros_context)
     path = tmp_path / 'pre.mcap'
     types = {'early': 'std_msgs/msg/Float64MultiArray', 'lossy': 'std_msgs/msg/Float64MultiArray'}
-    rec = Recorder(rec_node, path, topics=['early', 'lossy'], topic_types=types,
+    rec = Recorder(rec_node, path, topics=['early', 'ns/lossy', 'untyped'], topic_types=types,
                    poll_period_s=0.2)
     try:
-        assert rec.subscribed_topics == ['/early', '/lossy'] and rec.recorded_topics == []
+        assert rec.subscribed_topics == ['/early', '/ns/lossy'] and rec.recorded_topics == []
         rec._timer.cancel()  # no graph poll: the first message alone must create the channel
         early = pub_node.create_publisher(Float64MultiArray, 'early', QoSProfile(depth=10))
         assert spin_until(ex, lambda: early.get_subscription_count() == 1, 15.0)
@@ -240,7 +242,7 @@ def test_presubscribed_topic_records_from_the_first_message(ros_context, tmp_pat
         # a best-effort publisher does not match the reliable pre-subscription; the poll
         # re-subscribes with the adapted QoS
         lossy = pub_node.create_publisher(
-            Float64MultiArray, 'lossy',
+            Float64MultiArray, 'ns/lossy',
             QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         rec._timer.reset()
         assert spin_until(ex, lambda: lossy.get_subscription_count() == 1, 15.0)
@@ -249,6 +251,6 @@ def test_presubscribed_topic_records_from_the_first_message(ros_context, tmp_pat
     finally:
         rec.close()
     msgs = list(mcap_io.read_messages(path))
-    assert [m.topic for m in msgs][:2] == ['/early', '/lossy']
+    assert [m.topic for m in msgs][:2] == ['/early', '/ns/lossy']
     info = {t['name']: t for t in mcap_io.bag_info(path)['topics']}
     assert info['/early']['type_hash'].startswith('RIHS01_')
