@@ -25,6 +25,16 @@ pr_controller:
       e2: 5.0e-05        # m/s, ... and |q1_dot| <= e2
       max_effort: 0.0    # N, |tau1| saturation; 0.0 = none (the paper has none)
       hold_s: 10.0       # s, hold q1 at q1d after tf, then report DONE
+    # Node-only keys of pr_controller (controller_node.py, docs/nodes.md). Schema:
+    # ControllerNodeParams. The per-run keys (start_on_launch, q1_target, q2_target, plan_seed,
+    # plan_time_budget_s) are not set here: a node section beats a plain -p on the command line.
+    node:
+      mode: lockstep                # lockstep: a step per joint_states sample; realtime: timer
+      rate_hz: 1000.0               # Hz, realtime: control rate (steady-clock timer)
+      joint_state_timeout_s: 1.0    # s (wall), during a move: no joint_states -> SAFE, zero force
+      plan_timeout_s: 30.0          # s (wall), no plan this long after stage 1 -> FAILED
+      status_period_s: 0.05         # s (sim), controller/status period (and on stage changes)
+      feedback_period_s: 0.1        # s (sim), move_to feedback period (and on stage changes)
 
 pr_planner:
   ros__parameters:
@@ -75,30 +85,14 @@ pr_record:
 
 pr_sim:
   ros__parameters:
-    # Simulator node (pr_robot_sim/sim_node.py, docs/nodes.md). Schema: SimNodeParams.
+    # Simulator node (pr_robot_sim/sim_node.py, docs/nodes.md). Schema: SimNodeParams. The
+    # per-run keys x0 and start_paused are not set here (a node section beats a plain -p).
     sim:
       mode: lockstep             # lockstep: one step per controller answer; realtime: wall timer
       dt_s: 0.001                # s, RK4 step, force held over the step (zero-order hold)
       real_time_factor: 1.0      # realtime: simulated seconds per wall second
       publish_clock: true        # publish /clock (the nodes run with use_sim_time)
       command_timeout_s: 0.1     # s (sim), realtime: last good command kept this long, then 0
-      x0: [0.0, 0.0, 0.0, 0.0]   # initial state [q1, q2, q1_dot, q2_dot] (m, rad, m/s, rad/s)
       frame_id: base_link        # header.frame_id of joint_states
-      start_paused: false        # start paused (call ~/pause with data=false to run)
-      resend_period_s: 0.2       # s (wall), lockstep: re-send an unanswered state this often
-      status_period_s: 0.5       # s (wall), period of sim/status (also sent on each change)
-
-pr_sim:
-  ros__parameters:
-    # Simulator node (pr_robot_sim/sim_node.py, docs/nodes.md). Schema: SimNodeParams.
-    sim:
-      mode: lockstep             # lockstep: one step per controller answer; realtime: wall timer
-      dt_s: 0.001                # s, RK4 step, force held over the step (zero-order hold)
-      real_time_factor: 1.0      # realtime: simulated seconds per wall second
-      publish_clock: true        # publish /clock (the nodes run with use_sim_time)
-      command_timeout_s: 0.1     # s (sim), realtime: last good command kept this long, then 0
-      x0: [0.0, 0.0, 0.0, 0.0]   # initial state [q1, q2, q1_dot, q2_dot] (m, rad, m/s, rad/s)
-      frame_id: base_link        # header.frame_id of joint_states
-      start_paused: false        # start paused (call ~/pause with data=false to run)
       resend_period_s: 0.2       # s (wall), lockstep: re-send an unanswered state this often
       status_period_s: 0.5       # s (wall), period of sim/status (also sent on each change)

@@ -13,6 +13,7 @@ nanoseconds at this boundary (``builtin_interfaces/Time``), float seconds in the
 
 from __future__ import annotations
 
+from array import array
 from dataclasses import fields, MISSING
 import math
 from typing import Any, Optional
@@ -28,6 +29,7 @@ from pr_robot_sim.params import from_section
 
 #: Joint names of the robot, in state order (ros2_control joint_state_broadcaster style).
 JOINT_NAMES = ('prismatic_joint', 'revolute_joint')
+_NAMES = list(JOINT_NAMES)
 NS_PER_S = 1_000_000_000
 
 
@@ -136,10 +138,12 @@ def joint_state_msg(x, tau1: float, now_ns: int, frame_id: str) -> JointState:
     msg = JointState()
     msg.header.stamp = time_msg(now_ns)
     msg.header.frame_id = frame_id
-    msg.name = list(JOINT_NAMES)
-    msg.position = [float(x[0]), float(x[1])]
-    msg.velocity = [float(x[2]), float(x[3])]
-    msg.effort = [float(tau1), 0.0]
+    msg.name = _NAMES
+    # array.array('d') is taken as is by the generated setters (a list is checked element
+    # by element): this is the simulator's per-step hot path
+    msg.position = array('d', (float(x[0]), float(x[1])))
+    msg.velocity = array('d', (float(x[2]), float(x[3])))
+    msg.effort = array('d', (float(tau1), 0.0))
     return msg
 
 
@@ -165,7 +169,7 @@ def state_from_joint_state(msg: JointState) -> Optional[np.ndarray]:
 # --------------------------------------------------------------------------------- commands
 def effort_command_msg(tau1: float) -> Float64MultiArray:
     """Return the effort command ``Float64MultiArray(data=[tau1])`` (N), ros2_control style."""
-    return Float64MultiArray(data=[float(tau1)])
+    return Float64MultiArray(data=array('d', (float(tau1),)))
 
 
 def effort_from_command(msg: Float64MultiArray) -> tuple[Optional[float], str]:
@@ -215,4 +219,9 @@ def spin_until_shutdown(executor, context=None, period_s: float = 0.25) -> None:
     import rclpy
     context = context if context is not None else rclpy.get_default_context()
     while context.ok():
-        executor.spin_once(timeout_sec=period_s)
+        try:
+            executor.spin_once(timeout_sec=period_s)
+        except Exception:
+            if context.ok():
+                raise
+            break  # entities torn down by the shutdown while spin_once ran (EventsExecutor)

@@ -55,6 +55,9 @@ from pr_robot_sim.dynamics import rk4_step
 from pr_robot_sim.params import RobotParams
 
 MODES = ('lockstep', 'realtime')
+#: Keys given per run, deliberately not in config/pr_robot.yaml (a node section of a params
+#: file beats a plain ``-p``; docs/nodes.md).
+PER_RUN_KEYS = ('x0', 'start_paused')
 
 
 @dataclass(frozen=True)

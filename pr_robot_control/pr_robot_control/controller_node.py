@@ -1,0 +1,386 @@
+"""
+The controller node ``pr_controller``: the two-stage method of the paper on a ROS graph.
+
+It wraps :class:`pr_robot_control.stages.TwoStageController` (eq. 13, 19, 21 and the stage
+machine) and does only I/O: states in, forces out, the planner asked, the action served.
+
+Interfaces (relative names, so ``-r __ns:=/r1`` namespaces a robot)
+
+* subscribes ``joint_states`` (sensor_msgs/JointState from ``pr_sim``);
+* publishes ``effort_controller/commands`` (std_msgs/Float64MultiArray ``data=[tau1]``, N) once
+  per control step and ``controller/status`` (pr_robot_msgs/ControllerStatus) on every stage
+  change and every ``node.status_period_s`` of sim time;
+* calls ``plan_move`` (pr_robot_msgs/PlanMove) with ``call_async`` from the measured state at
+  the end of stage 1 (eq. 19); the plan's clock starts at that sample's stamp;
+* serves the action ``move_to`` (pr_robot_msgs/MoveTo): feedback at every stage change and every
+  ``node.feedback_period_s`` of sim time; cancel → the stage-1 law holds q1 where it is, the
+  goal ends cancelled with the final state; a new goal pre-empts the running one;
+* with ``node.start_on_launch`` it starts a move to (``node.q1_target``, ``node.q2_target``) at
+  its first state sample (scripted runs, no action client needed).
+
+Timing (``node.mode``)
+
+* ``lockstep`` — each new joint_states sample is one control step: the force is computed and
+  published at once (the sim waits for it). At the end of stage 1 the answer is withheld until
+  the plan arrives, so planning takes zero simulated time, exactly as the offline simulator
+  (:mod:`pr_robot_control.offline`) models it. A sample whose stamp was already answered (the
+  sim re-sends unanswered states) is ignored. Here the sample's arrival is the tick: the house
+  rule "callbacks store, a timer computes" would add a timer period of latency per step.
+* ``realtime`` — callbacks store the latest sample; a steady-clock timer at ``node.rate_hz``
+  computes the force from it (the time passed to the core is the sample's stamp).
+
+Safety: during a move, no joint_states for ``node.joint_state_timeout_s`` (wall) → SAFE stage,
+zero force published, reported on status and as the goal's result; no plan within
+``node.plan_timeout_s`` (wall) → FAILED (q1 held).
+
+Executor: the EventsExecutor (1-argument callbacks only), which also runs the action server.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+import sys
+import time
+from typing import Optional
+
+import numpy as np
+import rclpy
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.task import Future
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from pr_robot_control import ros_io
+from pr_robot_control.laws import ControlGains
+from pr_robot_control.stages import ACTIVE_STAGES, Stage, TwoStageController
+from pr_robot_msgs.action import MoveTo
+from pr_robot_msgs.msg import ControllerStatus, PlanOptions
+from pr_robot_msgs.srv import PlanMove
+from pr_robot_sim.params import RobotParams
+from pr_robot_sim.ros_io import (declare_schema, effort_command_msg, make_executor,
+                                 spin_until_shutdown, stamp_ns, state_from_joint_state)
+
+MODES = ('lockstep', 'realtime')
+#: Stages after which a goal is finished.
+TERMINAL_STAGES = frozenset({Stage.DONE, Stage.FAILED, Stage.SAFE})
+
+
+@dataclass(frozen=True)
+class ControllerNodeParams:
+    """Node-only settings of ``pr_controller``; YAML keys ``node.<field>``."""
+
+    mode: str = field(default='lockstep', metadata={
+        'doc': "'lockstep': one step per joint_states sample; 'realtime': a timer at rate_hz",
+        'choices': MODES})
+    rate_hz: float = field(default=1000.0, metadata={
+        'doc': 'Hz, realtime mode: control rate (steady-clock timer)', 'range': (1.0, 1e5)})
+    joint_state_timeout_s: float = field(default=1.0, metadata={
+        'doc': 's (wall), during a move: no joint_states this long -> SAFE, zero force',
+        'range': (1e-3, 3600.0)})
+    plan_timeout_s: float = field(default=30.0, metadata={
+        'doc': 's (wall), no plan this long after stage 1 -> FAILED', 'range': (1e-3, 3600.0)})
+    status_period_s: float = field(default=0.05, metadata={
+        'doc': 's (sim time), controller/status period (also sent on every stage change)',
+        'range': (1e-4, 3600.0)})
+    feedback_period_s: float = field(default=0.1, metadata={
+        'doc': 's (sim time), move_to feedback period (also sent on every stage change)',
+        'range': (1e-4, 3600.0)})
+    start_on_launch: bool = field(default=False, metadata={
+        'doc': 'start a move to (q1_target, q2_target) at the first state sample'})
+    q1_target: float = field(default=0.0, metadata={
+        'doc': 'm, start_on_launch: slider target', 'range': (-1e3, 1e3)})
+    q2_target: float = field(default=0.0, metadata={
+        'doc': 'rad, start_on_launch: link target (any 2 pi equivalent)', 'range': (-1e3, 1e3)})
+    plan_seed: int = field(default=-1, metadata={
+        'doc': 'DE seed sent with each plan request; -1 = the planner\'s configured seed',
+        'range': (-1, 2 ** 62)})
+    plan_time_budget_s: float = field(default=0.0, metadata={
+        'doc': 's, planner wall budget sent with each request; 0 = the planner\'s',
+        'range': (0.0, 3600.0)})
+
+
+#: Keys given per run (command line or launcher), deliberately not in config/pr_robot.yaml:
+#: a node section of a params file beats a plain ``-p`` (docs/nodes.md).
+PER_RUN_KEYS = ('start_on_launch', 'q1_target', 'q2_target', 'plan_seed', 'plan_time_budget_s')
+
+
+class ControllerNode(Node):
+    """The controller node ``pr_controller`` (see the module docstring)."""
+
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__('pr_controller', **node_kwargs)
+        self.robot = declare_schema(self, RobotParams, 'robot')
+        self.gains = declare_schema(self, ControlGains, 'controller')
+        self.params = p = declare_schema(self, ControllerNodeParams, 'node')
+        self.core = TwoStageController(self.robot, self.gains)
+        self.lockstep = p.mode == 'lockstep'
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+
+        self._x: Optional[np.ndarray] = None   # latest sample and its time (s, its stamp)
+        self._t = math.nan
+        self._last_ns: Optional[int] = None    # stamp of the last sample answered
+        self._last_rx = time.monotonic()       # wall time of the last sample received
+        self._tau = 0.0
+        self._held: Optional[tuple[float, np.ndarray]] = None  # lockstep: answer withheld
+        self._start: Optional[tuple[float, float, PlanOptions]] = None  # move to begin
+        self._options = PlanOptions()
+        self._t_start = math.nan
+        self._plan_future = None
+        self._plan_request: Optional[PlanMove.Request] = None
+        self._plan_sent = math.nan              # wall time the request went out
+        self._plan_msg = ros_io.plan_msg_from(PlanMove.Request(), None)
+        self._next_status = -math.inf
+        self._next_feedback = -math.inf
+        self._goal = None                       # (goal_handle, Future done when it ends)
+        self._cancelling = False
+
+        qos = QoSProfile(depth=10)
+        self._cmd_pub = self.create_publisher(Float64MultiArray, 'effort_controller/commands',
+                                              qos)
+        self._status_pub = self.create_publisher(ControllerStatus, 'controller/status', qos)
+        self._planner = self.create_client(PlanMove, 'plan_move')
+        self.create_subscription(JointState, 'joint_states', self._on_joint_state, qos)
+        self._action = ActionServer(
+            self, MoveTo, 'move_to', execute_callback=self._execute,
+            goal_callback=self._on_goal, cancel_callback=self._on_cancel)
+        if not self.lockstep:
+            self.create_timer(1.0 / p.rate_hz, self._on_tick, clock=self._wall)
+        self.create_timer(min(0.1, p.joint_state_timeout_s / 4.0), self._on_watchdog,
+                          clock=self._wall)
+        if p.start_on_launch:
+            if not all(math.isfinite(v) for v in (p.q1_target, p.q2_target)):
+                raise ValueError('start_on_launch needs finite node.q1_target, node.q2_target')
+            self._start = (p.q1_target, p.q2_target, ros_io.options_from_goal(
+                MoveTo.Goal(), p.plan_seed, p.plan_time_budget_s))
+        self.get_logger().info(f'{p.mode} controller ready'
+                               + (f' (move to {p.q1_target}, {p.q2_target} on the first '
+                                  'sample)' if p.start_on_launch else ''))
+
+    # ----------------------------------------------------------------------------- inputs
+    def _on_joint_state(self, msg: JointState) -> None:
+        x = state_from_joint_state(msg)
+        if x is None:
+            self.get_logger().warning('joint_states without prismatic_joint/revolute_joint '
+                                      'position and velocity: dropped',
+                                      throttle_duration_sec=1.0)
+            return
+        ns = stamp_ns(msg.header.stamp)
+        if ns == self._last_ns:
+            return  # a re-sent sample we already answered (lockstep)
+        self._last_rx = time.monotonic()
+        self._x, self._t = x, ns * 1e-9
+        if self.lockstep:
+            if self._held is not None:
+                return  # waiting for the plan; this is a newer sample than the one withheld
+            self._last_ns = ns
+            self._control(self._t, x)
+
+    def _on_tick(self) -> None:
+        """Realtime mode: one control step from the latest stored sample."""
+        if self._x is not None:
+            self._control(self._t, self._x)
+
+    # ----------------------------------------------------------------------------- control
+    def _control(self, t: float, x: np.ndarray) -> None:
+        """One control step at sample (t s, x): stage machine, planner I/O, force out."""
+        core = self.core
+        if self._start is not None:
+            q1d, q2d, self._options = self._start
+            self._start = None
+            core.start(q1d, q2d, t)
+            self._t_start = t
+            self._plan_future, self._plan_request = None, None
+            self._plan_msg = ros_io.plan_msg_from(PlanMove.Request(), None)
+            self._next_status = self._next_feedback = -math.inf
+        before = core.stage
+        core.update(t, x)
+        if core.wants_plan():
+            if self._plan_future is None:
+                self._request_plan()
+            if self.lockstep:
+                self._held = (t, x)
+                self._report(t, x, before)
+                return
+        self._answer(t, x, before)
+
+    def _answer(self, t: float, x: np.ndarray, before: Stage) -> None:
+        self._tau = self.core.force(t, x)
+        self._cmd_pub.publish(effort_command_msg(self._tau))
+        self._report(t, x, before)
+
+    def _report(self, t: float, x: np.ndarray, before: Stage) -> None:
+        core = self.core
+        changed = core.stage is not before
+        if changed or t >= self._next_status:
+            self._status_pub.publish(ros_io.status_msg(core, t, x, self._tau))
+            self._next_status = t + self.params.status_period_s
+        if self._goal is not None and (changed or t >= self._next_feedback):
+            self._goal[0].publish_feedback(ros_io.feedback_msg(core, t, x))
+            self._next_feedback = t + self.params.feedback_period_s
+        if changed:
+            self.get_logger().info(f'{ros_io.STAGE_NAMES[core.stage]} at t={t:.3f} s'
+                                   + (f': {core.reason}' if core.reason else ''))
+        if core.stage in TERMINAL_STAGES and self._goal is not None:
+            self._finish_goal(x)
+
+    # ----------------------------------------------------------------------------- planner
+    def _request_plan(self) -> None:
+        if not self._planner.service_is_ready():
+            self.get_logger().warning('plan_move not available yet; retrying',
+                                      throttle_duration_sec=1.0)
+            if math.isnan(self._plan_sent):
+                self._plan_sent = time.monotonic()
+            return
+        self._plan_request = ros_io.plan_request_msg(self.core.plan_request(), self._options)
+        if math.isnan(self._plan_sent):
+            self._plan_sent = time.monotonic()
+        self._plan_future = self._planner.call_async(self._plan_request)
+        self._plan_future.add_done_callback(self._on_plan)
+
+    def _on_plan(self, future) -> None:
+        if future is not self._plan_future or not self.core.wants_plan():
+            return  # a stale answer (the move was cancelled or replaced meanwhile)
+        self._plan_sent = math.nan
+        resp = future.result()
+        self._plan_msg = ros_io.plan_msg_from(self._plan_request, resp)
+        traj, q2_goal, why = ros_io.trajectory_from_response(resp, self.core.q1d)
+        t0 = self.core.plan_request().t_s   # the plan's clock starts at the switch sample
+        if traj is None:
+            self.get_logger().error(f'plan rejected: {why}')
+            self.core.reject_plan(why)
+        else:
+            self.core.accept_trajectory(traj, q2_goal, t0)
+        self._release_held()
+
+    def _release_held(self) -> None:
+        """Lockstep: answer the sample withheld while the planner ran."""
+        if self._held is not None:
+            t, x = self._held
+            self._held = None
+            self._answer(t, x, Stage.AWAIT_PLAN)
+
+    # ----------------------------------------------------------------------------- watchdog
+    def _on_watchdog(self) -> None:
+        core = self.core
+        if core.stage not in ACTIVE_STAGES:
+            return
+        before = core.stage
+        silent = time.monotonic() - self._last_rx
+        if silent > self.params.joint_state_timeout_s:
+            core.go_safe(f'joint_states lost for {silent:.2f} s '
+                         f'(timeout {self.params.joint_state_timeout_s} s)')
+            self._held = None
+            self._tau = 0.0
+            self._cmd_pub.publish(effort_command_msg(0.0))
+            self._report(self._t, self._last_state(), before)
+            return
+        if core.wants_plan():
+            if self._plan_future is None:
+                self._request_plan()
+            waited = time.monotonic() - self._plan_sent
+            if math.isfinite(waited) and waited > self.params.plan_timeout_s:
+                core.reject_plan(f'no plan within {self.params.plan_timeout_s} s')
+                self._plan_future = None
+                self._plan_sent = math.nan
+                if self._held is not None:
+                    self._release_held()
+                else:
+                    self._report(self._t, self._last_state(), before)
+
+    def _last_state(self) -> np.ndarray:
+        return self._x if self._x is not None else np.full(4, math.nan)
+
+    # ----------------------------------------------------------------------------- action
+    def _on_goal(self, goal: MoveTo.Goal) -> GoalResponse:
+        """Accept a finite target; the move starts at the next sample after this answer."""
+        if not (math.isfinite(goal.q1_target) and math.isfinite(goal.q2_target)):
+            self.get_logger().warning('move_to goal rejected: non-finite target')
+            return GoalResponse.REJECT
+        # set here, before the acceptance is sent (execute runs later): a client that resumes
+        # a paused simulator on acceptance must see the move begin at the very next sample
+        opts = ros_io.options_from_goal(goal, self.params.plan_seed,
+                                        self.params.plan_time_budget_s)
+        self._start = (float(goal.q1_target), float(goal.q2_target), opts)
+        self._held = None
+        return GoalResponse.ACCEPT
+
+    def _on_cancel(self, goal_handle) -> CancelResponse:
+        """Cancel → the core's cancel (the stage-1 law holds q1 where it is), then report."""
+        if self._goal is None or self._goal[0] is not goal_handle:
+            return CancelResponse.REJECT
+        core = self.core
+        before = core.stage
+        self._cancelling = True
+        if self._start is not None:  # cancelled before its first sample: nothing moved yet
+            self._start = None
+        if core.stage in ACTIVE_STAGES:
+            core.cancel()
+            self._plan_future = None
+            self._plan_sent = math.nan
+        if self._held is not None:
+            self._release_held()
+        else:
+            self._report(self._t, self._last_state(), before)
+        if self._goal is not None:  # not finished by the report (e.g. cancelled while IDLE)
+            self._finish_goal(self._last_state())
+        return CancelResponse.ACCEPT
+
+    async def _execute(self, goal_handle) -> MoveTo.Result:
+        goal = goal_handle.request
+        if self._goal is not None:  # pre-empt: the running goal ends, the new one starts
+            _, done = self._goal
+            self._goal = None
+            if not done.done():
+                done.set_result('preempted')
+        done = Future()
+        self._goal = (goal_handle, done)
+        self.get_logger().info(f'move_to ({goal.q1_target}, {goal.q2_target}) accepted')
+        outcome = await done
+        x = self._x if self._x is not None else np.full(4, math.nan)
+        result = ros_io.result_msg(self.core, x, self._plan_msg, self._t_start)
+        if outcome == 'preempted':
+            result.success, result.reason = False, 'preempted by a new goal'
+            goal_handle.abort()
+        elif outcome == 'cancelled':
+            goal_handle.canceled()
+        elif result.success:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        return result
+
+    def _finish_goal(self, x: np.ndarray) -> None:
+        handle, done = self._goal
+        self._goal = None
+        if not done.done():
+            done.set_result('cancelled' if self._cancelling else 'ended')
+        self._cancelling = False
+
+
+def main(args=None) -> None:
+    """Console script ``pr_controller``: ``pr_controller --ros-args --params-file ...``."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = ControllerNode()
+        executor = make_executor('events')
+        executor.add_node(node)
+        spin_until_shutdown(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as exc:
+        print(f'pr_controller: {exc}', file=sys.stderr)
+        sys.exit(2)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,146 @@
+"""
+The ROS boundary of the controller: core objects ⇄ ControllerStatus, PlanMove, MoveTo messages.
+
+Pure functions; the node (``controller_node.py``) owns the timing and the I/O. State
+x = [q1, q2, q1_dot, q2_dot] in m, rad, m/s, rad/s; tau1 in N; time in float seconds in the
+core, integer nanoseconds in message stamps.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Optional
+
+from pr_robot_msgs.action import MoveTo
+from pr_robot_msgs.msg import ControllerStatus, Plan, PlanOptions
+from pr_robot_msgs.srv import PlanMove
+
+from pr_robot_control.stages import PlanRequest, Stage, TwoStageController
+from pr_robot_planner.sech_trajectory import SechTrajectory
+from pr_robot_sim.ros_io import NS_PER_S, time_msg
+
+#: ``ControllerStatus.stage_name`` per stage (the message's constant names).
+STAGE_NAMES = {
+    Stage.IDLE: 'STAGE_IDLE', Stage.STAGE1: 'STAGE_1', Stage.AWAIT_PLAN: 'STAGE_AWAIT_PLAN',
+    Stage.STAGE2: 'STAGE_2', Stage.HOLD: 'STAGE_HOLD', Stage.DONE: 'STAGE_DONE',
+    Stage.FAILED: 'STAGE_FAILED', Stage.SAFE: 'STAGE_SAFE',
+}
+
+
+def _finite_or_nan(values) -> list[float]:
+    return [float(v) for v in values]
+
+
+def plan_request_msg(req: PlanRequest, options: Optional[PlanOptions] = None
+                     ) -> PlanMove.Request:
+    """
+    Return the PlanMove request for the core's :class:`PlanRequest` (the measured switch state).
+
+    ``stamp`` is the switch sample's time, so the returned plan's clock starts there.
+    """
+    msg = PlanMove.Request()
+    msg.stamp = time_msg(round(req.t_s * NS_PER_S))
+    msg.state = [float(v) for v in req.x_start]
+    msg.q1_target = float(req.q1d)
+    msg.q2_target = float(req.q2d)
+    if options is not None:
+        msg.options = options
+    return msg
+
+
+def trajectory_from_response(resp: PlanMove.Response, q1d: float
+                             ) -> tuple[Optional[SechTrajectory], float, str]:
+    """
+    Return ``(trajectory, q2_goal, '')`` for a usable plan, ``(None, nan, reason)`` otherwise.
+
+    A response claiming success with parameters that do not make a trajectory (non-finite,
+    tm ≥ tf) is treated as a failure too: the controller never tracks a broken plan.
+    """
+    if not resp.success:
+        return None, math.nan, resp.reason or 'planner failed'
+    try:
+        traj = SechTrajectory(q1d=q1d, b1=resp.b1, b2=resp.b2, tm=resp.tm, tf=resp.tf)
+    except ValueError as exc:
+        return None, math.nan, f'planner returned an unusable plan: {exc}'
+    if not math.isfinite(resp.q2_goal):
+        return None, math.nan, 'planner returned a non-finite q2_goal'
+    return traj, float(resp.q2_goal), ''
+
+
+def plan_msg_from(request: PlanMove.Request, resp: Optional[PlanMove.Response]) -> Plan:
+    """Return the Plan message of a request and its response (``success=False`` if none)."""
+    msg = Plan()
+    msg.header.stamp = request.stamp
+    msg.start_state = [float(v) for v in request.state]
+    msg.q1_target, msg.q2_target = float(request.q1_target), float(request.q2_target)
+    if resp is None:
+        msg.success, msg.reason = False, 'no plan'
+        for name in ('b1', 'b2', 'tm', 'tf', 'cost', 'wall_s', 'q2_goal'):
+            setattr(msg, name, math.nan)
+        return msg
+    for name in ('success', 'reason', 'b1', 'b2', 'tm', 'tf', 'cost', 'evaluations',
+                 'generations', 'wall_s', 'q2_goal', 'seed'):
+        setattr(msg, name, getattr(resp, name))
+    return msg
+
+
+def status_msg(core: TwoStageController, t: float, x, tau1: float) -> ControllerStatus:
+    """Return the ``controller/status`` message of the controller at sample (t s, x)."""
+    msg = ControllerStatus()
+    msg.header.stamp = time_msg(max(round(t * NS_PER_S), 0))
+    stage = core.stage
+    msg.stage = int(stage)
+    msg.stage_name = STAGE_NAMES[stage]
+    msg.time_in_stage_s = float(core.progress(t).stage_elapsed_s)
+    msg.state = _finite_or_nan(x) if x is not None else [math.nan] * 4
+    msg.error = _finite_or_nan(core.errors(x, t)) if x is not None else [math.nan] * 4
+    msg.effort = float(tau1)
+    msg.q1_target, msg.q2_target = float(core.q1d), float(core.q2d)
+    msg.q2_goal = float(core.q2_goal)
+    msg.reason = core.reason
+    return msg
+
+
+def feedback_msg(core: TwoStageController, t: float, x) -> MoveTo.Feedback:
+    """Return the MoveTo feedback (stage, errors, progress 0..1) at sample (t s, x)."""
+    fb = MoveTo.Feedback()
+    prog = core.progress(t)
+    fb.stage = int(core.stage)
+    fb.stage_name = STAGE_NAMES[core.stage]
+    fb.error = _finite_or_nan(core.errors(x, t))
+    fb.progress = float(prog.fraction)
+    fb.time_in_stage_s = float(prog.stage_elapsed_s)
+    return fb
+
+
+def result_msg(core: TwoStageController, x, plan: Plan, t_start: float) -> MoveTo.Result:
+    """
+    Return the MoveTo result of the move that started at ``t_start`` (s) with final state ``x``.
+
+    ``final_error`` is [q1 − q1_target, q2 − q2_goal, q̇1, q̇2]; stage end times are seconds
+    since the start (0 for a stage that did not end).
+    """
+    res = MoveTo.Result()
+    res.success = core.stage is Stage.DONE
+    res.reason = '' if res.success else (core.reason or STAGE_NAMES[core.stage])
+    res.final_state = _finite_or_nan(x)
+    res.final_error = [float(x[0] - core.q1d), float(x[1] - core.q2_goal), float(x[2]),
+                       float(x[3])]
+    res.q2_goal = float(core.q2_goal)
+    times = core.stage_times
+    if Stage.AWAIT_PLAN in times:
+        res.stage1_end_s = float(times[Stage.AWAIT_PLAN] - t_start)
+    if Stage.STAGE2 in times and Stage.HOLD in times:
+        res.stage2_end_s = float(core.stage2_end - t_start)
+    res.plan = plan
+    return res
+
+
+def options_from_goal(goal: MoveTo.Goal, seed: int, time_budget_s: float) -> PlanOptions:
+    """Return the goal's PlanOptions with the node's defaults filled where the goal has none."""
+    opts = goal.options
+    if opts.seed < 0 and seed >= 0:
+        opts.seed = int(seed)
+    if opts.time_budget_s <= 0.0 and time_budget_s > 0.0:
+        opts.time_budget_s = float(time_budget_s)
+    return opts
