@@ -67,10 +67,6 @@ pr_planner:
     node:
       workers: 2             # plans that run at once (threads); further requests queue (FIFO)
       progress_every: 10     # log DE progress (generation, best k) every this many generations
-    # Node-only keys of pr_planner (planner_node.py, docs/nodes.md). Schema: PlannerNodeParams.
-    node:
-      workers: 2             # plans that run at once (threads); further requests queue (FIFO)
-      progress_every: 10     # log DE progress (generation, best k) every this many generations
 
 pr_record:
   ros__parameters:
