@@ -125,9 +125,11 @@ class SimResult:
         """Return the stage switches as (time s, label) for :func:`plotting.plot_run`."""
         labels = {Stage.STAGE1: 'stage 1', Stage.STAGE2: 'stage 2', Stage.HOLD: 'hold',
                   Stage.DONE: 'done', Stage.FAILED: 'failed', Stage.SAFE: 'safe'}
-        out = [(t, labels[s]) for s, t in sorted(self.stage_times.items(), key=lambda i: i[1])
-               if s in labels]
-        return out
+        times = self.stage_times
+        if Stage.AWAIT_PLAN in times and times.get(Stage.STAGE2) != times[Stage.AWAIT_PLAN]:
+            labels[Stage.AWAIT_PLAN] = 'plan'  # stage 2 started later than the switch
+        return [(t, labels[s]) for s, t in sorted(times.items(), key=lambda i: i[1])
+                if s in labels]
 
     def reference(self, n: int = 2000) -> Optional[tuple[FloatArray, FloatArray]]:
         """Return (t s, Tr m) of the planned stage-2 reference on the run's clock, or None."""
@@ -184,7 +186,8 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
              gains: ControlGains, planner_params: Any, seed: Optional[int],
              dt: float = 1e-3, control_period: Optional[float] = None,
              hold_s: Optional[float] = None, case: str = 'custom',
-             plan_fn: Optional[PlanFn] = None) -> SimResult:
+             plan_fn: Optional[PlanFn] = None, plan_latency_s: float = 0.0,
+             predict: bool = True) -> SimResult:
     """
     Run one whole move from ``x0`` to ``target`` = (q1d, q2d) and return its :class:`SimResult`.
 
@@ -209,11 +212,20 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
         Label copied into the summary.
     plan_fn : callable, optional
         The planner (default :func:`pr_robot_planner.de_planner.plan_move`); tests inject one.
+    plan_latency_s : float
+        Simulated planning time (s): stage 2 starts this long after the switch, q1 held at q1d
+        meanwhile (what happens on a ROS graph). Default 0: planning takes no sim time.
+    predict : bool
+        With a latency, plan from the state predicted at the start of stage 2
+        (``plan_request(lead_s=plan_latency_s)``, the default) or, if False, from the state
+        measured at the switch (shows the error the link's drift then causes).
 
     """
     wall0 = time.perf_counter()
     if not (dt > 0.0 and math.isfinite(dt)):
         raise ValueError(f'dt must be > 0, got {dt!r}')
+    if not (math.isfinite(plan_latency_s) and plan_latency_s >= 0.0):
+        raise ValueError(f'plan_latency_s must be >= 0, got {plan_latency_s!r}')
     if control_period is not None and not (control_period > 0.0
                                            and math.isfinite(control_period)):
         raise ValueError(f'control_period must be > 0, got {control_period!r}')
@@ -238,10 +250,10 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
     while True:
         stage = ctl.update(t, x)
         if ctl.wants_plan():
-            req = ctl.plan_request()
+            req = ctl.plan_request(lead_s=plan_latency_s if predict else 0.0)
             plan = plan_fn(np.array(req.x_start), q1d, q2d, robot, planner_params,
                            p2=req.p2, d2=req.d2, seed=seed)
-            ctl.accept_plan(plan, t)
+            ctl.accept_plan(plan, t + plan_latency_s)
             stage = ctl.stage
         elif stage is Stage.STAGE1 and t > STAGE1_TIMEOUT_S:
             ctl.go_safe(f'stage 1 did not meet eq. (19) within {STAGE1_TIMEOUT_S} s')
@@ -260,7 +272,7 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
         xs.append(x)
         taus.append(tau)
         stages.append(int(stage))
-        if stage not in (Stage.STAGE1, Stage.STAGE2, Stage.HOLD):
+        if stage not in (Stage.STAGE1, Stage.STAGE2, Stage.HOLD) and not ctl.plan_pending:
             break
         h = dt
         if control_period is not None:
@@ -269,6 +281,8 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
             h = min(h, ctl.stage2_end - t)
         elif stage is Stage.HOLD:
             h = min(h, ctl.hold_end - t)
+        elif stage is Stage.AWAIT_PLAN:  # a pending plan: land a sample on its start time
+            h = min(h, ctl.plan_t0 - t)
         if h > dt - eps:  # a full step (cuts that differ from dt by rounding count as none)
             h = dt
         h = max(h, eps)  # deadlines within TIME_EPS_S were already taken by update()
@@ -283,6 +297,8 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
             t = ctl.stage2_end
         elif stage is Stage.HOLD and abs(t - ctl.hold_end) < 1e-9:
             t = ctl.hold_end
+        elif stage is Stage.AWAIT_PLAN and abs(t - ctl.plan_t0) < 1e-9:
+            t = ctl.plan_t0
 
     return SimResult(
         case=case, x0=[float(v) for v in x0], target=[q1d, q2d], seed=seed,

@@ -6,11 +6,14 @@ Examples::
     pr-robot simulate --case case1 --json
     pr-robot simulate --x0 1 -0.785 0 0 --target 0 0.785 --seed 3 --plot move.png
     pr-robot simulate --case case2 --control-period 0.001 --json
+    pr-robot simulate --case case3 --plan-latency 0.2 --json
 
 Units: x0 = [q1, q2, q1_dot, q2_dot] in m, rad, m/s, rad/s; target = [q1d, q2d] in m, rad;
 times in s. With ``--json`` exactly one JSON object (the summary of
 :meth:`pr_robot_control.offline.SimResult.summary`) goes to stdout; logs go to stderr.
 Exit 0 when the move reached DONE, 1 when it failed (the reason is logged), 2 on bad usage.
+"success" says the move went through stage 2 and the hold; its accuracy is "final.error"
+(a warning is logged when an error exceeds 1e-3).
 """
 
 from __future__ import annotations
@@ -23,6 +26,9 @@ import sys
 from typing import Any, Optional
 
 LOG = logging.getLogger('pr-robot.simulate')
+#: A finished move whose errors at tf exceed this (m, rad, m/s, rad/s) is logged as a warning;
+#: "success" itself only says the move went through stage 2 and the hold to DONE.
+ACCURACY_WARN = 1e-3
 
 
 def register(subparsers: Any) -> None:
@@ -45,6 +51,12 @@ def register(subparsers: Any) -> None:
                              'default: the law acts continuously inside each RK4 step')
     parser.add_argument('--hold', type=float, metavar='S', default=None,
                         help='hold q1 at q1d for S seconds after tf (default: controller.hold_s)')
+    parser.add_argument('--plan-latency', type=float, metavar='S', default=0.0,
+                        help='start stage 2 S seconds after the switch (q1 held meanwhile), as '
+                             'when the planner runs on a ROS graph (default 0)')
+    parser.add_argument('--no-predict', action='store_true',
+                        help='with --plan-latency: plan from the state measured at the switch '
+                             'instead of the state predicted at the start of stage 2')
     parser.add_argument('--dt', type=float, metavar='S', default=1e-3,
                         help='integration step (default 0.001 s)')
     parser.add_argument('--params', metavar='FILE',
@@ -114,10 +126,10 @@ def run(args: argparse.Namespace) -> int:
     numbers = list(x0) + list(target)
     if not all(math.isfinite(v) for v in numbers):
         parser.error(f'x0 and target must be finite numbers, got {numbers}')
-    for name in ('control_period', 'hold', 'dt'):
+    for name in ('control_period', 'hold', 'dt', 'plan_latency'):
         value = getattr(args, name)
         if value is not None and not (math.isfinite(value) and value >= 0.0
-                                      and (value > 0.0 or name == 'hold')):
+                                      and (value > 0.0 or name in ('hold', 'plan_latency'))):
             parser.error(f'--{name.replace("_", "-")} must be a positive number, got {value}')
 
     from pr_robot_sim.params import load_robot
@@ -132,10 +144,15 @@ def run(args: argparse.Namespace) -> int:
         parser.error(f'bad parameters file: {exc}')
 
     result = simulate(x0, target, robot, gains, planner_params, args.seed, dt=args.dt,
-                      control_period=args.control_period, hold_s=args.hold, case=case)
+                      control_period=args.control_period, hold_s=args.hold, case=case,
+                      plan_latency_s=args.plan_latency, predict=not args.no_predict)
     summary = result.summary()
     if result.success:
         LOG.info('%s: done in %.3f s wall time', case, result.wall_s)
+        worst = max(abs(v) for v in summary['final']['error'].values())
+        if worst > ACCURACY_WARN:
+            LOG.warning('%s: final error at tf up to %.2e (> %g): see final.error', case, worst,
+                        ACCURACY_WARN)
     else:
         LOG.error('%s: move failed: %s', case, result.reason)
     if args.plot:

@@ -19,7 +19,12 @@ The forces per stage:
 
 * STAGE1 — eq. (13), PD on q1 towards q1d with (P1, D1);
 * AWAIT_PLAN — the stage-1 law keeps holding q1 at q1d while the planner runs (q2 drifts with
-  whatever q̇2 it has: the link is passive);
+  whatever q̇2 it has: the link is passive). A plan accepted with a start time ``t0`` after the
+  last update is *pending* and stage 2 begins at the first update with t ≥ t0. For a planner
+  that takes time, ask ``plan_request(lead_s=L)``: it predicts the state at switch + L
+  (:func:`predict_held_state`), and accepting with ``t0 = request.t_s`` starts stage 2 exactly
+  from the state the plan was made for (in the offline run a 0.2 s latency without this costs
+  0.12 rad of q2 in case 3, and wrecks case 2);
 * STAGE2 — eq. (21), tracking Tr of eq. (4) with (P2, D2); the trajectory's clock starts at
   the ``t0`` given to :meth:`TwoStageController.accept_plan`;
 * HOLD, DONE, FAILED — the stage-1 law holding q1 (at q1d; after :meth:`cancel` at the q1 last
@@ -35,7 +40,7 @@ or :mod:`pr_robot_control.offline`) calls ``update`` once per control tick, asks
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import enum
 import math
 from typing import Any, Optional
@@ -43,7 +48,7 @@ from typing import Any, Optional
 import numpy as np
 import numpy.typing as npt
 from pr_robot_planner.sech_trajectory import SechTrajectory
-from pr_robot_sim.dynamics import DQ1, DQ2, Q1, Q2
+from pr_robot_sim.dynamics import DQ1, DQ2, Q1, Q2, rk4_step
 from pr_robot_sim.params import RobotParams
 
 from pr_robot_control.laws import (
@@ -59,6 +64,28 @@ FloatArray = npt.NDArray[np.float64]
 #: Times within this many seconds of a deadline (tf, end of hold) count as reached, so a
 #: caller that lands a step exactly on tf sees the transition at that sample.
 TIME_EPS_S = 1e-9
+
+
+def predict_held_state(x: FloatArray, q1d: float, lead_s: float, gains: ControlGains,
+                       robot: RobotParams, dt: float = 1e-3) -> FloatArray:
+    """
+    Return the state ``lead_s`` seconds after ``x`` while the stage-1 law (eq. 13) holds q1d.
+
+    Integrated with the suite's one integrator (RK4, steps of at most ``dt`` s). At the switch
+    q1 is already within e1 of q1d, so the slider barely moves and the link coasts with its
+    q̇2: q2 advances by about q̇2·lead_s. This is what the planner must start from when
+    stage 2 begins ``lead_s`` after the switch.
+    """
+    x = np.asarray(x, dtype=float).reshape(4)
+    n = max(1, math.ceil(lead_s / dt - 1e-9))
+    h = lead_s / n
+
+    def law(t: float, xx: FloatArray) -> float:
+        return stage1_force(xx, q1d, gains, robot)
+
+    for k in range(n):
+        x = rk4_step(x, k * h, h, law, robot)
+    return x
 
 
 class Stage(enum.IntEnum):
@@ -252,7 +279,10 @@ class TwoStageController:
                     x_start=self._last_x, t_s=float(t), q1d=self._q1d, q2d=self._q2d,
                     p2=self.gains.p2, d2=self.gains.d2)
                 self._enter(Stage.AWAIT_PLAN, float(t))
-        elif self._stage is Stage.STAGE2:
+        elif self._stage is Stage.AWAIT_PLAN and self._trajectory is not None:
+            if t >= self._t0 - TIME_EPS_S:  # a pending plan's start time has come
+                self._enter(Stage.STAGE2, self._t0)
+        if self._stage is Stage.STAGE2:
             if t >= self.stage2_end - TIME_EPS_S:
                 self._enter(Stage.HOLD, float(t))
         if self._stage is Stage.HOLD and t >= self.hold_end - TIME_EPS_S:
@@ -261,13 +291,33 @@ class TwoStageController:
 
     def wants_plan(self) -> bool:
         """Return True while stage 1 has ended and no plan has been accepted or rejected."""
-        return self._stage is Stage.AWAIT_PLAN
+        return self._stage is Stage.AWAIT_PLAN and self._trajectory is None
 
-    def plan_request(self) -> PlanRequest:
-        """Return the measured state at the switch and its time (RuntimeError before it)."""
+    def plan_request(self, lead_s: float = 0.0) -> PlanRequest:
+        """
+        Return what to plan from: by default the measured state at the switch and its time.
+
+        With ``lead_s`` > 0 (s) the request is for stage 2 to start ``lead_s`` after the
+        switch: ``x_start`` is then the state predicted at ``t_s`` = switch + lead_s under the
+        stage-1 law that holds q1 at q1d meanwhile (:func:`predict_held_state`), so the link's
+        drift while the planner runs is part of the plan. Pass ``t0 = request.t_s`` to
+        :meth:`accept_plan`. RuntimeError before stage 1 has ended.
+        """
         if self._switch is None:
             raise RuntimeError('no plan request: stage 1 has not ended')
-        return self._switch
+        if not (math.isfinite(lead_s) and lead_s >= 0.0):
+            raise ValueError(f'lead_s must be finite and >= 0, got {lead_s!r}')
+        if lead_s == 0.0:
+            return self._switch
+        x = predict_held_state(np.array(self._switch.x_start), self._q1d, lead_s, self.gains,
+                               self.robot)
+        return replace(self._switch, x_start=tuple(float(v) for v in x),
+                       t_s=self._switch.t_s + lead_s)
+
+    @property
+    def plan_pending(self) -> bool:
+        """True when a plan was accepted whose start time t0 has not been reached yet."""
+        return self._stage is Stage.AWAIT_PLAN and self._trajectory is not None
 
     def accept_plan(self, result: Any, t0: float) -> bool:
         """
@@ -290,7 +340,11 @@ class TwoStageController:
         Start stage 2 tracking ``trajectory`` from time ``t0`` (s), aiming q2 at ``q2_goal``.
 
         The primitive behind :meth:`accept_plan`, for shells that receive the trajectory's
-        parameters rather than a result object. Returns False when no plan was wanted.
+        parameters rather than a result object. If ``t0`` lies after the last :meth:`update`,
+        the plan is pending: the stage-1 law keeps holding q1 at q1d and the first update at
+        t ≥ t0 enters STAGE2 (the trajectory clock reads t − t0). A ``t0`` in the past starts
+        stage 2 at once with the trajectory clock already running. Returns False when no plan
+        was wanted.
         """
         if not self.wants_plan():
             return False
@@ -301,7 +355,8 @@ class TwoStageController:
         self._trajectory = trajectory
         self._q2_goal = float(q2_goal)
         self._t0 = float(t0)
-        self._enter(Stage.STAGE2, float(t0))
+        if not (math.isfinite(self._last_t) and t0 > self._last_t + TIME_EPS_S):
+            self._enter(Stage.STAGE2, float(t0))
         return True
 
     def reject_plan(self, reason: str) -> None:

@@ -260,3 +260,26 @@ def test_core_modules_import_neither_rclpy_nor_matplotlib():
     proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           timeout=60, check=False)
     assert proc.returncode == 0, proc.stderr
+
+
+@pytest.mark.parametrize('predict', [True, False])
+def test_planning_latency_holds_then_starts_from_the_predicted_state(predict):
+    calls = []
+    res = offline.simulate([1.0, -math.pi / 4, 0.0, 0.0], [0.1, 7 * math.pi / 6], ROBOT,
+                           ControlGains(), None, seed=0, hold_s=0.5, plan_latency_s=0.3,
+                           predict=predict, plan_fn=hand_planner(calls))
+    assert res.success
+    t0 = res.stage_times[Stage.STAGE2]
+    assert t0 == pytest.approx(res.switch_s + 0.3, abs=1e-12)
+    k0 = int(np.argmin(np.abs(res.t - t0)))
+    assert res.t[k0] == pytest.approx(t0, abs=1e-12)
+    # Between the switch and t0 the slider is held (stage 2 has not started).
+    held = (res.t >= res.switch_s) & (res.t < t0 - 1e-9)
+    assert set(res.stage[held]) == {int(Stage.AWAIT_PLAN)}
+    assert np.max(np.abs(res.x[held, 0] - 0.1)) < 5e-5
+    x_start = calls[0][0]
+    if predict:   # the planner was given the state the robot really had when stage 2 began
+        assert x_start == pytest.approx(res.x[k0], abs=1e-9)
+    else:         # ... or the switch state, which the coasting link has left behind
+        assert abs(res.x[k0, 1] - x_start[1]) > 0.1
+    assert [label for _, label in res.events()][:3] == ['stage 1', 'plan', 'stage 2']

@@ -5,8 +5,9 @@ import math
 
 import numpy as np
 from pr_robot_control.laws import ControlGains
-from pr_robot_control.stages import Stage, TwoStageController
+from pr_robot_control.stages import Stage, TwoStageController, predict_held_state
 from pr_robot_planner.sech_trajectory import SechTrajectory
+from pr_robot_sim.dynamics import rk4_step
 from pr_robot_sim.params import RobotParams
 import pytest
 
@@ -74,8 +75,9 @@ def test_full_sequence_of_transitions_and_forces():
     assert ctl.force(13.0, MOVING) == laws.stage1_force(MOVING, Q1D, GAINS, ROBOT)
 
     plan = StubPlan()
-    assert ctl.accept_plan(plan, 13.0)
-    assert ctl.stage is Stage.STAGE2 and not ctl.wants_plan()
+    assert ctl.accept_plan(plan, 13.0)   # t0 after the last update: pending until then
+    assert ctl.stage is Stage.AWAIT_PLAN and ctl.plan_pending and not ctl.wants_plan()
+    assert ctl.update(13.0, SETTLED) is Stage.STAGE2 and not ctl.plan_pending
     assert ctl.q2_goal == plan.q2_goal and ctl.stage2_end == pytest.approx(13.0 + plan.tf)
     traj = plan.trajectory(Q1D)
     for t in (13.0, 15.5, 20.0, 24.0):
@@ -200,3 +202,51 @@ def test_progress():
     ctl.update(27.0, SETTLED)
     p = ctl.progress(27.0)
     assert (p.stage, p.fraction, p.remaining_s) == (Stage.DONE, 1.0, 0.0)
+
+
+def test_predicted_state_matches_holding_simulation():
+    """predict_held_state = the stage-1 hold integrated step by step (the link coasts)."""
+    x = np.array([Q1D + 4e-5, 3.39, -3e-5, 0.39])
+    pred = predict_held_state(x, Q1D, 0.37, GAINS, ROBOT)
+    xs = x.copy()
+    for k in range(370):
+        xs = rk4_step(xs, k * 1e-3, 1e-3, lambda t, y: laws.stage1_force(y, Q1D, GAINS, ROBOT),
+                      ROBOT)
+    assert pred == pytest.approx(xs, abs=1e-12)
+    assert pred[1] == pytest.approx(3.39 + 0.39 * 0.37, abs=1e-4)   # the link coasts
+
+
+def test_plan_request_with_lead_and_pending_plan():
+    ctl = TwoStageController(ROBOT, GAINS, hold_s=1.0)
+    ctl.start(Q1D, Q2D, 0.0)
+    ctl.update(11.7, SETTLED)
+    now = ctl.plan_request()
+    ahead = ctl.plan_request(lead_s=0.25)
+    assert now.x_start == tuple(SETTLED) and now.t_s == 11.7
+    assert ahead.t_s == pytest.approx(11.95)
+    assert ahead.x_start == pytest.approx(tuple(predict_held_state(SETTLED, Q1D, 0.25, GAINS,
+                                                                   ROBOT)))
+    with pytest.raises(ValueError):
+        ctl.plan_request(lead_s=-1.0)
+    # The plan arrives at 11.8 for a start at 11.95: pending, q1 still held at q1d.
+    ctl.update(11.8, SETTLED)
+    assert ctl.accept_plan(StubPlan(), ahead.t_s)
+    assert ctl.stage is Stage.AWAIT_PLAN and ctl.plan_pending and not ctl.wants_plan()
+    assert not ctl.accept_plan(StubPlan(b1=0.1), ahead.t_s)        # only one plan
+    assert ctl.force(11.9, MOVING) == laws.stage1_force(MOVING, Q1D, GAINS, ROBOT)
+    assert ctl.update(11.9, SETTLED) is Stage.AWAIT_PLAN
+    assert ctl.update(11.95, SETTLED) is Stage.STAGE2
+    assert ctl.stage_times[Stage.STAGE2] == pytest.approx(11.95)
+    assert ctl.stage2_end == pytest.approx(11.95 + StubPlan().tf)
+    traj = StubPlan().trajectory(Q1D)
+    assert ctl.force(13.0, MOVING) == laws.stage2_force(MOVING, traj.sample(13.0 - 11.95),
+                                                        GAINS, ROBOT)
+
+
+def test_late_plan_starts_with_the_clock_running():
+    ctl = TwoStageController(ROBOT, GAINS)
+    ctl.start(Q1D, Q2D, 0.0)
+    ctl.update(11.7, SETTLED)
+    ctl.update(12.0, SETTLED)
+    assert ctl.accept_plan(StubPlan(), 11.9)
+    assert ctl.stage is Stage.STAGE2 and ctl.plan_t0 == 11.9
