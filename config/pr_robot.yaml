@@ -76,8 +76,9 @@ pr_record:
     # wins over a plain `-p name:=value` (rclpy applies `/**` overrides first, then the node's).
     chunk_size: 65536          # bytes of records per zstd chunk: a SIGKILL loses at most one
     flush_period_s: 1.0        # s (wall), an open chunk is written after this at the latest
-    qos_depth: 1000            # history depth of the recording subscriptions
+    qos_depth: 10000           # history depth of the recording subscriptions (10 s at 1 kHz)
     poll_period_s: 0.5         # s (wall) between graph polls for new topics
+    drain_s: 3.0               # s (wall) at most, after SIGINT/SIGTERM, to write queued messages
 
 pr_sim:
   ros__parameters:

@@ -31,9 +31,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from pr_robot_control import mcap_io
 
-#: Default history depth of the recorder's subscriptions: deep enough that a 1 kHz topic
-#: survives a ~1 s stall of the recorder's executor under reliable QoS.
-DEFAULT_QOS_DEPTH = 1000
+#: Default history depth of the recorder's subscriptions: a 1 kHz topic survives a 10 s lag of
+#: the recorder's executor (measured: a CPU-starved recorder fell 1.8 s behind a lockstep move
+#: and lost ~1000 messages with depth 1000); ~1 MB per topic when full.
+DEFAULT_QOS_DEPTH = 10000
 
 
 def message_class(type_name: str) -> type:
@@ -140,6 +141,7 @@ class Recorder:
         self._sim_time = bool(node.get_parameter('use_sim_time').value) \
             if node.has_parameter('use_sim_time') else False
         self.dropped_before_clock = 0
+        self.received = 0  # callbacks run (written + dropped before the first /clock)
         self._closed = False
         # Topics named with a known type are subscribed now (reliable, volatile), so DDS matches
         # them the moment a publisher appears instead of at the next graph poll: a lockstep
@@ -232,13 +234,16 @@ class Recorder:
 
     def _make_callback(self, topic: str):
         writer = self.writer
-        clock = self._node.get_clock()
+        # the clock's handle directly: 3 us per reading instead of 20 us for Clock.now() (which
+        # builds a Time object); the node, hence the clock, outlives the subscription
+        clock_handle = self._node.get_clock().handle
         sim = self._sim_time
 
         def on_message(data: bytes) -> None:  # one argument: EventsExecutor-safe
             if self._closed:
                 return
-            t = clock.now().nanoseconds
+            self.received += 1
+            t = clock_handle.get_now().nanoseconds
             if sim and t == 0:
                 self.dropped_before_clock += 1
                 return

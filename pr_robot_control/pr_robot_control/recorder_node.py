@@ -75,6 +75,8 @@ class RecordParams:
     qos_depth: int = field(default=DEFAULT_QOS_DEPTH, metadata={
         'doc': 'history depth of the recording subscriptions'})
     poll_period_s: float = field(default=0.5, metadata={'doc': 's between graph polls'})
+    drain_s: float = field(default=3.0, metadata={
+        'doc': 's (wall) at most, after SIGINT/SIGTERM, to write messages still queued'})
 
 
 _ROS_TYPES = {str: ParameterType.PARAMETER_STRING, bool: ParameterType.PARAMETER_BOOL,
@@ -161,6 +163,7 @@ def main(args: list[str] | None = None) -> int:
         executor = _executor(node)
         executor.add_node(node)
         spin_until(executor, node.context, stop)
+        drain(executor, node.context, recorder, p.drain_s)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:  # a broken run still leaves a finished file (finally)
@@ -211,6 +214,29 @@ def spin_until(executor: Any, context: Any, stop: StopFlag, step_s: float = 0.1)
     """
     while not stop and context.ok():
         executor.spin_once(timeout_sec=step_s)
+
+
+def drain(executor: Any, context: Any, recorder: Recorder, max_s: float,
+          idle_s: float = 0.3) -> int:
+    """
+    Keep taking queued messages after a stop request; return how many were taken.
+
+    The launcher stops the other nodes first and the recorder last, so a recorder that fell
+    behind (CPU-starved on 2 cores) still holds messages in its subscriptions' queues; they
+    are written until none has arrived for ``idle_s`` or ``max_s`` has passed (wall).
+    """
+    if max_s <= 0.0 or not context.ok():
+        return 0
+    start = recorder.received
+    deadline = time.monotonic() + max_s
+    last, last_t = recorder.received, time.monotonic()
+    while context.ok() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+        if recorder.received != last:
+            last, last_t = recorder.received, time.monotonic()
+        elif time.monotonic() - last_t >= idle_s:
+            break
+    return recorder.received - start
 
 
 def _executor(node: Node):

@@ -254,3 +254,28 @@ def test_presubscribed_topic_records_from_the_first_message(ros_context, tmp_pat
     assert [m.topic for m in msgs][:2] == ['/early', '/ns/lossy']
     info = {t['name']: t for t in mcap_io.bag_info(path)['topics']}
     assert info['/early']['type_hash'].startswith('RIHS01_')
+
+
+def test_drain_writes_what_is_queued_at_stop(ros_context, tmp_path, spin_until):
+    """Messages queued while the executor did not run are written by the stop-time drain."""
+    from pr_robot_control.recorder import Recorder
+    from pr_robot_control.recorder_node import drain
+    from rclpy.qos import QoSProfile
+    from std_msgs.msg import Float64MultiArray
+
+    from pr_robot_control import mcap_io
+
+    pub_node, rec_node, ex = _nodes(ros_context)
+    rec = Recorder(rec_node, tmp_path / 'drain.mcap', topics=['q'],
+                   topic_types={'q': 'std_msgs/msg/Float64MultiArray'})
+    pub = pub_node.create_publisher(Float64MultiArray, 'q', QoSProfile(depth=5000))
+    try:
+        assert spin_until(ex, lambda: pub.get_subscription_count() == 1, 15.0)
+        for i in range(2000):  # no spinning meanwhile: a recorder that fell behind
+            pub.publish(Float64MultiArray(data=[float(i)]))
+        assert rec.received == 0
+        assert drain(ex, ros_context, rec, max_s=20.0) == 2000
+    finally:
+        rec.close()
+    got = [m.data for m in mcap_io.read_messages(tmp_path / 'drain.mcap')]
+    assert len(got) == 2000
