@@ -9,7 +9,8 @@
 #   smoke       a fresh interpreter with no ROS env vars imports rclpy and pr_robot_msgs
 # The marker .venv/.setup/ok (the overall key) is written last and removed before any step runs,
 # so a failed or interrupted run never leaves a venv that the make targets take as good.
-# Environment: PYTHON (default python3.11), SETUP_JOBS (default: number of cores).
+# `tools/setup_venv.sh --check` only reports whether .venv is good (exit 0) or which steps are
+# out of date (exit 1). Environment: PYTHON (default python3.11), SETUP_JOBS (default: cores).
 set -euo pipefail
 
 cd "$(dirname "$0")/.."
@@ -56,12 +57,35 @@ key_ok=$key_packages
 elapsed() { awk -v a="$1" -v b="$EPOCHREALTIME" 'BEGIN { printf "%.1f", b - a }'; }
 stored() { cat "$STATE/$1" 2>/dev/null || true; }
 
-if [[ -x $VENV/bin/python && "$(stored ok)" == "$key_ok" ]]; then
+up_to_date() { [[ -x $VENV/bin/python && "$(stored ok)" == "$key_ok" ]]; }
+
+if [[ ${1:-} == --check ]]; then  # report only: exit 0 if .venv is good for this checkout
+    if up_to_date; then echo 'make setup: .venv is up to date'; exit 0; fi
+    for s in venv fixup interfaces packages; do
+        want_var=key_$s
+        [[ "$(stored "$s")" == "${!want_var}" ]] || echo "make setup: step '$s' is out of date"
+    done
+    echo 'make setup: .venv is not marked good' >&2
+    exit 1
+fi
+
+if up_to_date; then
     echo 'make setup: .venv is up to date'
     exit 0
 fi
 
+# One set-up at a time per checkout (parallel `make test` runs would otherwise build the same
+# venv twice at once); the one that waited finds the venv good and returns.
 mkdir -p "$LOGS"
+exec 9> "$ROOT/build/.setup.lock"
+if ! flock -n 9; then
+    echo 'make setup: another make setup is running in this checkout; waiting for it'
+    flock 9
+fi
+if up_to_date; then
+    echo 'make setup: .venv is up to date'
+    exit 0
+fi
 step=''
 step_log=''
 t_all=$EPOCHREALTIME
