@@ -49,9 +49,9 @@ import rclpy
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
-from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -136,7 +136,7 @@ class ControllerNode(Node):
         self._plan_msg = ros_io.plan_msg_from(PlanMove.Request(), None)
         self._next_status = -math.inf
         self._next_feedback = -math.inf
-        self._goal = None                       # (goal_handle, Future done when it ends)
+        self._goal = None                       # the running goal's handle
         self._cancelling = False
 
         qos = QoSProfile(depth=10)
@@ -145,9 +145,11 @@ class ControllerNode(Node):
         self._status_pub = self.create_publisher(ControllerStatus, 'controller/status', qos)
         self._planner = self.create_client(PlanMove, 'plan_move')
         self.create_subscription(JointState, 'joint_states', self._on_joint_state, qos)
+        self._results: dict[int, tuple[str, MoveTo.Result]] = {}
         self._action = ActionServer(
-            self, MoveTo, 'move_to', execute_callback=self._execute,
-            goal_callback=self._on_goal, cancel_callback=self._on_cancel)
+            self, MoveTo, 'move_to', execute_callback=self._result_of,
+            goal_callback=self._on_goal, handle_accepted_callback=self._on_accepted,
+            cancel_callback=self._on_cancel)
         if not self.lockstep:
             self.create_timer(1.0 / p.rate_hz, self._on_tick, clock=self._wall)
         self.create_timer(min(0.1, p.joint_state_timeout_s / 4.0), self._on_watchdog,
@@ -170,9 +172,9 @@ class ControllerNode(Node):
                                       throttle_duration_sec=1.0)
             return
         ns = stamp_ns(msg.header.stamp)
+        self._last_rx = time.monotonic()  # a re-sent sample still proves the sim is alive
         if ns == self._last_ns:
             return  # a re-sent sample we already answered (lockstep)
-        self._last_rx = time.monotonic()
         self._x, self._t = x, ns * 1e-9
         if self.lockstep:
             if self._held is not None:
@@ -195,8 +197,11 @@ class ControllerNode(Node):
             core.start(q1d, q2d, t)
             self._t_start = t
             self._plan_future, self._plan_request = None, None
+            self._plan_sent = math.nan
             self._plan_msg = ros_io.plan_msg_from(PlanMove.Request(), None)
             self._next_status = self._next_feedback = -math.inf
+            # STAGE_1 is reported even when eq. (19) already holds at this very sample
+            self._report(t, x, Stage.IDLE)
         before = core.stage
         core.update(t, x)
         if core.wants_plan():
@@ -220,7 +225,7 @@ class ControllerNode(Node):
             self._status_pub.publish(ros_io.status_msg(core, t, x, self._tau))
             self._next_status = t + self.params.status_period_s
         if self._goal is not None and (changed or t >= self._next_feedback):
-            self._goal[0].publish_feedback(ros_io.feedback_msg(core, t, x))
+            self._goal.publish_feedback(ros_io.feedback_msg(core, t, x))
             self._next_feedback = t + self.params.feedback_period_s
         if changed:
             self.get_logger().info(f'{ros_io.STAGE_NAMES[core.stage]} at t={t:.3f} s'
@@ -311,7 +316,7 @@ class ControllerNode(Node):
 
     def _on_cancel(self, goal_handle) -> CancelResponse:
         """Cancel → the core's cancel (the stage-1 law holds q1 where it is), then report."""
-        if self._goal is None or self._goal[0] is not goal_handle:
+        if self._goal is None or self._goal is not goal_handle:
             return CancelResponse.REJECT
         core = self.core
         before = core.stage
@@ -330,36 +335,51 @@ class ControllerNode(Node):
             self._finish_goal(self._last_state())
         return CancelResponse.ACCEPT
 
-    async def _execute(self, goal_handle) -> MoveTo.Result:
-        goal = goal_handle.request
-        if self._goal is not None:  # pre-empt: the running goal ends, the new one starts
-            _, done = self._goal
-            self._goal = None
-            if not done.done():
-                done.set_result('preempted')
-        done = Future()
-        self._goal = (goal_handle, done)
-        self.get_logger().info(f'move_to ({goal.q1_target}, {goal.q2_target}) accepted')
-        outcome = await done
-        x = self._x if self._x is not None else np.full(4, math.nan)
-        result = ros_io.result_msg(self.core, x, self._plan_msg, self._t_start)
+    def _on_accepted(self, goal_handle) -> None:
+        """
+        Take the goal as the running one (EXECUTING) without running a coroutine for it.
+
+        The usual rclpy pattern, an ``async`` execute callback awaiting the end of the move,
+        keeps a pending task that the EventsExecutor re-polls on every event (measured: 20 %
+        of a core while idle, and a lockstep move several times slower). Instead the goal is
+        marked EXECUTING here and its execute callback (:meth:`_result_of`, a plain function)
+        is scheduled only when the move has ended, to hand over the result at once.
+        """
+        if self._goal is not None:
+            self._end_goal('preempted')
+        goal_handle._update_state(_rclpy.GoalEvent.EXECUTE)
+        self._goal = goal_handle
+        self.get_logger().info(f'move_to ({goal_handle.request.q1_target}, '
+                               f'{goal_handle.request.q2_target}) accepted')
+
+    def _finish_goal(self, x: np.ndarray) -> None:
+        self._end_goal('cancelled' if self._cancelling else 'ended')
+
+    def _end_goal(self, outcome: str) -> None:
+        """Freeze the running goal's result and schedule its hand-over (:meth:`_result_of`)."""
+        handle = self._goal
+        self._goal = None
+        self._cancelling = False
+        result = ros_io.result_msg(self.core, self._last_state(), self._plan_msg,
+                                   self._t_start)
         if outcome == 'preempted':
             result.success, result.reason = False, 'preempted by a new goal'
+        self._results[id(handle)] = (outcome, result)
+        self._action.notify_execute(handle, self._result_of)
+
+    def _result_of(self, goal_handle) -> MoveTo.Result:
+        """Execute callback, run once a move has ended: set the goal's state, return result."""
+        outcome, result = self._results.pop(id(goal_handle), ('ended', None))
+        if result is None:  # not ours (cannot happen: every goal goes through _on_accepted)
             goal_handle.abort()
-        elif outcome == 'cancelled':
+            return MoveTo.Result(reason='no result')
+        if outcome == 'cancelled':
             goal_handle.canceled()
-        elif result.success:
+        elif outcome == 'ended' and result.success:
             goal_handle.succeed()
         else:
             goal_handle.abort()
         return result
-
-    def _finish_goal(self, x: np.ndarray) -> None:
-        handle, done = self._goal
-        self._goal = None
-        if not done.done():
-            done.set_result('cancelled' if self._cancelling else 'ended')
-        self._cancelling = False
 
 
 def main(args=None) -> None:

@@ -523,8 +523,9 @@ def summary_from_graph(case: str, x0, target, seed: int, states: list, status: l
     applied = np.array([by_ns[k].effort[0] for k in keys])
     tau = np.append(applied[1:], applied[-1])
     steps = np.diff(np.array(keys))
-    dt = float(np.median(steps)) * 1e-9 if steps.size else 0.0
-    complete = bool(steps.size == 0 or np.all(steps == steps[0]))
+    step_ns = int(np.median(steps)) if steps.size else 0
+    dt = step_ns * 1e-9
+    complete = bool(steps.size == 0 or np.all(steps == step_ns))
 
     changes = sorted((stamp_ns(m.header.stamp), i, Stage(m.stage)) for i, m in enumerate(status))
     stage_times: dict[Stage, float] = {}
@@ -570,5 +571,7 @@ def summary_from_graph(case: str, x0, target, seed: int, states: list, status: l
     summary = run.summary()
     summary['final']['source'] = source
     summary['reason'] = run.reason
-    summary['trace'] = {'samples': len(keys), 'dt_s': dt, 'complete': complete}
+    expected = int(round((keys[-1] - keys[0]) / step_ns)) + 1 if step_ns else len(keys)
+    summary['trace'] = {'samples': len(keys), 'missing': expected - len(keys), 'dt_s': dt,
+                        'complete': complete}
     return summary

@@ -111,9 +111,11 @@ class SimNode(Node):
         self._resent_k = 0
 
         qos = QoSProfile(depth=10)
+        # joint_states keeps 1000 samples for reliable re-sends: a reader that falls behind
+        # for a moment (the launcher's trace, the recorder) still gets every sample
         self._clock_pub = (self.create_publisher(ClockMsg, '/clock', qos)
                            if p.publish_clock else None)
-        self._js_pub = self.create_publisher(JointState, 'joint_states', qos)
+        self._js_pub = self.create_publisher(JointState, 'joint_states', QoSProfile(depth=1000))
         self._status_pub = self.create_publisher(SimStatus, 'sim/status', qos)
         self.create_subscription(Float64MultiArray, 'effort_controller/commands',
                                  self._on_command, qos)
@@ -142,10 +144,15 @@ class SimNode(Node):
 
     def _publish_state(self) -> None:
         now = self.now_ns
-        if self._clock_pub is not None:
-            self._clock_pub.publish(ros_io.clock_msg(now))
-        self._js_pub.publish(ros_io.joint_state_msg(self._x, self._tau_applied, now,
-                                                    self.params.frame_id))
+        try:
+            if self._clock_pub is not None:
+                self._clock_pub.publish(ros_io.clock_msg(now))
+            self._js_pub.publish(ros_io.joint_state_msg(self._x, self._tau_applied, now,
+                                                        self.params.frame_id))
+        except Exception:
+            if self.context.ok():
+                raise
+            # shutting down (SIGINT): a command that arrived meanwhile has nowhere to go
 
     def _step(self, tau1: float) -> None:
         t = self._k * self.params.dt_s

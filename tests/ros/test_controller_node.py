@@ -1,0 +1,216 @@
+"""The controller node's contract over real DDS, with the real simulator and planner nodes.
+
+All three nodes run in-process on one executor (private context, isolated domain) in lockstep
+with a coarse step (dt = 10 ms) and a short hold, so a whole two-stage move takes a few
+seconds of wall time. Checked: the move_to action (feedback, stage sequence, result), that the
+planner was asked from the measured stage-1 end state, cancel (q1 held where it was), a start
+by parameters, and the loss of joint_states (SAFE, zero force, reported).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(180)]
+
+WAIT_S = 60.0
+DT = 0.01
+# q1 starts at its target: stage 1 ends at once and the move is mostly stage 2
+X0 = [0.1, 0.6, 0.0, 0.0]
+TARGET = (0.1, 1.0)
+
+
+def _config(node_name, **extra):
+    from rclpy.parameter import Parameter
+
+    from pr_robot_sim.params import load_section
+    values = dict(load_section(node_name))
+    values.update(extra)
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+class Graph:
+    """sim + planner + controller + a probe node on one SingleThreadedExecutor."""
+
+    def __init__(self, context, controller_extra=None, sim_extra=None):
+        import rclpy
+        from rclpy.action import ActionClient
+        from rclpy.executors import SingleThreadedExecutor
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64MultiArray
+
+        from pr_robot_control.controller_node import ControllerNode
+        from pr_robot_msgs.action import MoveTo
+        from pr_robot_msgs.msg import ControllerStatus, Plan
+        from pr_robot_planner.planner_node import PlannerNode
+        from pr_robot_sim.sim_node import SimNode
+
+        sim = {'sim.dt_s': DT, 'sim.x0': X0, 'sim.resend_period_s': 0.05}
+        sim.update(sim_extra or {})
+        ctl = {'controller.hold_s': 0.5, 'node.plan_seed': 3}
+        ctl.update(controller_extra or {})
+        self.sim = SimNode(context=context, parameter_overrides=_config('pr_sim', **sim))
+        self.planner = PlannerNode(context=context, parameter_overrides=_config('pr_planner'))
+        self.controller = ControllerNode(context=context,
+                                         parameter_overrides=_config('pr_controller', **ctl))
+        self.probe = rclpy.create_node('controller_probe', context=context)
+        self.states, self.commands, self.status, self.plans = [], [], [], []
+        self.probe.create_subscription(JointState, 'joint_states', self.states.append, 1000)
+        self.probe.create_subscription(Float64MultiArray, 'effort_controller/commands',
+                                       self.commands.append, 1000)
+        self.probe.create_subscription(ControllerStatus, 'controller/status',
+                                       self.status.append, 1000)
+        self.probe.create_subscription(Plan, 'planner/plans', self.plans.append, 10)
+        self.action = ActionClient(self.probe, MoveTo, 'move_to')
+        self.executor = SingleThreadedExecutor(context=context)
+        for node in (self.sim, self.planner, self.controller, self.probe):
+            self.executor.add_node(node)
+
+    def close(self):
+        self.executor.shutdown()
+        for node in (self.probe, self.controller, self.planner, self.sim):
+            node.destroy_node()
+
+    def stages(self):
+        out = []
+        for msg in self.status:
+            if not out or out[-1] != msg.stage:
+                out.append(msg.stage)
+        return out
+
+
+@pytest.fixture
+def graph(ros_context, request):
+    g = Graph(ros_context, **getattr(request, 'param', {}))
+    try:
+        yield g
+    finally:
+        g.close()
+
+
+def _send_goal(graph, spin_until, feedback):
+    from pr_robot_msgs.action import MoveTo
+
+    assert graph.action.wait_for_server(timeout_sec=WAIT_S)
+    goal = MoveTo.Goal(q1_target=TARGET[0], q2_target=TARGET[1])
+    future = graph.action.send_goal_async(goal, feedback_callback=feedback.append)
+    assert spin_until(graph.executor, future.done, WAIT_S)
+    handle = future.result()
+    assert handle.accepted
+    return handle
+
+
+def test_move_to_runs_both_stages_with_feedback_and_plans_from_the_measured_state(
+        graph, spin_until):
+    from action_msgs.msg import GoalStatus
+
+    from pr_robot_msgs.msg import ControllerStatus as S
+    from pr_robot_sim.ros_io import stamp_ns, state_from_joint_state
+
+    feedback = []
+    handle = _send_goal(graph, spin_until, feedback)
+    result_future = handle.get_result_async()
+    assert spin_until(graph.executor, result_future.done, WAIT_S)
+    wrapped = result_future.result()
+    result = wrapped.result
+    assert wrapped.status == GoalStatus.STATUS_SUCCEEDED, result.reason
+    assert result.success and result.reason == ''
+    assert graph.stages()[-5:] == [S.STAGE_1, S.STAGE_AWAIT_PLAN, S.STAGE_2, S.STAGE_HOLD,
+                                   S.STAGE_DONE]
+    fb_stages = {fb.feedback.stage for fb in feedback}
+    assert {S.STAGE_1, S.STAGE_2, S.STAGE_HOLD} <= fb_stages
+    assert len(feedback) >= 10, 'feedback at a steady rate, not only on stage changes'
+    progress = [fb.feedback.progress for fb in feedback]
+    assert progress == sorted(progress) and progress[-1] > 0.9
+    # the plan was asked from the sample at which stage 1 ended (eq. 19)
+    plan = result.plan
+    assert plan.success and graph.plans and graph.plans[-1].tf == plan.tf
+    switch_ns = stamp_ns(plan.header.stamp)
+    at_switch = [m for m in graph.states if stamp_ns(m.header.stamp) == switch_ns]
+    assert at_switch, 'no joint_states sample at the plan stamp'
+    np.testing.assert_array_equal(state_from_joint_state(at_switch[0]), plan.start_state)
+    assert result.stage2_end_s == pytest.approx(result.stage1_end_s + plan.tf, abs=1e-9)
+    # lockstep: one command per answered sample, so commands ~ distinct stamps
+    stamps = {stamp_ns(m.header.stamp) for m in graph.states}
+    assert abs(len(graph.commands) - len(stamps)) <= 2
+    assert np.allclose(result.final_state, state_from_joint_state(graph.states[-1]), atol=0.05)
+    assert abs(result.final_error[0]) < 1e-2
+
+
+def test_cancel_holds_q1_and_reports(graph, spin_until):
+    from action_msgs.msg import GoalStatus
+
+    from pr_robot_msgs.msg import ControllerStatus as S
+
+    feedback = []
+    handle = _send_goal(graph, spin_until, feedback)
+    assert spin_until(graph.executor, lambda: any(
+        f.feedback.stage == S.STAGE_2 and f.feedback.time_in_stage_s > 1.0 for f in feedback),
+        WAIT_S)
+    cancel = handle.cancel_goal_async()
+    result_future = handle.get_result_async()
+    assert spin_until(graph.executor, lambda: cancel.done() and result_future.done(), WAIT_S)
+    wrapped = result_future.result()
+    assert wrapped.status == GoalStatus.STATUS_CANCELED
+    assert wrapped.result.reason == 'cancelled' and not wrapped.result.success
+    failed = [m for m in graph.status if m.stage == S.STAGE_FAILED]
+    assert failed and failed[0].reason == 'cancelled'
+    q1_at_cancel = failed[0].state[0]
+    # the stage-1 law now holds q1 where it was: it comes to rest there, not at q1d
+    n = len(graph.states)
+    assert spin_until(graph.executor, lambda: len(graph.states) > n + int(12.0 / DT), WAIT_S)
+    last = graph.states[-1]
+    assert abs(last.velocity[0]) < 1e-3
+    assert abs(last.position[0] - q1_at_cancel) < 1e-3
+    assert abs(q1_at_cancel - TARGET[0]) > 1e-3, 'cancelled too early to tell the targets apart'
+
+
+@pytest.mark.parametrize('graph', [{'controller_extra': {
+    'node.start_on_launch': True, 'node.q1_target': TARGET[0], 'node.q2_target': TARGET[1],
+    'node.joint_state_timeout_s': 0.3}}], indirect=True)
+def test_start_by_parameters_and_lost_joint_states_go_safe(graph, spin_until):
+    from std_srvs.srv import SetBool
+
+    from pr_robot_msgs.msg import ControllerStatus as S
+
+    assert spin_until(graph.executor, lambda: S.STAGE_2 in graph.stages(), WAIT_S), \
+        'start_on_launch did not start a move'
+    pause = graph.probe.create_client(SetBool, '/pr_sim/pause')
+    assert pause.wait_for_service(timeout_sec=WAIT_S)
+    future = pause.call_async(SetBool.Request(data=True))  # the sim goes silent
+    assert spin_until(graph.executor, lambda: future.done()
+                      and graph.stages()[-1] == S.STAGE_SAFE, WAIT_S)
+    safe = [m for m in graph.status if m.stage == S.STAGE_SAFE][0]
+    assert 'joint_states lost' in safe.reason and safe.effort == 0.0
+    assert graph.commands[-1].data[0] == 0.0
+
+
+@pytest.mark.parametrize('graph', [{'controller_extra': {'node.joint_state_timeout_s': 60.0}}],
+                         indirect=True)
+def test_bad_joint_states_are_dropped_and_nan_goes_safe(graph, spin_until):
+    from sensor_msgs.msg import JointState
+
+    from pr_robot_msgs.msg import ControllerStatus as S
+
+    feedback = []
+    _send_goal(graph, spin_until, feedback)
+    assert spin_until(graph.executor, lambda: S.STAGE_2 in graph.stages(), WAIT_S)
+    graph.executor.remove_node(graph.sim)  # the probe plays the simulator from here on
+    graph.sim.destroy_node()
+    pub = graph.probe.create_publisher(JointState, 'joint_states', 10)
+    spin_until(graph.executor, lambda: False, 0.5)  # let answers in flight arrive
+    n = len(graph.commands)
+    wrong = JointState(name=['a', 'b'], position=[0.0, 0.0], velocity=[0.0, 0.0])
+    wrong.header.stamp.sec = 1000
+    pub.publish(wrong)
+    spin_until(graph.executor, lambda: len(graph.commands) > n, 1.0)
+    assert len(graph.commands) == n, 'a sample of other joints was answered'
+    bad = JointState(name=['prismatic_joint', 'revolute_joint'], position=[math.nan, 0.0],
+                     velocity=[0.0, 0.0], effort=[0.0, 0.0])
+    bad.header.stamp.sec = 1001
+    pub.publish(bad)
+    assert spin_until(graph.executor, lambda: graph.stages()[-1] == S.STAGE_SAFE, WAIT_S)
+    assert [m for m in graph.status if m.stage == S.STAGE_SAFE][0].reason == \
+        'non-finite state measured'
+    assert graph.commands[-1].data[0] == 0.0
