@@ -177,12 +177,16 @@ import rclpy, std_srvs.srv, sensor_msgs.msg, rosgraph_msgs.msg
 import pr_robot_msgs.msg, pr_robot_msgs.srv, pr_robot_msgs.action
 import pr_robot_sim, pr_robot_planner, pr_robot_control
 print("imports ok")') >> "$step_log" 2>&1
-for script in pr_sim pr_planner pr_controller pr_record pr-robot; do
-    [[ -x $VENV/bin/$script ]] || {
-        echo "missing console script .venv/bin/$script" >> "$step_log"
-        false
-    }
-done
+# Every console script the three packages declare is on the venv's PATH (.venv/bin).
+"$VENV/bin/python" - "${PKGS[@]}" >> "$step_log" 2>&1 <<'PY'
+import importlib.metadata as md, os, sys
+bin_dir = os.path.dirname(sys.executable)
+names = [ep.name for pkg in sys.argv[1:]
+         for ep in md.distribution(pkg).entry_points if ep.group == 'console_scripts']
+missing = [n for n in names if not os.access(os.path.join(bin_dir, n), os.X_OK)]
+print('console scripts:', ' '.join(names))
+sys.exit(f'missing console scripts in {bin_dir}: {missing}' if missing or not names else 0)
+PY
 printf 'ok\n'
 
 trap - ERR
