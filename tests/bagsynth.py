@@ -1,6 +1,7 @@
 """Write a bag shaped like a recorded move, from the offline simulator (tests and bench only).
 
-The messages are what the ROS nodes publish (design.md topics) at every simulation step:
+The messages are what the ROS nodes publish (design.md topics) at every simulation step
+(the header stamps are the sim time of the sample; log times equal them, plus ``t0_ns``):
 ``/joint_states`` and ``/effort_controller/commands`` at 1/dt, ``/controller/status`` every
 ``status_every`` steps and at each stage change, one ``/planner/plans`` at the stage-2 start,
 with log times on the sim clock. They are CDR-encoded with mcap-ros2-support's dynamic encoder
@@ -44,8 +45,13 @@ def _stamp(t_ns: int) -> dict:
 
 
 def write_move_bag(path: str | Path, result=None, case: str = 'case1', seed: int = 0,
-                   status_every: int = 20, t0_ns: int = 0) -> dict:
-    """Write ``path``; return ``{'result', 'counts', 'path'}`` (counts per topic)."""
+                   status_every: int = 20, t0_ns: int = 0, every: int = 1) -> dict:
+    """
+    Write ``path``; return ``{'result', 'counts', 'path', 'samples'}``.
+
+    ``every`` > 1 keeps every ``every``-th sample plus the samples where the stage changes and
+    the last one (``samples`` = their indices), as if the loop ran that much slower.
+    """
     result = result if result is not None else offline_run(case, seed)
     enc = {}
     for topic, type_name in TYPES.items():
@@ -59,22 +65,31 @@ def write_move_bag(path: str | Path, result=None, case: str = 'case1', seed: int
             w.add_topic(topic, type_name, [mcap_io.qos_profile()])
 
         def put(topic, msg, t_ns):
-            w.write(topic, enc[topic](msg), t_ns)
+            w.write(topic, enc[topic](msg), t_ns + log_shift)
             counts[topic] += 1
 
-        t_ns_all = t0_ns + np.round(np.asarray(result.t) * 1e9).astype(np.int64)
+        t_ns_all = np.round(np.asarray(result.t) * 1e9).astype(np.int64)
+        log_shift = int(t0_ns)
         stage_start = {}
         last_stage = None
         plan_sent = False
-        for i, t_ns in enumerate(t_ns_all):
-            t_ns = int(t_ns)
+        n = len(t_ns_all)
+        st_arr = np.asarray(result.stage)
+        samples = [i for i in range(n) if i % every == 0 or i == n - 1
+                   or (i > 0 and st_arr[i] != st_arr[i - 1])]
+        prev = None
+        for k, i in enumerate(samples):
+            t_ns = int(t_ns_all[i])
             x = [float(v) for v in result.x[i]]
             tau = float(result.tau1[i])
             stage = int(result.stage[i])
+            # as pr_sim: effort = the force applied over the step that led to this sample
+            applied = float(result.tau1[prev]) if prev is not None else 0.0
+            prev = i
             put('/joint_states', {
                 'header': {'stamp': _stamp(t_ns), 'frame_id': 'base_link'},
                 'name': ['prismatic_joint', 'revolute_joint'],
-                'position': x[:2], 'velocity': x[2:], 'effort': [tau, 0.0]}, t_ns)
+                'position': x[:2], 'velocity': x[2:], 'effort': [applied, 0.0]}, t_ns)
             put('/effort_controller/commands',
                 {'layout': {'dim': [], 'data_offset': 0}, 'data': [tau]}, t_ns)
             if stage != last_stage:
@@ -90,7 +105,7 @@ def write_move_bag(path: str | Path, result=None, case: str = 'case1', seed: int
                     'generations': int(p.generations), 'wall_s': float(p.wall_s),
                     'q2_goal': float(p.q2_goal), 'seed': int(p.seed)}, t_ns)
                 plan_sent = True
-            if stage != last_stage or i % status_every == 0:
+            if stage != last_stage or k % status_every == 0:
                 put('/controller/status', {
                     'header': {'stamp': _stamp(t_ns), 'frame_id': ''}, 'stage': stage,
                     'stage_name': STAGE_NAMES.get(stage, str(stage)),
@@ -100,4 +115,4 @@ def write_move_bag(path: str | Path, result=None, case: str = 'case1', seed: int
                     'effort': tau, 'q1_target': q1d, 'q2_target': q2d,
                     'q2_goal': float(result.q2_goal), 'reason': ''}, t_ns)
             last_stage = stage
-    return {'result': result, 'counts': counts, 'path': str(path)}
+    return {'result': result, 'counts': counts, 'path': str(path), 'samples': samples}

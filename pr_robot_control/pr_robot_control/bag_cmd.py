@@ -158,16 +158,27 @@ def _find_topic(names: list[str], suffix: str) -> str | None:
     return sorted(hits, key=len)[0] if hits else None
 
 
+def _stamp_ns(msg: Any) -> int:
+    st = msg.header.stamp
+    return int(st.sec) * 1_000_000_000 + int(st.nanosec)
+
+
 def run_arrays(path: str | os.PathLike) -> dict[str, Any]:
     """
     Decode a recorded move into the arrays of ``plotting.plot_run``.
 
-    Returns ``t`` (N,) s from the first joint_states log time, ``x`` (N, 4) =
-    [q1, q2, q1_dot, q2_dot] (m, rad, m/s, rad/s; joints picked by name, else by order), ``tau1``
-    (N,) N (the last effort command at or before each sample, NaN before the first), ``events``
-    [(t s, label)] at every stage change of controller/status, ``reference`` (t s, Tr m) of the
-    last successful plan on planner/plans (or None), ``q1d``, ``q2d``, ``q2_goal``,
-    ``unknown`` ({topic: reason}), ``t0_ns``.
+    Time base: the messages' ``header.stamp`` (the sim clock of the sample) when every
+    joint_states message has one, else the log times. Stamps are preferred because a recorder
+    that falls behind logs messages late (its clock has moved on when it takes them).
+
+    Returns ``t`` (N,) s from the first joint_states sample (re-sent samples with the same stamp
+    kept once), ``x`` (N, 4) = [q1, q2, q1_dot, q2_dot] (m, rad, m/s, rad/s; joints by name,
+    else by order), ``tau1`` (N,) N, the force applied from each sample on: the next sample's
+    measured prismatic effort (the simulator reports the force of the step that led to a sample)
+    when every sample has one, else the last effort command logged at or before the sample (NaN
+    before the first); ``events`` [(t s, label)] at every stage change of controller/status;
+    ``reference`` (t s, Tr m) of the last successful plan on planner/plans (or None); ``q1d``,
+    ``q2d``, ``q2_goal``; ``unknown`` ({topic: reason}); ``t0_ns``; ``time_base``.
     """
     import numpy as np  # here, so `bag info` does not pay for it
 
@@ -179,69 +190,100 @@ def run_arrays(path: str | os.PathLike) -> dict[str, Any]:
     plans = _find_topic(names, 'planner/plans')
     wanted = [n for n in (js, cmd, status, plans) if n]
     unknown: dict[str, str] = {}
-    t_js, xs, t_cmd, u, stages, plan_msgs = [], [], [], [], [], []
+    rows, t_cmd, u, stages, plan_msgs = [], [], [], [], []
     order = None
     for m in mcap_io.decode_messages(path, wanted, unknown, decoder_for=rclpy_decoder):
         if m.topic == js:
             msg = m.msg
             if order is None:
                 order = _joint_order(list(msg.name))
-            pos, vel = list(msg.position), list(msg.velocity)
+            pos, vel, eff = list(msg.position), list(msg.velocity), list(msg.effort)
             if len(pos) < 2:
                 continue
             i, j = order
             v = (vel[i], vel[j]) if len(vel) >= 2 else (math.nan, math.nan)
-            t_js.append(m.log_time_ns)
-            xs.append((pos[i], pos[j], v[0], v[1]))
+            e = float(eff[i]) if len(eff) > i else math.nan
+            rows.append((_stamp_ns(msg), m.log_time_ns, pos[i], pos[j], v[0], v[1], e))
         elif m.topic == cmd:
             data = list(m.msg.data)
             if data:
                 t_cmd.append(m.log_time_ns)
                 u.append(float(data[0]))
         elif m.topic == status:
-            stages.append((m.log_time_ns, int(m.msg.stage), str(m.msg.stage_name), m.msg))
+            stages.append((_stamp_ns(m.msg), m.log_time_ns, int(m.msg.stage),
+                           str(m.msg.stage_name), m.msg))
         elif m.topic == plans:
-            plan_msgs.append((m.log_time_ns, m.msg))
-    if not t_js:
+            plan_msgs.append((_stamp_ns(m.msg), m.log_time_ns, m.msg))
+    if not rows:
         raise ValueError(f'no decodable joint_states in {path} (topics: {names}; '
                          f'unknown: {unknown})')
-    t_ns = np.asarray(t_js, dtype=np.int64)
+    arr = np.asarray(rows, dtype=float)
+    stamps = np.asarray([r[0] for r in rows], dtype=np.int64)
+    logs = np.asarray([r[1] for r in rows], dtype=np.int64)
+    use_stamps = bool(np.all(stamps > 0)) or (stamps[0] == 0 and bool(np.all(stamps[1:] > 0)))
+    if use_stamps:
+        # keep each stamp once (the last copy), in stamp order
+        _, last_idx = np.unique(stamps[::-1], return_index=True)
+        keep = np.sort(len(stamps) - 1 - last_idx)
+        keep = keep[np.argsort(stamps[keep], kind='stable')]
+    else:
+        keep = np.arange(len(rows))
+    base = stamps if use_stamps else logs
+    t_ns = base[keep]
     t0 = int(t_ns[0])
     t = (t_ns - t0) * 1e-9
-    x = np.asarray(xs, dtype=float)
-    tau1 = np.full(t.shape, math.nan)
-    if t_cmd:
-        tc = np.asarray(t_cmd, dtype=np.int64)
-        k = np.searchsorted(tc, t_ns, side='right') - 1
-        ok = k >= 0
-        tau1[ok] = np.asarray(u)[k[ok]]
+    x = arr[keep, 2:6]
+    effort = arr[keep, 6]
+    if np.all(np.isfinite(effort)) and len(effort) > 1:
+        tau1 = np.append(effort[1:], effort[-1])
+    else:
+        tau1 = np.full(t.shape, math.nan)
+        if t_cmd:
+            tc = np.asarray(t_cmd, dtype=np.int64)
+            k = np.searchsorted(tc, logs[keep], side='right') - 1
+            ok = k >= 0
+            tau1[ok] = np.asarray(u)[k[ok]]
+
+    def when(stamp: int, log: int) -> float:
+        return ((stamp if use_stamps and stamp > 0 else log) - t0) * 1e-9
+
     events = []
     last = None
     q1d = q2d = q2_goal = None
-    for ts, stage, name, msg in stages:
+    for st, lg, stage, name, msg in sorted(stages, key=lambda r: when(r[0], r[1])):
         if stage != last:
-            events.append(((ts - t0) * 1e-9, _stage_label(name, stage)))
+            events.append((when(st, lg), _stage_label(name, stage)))
             last = stage
         q1d, q2d, q2_goal = float(msg.q1_target), float(msg.q2_target), float(msg.q2_goal)
+    events = _merge_close_events(events, 0.01 * (float(t[-1]) if len(t) else 0.0))
     reference = None
-    for ts, p in reversed(plan_msgs):
+    for st, lg, p in reversed(plan_msgs):
         if bool(p.success) and float(p.tf) > float(p.tm) > 0.0:
             from pr_robot_planner.sech_trajectory import sech_reference
 
-            start_ns = int(p.header.stamp.sec) * 1_000_000_000 + int(p.header.stamp.nanosec)
-            if start_ns == 0:
-                start_ns = ts
             tau = np.linspace(0.0, float(p.tf), 400)
             pos, _, _ = sech_reference(tau, float(p.q1_target), float(p.b1), float(p.b2),
                                        float(p.tm), float(p.tf))
-            reference = ((start_ns - t0) * 1e-9 + tau, np.asarray(pos))
+            reference = (when(st, lg) + tau, np.asarray(pos))
             q1d = float(p.q1_target) if q1d is None else q1d
             q2d = float(p.q2_target) if q2d is None else q2d
             q2_goal = float(p.q2_goal) if q2_goal is None else q2_goal
             break
     return {'t': t, 'x': x, 'tau1': tau1, 'events': events, 'reference': reference,
             'q1d': q1d, 'q2d': q2d, 'q2_goal': q2_goal, 'unknown': unknown, 't0_ns': t0,
+            'time_base': 'header.stamp' if use_stamps else 'log_time',
             'topics': {'joint_states': js, 'commands': cmd, 'status': status, 'plans': plans}}
+
+
+def _merge_close_events(events: list[tuple[float, str]], min_gap_s: float
+                        ) -> list[tuple[float, str]]:
+    """Drop a stage that lasted less than ``min_gap_s`` (its label would hide the next one)."""
+    out: list[tuple[float, str]] = []
+    for k, (time_s, label) in enumerate(events):
+        if k + 1 < len(events) and events[k + 1][0] - time_s < min_gap_s:
+            continue  # e.g. 'await plan' for the few ms the planner took in sim time
+        out.append((time_s, label))
+    return out
 
 
 def rclpy_decoder(type_name: str):

@@ -286,7 +286,7 @@ def move_bag(tmp_path_factory):
     import bagsynth
 
     path = tmp_path_factory.mktemp('move') / 'case1.mcap'
-    return bagsynth.write_move_bag(path, case='case1', seed=0)
+    return bagsynth.write_move_bag(path, case='case1', seed=0, every=10)  # 100 Hz: lean tests
 
 
 def _cli(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
@@ -340,3 +340,23 @@ def test_cli_errors(tmp_path):
     assert _cli('info', str(junk)).returncode == 1
     assert _cli('recover', str(junk)).returncode == 1
     assert _cli('frobnicate', str(junk)).returncode == 2
+
+
+def test_plot_arrays_reproduce_the_run(move_bag):
+    """bag plot's decoding returns the simulated trace itself (time base: header stamps)."""
+    from pr_robot_control import bag_cmd
+
+    res = move_bag['result']
+    idx = np.asarray(move_bag['samples'])
+    arr = bag_cmd.run_arrays(move_bag['path'])
+    assert arr['time_base'] == 'header.stamp'
+    assert arr['t'] == pytest.approx(np.asarray(res.t)[idx], abs=1e-9)
+    assert np.array_equal(arr['x'], np.asarray(res.x)[idx])
+    assert np.array_equal(arr['tau1'][:-1], np.asarray(res.tau1)[idx][:-1])
+    want = [(t, label) for t, label in res.events() if label != 'stage 1' or t > 0.0]
+    got = [(t, label) for t, label in arr['events'] if label != 'stage 1' or t > 0.0]
+    assert [label for _, label in got] == [label for _, label in want]
+    assert [t for t, _ in got] == pytest.approx([t for t, _ in want], abs=1e-9)
+    ref_t, ref_q = arr['reference']
+    off_t, off_q = res.reference(400)
+    assert ref_t == pytest.approx(off_t, abs=1e-9) and ref_q == pytest.approx(off_q, abs=1e-12)
