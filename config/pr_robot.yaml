@@ -35,6 +35,7 @@ pr_controller:
       plan_timeout_s: 30.0          # s (wall), no plan this long after stage 1 -> FAILED
       status_period_s: 0.05         # s (sim), controller/status period (and on stage changes)
       feedback_period_s: 0.1        # s (sim), move_to feedback period (and on stage changes)
+      executor: events              # events (EventsExecutor) or single (SingleThreadedExecutor)
 
 pr_planner:
   ros__parameters:
@@ -93,3 +94,4 @@ pr_sim:
       frame_id: base_link        # header.frame_id of joint_states
       resend_period_s: 0.2       # s (wall), lockstep: re-send an unanswered state this often
       status_period_s: 0.5       # s (wall), period of sim/status (also sent on each change)
+      executor: events           # events (EventsExecutor) or single (SingleThreadedExecutor)

@@ -90,6 +90,9 @@ class ControllerNodeParams:
     feedback_period_s: float = field(default=0.1, metadata={
         'doc': 's (sim time), move_to feedback period (also sent on every stage change)',
         'range': (1e-4, 3600.0)})
+    executor: str = field(default='events', metadata={
+        'doc': "'events' (EventsExecutor) or 'single' (SingleThreadedExecutor)",
+        'choices': ('events', 'single')})
     start_on_launch: bool = field(default=False, metadata={
         'doc': 'start a move to (q1_target, q2_target) at the first state sample'})
     q1_target: float = field(default=0.0, metadata={
@@ -388,7 +391,7 @@ def main(args=None) -> None:
     node = None
     try:
         node = ControllerNode()
-        executor = make_executor('events')
+        executor = make_executor(node.params.executor)
         executor.add_node(node)
         spin_until_shutdown(executor)
     except (KeyboardInterrupt, ExternalShutdownException):

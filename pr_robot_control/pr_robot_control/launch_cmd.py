@@ -69,6 +69,8 @@ def register(subparsers: Any) -> None:
     launch.add_argument('--mode', choices=MODES, default='lockstep',
                         help='lockstep (deterministic, as fast as possible; default) or '
                              'realtime (wall-clock timers)')
+    launch.add_argument('--executor', choices=('events', 'single'), default=None,
+                        help='executor of pr_sim and pr_controller (default: the config\'s)')
     launch.add_argument('--robots', type=int, default=1, metavar='N',
                         help='N namespaced sim+controller pairs /r1../rN, one planner')
     launch.add_argument('--hold', type=float, metavar='S', default=None,
@@ -366,6 +368,9 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
     }
     if args.hold is not None:
         run_values['pr_controller']['controller.hold_s'] = float(args.hold)
+    if args.executor is not None:
+        run_values['pr_sim']['sim.executor'] = args.executor
+        run_values['pr_controller']['node.executor'] = args.executor
     params = log_dir / 'params.yaml'
     write_params(params, args.params, run_values)
     common = ['--params-file', str(params), '-p', 'use_sim_time:=true']
@@ -445,10 +450,12 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             r.result_future = r.goal_handle.get_result_async()
         # the goals are in: start time (the sims start paused, so the move begins at t = 0)
         resumes = [r.pause.call_async(SetBool.Request(data=False)) for r in robots]
+        move_wall0 = time.perf_counter()
         _wait(executor, lambda: all(f.done() for f in resumes), 30.0, graph,
               'the simulators to resume')
         _wait(executor, lambda: all(r.result_future.done() for r in robots),
               max(run_deadline - time.monotonic(), 1.0), graph, 'the moves to finish')
+        move_wall = time.perf_counter() - move_wall0
         for r in robots:
             wrapped = r.result_future.result()
             r.result, r.status_code = wrapped.result, wrapped.status
@@ -472,6 +479,7 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
         states = [deserialize_message(b, JointState) for b in r.states]
         s = summary_from_graph(case, r.x0, r.target, args.seed, states, r.status, r.result,
                                robot, hold_s)
+        s['move_wall_s'] = move_wall  # wall time from the simulators' resume to the results
         if r.ns:
             s['robot'] = r.ns
         if record_path is not None:

@@ -82,6 +82,9 @@ class SimNodeParams:
     start_paused: bool = field(default=False, metadata={'doc': 'start paused (~/pause to run)'})
     resend_period_s: float = field(default=0.2, metadata={
         'doc': 's (wall), lockstep: re-send an unanswered state this often', 'range': (1e-3, 60.0)})
+    executor: str = field(default='events', metadata={
+        'doc': "'events' (EventsExecutor) or 'single' (SingleThreadedExecutor)",
+        'choices': ('events', 'single')})
     status_period_s: float = field(default=0.5, metadata={
         'doc': 's (wall), period of sim/status (also sent on every change)',
         'range': (1e-3, 60.0)})
@@ -246,7 +249,7 @@ def main(args=None) -> None:
     node = None
     try:
         node = SimNode()
-        executor = ros_io.make_executor('events')
+        executor = ros_io.make_executor(node.params.executor)
         executor.add_node(node)
         ros_io.spin_until_shutdown(executor)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -1,0 +1,191 @@
+"""
+Benchmark of the ROS graph (pr_sim, pr_planner, pr_controller as separate processes).
+
+1. **lockstep**: one ``pr-robot launch --case caseN`` per case (1 kHz, lockstep, no recording),
+   reported as a real-time factor = simulated move time (stage 1 + stage 2 + hold) / wall time
+   from the simulator's resume to the result (start-up excluded, reported separately); plus
+   the largest difference of the final state to ``pr-robot simulate --control-period 0.001``.
+2. **realtime**: the same graph in real-time mode (1 kHz wall timers) for ``--seconds`` s of
+   case 1; a probe node records the arrival time of every ``joint_states`` sample (the
+   simulator's step period) and every effort command (the controller's control period) and
+   reports the period p50 / p99 / max in ms.
+
+Both run once per executor (``--executors events single``) so the choice can be seen.
+Own ROS domain (``--domain``, default derived from the PID), discovery on localhost only; every
+process started here is ended by PID.
+
+    .venv/bin/python bench/graph_bench.py --json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+BIN = Path(sys.executable).parent
+CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'pr_robot.yaml'
+
+
+def _env(domain: int) -> dict:
+    env = dict(os.environ)
+    env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONUNBUFFERED='1')
+    return env
+
+
+def _load() -> float:
+    return float(Path('/proc/loadavg').read_text().split()[0])
+
+
+def lockstep_case(case: str, seed: int, executor: str, env: dict) -> dict:
+    """One launched lockstep move; return its RTF, wall times and the offline difference."""
+    t0 = time.perf_counter()
+    run = subprocess.run([str(BIN / 'pr-robot'), 'launch', '--case', case, '--seed', str(seed),
+                          '--json', '--no-record', '--executor', executor], env=env,
+                         capture_output=True, text=True, timeout=900)
+    total = time.perf_counter() - t0
+    if run.returncode != 0:
+        return {'case': case, 'executor': executor, 'error': run.stderr[-800:]}
+    g = json.loads(run.stdout)
+    off = json.loads(subprocess.run(
+        [str(BIN / 'pr-robot'), 'simulate', '--case', case, '--seed', str(seed), '--json',
+         '--control-period', '0.001'], env=env, capture_output=True, text=True,
+        timeout=300).stdout)
+    sim_s = g['final']['t_s'] + g['hold']['duration_s']
+    diff = max(abs(a - b) for a, b in zip(g['final']['state'], off['final']['state']))
+    return {'case': case, 'executor': executor, 'success': g['success'],
+            'sim_s': sim_s, 'move_wall_s': g['move_wall_s'],
+            'rtf': sim_s / g['move_wall_s'], 'steps_per_s': sim_s / 1e-3 / g['move_wall_s'],
+            'launch_wall_s': total, 'final_diff_to_offline': diff,
+            'final_error': g['final']['error'], 'load_before': None}
+
+
+def _percentiles(periods_ns: list[int]) -> dict:
+    import numpy as np
+    p = np.asarray(periods_ns, dtype=float) * 1e-6
+    return {'n': int(p.size), 'p50_ms': float(np.percentile(p, 50)),
+            'p99_ms': float(np.percentile(p, 99)), 'max_ms': float(p.max()),
+            'mean_rate_hz': float(1e3 / p.mean())}
+
+
+def realtime_jitter(seconds: float, executor: str, env: dict, domain: int) -> dict:
+    """Run sim + controller in realtime mode and measure the periods seen by a probe."""
+    os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    import rclpy
+    from rclpy.qos import QoSProfile
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from pr_robot_sim.ros_io import make_executor
+
+    common = ['--ros-args', '--params-file', str(CONFIG), '-p', 'use_sim_time:=true']
+    procs = [
+        subprocess.Popen([str(BIN / 'pr_planner'), *common], env=env, start_new_session=True,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
+        subprocess.Popen([str(BIN / 'pr_controller'), *common,
+                          '-p', 'pr_controller:node.mode:=realtime',
+                          '-p', f'pr_controller:node.executor:={executor}',
+                          '-p', 'pr_controller:node.start_on_launch:=true',
+                          '-p', 'pr_controller:node.q1_target:=-0.3',
+                          '-p', 'pr_controller:node.q2_target:=0.3'], env=env,
+                         start_new_session=True, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL),
+        subprocess.Popen([str(BIN / 'pr_sim'), *common, '-p', 'pr_sim:sim.mode:=realtime',
+                          '-p', f'pr_sim:sim.executor:={executor}',
+                          '-p', 'pr_sim:sim.x0:=[0.2, -0.1, 0.0, 0.0]'], env=env,
+                         start_new_session=True, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL),
+    ]
+    rclpy.init(args=[])
+    node = rclpy.create_node(f'jitter_probe_{os.getpid()}')
+    js, cmd = [], []
+    node.create_subscription(JointState, 'joint_states',
+                             lambda m: js.append(time.perf_counter_ns()), QoSProfile(depth=100))
+    node.create_subscription(Float64MultiArray, 'effort_controller/commands',
+                             lambda m: cmd.append(time.perf_counter_ns()), QoSProfile(depth=100))
+    ex = make_executor('events')
+    ex.add_node(node)
+    try:
+        deadline = time.monotonic() + 60.0
+        while len(cmd) < 200 and time.monotonic() < deadline:  # graph up, controller running
+            ex.spin_once(timeout_sec=0.05)
+        js.clear()
+        cmd.clear()
+        load0 = _load()
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+        js_ns, cmd_ns = list(js), list(cmd)
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+        for p in procs:
+            p.send_signal(signal.SIGINT)
+        for p in procs:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+    import numpy as np
+    return {'executor': executor, 'seconds': seconds, 'load_avg_1min': load0,
+            'sim_step_period': _percentiles(np.diff(js_ns).tolist()),
+            'control_period': _percentiles(np.diff(cmd_ns).tolist())}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--cases', nargs='+', default=['case1', 'case2', 'case3'])
+    parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--executors', nargs='+', default=['events', 'single'])
+    parser.add_argument('--seconds', type=float, default=10.0, help='realtime window (s)')
+    parser.add_argument('--skip', choices=('lockstep', 'realtime'), nargs='*', default=[])
+    parser.add_argument('--domain', type=int, default=110 + os.getpid() % 100)
+    parser.add_argument('--json', action='store_true')
+    args = parser.parse_args()
+    env = _env(args.domain)
+    out = {'load_avg_1min_start': _load(), 'cpus': os.cpu_count(), 'lockstep': [],
+           'realtime': []}
+    if 'lockstep' not in args.skip:
+        for executor in args.executors:
+            for case in args.cases:
+                load = _load()
+                row = lockstep_case(case, args.seed, executor, env)
+                row['load_before'] = load
+                out['lockstep'].append(row)
+                print(json.dumps(row), file=sys.stderr, flush=True)
+    if 'realtime' not in args.skip:
+        for executor in args.executors:
+            row = realtime_jitter(args.seconds, executor, env, args.domain)
+            out['realtime'].append(row)
+            print(json.dumps(row), file=sys.stderr, flush=True)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        for r in out['lockstep']:
+            if 'error' in r:
+                print(f"{r['case']} {r['executor']}: ERROR {r['error']}")
+                continue
+            print(f"{r['case']} {r['executor']}: {r['sim_s']:.2f} s simulated in "
+                  f"{r['move_wall_s']:.2f} s (RTF {r['rtf']:.2f}, {r['steps_per_s']:.0f} "
+                  f"steps/s), |final - offline| {r['final_diff_to_offline']:.1e}, "
+                  f"load {r['load_before']:.1f}")
+        for r in out['realtime']:
+            for key in ('sim_step_period', 'control_period'):
+                s = r[key]
+                print(f"realtime {r['executor']} {key}: p50 {s['p50_ms']:.3f} ms, p99 "
+                      f"{s['p99_ms']:.3f} ms, max {s['max_ms']:.2f} ms, "
+                      f"{s['mean_rate_hz']:.1f} Hz (n={s['n']}, load {r['load_avg_1min']:.1f})")
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
