@@ -78,6 +78,20 @@ pr_record:
     chunk_size: 65536          # bytes of records per zstd chunk: a SIGKILL loses at most one
     flush_period_s: 1.0        # s (wall), an open chunk is written after this at the latest
     qos_depth: 10000           # history depth of the recording subscriptions (10 s at 1 kHz)
+      request_depth: 1000    # plan_move request queue depth (rmw default 10 drops bursts > 10)
+    # What a plan_move request may ask (planner ros_io.RequestLimits, docs/reliability.md); a
+    # request outside gets success=false with the reason, before any DE run.
+    limits:
+      q1_min: -2.0             # m, slider range for the start q1 and q1_target
+      q1_max: 2.0              # m
+      max_abs_q2: 100.0        # rad, |q2|, |q2_target| at most
+      max_start_offset: 0.05   # m, |q1 - q1_target| at the start (stage 1 ended there, eq. 19)
+      max_start_q1_speed: 0.05 # m/s, |q1_dot| at the start (slider at rest, eq. 19)
+      max_start_q2_speed: 20.0 # rad/s, |q2_dot| at the start
+      max_time_budget_s: 60.0  # s, options.time_budget_s at most
+      max_b_m: 10.0            # m, options.b_max_m at most
+      min_pulse_s: 0.1         # s, options.pulse_min_s / pulse_max_s (when given) at least
+      max_pulse_s: 100.0       # s, options.pulse_min_s / pulse_max_s at most
     poll_period_s: 0.5         # s (wall) between graph polls for new topics
     drain_s: 3.0               # s (wall) at most, after SIGINT/SIGTERM, to write queued messages
 

@@ -55,6 +55,10 @@ class PlannerNodeParams:
     progress_every: int = field(default=10, metadata={
         'doc': 'log DE progress (generation, best k) every this many generations; 0 = never',
         'range': (0, 100000)})
+    request_depth: int = field(default=1000, metadata={
+        'doc': 'history depth of the plan_move request queue (the rmw default, 10, drops '
+               'the oldest of a burst of more than 10 requests before the executor takes them)',
+        'range': (1, 100000)})
 
 
 class PlannerNode(Node):
@@ -65,6 +69,7 @@ class PlannerNode(Node):
         self.robot = declare_schema(self, RobotParams, 'robot')
         self.planner_params = declare_schema(self, PlannerParams, 'planner')
         self.node_params = declare_schema(self, PlannerNodeParams, 'node')
+        self.limits = declare_schema(self, ros_io.RequestLimits, 'limits')
         self._pool = cf.ThreadPoolExecutor(max_workers=self.node_params.workers,
                                            thread_name_prefix='de')
         self._ids = itertools.count(1)
@@ -73,6 +78,7 @@ class PlannerNode(Node):
         self._plans_pub = self.create_publisher(Plan, 'planner/plans', QoSProfile(depth=10))
         # reentrant: a request awaiting its DE run must not keep the next one from being taken
         self.create_service(PlanMove, 'plan_move', self._on_plan_move,
+                            qos_profile=QoSProfile(depth=self.node_params.request_depth),
                             callback_group=ReentrantCallbackGroup())
         self.get_logger().info(f'plan_move ready ({self.node_params.workers} plans at once)')
 
@@ -118,7 +124,7 @@ class PlannerNode(Node):
                             response: PlanMove.Response) -> PlanMove.Response:
         plan_id = next(self._ids)
         try:
-            job, why = ros_io.job_from_request(request, self.planner_params)
+            job, why = ros_io.job_from_request(request, self.planner_params, self.limits)
         except Exception as exc:  # noqa: BLE001 - a malformed request is a failure response
             job, why = None, f'bad request: {type(exc).__name__}: {exc}'
         if job is None:

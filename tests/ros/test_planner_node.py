@@ -122,9 +122,10 @@ def test_a_long_plan_does_not_block_other_requests_or_parameters(planner, spin_u
     params = probe.create_client(GetParameters, '/pr_planner/get_parameters')
     assert client.wait_for_service(timeout_sec=WAIT_S)
     assert params.wait_for_service(timeout_sec=WAIT_S)
-    # q2 = 0 and q2_dot = 0 never move (the coupling is sin q2): DE runs until it gives up
+    # q2 = 1 mrad at rest barely moves (the coupling is sin q2): DE runs until it gives up
+    # (q2 = 0 exactly is refused at once as unreachable, tests/ros/test_reliability_planner.py)
     t0 = time.monotonic()
-    slow = client.call_async(_request([0.0, 0.0, 0.0, 0.0], (0.0, 1.0), budget=3.0))
+    slow = client.call_async(_request([0.0, 1e-3, 0.0, 0.0], (0.0, 1.0), budget=3.0))
     assert spin_until(executor, lambda: node.running == 1, WAIT_S)
     quick = client.call_async(_request(SWITCH, TARGET, seed=2))
     query = params.call_async(GetParameters.Request(names=['node.workers']))
