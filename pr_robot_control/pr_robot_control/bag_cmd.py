@@ -457,39 +457,53 @@ def _clock_msg(t_ns: int):
     return msg
 
 
+#: A message due within this many seconds is published now instead of sleeping for it: a
+#: sleep this short overshoots by more than it waits (and a loaded machine makes it worse).
+EARLY_S = 0.0003
+
+
 def _play_once(node, messages, idx, offsets, pubs, clock_pub, rate, clock_hz) -> int:
-    """Publish ``messages[idx]`` at ``offsets`` (wall s from now); return how many."""
+    """
+    Publish ``messages[idx]`` at ``offsets`` (wall s from now); return how many.
+
+    Late messages are published at once (catching up); messages due within ``EARLY_S`` are not
+    waited for. With a clock, ``/clock`` is published before a message whenever the bag time
+    has advanced by a clock period (1 / ``clock_hz`` s of bag time) since the last one, and at
+    ``clock_hz`` (wall) while waiting between messages: a sim-time subscriber's clock is then at
+    most one clock period behind any message it gets.
+    """
     import rclpy
 
     start = time.monotonic()
-    clock_period = 1.0 / clock_hz if clock_hz else None
+    clock_period = 1.0 / clock_hz if clock_hz else math.inf
+    clock_step_ns = int(clock_period * 1e9) if clock_hz else 0
     last_clock_wall = -math.inf
     last_clock_ns = -1
     t_start_ns = messages[idx[0]].log_time_ns if idx else 0
     count = 0
     for i, off in zip(idx, offsets):
-        if not rclpy.ok(context=node.context):
+        if count % 256 == 0 and not rclpy.ok(context=node.context):
             break
+        m = messages[i]
         target = start + off
         while True:
             now = time.monotonic()
             if clock_pub is not None and now - last_clock_wall >= clock_period:
-                t_ns = t_start_ns + int((now - start) * rate * 1e9)
-                t_ns = min(t_ns, messages[i].log_time_ns)
+                t_ns = min(t_start_ns + int((now - start) * rate * 1e9), m.log_time_ns)
                 if t_ns > last_clock_ns:
                     clock_pub.publish(_clock_msg(t_ns))
                     last_clock_ns = t_ns
                 last_clock_wall = now
-            if now >= target:
-                break
             wait = target - now
+            if wait <= EARLY_S:
+                break
             if clock_pub is not None:
                 wait = min(wait, max(0.0, last_clock_wall + clock_period - now))
-            time.sleep(min(wait, 0.05))
-        m = messages[i]
-        if clock_pub is not None and m.log_time_ns > last_clock_ns:
+            time.sleep(min(max(wait - 0.0001, 0.0), 0.05))
+        if clock_pub is not None and m.log_time_ns - last_clock_ns >= clock_step_ns:
             clock_pub.publish(_clock_msg(m.log_time_ns))  # clock before the data, as the sim
             last_clock_ns = m.log_time_ns
+            last_clock_wall = time.monotonic()
         pubs[m.topic].publish(m.data)  # raw CDR bytes, untouched
         count += 1
     return count

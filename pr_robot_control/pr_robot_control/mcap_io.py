@@ -663,13 +663,70 @@ def read_messages(path: str | os.PathLike,
         if reader is None:
             yield from _scan_messages(f, wanted)
             return
-        out = [BagMessage(ch.topic, sch.name if sch else '', msg.log_time, msg.publish_time,
-                          msg.data)
-               for sch, ch, msg in reader.iter_messages(
-                   topics=sorted(wanted) if wanted is not None else None,
-                   log_time_order=False)]
+        if summary.chunk_indexes:
+            out = list(_indexed_chunk_messages(f, summary, wanted))
+        else:  # unchunked file: mcap's reader walks it
+            out = [BagMessage(ch.topic, sch.name if sch else '', msg.log_time,
+                              msg.publish_time, msg.data)
+                   for sch, ch, msg in reader.iter_messages(
+                       topics=sorted(wanted) if wanted is not None else None,
+                       log_time_order=False)]
     out.sort(key=lambda m: m.log_time_ns)
     yield from out
+
+
+_MESSAGE_HEAD = struct.Struct('<HIQQ')  # channel id, sequence, log time, publish time
+
+
+def _indexed_chunk_messages(f: BinaryIO, summary: Any,
+                            wanted: set[str] | None) -> Iterator[BagMessage]:
+    """
+    Messages of every chunk (file order) that holds a wanted channel.
+
+    Message records are cut out of the decompressed chunk with ``struct`` directly (about 5x
+    faster than building mcap's record objects); chunk records are read with mcap's ``Chunk``.
+    """
+    chans = {cid: ch for cid, ch in summary.channels.items()
+             if wanted is None or ch.topic in wanted}
+    types = {cid: (summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas
+                   else '') for cid, ch in chans.items()}
+    msg_op = int(Opcode.MESSAGE)
+    for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+        if ci.message_index_offsets and not (set(ci.message_index_offsets) & set(chans)):
+            continue  # indexed and none of the wanted channels in it
+        f.seek(ci.chunk_start_offset)
+        opcode, length = struct.unpack('<BQ', f.read(9))
+        if opcode != Opcode.CHUNK:
+            raise ValueError(f'no chunk at offset {ci.chunk_start_offset}')
+        chunk = Chunk.read(ReadDataStream(io.BytesIO(f.read(length))))
+        data = _decompress(chunk)
+        view = memoryview(data)
+        pos, end = 0, len(data)
+        while pos + 9 <= end:
+            op = data[pos]
+            rec_len = int.from_bytes(data[pos + 1:pos + 9], 'little')
+            body = pos + 9
+            if op == msg_op:
+                cid, _, log_t, pub_t = _MESSAGE_HEAD.unpack_from(data, body)
+                ch = chans.get(cid)
+                if ch is not None:
+                    yield BagMessage(ch.topic, types[cid], log_t, pub_t,
+                                     bytes(view[body + 22:body + rec_len]))
+            pos = body + rec_len
+
+
+def _decompress(chunk: Chunk) -> bytes:
+    if chunk.compression == 'zstd':
+        import zstandard
+
+        return zstandard.decompress(chunk.data, chunk.uncompressed_size)
+    if chunk.compression == 'lz4':
+        import lz4.frame
+
+        return lz4.frame.decompress(chunk.data)
+    if chunk.compression == '':
+        return chunk.data
+    raise ValueError(f'unsupported chunk compression {chunk.compression!r}')
 
 
 # ----------------------------------------------------------------------------------------------

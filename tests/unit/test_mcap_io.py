@@ -364,3 +364,15 @@ def test_stage_labels():
     assert bag_cmd._stage_label('STAGE_2', 3) == 'stage 2'
     assert bag_cmd._stage_label('STAGE_AWAIT_PLAN', 2) == 'await plan'
     assert bag_cmd._joint_order(['revolute_joint', 'prismatic_joint']) == (1, 0)
+
+
+@pytest.mark.parametrize('compression', ['zstd', 'lz4', ''])
+def test_fast_chunk_reader_equals_mcap_reader(tmp_path, compression):
+    path = tmp_path / 'run.mcap'
+    _write_run(path, n=700, chunk_size=4096, compression=compression)
+    with open(path, 'rb') as f:
+        ref = [(c.topic, s.name, m.log_time, m.publish_time, m.data)
+               for s, c, m in make_reader(f).iter_messages(log_time_order=True)]
+    assert [tuple(m) for m in mcap_io.read_messages(path)] == ref
+    only = [tuple(m) for m in mcap_io.read_messages(path, ['/effort_controller/commands'])]
+    assert only == [r for r in ref if r[0] == '/effort_controller/commands']
