@@ -104,6 +104,7 @@ pr_sim:
       dt_s: 0.001                # s, RK4 step, force held over the step (zero-order hold)
       real_time_factor: 1.0      # realtime: simulated seconds per wall second
       publish_clock: true        # publish /clock (the nodes run with use_sim_time)
+      clock_period_s: 0.01       # s (sim), /clock every 10 steps (stamps carry exact time)
       command_timeout_s: 0.1     # s (sim), realtime: last good command kept this long, then 0
       frame_id: base_link        # header.frame_id of joint_states
       resend_period_s: 0.2       # s (wall), lockstep: re-send an unanswered state this often

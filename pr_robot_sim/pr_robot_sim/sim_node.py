@@ -73,6 +73,11 @@ class SimNodeParams:
         'doc': 'realtime mode: simulated seconds per wall second', 'range': (1e-3, 1e3)})
     publish_clock: bool = field(default=True, metadata={
         'doc': 'publish /clock (the nodes run with use_sim_time on it)'})
+    clock_period_s: float = field(default=0.01, metadata={
+        'doc': 's (sim), publish /clock every this long (rounded to whole steps; the '
+               'state stamps carry the exact time). Each /clock wakes every use_sim_time '
+               'node: every 10 steps made lockstep ~30 % faster than every step (measured)',
+        'range': (1e-6, 10.0)})
     command_timeout_s: float = field(default=0.1, metadata={
         'doc': 's (sim time), realtime mode: the last good command is applied this long, '
                'then zero', 'range': (0.0, 1e6)})
@@ -112,6 +117,7 @@ class SimNode(Node):
         self._reject_reason = ''
         self._paused = p.start_paused
         self._resent_k = 0
+        self._clock_every = max(1, round(p.clock_period_s / p.dt_s))
 
         qos = QoSProfile(depth=10)
         # joint_states keeps 1000 samples for reliable re-sends: a reader that falls behind
@@ -148,7 +154,7 @@ class SimNode(Node):
     def _publish_state(self) -> None:
         now = self.now_ns
         try:
-            if self._clock_pub is not None:
+            if self._clock_pub is not None and self._k % self._clock_every == 0:
                 self._clock_pub.publish(ros_io.clock_msg(now))
             self._js_pub.publish(ros_io.joint_state_msg(self._x, self._tau_applied, now,
                                                         self.params.frame_id))

@@ -20,7 +20,8 @@ X0 = [0.2, -0.1, 0.0, 0.0]
 
 def _overrides(**sim):
     from rclpy.parameter import Parameter
-    values = {'sim.x0': X0, 'sim.resend_period_s': 0.05, 'sim.status_period_s': 0.1}
+    values = {'sim.x0': X0, 'sim.resend_period_s': 0.05, 'sim.status_period_s': 0.1,
+              'sim.clock_period_s': DT}
     values.update({f'sim.{k}': v for k, v in sim.items()})
     return [Parameter(k, value=v) for k, v in values.items()]
 
