@@ -1,0 +1,190 @@
+"""Crashed and restarted peers: the console-script nodes as processes, one killed with SIGKILL.
+
+Each test starts ``pr_planner``, ``pr_sim`` and ``pr_controller`` (lockstep, dt = 10 ms, a short
+hold, so a whole move takes seconds) on this run's isolated domain; the test process is the
+``move_to`` action client. Checked:
+
+* the planner killed -9 in the middle of a plan: the goal fails with the reason within the
+  controller's ``node.plan_timeout_s``, q1 is held; a restarted planner serves the next goal,
+  which succeeds;
+* the simulator killed -9 during stage 2: the controller goes SAFE (zero force, reason on
+  status and in the goal's result) within ``node.joint_state_timeout_s`` plus its watchdog
+  period; a restarted simulator and a new goal give a successful move.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+import signal
+import sys
+import time
+
+import pytest
+
+pytestmark = [pytest.mark.e2e, pytest.mark.ros, pytest.mark.timeout(180)]
+
+WAIT_S = 60.0
+DT = 0.01
+PLAN_TIMEOUT_S = 4.0
+JS_TIMEOUT_S = 0.5
+WATCHDOG_S = min(0.1, JS_TIMEOUT_S / 4.0)   # controller_node: the watchdog timer's period
+MOVE_X0 = [0.1, 0.6, 0.0, 0.0]   # q1 at its target: stage 1 ends at once
+TARGET = (0.1, 1.0)
+# q2 = 1 mrad at rest: the coupling (sin q2) is too weak, DE searches until its budget ends
+SLOW_X0 = [0.1, 1e-3, 0.0, 0.0]
+
+
+def _exe(name):
+    return str(Path(sys.executable).parent / name)
+
+
+def _params(tmp_path, x0):
+    from pr_robot_control.launch_cmd import write_params
+
+    path = tmp_path / 'params.yaml'
+    write_params(path, None, {
+        'pr_sim': {'sim.dt_s': DT, 'sim.x0': list(x0), 'sim.resend_period_s': 0.05},
+        'pr_controller': {'controller.hold_s': 0.5, 'node.plan_seed': 3,
+                          'node.plan_timeout_s': PLAN_TIMEOUT_S,
+                          'node.joint_state_timeout_s': JS_TIMEOUT_S},
+        'pr_planner': {'node.progress_every': 1}})
+    return ['--ros-args', '--params-file', str(path), '-p', 'use_sim_time:=true']
+
+
+class Client:
+    """The test's node: move_to client, sim reset client, command and status recorder."""
+
+    def __init__(self, context):
+        import rclpy
+        from rclpy.action import ActionClient
+        from rclpy.executors import SingleThreadedExecutor
+        from std_msgs.msg import Float64MultiArray
+
+        from pr_robot_msgs.action import MoveTo
+        from pr_robot_msgs.msg import ControllerStatus
+        from pr_robot_msgs.srv import ResetState
+
+        self.node = rclpy.create_node('fault_probe', context=context)
+        self.commands, self.status = [], []
+        self.node.create_subscription(Float64MultiArray, 'effort_controller/commands',
+                                      self.commands.append, 1000)
+        self.node.create_subscription(ControllerStatus, 'controller/status',
+                                      self.status.append, 1000)
+        self.action = ActionClient(self.node, MoveTo, 'move_to')
+        self.reset = self.node.create_client(ResetState, '/pr_sim/reset')
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+    def spin_until(self, predicate, timeout_s):
+        from rosutil import spin_until
+        return spin_until(self.executor, predicate, timeout_s)
+
+    def send_goal(self, target=TARGET, budget_s=0.0, feedback=None):
+        from pr_robot_msgs.action import MoveTo
+
+        assert self.action.wait_for_server(timeout_sec=WAIT_S)
+        goal = MoveTo.Goal(q1_target=target[0], q2_target=target[1])
+        goal.options.time_budget_s = budget_s
+        future = self.action.send_goal_async(
+            goal, feedback_callback=(feedback.append if feedback is not None else None))
+        assert self.spin_until(future.done, WAIT_S)
+        handle = future.result()
+        assert handle.accepted
+        return handle.get_result_async()
+
+    def reset_sim(self, x):
+        from pr_robot_msgs.srv import ResetState
+
+        assert self.reset.wait_for_service(timeout_sec=WAIT_S)
+        future = self.reset.call_async(ResetState.Request(state=list(x)))
+        assert self.spin_until(future.done, WAIT_S) and future.result().success
+
+
+@pytest.fixture
+def client(ros_context):
+    c = Client(ros_context)
+    try:
+        yield c
+    finally:
+        c.close()
+
+
+READY = {'pr_planner': 'plan_move ready', 'pr_controller': 'controller ready',
+         'pr_sim': 'from x0'}
+
+
+def _start(processes, args, *names):
+    """Start the named nodes at once, then wait until each says it is ready."""
+    procs = [processes.start([_exe(name), *args], name=name) for name in names]
+    for name, proc in zip(names, procs):
+        assert proc.wait_for_output(READY[name], WAIT_S), processes.describe()
+    return procs
+
+
+def _kill9(proc):
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.popen.wait(timeout=10.0)
+    return time.monotonic()
+
+
+def test_planner_killed_during_a_plan_fails_the_goal_then_a_restart_serves(
+        processes, client, tmp_path):
+    from pr_robot_msgs.msg import ControllerStatus as S
+
+    args = _params(tmp_path, SLOW_X0)
+    planner, _, _ = _start(processes, args, 'pr_planner', 'pr_sim', 'pr_controller')
+    result = client.send_goal(budget_s=30.0)
+    # the plan is running (DE logs its generations): kill the planner in the middle of it
+    assert planner.wait_for_output('plan 1: generation 3', WAIT_S), planner.output()
+    t_kill = _kill9(planner)
+    assert client.spin_until(result.done, PLAN_TIMEOUT_S + 10.0), 'goal never ended'
+    waited = time.monotonic() - t_kill
+    res = result.result().result
+    assert not res.success and f'no plan within {PLAN_TIMEOUT_S} s' in res.reason, res.reason
+    assert waited <= PLAN_TIMEOUT_S + 2.0, waited
+    failed = [m for m in client.status if m.stage == S.STAGE_FAILED]
+    assert failed and 'no plan' in failed[-1].reason
+    assert abs(res.final_state[0] - SLOW_X0[0]) < 1e-3   # q1 held where stage 1 left it
+    # a restarted planner serves the next goal
+    _start(processes, args, 'pr_planner')
+    client.reset_sim(MOVE_X0)
+    result = client.send_goal()
+    assert client.spin_until(result.done, WAIT_S), 'second goal never ended'
+    res = result.result().result
+    assert res.success, res.reason
+    assert abs(res.final_error[0]) <= 1e-3 and res.plan.success
+
+
+def test_simulator_killed_goes_safe_then_a_restart_and_new_goal_succeed(
+        processes, client, tmp_path):
+    from pr_robot_msgs.msg import ControllerStatus as S
+
+    args = _params(tmp_path, MOVE_X0)
+    _, sim, _ = _start(processes, args, 'pr_planner', 'pr_sim', 'pr_controller')
+    feedback = []
+    result = client.send_goal(feedback=feedback)
+    assert client.spin_until(lambda: any(f.feedback.stage == S.STAGE_2 for f in feedback),
+                             WAIT_S), 'stage 2 never began'
+    t_kill = _kill9(sim)
+    assert client.spin_until(result.done, WAIT_S), 'goal never ended'
+    waited = time.monotonic() - t_kill
+    res = result.result().result
+    assert not res.success and 'joint_states lost' in res.reason, res.reason
+    # detection: the timeout, one watchdog period, and slack for a loaded machine
+    assert waited <= JS_TIMEOUT_S + WATCHDOG_S + 0.5, waited
+    assert client.spin_until(lambda: client.status and client.status[-1].stage == S.STAGE_SAFE
+                             and client.commands and client.commands[-1].data[0] == 0.0, 5.0)
+    assert all(math.isfinite(v) for v in res.final_state)
+    # the simulator comes back: a new goal works
+    _start(processes, args, 'pr_sim')
+    result = client.send_goal()
+    assert client.spin_until(result.done, WAIT_S), 'goal after the restart never ended'
+    res = result.result().result
+    assert res.success, res.reason
+    assert abs(res.final_error[0]) <= 1e-3
