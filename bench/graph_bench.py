@@ -77,12 +77,11 @@ def _percentiles(periods_ns: list[int]) -> dict:
 def realtime_jitter(seconds: float, executor: str, env: dict, domain: int) -> dict:
     """Run sim + controller in realtime mode and measure the periods seen by a probe."""
     os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    from pr_robot_sim.ros_io import make_executor
     import rclpy
     from rclpy.qos import QoSProfile
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
-
-    from pr_robot_sim.ros_io import make_executor
 
     common = ['--ros-args', '--params-file', str(CONFIG), '-p', 'use_sim_time:=true']
     procs = [

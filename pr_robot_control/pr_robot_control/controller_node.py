@@ -45,6 +45,18 @@ import time
 from typing import Optional
 
 import numpy as np
+from pr_robot_msgs.action import MoveTo
+from pr_robot_msgs.msg import ControllerStatus, PlanOptions
+from pr_robot_msgs.srv import PlanMove
+from pr_robot_sim.params import RobotParams
+from pr_robot_sim.ros_io import (
+    declare_schema,
+    effort_command_msg,
+    make_executor,
+    spin_until_shutdown,
+    stamp_ns,
+    state_from_joint_state,
+)
 import rclpy
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.clock import Clock, ClockType
@@ -58,12 +70,6 @@ from std_msgs.msg import Float64MultiArray
 from pr_robot_control import ros_io
 from pr_robot_control.laws import ControlGains
 from pr_robot_control.stages import ACTIVE_STAGES, Stage, TwoStageController
-from pr_robot_msgs.action import MoveTo
-from pr_robot_msgs.msg import ControllerStatus, PlanOptions
-from pr_robot_msgs.srv import PlanMove
-from pr_robot_sim.params import RobotParams
-from pr_robot_sim.ros_io import (declare_schema, effort_command_msg, make_executor,
-                                 spin_until_shutdown, stamp_ns, state_from_joint_state)
 
 MODES = ('lockstep', 'realtime')
 #: Stages after which a goal is finished.
@@ -100,10 +106,10 @@ class ControllerNodeParams:
     q2_target: float = field(default=0.0, metadata={
         'doc': 'rad, start_on_launch: link target (any 2 pi equivalent)', 'range': (-1e3, 1e3)})
     plan_seed: int = field(default=-1, metadata={
-        'doc': 'DE seed sent with each plan request; -1 = the planner\'s configured seed',
+        'doc': "DE seed sent with each plan request; -1 = the planner's configured seed",
         'range': (-1, 2 ** 62)})
     plan_time_budget_s: float = field(default=0.0, metadata={
-        'doc': 's, planner wall budget sent with each request; 0 = the planner\'s',
+        'doc': "s, planner wall budget sent with each request; 0 = the planner's",
         'range': (0.0, 3600.0)})
 
 

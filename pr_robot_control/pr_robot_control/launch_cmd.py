@@ -70,7 +70,7 @@ def register(subparsers: Any) -> None:
                         help='lockstep (deterministic, as fast as possible; default) or '
                              'realtime (wall-clock timers)')
     launch.add_argument('--executor', choices=('events', 'single'), default=None,
-                        help='executor of pr_sim and pr_controller (default: the config\'s)')
+                        help="executor of pr_sim and pr_controller (default: the config's)")
     launch.add_argument('--robots', type=int, default=1, metavar='N',
                         help='N namespaced sim+controller pairs /r1../rN, one planner')
     launch.add_argument('--hold', type=float, metavar='S', default=None,
@@ -84,7 +84,7 @@ def register(subparsers: Any) -> None:
     launch.add_argument('--timeout', type=float, default=600.0, metavar='S',
                         help='wall-clock limit of the whole run (default 600 s)')
     launch.add_argument('--log-dir', metavar='DIR',
-                        help='keep the nodes\' output here (default: a temporary directory)')
+                        help="keep the nodes' output here (default: a temporary directory)")
     launch.set_defaults(func=run_launch, parser=launch)
 
     plan = subparsers.add_parser(
@@ -94,7 +94,7 @@ def register(subparsers: Any) -> None:
     plan.add_argument('--state', nargs=4, type=float, required=True,
                       metavar=('Q1', 'Q2', 'DQ1', 'DQ2'), help='measured state')
     plan.add_argument('--target', nargs=2, type=float, required=True, metavar=('Q1D', 'Q2D'))
-    plan.add_argument('--seed', type=int, default=-1, help='DE seed (default: the planner\'s)')
+    plan.add_argument('--seed', type=int, default=-1, help="DE seed (default: the planner's)")
     plan.add_argument('--service', default='/plan_move', help='service name (/plan_move)')
     plan.add_argument('--wait', type=float, default=10.0, metavar='S',
                       help='seconds to wait for the service and the answer (default 10)')
@@ -116,7 +116,7 @@ def find_executable(package: str, executable: str) -> Optional[Path]:
             cand = Path(prefix) / 'lib' / package / executable
             if cand.is_file() and os.access(cand, os.X_OK):
                 return cand
-    from importlib.metadata import distribution, PackageNotFoundError
+    from importlib.metadata import PackageNotFoundError, distribution
     try:
         dist = distribution(package)
     except PackageNotFoundError:
@@ -139,11 +139,10 @@ def run_node(args: argparse.Namespace) -> int:
 # ================================================================================= plan
 def run_plan(args: argparse.Namespace) -> int:
     """``pr-robot plan``: one PlanMove call; print the response (``--json``: one object)."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
     from pr_robot_msgs.srv import PlanMove
     from pr_robot_planner.ros_io import response_dict
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
 
     values = list(args.state) + list(args.target)
     rclpy.init(args=[])
@@ -217,9 +216,8 @@ def write_params(path: Path, params_file: Optional[str], per_node: dict[str, dic
     which a plain ``pr_sim:`` key does not; the run's values are written into the same
     sections, because a node section beats a plain ``-p`` override.
     """
-    import yaml
-
     from pr_robot_sim.params import load_section
+    import yaml
     doc = {}
     for node, values in per_node.items():
         flat = dict(load_section(node, params_file))
@@ -348,16 +346,15 @@ def run_launch(args: argparse.Namespace) -> int:
 
 def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             ) -> tuple[int, list[dict]]:
+    from pr_robot_msgs.action import MoveTo
+    from pr_robot_msgs.msg import ControllerStatus
+    from pr_robot_msgs.srv import PlanMove
+    from pr_robot_sim.ros_io import make_executor
     import rclpy
     from rclpy.action import ActionClient
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
     from std_srvs.srv import SetBool
-
-    from pr_robot_msgs.action import MoveTo
-    from pr_robot_msgs.msg import ControllerStatus
-    from pr_robot_msgs.srv import PlanMove
-    from pr_robot_sim.ros_io import make_executor
 
     multi = len(robots) > 1
     run_values = {
@@ -468,8 +465,9 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
         node.destroy_node()
         rclpy.try_shutdown()
 
-    from pr_robot_control.laws import load_gains
     from pr_robot_sim.params import load_robot
+
+    from pr_robot_control.laws import load_gains
     robot = load_robot(args.params)
     gains = load_gains(args.params)
     hold_s = args.hold if args.hold is not None else gains.hold_s
@@ -514,11 +512,11 @@ def summary_from_graph(case: str, x0, target, seed: int, states: list, status: l
     ``final.source`` says whether that was needed ('substep') or a sample fell on tf.
     """
     import numpy as np
-
-    from pr_robot_control.offline import SimResult
-    from pr_robot_control.stages import Stage, TIME_EPS_S
     from pr_robot_sim.dynamics import rk4_step
     from pr_robot_sim.ros_io import stamp_ns, state_from_joint_state
+
+    from pr_robot_control.offline import SimResult
+    from pr_robot_control.stages import TIME_EPS_S, Stage
 
     by_ns: dict[int, Any] = {}
     for msg in states:

@@ -14,10 +14,10 @@ from typing import Optional
 from pr_robot_msgs.action import MoveTo
 from pr_robot_msgs.msg import ControllerStatus, Plan, PlanOptions
 from pr_robot_msgs.srv import PlanMove
-
-from pr_robot_control.stages import PlanRequest, Stage, TwoStageController
 from pr_robot_planner.sech_trajectory import SechTrajectory
 from pr_robot_sim.ros_io import NS_PER_S, time_msg
+
+from pr_robot_control.stages import PlanRequest, Stage, TwoStageController
 
 #: ``ControllerStatus.stage_name`` per stage (the message's constant names).
 STAGE_NAMES = {

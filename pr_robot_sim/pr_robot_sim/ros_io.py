@@ -14,7 +14,7 @@ nanoseconds at this boundary (``builtin_interfaces/Time``), float seconds in the
 from __future__ import annotations
 
 from array import array
-from dataclasses import fields, MISSING
+from dataclasses import MISSING, fields
 import math
 from typing import Any, Optional
 

@@ -38,6 +38,8 @@ from dataclasses import dataclass, field
 import sys
 
 import numpy as np
+from pr_robot_msgs.msg import SimStatus
+from pr_robot_msgs.srv import ResetState
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
@@ -48,8 +50,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
-from pr_robot_msgs.msg import SimStatus
-from pr_robot_msgs.srv import ResetState
 from pr_robot_sim import ros_io
 from pr_robot_sim.dynamics import rk4_step
 from pr_robot_sim.params import RobotParams
@@ -86,7 +86,8 @@ class SimNodeParams:
     frame_id: str = field(default='base_link', metadata={'doc': 'header.frame_id of joint_states'})
     start_paused: bool = field(default=False, metadata={'doc': 'start paused (~/pause to run)'})
     resend_period_s: float = field(default=0.2, metadata={
-        'doc': 's (wall), lockstep: re-send an unanswered state this often', 'range': (1e-3, 60.0)})
+        'doc': 's (wall), lockstep: re-send an unanswered state this often',
+        'range': (1e-3, 60.0)})
     executor: str = field(default='events', metadata={
         'doc': "'events' (EventsExecutor) or 'single' (SingleThreadedExecutor)",
         'choices': ('events', 'single')})

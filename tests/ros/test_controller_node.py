@@ -22,9 +22,8 @@ TARGET = (0.1, 1.0)
 
 
 def _config(node_name, **extra):
-    from rclpy.parameter import Parameter
-
     from pr_robot_sim.params import load_section
+    from rclpy.parameter import Parameter
     values = dict(load_section(node_name))
     values.update(extra)
     return [Parameter(k, value=v) for k, v in values.items()]
@@ -34,17 +33,16 @@ class Graph:
     """sim + planner + controller + a probe node on one SingleThreadedExecutor."""
 
     def __init__(self, context, controller_extra=None, sim_extra=None):
-        import rclpy
-        from rclpy.action import ActionClient
-        from rclpy.executors import SingleThreadedExecutor
-        from sensor_msgs.msg import JointState
-        from std_msgs.msg import Float64MultiArray
-
         from pr_robot_control.controller_node import ControllerNode
         from pr_robot_msgs.action import MoveTo
         from pr_robot_msgs.msg import ControllerStatus, Plan
         from pr_robot_planner.planner_node import PlannerNode
         from pr_robot_sim.sim_node import SimNode
+        import rclpy
+        from rclpy.action import ActionClient
+        from rclpy.executors import SingleThreadedExecutor
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64MultiArray
 
         sim = {'sim.dt_s': DT, 'sim.x0': X0, 'sim.resend_period_s': 0.05}
         sim.update(sim_extra or {})
@@ -104,7 +102,6 @@ def _send_goal(graph, spin_until, feedback):
 def test_move_to_runs_both_stages_with_feedback_and_plans_from_the_measured_state(
         graph, spin_until):
     from action_msgs.msg import GoalStatus
-
     from pr_robot_msgs.msg import ControllerStatus as S
     from pr_robot_sim.ros_io import stamp_ns, state_from_joint_state
 
@@ -140,7 +137,6 @@ def test_move_to_runs_both_stages_with_feedback_and_plans_from_the_measured_stat
 
 def test_cancel_holds_q1_and_reports(graph, spin_until):
     from action_msgs.msg import GoalStatus
-
     from pr_robot_msgs.msg import ControllerStatus as S
 
     feedback = []
@@ -170,9 +166,8 @@ def test_cancel_holds_q1_and_reports(graph, spin_until):
     'node.start_on_launch': True, 'node.q1_target': TARGET[0], 'node.q2_target': TARGET[1],
     'node.joint_state_timeout_s': 0.3}}], indirect=True)
 def test_start_by_parameters_and_lost_joint_states_go_safe(graph, spin_until):
-    from std_srvs.srv import SetBool
-
     from pr_robot_msgs.msg import ControllerStatus as S
+    from std_srvs.srv import SetBool
 
     assert spin_until(graph.executor, lambda: S.STAGE_2 in graph.stages(), WAIT_S), \
         'start_on_launch did not start a move'
@@ -189,9 +184,8 @@ def test_start_by_parameters_and_lost_joint_states_go_safe(graph, spin_until):
 @pytest.mark.parametrize('graph', [{'controller_extra': {'node.joint_state_timeout_s': 60.0}}],
                          indirect=True)
 def test_bad_joint_states_are_dropped_and_nan_goes_safe(graph, spin_until):
-    from sensor_msgs.msg import JointState
-
     from pr_robot_msgs.msg import ControllerStatus as S
+    from sensor_msgs.msg import JointState
 
     feedback = []
     _send_goal(graph, spin_until, feedback)

@@ -30,12 +30,11 @@ class Probe:
     """The controller's side: subscriptions to the sim's outputs, a command publisher."""
 
     def __init__(self, context, sim, executor):
+        from pr_robot_msgs.msg import SimStatus
         import rclpy
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
-
-        from pr_robot_msgs.msg import SimStatus
 
         self.node = rclpy.create_node('sim_probe', context=context)
         self.states, self.clocks, self.status = [], [], []
@@ -62,9 +61,8 @@ class Probe:
 
 @pytest.fixture
 def graph(ros_context, request):
-    from rclpy.executors import SingleThreadedExecutor
-
     from pr_robot_sim.sim_node import SimNode
+    from rclpy.executors import SingleThreadedExecutor
 
     sim = SimNode(context=ros_context, parameter_overrides=_overrides(**request.param))
     executor = SingleThreadedExecutor(context=ros_context)
@@ -143,9 +141,8 @@ def test_bad_commands_are_rejected_counted_and_do_not_step(graph, spin_until):
 
 @pytest.mark.parametrize('graph', [{'mode': 'lockstep'}], indirect=True)
 def test_reset_and_pause_services(graph, spin_until):
-    from std_srvs.srv import SetBool
-
     from pr_robot_msgs.srv import ResetState
+    from std_srvs.srv import SetBool
 
     probe = graph
     reset = probe.node.create_client(ResetState, '/pr_sim/reset')
