@@ -14,6 +14,7 @@ Stages (values are the ``ControllerStatus`` constants)::
                                              └──reject_plan()──▶ FAILED      hold_s elapsed ▼
                                                                                            DONE
     any active stage ──go_safe()──▶ SAFE (zero force);   ──cancel()──▶ FAILED (hold q1)
+    STAGE1 ──no eq. 19 within stage1_timeout_s──▶ FAILED (reason: the measured miss; hold q1d)
 
 The forces per stage:
 
@@ -160,12 +161,17 @@ class TwoStageController:
     """
 
     def __init__(self, robot: RobotParams, gains: ControlGains,
-                 hold_s: Optional[float] = None) -> None:
+                 hold_s: Optional[float] = None,
+                 stage1_timeout_s: Optional[float] = None) -> None:
         self.robot = robot
         self.gains = gains
         self.hold_s = float(gains.hold_s if hold_s is None else hold_s)
         if not (math.isfinite(self.hold_s) and self.hold_s >= 0.0):
             raise ValueError(f'hold_s must be finite and >= 0, got {hold_s!r}')
+        # stage 1 that does not meet eq. (19) within this many seconds -> FAILED (None: never)
+        self.stage1_timeout_s = None if stage1_timeout_s is None else float(stage1_timeout_s)
+        if self.stage1_timeout_s is not None and not self.stage1_timeout_s > 0.0:
+            raise ValueError(f'stage1_timeout_s must be > 0, got {stage1_timeout_s!r}')
         self.reset()
 
     # ----------------------------------------------------------------------------- state
@@ -279,6 +285,16 @@ class TwoStageController:
                     x_start=self._last_x, t_s=float(t), q1d=self._q1d, q2d=self._q2d,
                     p2=self.gains.p2, d2=self.gains.d2)
                 self._enter(Stage.AWAIT_PLAN, float(t))
+            elif (self.stage1_timeout_s is not None
+                  and t - self._stage_times[Stage.STAGE1] > self.stage1_timeout_s):
+                # no fallback switch: planning from a state eq. (19) does not accept would
+                # plan from a moving slider; the goal fails with the measured miss (q1 held)
+                self._reason = (
+                    f'stage 1 did not end within {self.stage1_timeout_s:g} s: '
+                    f'|q1 - q1d| = {abs(x[Q1] - self._q1d):.3g} m, |q1_dot| = '
+                    f'{abs(x[DQ1]):.3g} m/s (eq. 19 needs <= {self.gains.e1:g} m, '
+                    f'{self.gains.e2:g} m/s)')
+                self._enter(Stage.FAILED, float(t))
         elif self._stage is Stage.AWAIT_PLAN and self._trajectory is not None:
             if t >= self._t0 - TIME_EPS_S:  # a pending plan's start time has come
                 self._enter(Stage.STAGE2, self._t0)
