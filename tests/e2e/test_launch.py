@@ -88,3 +88,15 @@ def test_plan_cli_exit_codes(ros_env, processes, tmp_path):
 def test_run_finds_console_scripts(ros_env):
     bad = _run(['run', 'pr_robot_sim', 'no_such_node'], ros_env, 30)
     assert bad.returncode == 2 and 'no executable' in bad.stderr
+
+
+def test_launch_exits_non_zero_when_the_move_fails(ros_env, tmp_path):
+    # q2 = 0 at rest never moves (the coupling is sin q2): the planner must fail, the
+    # controller ends FAILED, the launch says so and exits 1 with the planner's reason
+    run = _run(['launch', '--x0', '0.1', '0.0', '0.0', '0.0', '--target', '0.1', '1.0',
+                '--json', '--no-record', '--hold', '0.5', '--log-dir', str(tmp_path)],
+               ros_env, 300)
+    assert run.returncode == 1, run.stderr[-3000:]
+    summary = json.loads(run.stdout)
+    assert not summary['success'] and summary['reason']
+    assert summary['plan']['tf'] is None and summary['final']['state'] is None
