@@ -52,6 +52,7 @@ from pr_robot_sim.params import RobotParams
 from pr_robot_sim.ros_io import (
     declare_schema,
     effort_command_msg,
+    joint_state_from_cdr,
     make_executor,
     spin_until_shutdown,
     stamp_ns,
@@ -64,6 +65,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -153,7 +155,8 @@ class ControllerNode(Node):
                                               qos)
         self._status_pub = self.create_publisher(ControllerStatus, 'controller/status', qos)
         self._planner = self.create_client(PlanMove, 'plan_move')
-        self.create_subscription(JointState, 'joint_states', self._on_joint_state, qos)
+        self.create_subscription(JointState, 'joint_states', self._on_joint_state, qos,
+                                 raw=True)
         self._results: dict[int, tuple[str, MoveTo.Result]] = {}
         self._action = ActionServer(
             self, MoveTo, 'move_to', execute_callback=self._result_of,
@@ -173,14 +176,21 @@ class ControllerNode(Node):
                                   'sample)' if p.start_on_launch else ''))
 
     # ----------------------------------------------------------------------------- inputs
-    def _on_joint_state(self, msg: JointState) -> None:
-        x = state_from_joint_state(msg)
-        if x is None:
-            self.get_logger().warning('joint_states without prismatic_joint/revolute_joint '
-                                      'position and velocity: dropped',
-                                      throttle_duration_sec=1.0)
-            return
-        ns = stamp_ns(msg.header.stamp)
+    def _on_joint_state(self, raw: bytes) -> None:
+        # raw subscription: the numbers are read straight from the CDR bytes (the lockstep
+        # hot path); anything unusual goes through rclpy's deserializer
+        fast = joint_state_from_cdr(raw)
+        if fast is None:
+            msg = deserialize_message(raw, JointState)
+            x = state_from_joint_state(msg)
+            if x is None:
+                self.get_logger().warning('joint_states without prismatic_joint/revolute_joint '
+                                          'position and velocity: dropped',
+                                          throttle_duration_sec=1.0)
+                return
+            ns = stamp_ns(msg.header.stamp)
+        else:
+            ns, x, _ = fast
         self._last_rx = time.monotonic()  # a re-sent sample still proves the sim is alive
         if ns == self._last_ns:
             return  # a re-sent sample we already answered (lockstep)

@@ -16,6 +16,7 @@ from __future__ import annotations
 from array import array
 from dataclasses import MISSING, fields
 import math
+import struct
 from typing import Any, Optional
 
 from builtin_interfaces.msg import Time
@@ -225,3 +226,81 @@ def spin_until_shutdown(executor, context=None, period_s: float = 0.25) -> None:
             if context.ok():
                 raise
             break  # entities torn down by the shutdown while spin_once ran (EventsExecutor)
+
+
+# --------------------------------------------------------------------------------- raw CDR
+# The lockstep hot path: rclpy's conversion of a taken message into Python objects costs
+# ~40-60 us for a JointState here, reading the few numbers straight from the CDR bytes ~3 us.
+# Both readers return None for anything unexpected; callers then use rclpy's deserializer,
+# so the fast path can only be faster, never different (tests/ros/test_sim_node.py).
+_CDR_LE = b'\x00\x01'
+_U32 = struct.Struct('<I')
+
+
+def _align(pos: int, n: int) -> int:
+    """Advance ``pos`` to the next multiple of ``n`` counted from the CDR payload (byte 4)."""
+    return pos + (-(pos - 4) % n)
+
+
+def _doubles(buf, pos: int) -> tuple[tuple[float, ...], int]:
+    pos = _align(pos, 4)
+    (count,) = _U32.unpack_from(buf, pos)
+    pos = _align(pos + 4, 8) if count else pos + 4
+    values = struct.unpack_from(f'<{count}d', buf, pos)
+    return values, pos + 8 * count
+
+
+def joint_state_from_cdr(buf) -> Optional[tuple[int, np.ndarray, float]]:
+    """
+    Return ``(stamp_ns, x, effort_prismatic)`` read from a serialized JointState, or None.
+
+    ``x`` = [q1, q2, q̇1, q̇2] by joint name as :func:`state_from_joint_state`; the effort is
+    NaN when the message has none. None for big-endian CDR, other joints, inconsistent
+    lengths or a malformed buffer.
+    """
+    try:
+        if bytes(buf[0:2]) != _CDR_LE:
+            return None
+        sec, nanosec = struct.unpack_from('<iI', buf, 4)
+        (n,) = _U32.unpack_from(buf, 12)
+        pos = _align(16 + n, 4)                     # past header.frame_id
+        (count,) = _U32.unpack_from(buf, pos)
+        pos += 4
+        names = []
+        for _ in range(count):
+            (n,) = _U32.unpack_from(buf, pos)
+            names.append(bytes(buf[pos + 4:pos + 3 + n]).decode())
+            pos = _align(pos + 4 + n, 4)
+        position, pos = _doubles(buf, pos)
+        velocity, pos = _doubles(buf, pos)
+        effort, pos = _doubles(buf, pos)
+        if len(position) != count or len(velocity) != count:
+            return None
+        i1, i2 = names.index(JOINT_NAMES[0]), names.index(JOINT_NAMES[1])
+    except (struct.error, ValueError, IndexError, UnicodeDecodeError):
+        return None
+    x = np.array([position[i1], position[i2], velocity[i1], velocity[i2]], dtype=float)
+    tau = effort[i1] if len(effort) == count else math.nan
+    return sec * NS_PER_S + nanosec, x, tau
+
+
+def effort_from_cdr(buf) -> Optional[tuple[Optional[float], str]]:
+    """
+    Return :func:`effort_from_command`'s ``(tau1, reason)`` for a serialized command, or None.
+
+    Only the usual layout (no ``layout.dim`` entries) is read here; None otherwise.
+    """
+    try:
+        if bytes(buf[0:2]) != _CDR_LE:
+            return None
+        (dims,) = _U32.unpack_from(buf, 4)
+        if dims != 0:
+            return None
+        values, _ = _doubles(buf, 12)
+    except struct.error:
+        return None
+    if len(values) != 1:
+        return None, f'expected 1 value (prismatic_joint effort), got {len(values)}'
+    if not math.isfinite(values[0]):
+        return None, f'non-finite effort {values[0]!r}'
+    return values[0], ''

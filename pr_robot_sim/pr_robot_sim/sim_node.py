@@ -45,6 +45,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -128,7 +129,7 @@ class SimNode(Node):
         self._js_pub = self.create_publisher(JointState, 'joint_states', QoSProfile(depth=1000))
         self._status_pub = self.create_publisher(SimStatus, 'sim/status', qos)
         self.create_subscription(Float64MultiArray, 'effort_controller/commands',
-                                 self._on_command, qos)
+                                 self._on_command, qos, raw=True)
         self.create_service(ResetState, '~/reset', self._on_reset)
         self.create_service(SetBool, '~/pause', self._on_pause)
         wall = Clock(clock_type=ClockType.STEADY_TIME)  # never the sim clock we drive
@@ -183,8 +184,12 @@ class SimNode(Node):
         self._status_pub.publish(msg)
 
     # ----------------------------------------------------------------------------- callbacks
-    def _on_command(self, msg: Float64MultiArray) -> None:
-        tau1, why = ros_io.effort_from_command(msg)
+    def _on_command(self, raw: bytes) -> None:
+        # raw subscription: the lockstep hot path reads the one number from the CDR bytes
+        parsed = ros_io.effort_from_cdr(raw)
+        if parsed is None:
+            parsed = ros_io.effort_from_command(deserialize_message(raw, Float64MultiArray))
+        tau1, why = parsed
         if tau1 is None:
             self._rejected += 1
             self._reject_reason = why

@@ -184,3 +184,44 @@ def test_realtime_steps_on_its_own_and_drops_a_stale_command(graph, spin_until):
     held = [m for m in probe.states if m.effort[0] == 2.0]
     span_s = (_ns(held[-1]) - start) * 1e-9
     assert 0.04 <= span_s <= 0.05 + 1e-9, span_s
+
+
+def test_raw_cdr_readers_agree_with_rclpy():
+    """The hot-path CDR readers give what rclpy's deserializer gives, or decline (None)."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    from pr_robot_sim import ros_io
+
+    checked = 0
+    for frame_id in ('', 'a', 'ab', 'abc', 'base_link'):
+        for names in (['revolute_joint', 'prismatic_joint', 'extra'],
+                      ['prismatic_joint', 'revolute_joint'], ['prismatic_joint']):
+            n = len(names)
+            for n_effort in (n, 0):
+                msg = JointState(name=names, position=[i + 0.5 for i in range(n)],
+                                 velocity=[i - 0.25 for i in range(n)],
+                                 effort=[3.0 * i for i in range(n_effort)])
+                msg.header.frame_id = frame_id
+                msg.header.stamp.sec, msg.header.stamp.nanosec = 7, 9
+                fast = ros_io.joint_state_from_cdr(serialize_message(msg))
+                ref = ros_io.state_from_joint_state(msg)
+                if ref is None:
+                    assert fast is None
+                    continue
+                assert fast[0] == 7_000_000_009
+                np.testing.assert_array_equal(fast[1], ref)
+                i = names.index('prismatic_joint')
+                assert math.isnan(fast[2]) if n_effort == 0 else fast[2] == msg.effort[i]
+                checked += 1
+    assert checked == 20
+    for data in ([0.25], [-1e300], [], [1.0, 2.0], [math.inf], [-math.inf]):
+        cmd = Float64MultiArray(data=data)
+        assert ros_io.effort_from_cdr(serialize_message(cmd)) == \
+            ros_io.effort_from_command(cmd), data
+    tau, why = ros_io.effort_from_cdr(serialize_message(Float64MultiArray(data=[math.nan])))
+    assert tau is None and 'non-finite' in why
+    odd = Float64MultiArray(data=[1.0])
+    odd.layout.dim = [MultiArrayDimension(label='x', size=1, stride=1)]
+    assert ros_io.effort_from_cdr(serialize_message(odd)) is None  # left to rclpy
