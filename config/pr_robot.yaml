@@ -33,6 +33,7 @@ pr_controller:
       rate_hz: 1000.0               # Hz, realtime: control rate (steady-clock timer)
       joint_state_timeout_s: 1.0    # s (wall), during a move: no joint_states -> SAFE, zero force
       plan_timeout_s: 30.0          # s (wall), no plan this long after stage 1 -> FAILED
+      stage1_timeout_s: 60.0        # s (sim), stage 1 not ending (eq. 19) -> FAILED; 0 = never
       status_period_s: 0.05         # s (sim), controller/status period (and on stage changes)
       feedback_period_s: 0.1        # s (sim), move_to feedback period (and on stage changes)
       executor: events              # events (EventsExecutor) or single (SingleThreadedExecutor)

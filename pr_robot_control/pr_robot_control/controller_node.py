@@ -30,8 +30,10 @@ Timing (``node.mode``)
   computes the force from it (the time passed to the core is the sample's stamp).
 
 Safety: during a move, no joint_states for ``node.joint_state_timeout_s`` (wall) → SAFE stage,
-zero force published, reported on status and as the goal's result; no plan within
-``node.plan_timeout_s`` (wall) → FAILED (q1 held).
+zero force published, reported on status and as the goal's result (realtime: detected at the
+next control tick; lockstep: by the watchdog, every min(0.1, timeout/4) s); no plan within
+``node.plan_timeout_s`` (wall) → FAILED (q1 held); with ``node.stage1_timeout_s`` a stage 1
+that never meets eq. (19) → FAILED with the measured miss (docs/reliability.md).
 
 Executor: the EventsExecutor (1-argument callbacks only), which also runs the action server.
 """
@@ -92,6 +94,9 @@ class ControllerNodeParams:
         'range': (1e-3, 3600.0)})
     plan_timeout_s: float = field(default=30.0, metadata={
         'doc': 's (wall), no plan this long after stage 1 -> FAILED', 'range': (1e-3, 3600.0)})
+    stage1_timeout_s: float = field(default=0.0, metadata={
+        'doc': 's (sim time), stage 1 not ending (eq. 19) this long -> FAILED with the '
+               'measured miss, q1 held; 0 = wait for ever', 'range': (0.0, 1e6)})
     status_period_s: float = field(default=0.05, metadata={
         'doc': 's (sim time), controller/status period (also sent on every stage change)',
         'range': (1e-4, 3600.0)})
@@ -128,7 +133,8 @@ class ControllerNode(Node):
         self.robot = declare_schema(self, RobotParams, 'robot')
         self.gains = declare_schema(self, ControlGains, 'controller')
         self.params = p = declare_schema(self, ControllerNodeParams, 'node')
-        self.core = TwoStageController(self.robot, self.gains)
+        self.core = TwoStageController(self.robot, self.gains,
+                                       stage1_timeout_s=p.stage1_timeout_s or None)
         self.lockstep = p.mode == 'lockstep'
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
 
@@ -203,6 +209,10 @@ class ControllerNode(Node):
 
     def _on_tick(self) -> None:
         """Realtime mode: one control step from the latest stored sample."""
+        if (self.core.stage in ACTIVE_STAGES
+                and time.monotonic() - self._last_rx > self.params.joint_state_timeout_s):
+            self._on_watchdog()  # stale input: SAFE at this tick, not at the next watchdog
+            return
         if self._x is not None:
             self._control(self._t, self._x)
 
@@ -296,7 +306,7 @@ class ControllerNode(Node):
         before = core.stage
         silent = time.monotonic() - self._last_rx
         if silent > self.params.joint_state_timeout_s:
-            core.go_safe(f'joint_states lost for {silent:.2f} s '
+            core.go_safe(f'joint_states lost for {silent:.3f} s '
                          f'(timeout {self.params.joint_state_timeout_s} s)')
             self._held = None
             self._tau = 0.0

@@ -40,16 +40,17 @@ def _exe(name):
     return str(Path(sys.executable).parent / name)
 
 
-def _params(tmp_path, x0):
+def _params(tmp_path, x0, sim=None, controller=None):
     from pr_robot_control.launch_cmd import write_params
 
     path = tmp_path / 'params.yaml'
-    write_params(path, None, {
-        'pr_sim': {'sim.dt_s': DT, 'sim.x0': list(x0), 'sim.resend_period_s': 0.05},
-        'pr_controller': {'controller.hold_s': 0.5, 'node.plan_seed': 3,
-                          'node.plan_timeout_s': PLAN_TIMEOUT_S,
-                          'node.joint_state_timeout_s': JS_TIMEOUT_S},
-        'pr_planner': {'node.progress_every': 1}})
+    ctl = {'controller.hold_s': 0.5, 'node.plan_seed': 3, 'node.plan_timeout_s': PLAN_TIMEOUT_S,
+           'node.joint_state_timeout_s': JS_TIMEOUT_S}
+    ctl.update(controller or {})
+    sim_values = {'sim.dt_s': DT, 'sim.x0': list(x0), 'sim.resend_period_s': 0.05}
+    sim_values.update(sim or {})
+    write_params(path, None, {'pr_sim': sim_values, 'pr_controller': ctl,
+                              'pr_planner': {'node.progress_every': 1}})
     return ['--ros-args', '--params-file', str(path), '-p', 'use_sim_time:=true']
 
 
@@ -97,6 +98,14 @@ class Client:
         handle = future.result()
         assert handle.accepted
         return handle.get_result_async()
+
+    def pause_sim(self, paused):
+        from std_srvs.srv import SetBool
+
+        client = self.node.create_client(SetBool, '/pr_sim/pause')
+        assert client.wait_for_service(timeout_sec=WAIT_S)
+        future = client.call_async(SetBool.Request(data=paused))
+        assert self.spin_until(future.done, WAIT_S) and future.result().success
 
     def reset_sim(self, x):
         from pr_robot_msgs.srv import ResetState
@@ -148,8 +157,8 @@ def test_planner_killed_during_a_plan_fails_the_goal_then_a_restart_serves(
     res = result.result().result
     assert not res.success and f'no plan within {PLAN_TIMEOUT_S} s' in res.reason, res.reason
     assert waited <= PLAN_TIMEOUT_S + 2.0, waited
-    failed = [m for m in client.status if m.stage == S.STAGE_FAILED]
-    assert failed and 'no plan' in failed[-1].reason
+    assert client.spin_until(lambda: any(m.stage == S.STAGE_FAILED and 'no plan' in m.reason
+                                         for m in client.status), 5.0), 'FAILED not reported'
     assert abs(res.final_state[0] - SLOW_X0[0]) < 1e-3   # q1 held where stage 1 left it
     # a restarted planner serves the next goal
     _start(processes, args, 'pr_planner')
@@ -188,3 +197,67 @@ def test_simulator_killed_goes_safe_then_a_restart_and_new_goal_succeed(
     res = result.result().result
     assert res.success, res.reason
     assert abs(res.final_error[0]) <= 1e-3
+
+
+def test_realtime_lost_joint_states_safe_within_two_periods_then_a_new_goal_works(
+        processes, client, tmp_path):
+    import re
+
+    from pr_robot_msgs.msg import ControllerStatus as S
+
+    rate_hz, rtf = 400.0, 4.0   # one control tick per 10 ms sim step at 4x real time
+    args = _params(tmp_path, MOVE_X0, sim={'sim.mode': 'realtime', 'sim.real_time_factor': rtf},
+                   controller={'node.mode': 'realtime', 'node.rate_hz': rate_hz})
+    _start(processes, args, 'pr_planner', 'pr_sim', 'pr_controller')
+    feedback = []
+    result = client.send_goal(feedback=feedback)
+    assert client.spin_until(lambda: any(f.feedback.stage == S.STAGE_2 for f in feedback),
+                             WAIT_S), 'stage 2 never began'
+    client.pause_sim(True)   # joint_states stop
+    assert client.spin_until(result.done, WAIT_S), 'goal never ended'
+    res = result.result().result
+    assert not res.success and 'joint_states lost' in res.reason, res.reason
+    # the controller measured the silence when it went SAFE: timeout + at most 2 periods
+    silent = float(re.search(r'lost for ([0-9.]+) s', res.reason).group(1))
+    assert JS_TIMEOUT_S <= silent <= JS_TIMEOUT_S + 2.0 / rate_hz, res.reason
+    assert client.spin_until(lambda: client.status and client.status[-1].stage == S.STAGE_SAFE
+                             and client.commands and client.commands[-1].data[0] == 0.0, 5.0)
+    # joint_states come back: a new goal works
+    client.pause_sim(False)
+    result = client.send_goal()
+    assert client.spin_until(result.done, WAIT_S), 'goal after the return never ended'
+    res = result.result().result
+    assert res.success, res.reason
+
+
+def test_planner_refusal_and_stage1_timeout_fail_the_goal_with_the_reason(
+        processes, client, tmp_path):
+    from pr_robot_msgs.action import MoveTo
+    from pr_robot_msgs.msg import ControllerStatus as S, PlanOptions
+
+    args = _params(tmp_path, MOVE_X0, controller={'node.stage1_timeout_s': 2.0})
+    _start(processes, args, 'pr_planner', 'pr_sim', 'pr_controller')
+    # a plan the planner refuses: the goal fails with the planner's reason, q1 held at q1d
+    assert client.action.wait_for_server(timeout_sec=WAIT_S)
+    sent = client.action.send_goal_async(MoveTo.Goal(
+        q1_target=TARGET[0], q2_target=TARGET[1],
+        options=PlanOptions(objective=PlanOptions.OBJECTIVE_MIN_EFFORT)))
+    assert client.spin_until(sent.done, WAIT_S) and sent.result().accepted
+    result = sent.result().get_result_async()
+    assert client.spin_until(result.done, WAIT_S)
+    res = result.result().result
+    assert not res.success and 'objective 3 is not supported' in res.reason, res.reason
+    assert not res.plan.success and 'objective 3' in res.plan.reason
+    assert client.spin_until(lambda: any(m.stage == S.STAGE_FAILED and 'objective 3' in m.reason
+                                         for m in client.status), 5.0), 'FAILED not reported'
+    assert abs(res.final_state[0] - TARGET[0]) < 1e-3 and abs(res.final_state[2]) < 1e-3
+    # a valid goal after it succeeds
+    result = client.send_goal()
+    assert client.spin_until(result.done, WAIT_S)
+    assert result.result().result.success, result.result().result.reason
+    # a stage 1 that cannot end in time (1 m to go, ~10 s of sim time; timeout 2 s)
+    result = client.send_goal(target=(TARGET[0] - 1.0, TARGET[1]))
+    assert client.spin_until(result.done, WAIT_S), 'stage-1 timeout never ended the goal'
+    res = result.result().result
+    assert not res.success and 'stage 1 did not end within 2 s' in res.reason, res.reason
+    assert not res.plan.success and res.stage1_end_s == 0.0
