@@ -139,6 +139,88 @@ def realtime_jitter(seconds: float, executor: str, env: dict, domain: int) -> di
             'control_period': _percentiles(np.diff(cmd_ns).tolist())}
 
 
+def _cpu_s(pid: int) -> float:
+    """utime + stime of a process in s (/proc/<pid>/stat)."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def lockstep_cpu(executor: str, env: dict, domain: int, sim_seconds: float = 10.0) -> dict:
+    """
+    CPU time per lockstep step of pr_sim and pr_controller (case 1, first ``sim_seconds``).
+
+    A load-independent figure: on a machine with two free cores the lockstep rate is bounded
+    by 1 / (CPU per step of the sim + of the controller + the two DDS hops), whatever else runs.
+    """
+    os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    from pr_robot_sim.ros_io import make_executor, stamp_ns
+    import rclpy
+    from rclpy.qos import QoSProfile
+    from rosgraph_msgs.msg import Clock
+
+    common = ['--ros-args', '--params-file', str(CONFIG), '-p', 'use_sim_time:=true']
+    planner = subprocess.Popen([str(BIN / 'pr_planner'), *common], env=env,
+                               start_new_session=True, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
+    ctl = subprocess.Popen([str(BIN / 'pr_controller'), *common,
+                            '-p', f'pr_controller:node.executor:={executor}',
+                            '-p', 'pr_controller:node.start_on_launch:=true',
+                            '-p', 'pr_controller:node.q1_target:=-0.3',
+                            '-p', 'pr_controller:node.q2_target:=0.3'], env=env,
+                           start_new_session=True, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL)
+    sim = subprocess.Popen([str(BIN / 'pr_sim'), *common, '-p', f'pr_sim:sim.executor:={executor}',
+                            '-p', 'pr_sim:sim.start_paused:=true',
+                            '-p', 'pr_sim:sim.x0:=[0.2, -0.1, 0.0, 0.0]'], env=env,
+                           start_new_session=True, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL)
+    procs = [planner, ctl, sim]
+    rclpy.init(args=[])
+    node = rclpy.create_node(f'cpu_probe_{os.getpid()}')
+    clock = []
+    node.create_subscription(Clock, '/clock', lambda m: clock.append(stamp_ns(m.clock)),
+                             QoSProfile(depth=100))
+    from std_srvs.srv import SetBool
+    pause = node.create_client(SetBool, '/pr_sim/pause')
+    ex = make_executor('events')
+    ex.add_node(node)
+    try:
+        assert pause.wait_for_service(timeout_sec=60.0)
+        deadline = time.monotonic() + 60.0
+        while (node.count_subscribers('/joint_states') < 1
+               or node.count_publishers('/effort_controller/commands') < 1) and \
+                time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        c0 = {p.pid: _cpu_s(p.pid) for p in (ctl, sim)}
+        w0 = time.perf_counter()
+        future = pause.call_async(SetBool.Request(data=False))
+        end_ns = int(sim_seconds * 1e9)
+        deadline = time.monotonic() + 600.0
+        while (not clock or clock[-1] < end_ns) and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        wall = time.perf_counter() - w0
+        c1 = {p.pid: _cpu_s(p.pid) for p in (ctl, sim)}
+        load = _load()
+        del future
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+        for p in procs:
+            p.send_signal(signal.SIGINT)
+        for p in procs:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+    steps = (clock[-1] if clock else 0) / 1e6
+    return {'executor': executor, 'steps': steps, 'wall_s': wall, 'steps_per_s': steps / wall,
+            'sim_cpu_us_per_step': (c1[sim.pid] - c0[sim.pid]) / steps * 1e6,
+            'controller_cpu_us_per_step': (c1[ctl.pid] - c0[ctl.pid]) / steps * 1e6,
+            'load_avg_1min': load}
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -146,13 +228,13 @@ def main() -> int:
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--executors', nargs='+', default=['events', 'single'])
     parser.add_argument('--seconds', type=float, default=10.0, help='realtime window (s)')
-    parser.add_argument('--skip', choices=('lockstep', 'realtime'), nargs='*', default=[])
+    parser.add_argument('--skip', choices=('lockstep', 'realtime', 'cpu'), nargs='*', default=[])
     parser.add_argument('--domain', type=int, default=110 + os.getpid() % 100)
     parser.add_argument('--json', action='store_true')
     args = parser.parse_args()
     env = _env(args.domain)
     out = {'load_avg_1min_start': _load(), 'cpus': os.cpu_count(), 'lockstep': [],
-           'realtime': []}
+           'realtime': [], 'cpu': []}
     if 'lockstep' not in args.skip:
         for executor in args.executors:
             for case in args.cases:
@@ -161,6 +243,11 @@ def main() -> int:
                 row['load_before'] = load
                 out['lockstep'].append(row)
                 print(json.dumps(row), file=sys.stderr, flush=True)
+    if 'cpu' not in args.skip:
+        for executor in args.executors:
+            row = lockstep_cpu(executor, env, args.domain)
+            out['cpu'].append(row)
+            print(json.dumps(row), file=sys.stderr, flush=True)
     if 'realtime' not in args.skip:
         for executor in args.executors:
             row = realtime_jitter(args.seconds, executor, env, args.domain)
@@ -177,6 +264,10 @@ def main() -> int:
                   f"{r['move_wall_s']:.2f} s (RTF {r['rtf']:.2f}, {r['steps_per_s']:.0f} "
                   f"steps/s), |final - offline| {r['final_diff_to_offline']:.1e}, "
                   f"load {r['load_before']:.1f}")
+        for r in out['cpu']:
+            print(f"lockstep CPU {r['executor']}: sim {r['sim_cpu_us_per_step']:.0f} us/step, "
+                  f"controller {r['controller_cpu_us_per_step']:.0f} us/step, "
+                  f"{r['steps_per_s']:.0f} steps/s (load {r['load_avg_1min']:.1f})")
         for r in out['realtime']:
             for key in ('sim_step_period', 'control_period'):
                 s = r[key]

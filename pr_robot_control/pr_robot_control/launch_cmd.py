@@ -387,7 +387,9 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
                   if t != 'planner/plans'] + ['/planner/plans']
         rec_args = ['-p', f'output:={record_path}', '-p', f'topics:={json.dumps(topics)}',
                     '-p', f'case:={case}', '-p', f'seed:={int(args.seed)}',
-                    '-p', 'use_sim_time:=true']
+                    # many robots: each has its own sim clock (/rN/clock), so the recorder
+                    # logs on the wall clock (every message keeps its sim-time header stamp)
+                    '-p', f'use_sim_time:={"false" if multi else "true"}']
         if args.params:
             rec_args += ['-p', f'params_file:={args.params}']
         if find_executable(*NODES['record']) is not None:

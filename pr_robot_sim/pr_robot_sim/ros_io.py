@@ -304,3 +304,74 @@ def effort_from_cdr(buf) -> Optional[tuple[Optional[float], str]]:
     if not math.isfinite(values[0]):
         return None, f'non-finite effort {values[0]!r}'
     return values[0], ''
+
+
+class _CdrWriter:
+    """Little-endian CDR bytes with alignment counted from the payload start (byte 4)."""
+
+    def __init__(self) -> None:
+        self.buf = bytearray(b'\x00\x01\x00\x00')
+
+    def align(self, n: int) -> None:
+        self.buf += bytes(-(len(self.buf) - 4) % n)
+
+    def u32(self, value: int) -> None:
+        self.align(4)
+        self.buf += _U32.pack(value)
+
+    def string(self, text: str) -> None:
+        data = text.encode() + b'\x00'
+        self.u32(len(data))
+        self.buf += data
+
+
+class JointStateCdr:
+    """
+    Serialized JointState of the robot (:func:`joint_state_msg`'s content) written directly.
+
+    Building a JointState and letting rclpy serialize it costs ~75 us per sample here, this
+    ~5 us; ``Publisher.publish`` takes the bytes as they are. The layout is fixed by the
+    frame id and the two joint names, so everything but the stamp and the six numbers is a
+    template made once.
+    """
+
+    def __init__(self, frame_id: str) -> None:
+        w = _CdrWriter()
+        w.buf += bytes(8)                   # stamp, filled per sample
+        w.string(frame_id)
+        w.u32(len(JOINT_NAMES))
+        for name in JOINT_NAMES:
+            w.string(name)
+        w.u32(2)
+        w.align(8)
+        self._head = bytes(w.buf[12:])      # frame_id .. position count + padding
+        # position is at an 8-aligned offset and 16 bytes long, so the next sequence count
+        # sits 8-aligned too and is followed by 4 bytes of padding
+        self._mid = _U32.pack(2) + bytes(4)
+        self._stamp = struct.Struct('<iI')
+        self._pair = struct.Struct('<dd')
+
+    def __call__(self, x, tau1: float, now_ns: int) -> bytes:
+        sec, nanosec = divmod(int(now_ns), NS_PER_S)
+        return b''.join((_CDR_LE + b'\x00\x00', self._stamp.pack(sec, nanosec), self._head,
+                         self._pair.pack(float(x[0]), float(x[1])), self._mid,
+                         self._pair.pack(float(x[2]), float(x[3])), self._mid,
+                         self._pair.pack(float(tau1), 0.0)))
+
+
+_EFFORT_HEAD = b'\x00\x01\x00\x00' + _U32.pack(0) + _U32.pack(0) + _U32.pack(1) + bytes(4)
+_DOUBLE = struct.Struct('<d')
+
+
+def effort_command_cdr(tau1: float) -> bytes:
+    """Serialized :func:`effort_command_msg` (``Float64MultiArray(data=[tau1])``), ~1 us."""
+    return _EFFORT_HEAD + _DOUBLE.pack(float(tau1))
+
+
+_CLOCK = struct.Struct('<iI')
+
+
+def clock_cdr(now_ns: int) -> bytes:
+    """Serialized :func:`clock_msg` (``rosgraph_msgs/Clock``)."""
+    sec, nanosec = divmod(int(now_ns), NS_PER_S)
+    return b'\x00\x01\x00\x00' + _CLOCK.pack(sec, nanosec)

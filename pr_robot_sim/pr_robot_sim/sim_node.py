@@ -120,6 +120,7 @@ class SimNode(Node):
         self._paused = p.start_paused
         self._resent_k = 0
         self._clock_every = max(1, round(p.clock_period_s / p.dt_s))
+        self._js_cdr = ros_io.JointStateCdr(p.frame_id)
 
         qos = QoSProfile(depth=10)
         # joint_states keeps 1000 samples for reliable re-sends: a reader that falls behind
@@ -156,10 +157,10 @@ class SimNode(Node):
     def _publish_state(self) -> None:
         now = self.now_ns
         try:
+            # serialized directly (ros_io.JointStateCdr: ~5 us instead of ~75 us per sample)
             if self._clock_pub is not None and self._k % self._clock_every == 0:
-                self._clock_pub.publish(ros_io.clock_msg(now))
-            self._js_pub.publish(ros_io.joint_state_msg(self._x, self._tau_applied, now,
-                                                        self.params.frame_id))
+                self._clock_pub.publish(ros_io.clock_cdr(now))
+            self._js_pub.publish(self._js_cdr(self._x, self._tau_applied, now))
         except Exception:
             if self.context.ok():
                 raise

@@ -100,3 +100,23 @@ def test_launch_exits_non_zero_when_the_move_fails(ros_env, tmp_path):
     summary = json.loads(run.stdout)
     assert not summary['success'] and summary['reason']
     assert summary['plan']['tf'] is None and summary['final']['state'] is None
+
+
+def test_two_namespaced_robots_share_one_planner_and_are_recorded(ros_env, tmp_path):
+    from mcap.reader import make_reader
+
+    bag = tmp_path / 'two.mcap'
+    run = _run(['launch', *MOVE, '--robots', '2', '--json', '--record', str(bag),
+                '--log-dir', str(tmp_path / 'logs')], ros_env, 300)
+    assert run.returncode == 0, run.stderr[-3000:]
+    out = json.loads(run.stdout)
+    assert out['success'] and [r['robot'] for r in out['robots']] == ['/r1', '/r2']
+    finals = [r['final']['state'] for r in out['robots']]
+    assert finals[0] == finals[1], 'same move, same seed, same arithmetic'
+    counts = {}
+    with open(bag, 'rb') as stream:
+        for _, channel, _ in make_reader(stream).iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    for ns in ('/r1', '/r2'):
+        assert counts.get(f'{ns}/joint_states', 0) > 1000, counts
+    assert counts.get('/planner/plans', 0) == 2, counts

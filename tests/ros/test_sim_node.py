@@ -225,3 +225,24 @@ def test_raw_cdr_readers_agree_with_rclpy():
     odd = Float64MultiArray(data=[1.0])
     odd.layout.dim = [MultiArrayDimension(label='x', size=1, stride=1)]
     assert ros_io.effort_from_cdr(serialize_message(odd)) is None  # left to rclpy
+
+
+def test_raw_cdr_writers_equal_the_rclpy_messages():
+    """The bytes the sim and the controller publish decode to the messages they stand for."""
+    from rclpy.serialization import deserialize_message
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from pr_robot_sim import ros_io
+
+    x = np.array([0.1, -0.2, 0.3, math.pi])
+    for frame_id in ('', 'a', 'ab', 'abc', 'abcd', 'base_link'):
+        raw = ros_io.JointStateCdr(frame_id)(x, -0.75, 12_345_678_901)
+        assert deserialize_message(raw, JointState) == \
+            ros_io.joint_state_msg(x, -0.75, 12_345_678_901, frame_id)
+    for tau in (0.125, -3e5, 0.0):
+        assert deserialize_message(ros_io.effort_command_cdr(tau), Float64MultiArray) == \
+            ros_io.effort_command_msg(tau)
+    assert deserialize_message(ros_io.clock_cdr(3_000_000_001), Clock) == \
+        ros_io.clock_msg(3_000_000_001)
