@@ -120,8 +120,9 @@ if [[ ! -x $VENV/bin/python || "$(stored venv)" != "$key_venv" ]]; then
     mkdir -p "$STATE"
     # colcon must not crawl into the venv when the repo is used as a workspace.
     touch "$VENV/COLCON_IGNORE"
-    "$VENV/bin/python" -m pip install --no-input --progress-bar off -c constraints.txt \
-        -r requirements-ros.txt -r requirements.txt -r requirements-dev.txt >> "$step_log" 2>&1
+    # --no-compile: bytecode is written on first import instead; halves pip's CPU time here.
+    "$VENV/bin/python" -m pip install --no-input --progress-bar off --no-compile \
+        -c constraints.txt -r requirements-ros.txt -r requirements.txt -r requirements-dev.txt >> "$step_log" 2>&1
     done_step "$key_venv"
 fi
 
