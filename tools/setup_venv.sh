@@ -122,7 +122,8 @@ if [[ ! -x $VENV/bin/python || "$(stored venv)" != "$key_venv" ]]; then
     touch "$VENV/COLCON_IGNORE"
     # --no-compile: bytecode is written on first import instead; halves pip's CPU time here.
     "$VENV/bin/python" -m pip install --no-input --progress-bar off --no-compile \
-        -c constraints.txt -r requirements-ros.txt -r requirements.txt -r requirements-dev.txt >> "$step_log" 2>&1
+        -c constraints.txt -r requirements-ros.txt -r requirements.txt -r requirements-dev.txt \
+        >> "$step_log" 2>&1
     done_step "$key_venv"
 fi
 
