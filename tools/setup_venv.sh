@@ -139,7 +139,9 @@ if [[ "$(stored interfaces)" != "$key_interfaces" ]]; then
     # The previous install stays usable until the new one overwrites it; afterwards, files only
     # the previous install had (a deleted .msg) are removed.
     old_manifest=$STATE/interfaces.manifest
-    [[ -f $BUILD_MSGS/install_manifest.txt ]] && cp "$BUILD_MSGS/install_manifest.txt" "$old_manifest"
+    if [[ -f $BUILD_MSGS/install_manifest.txt ]]; then
+        cp "$BUILD_MSGS/install_manifest.txt" "$old_manifest"
+    fi
     rm -rf "$BUILD_MSGS"
     mkdir -p "$ROOT/build"
     touch "$ROOT/build/COLCON_IGNORE"
