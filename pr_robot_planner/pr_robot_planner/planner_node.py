@@ -30,6 +30,10 @@ import itertools
 import sys
 import time
 
+from pr_robot_msgs.msg import Plan
+from pr_robot_msgs.srv import PlanMove
+from pr_robot_sim.params import RobotParams
+from pr_robot_sim.ros_io import declare_schema, make_executor, spin_until_shutdown
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException
@@ -37,12 +41,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.task import Future
 
-from pr_robot_msgs.msg import Plan
-from pr_robot_msgs.srv import PlanMove
 from pr_robot_planner import ros_io
-from pr_robot_planner.de_planner import plan_move, PlannerParams
-from pr_robot_sim.params import RobotParams
-from pr_robot_sim.ros_io import declare_schema, make_executor, spin_until_shutdown
+from pr_robot_planner.de_planner import PlannerParams, plan_move
 
 
 @dataclass(frozen=True)

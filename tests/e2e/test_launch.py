@@ -85,9 +85,14 @@ def test_plan_cli_exit_codes(ros_env, processes, tmp_path):
     assert math.isfinite(resp['cost'])
 
 
-def test_run_finds_console_scripts(ros_env):
+def test_run_starts_a_node_with_ros_args_and_it_ends_cleanly(ros_env, processes):
     bad = _run(['run', 'pr_robot_sim', 'no_such_node'], ros_env, 30)
     assert bad.returncode == 2 and 'no executable' in bad.stderr
+    node = processes.start([PR_ROBOT, 'run', 'pr_robot_sim', 'pr_sim', '--ros-args',
+                            '-r', '__ns:=/run_test', '-p', 'sim.mode:=realtime'])
+    assert node.wait_for_output('realtime at dt=0.001', 60.0), node.output()
+    assert '[run_test.pr_sim]' in node.output()
+    assert processes.stop(node) == 0, node.output()
 
 
 def test_launch_exits_non_zero_when_the_move_fails(ros_env, tmp_path):

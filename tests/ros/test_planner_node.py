@@ -19,20 +19,18 @@ TARGET = (-0.3, 0.3)
 
 
 def config_overrides(node_name):
-    """The node's section of config/pr_robot.yaml as parameter overrides (what --params-file does)."""
-    from rclpy.parameter import Parameter
-
+    """Return the node's config section as parameter overrides (as --params-file gives)."""
     from pr_robot_sim.params import load_section
+    from rclpy.parameter import Parameter
     return [Parameter(k, value=v) for k, v in load_section(node_name).items()]
 
 
 @pytest.fixture
 def planner(ros_context):
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
     from pr_robot_msgs.msg import Plan
     from pr_robot_planner.planner_node import PlannerNode
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
 
     node = PlannerNode(context=ros_context, parameter_overrides=config_overrides('pr_planner'))
     probe = rclpy.create_node('planner_probe', context=ros_context)
@@ -113,9 +111,8 @@ def test_bad_requests_get_a_failure_with_a_reason(planner, spin_until):
 
 
 def test_a_long_plan_does_not_block_other_requests_or_parameters(planner, spin_until):
-    from rcl_interfaces.srv import GetParameters
-
     from pr_robot_msgs.srv import PlanMove
+    from rcl_interfaces.srv import GetParameters
 
     node, probe, executor, plans = planner
     client = probe.create_client(PlanMove, 'plan_move')
