@@ -55,7 +55,8 @@ def register(subparsers: Any) -> None:
     p.add_argument('--delay', type=float, default=0.0, metavar='S',
                    help='wait S seconds (wall) after creating the publishers')
     p.add_argument('--wait-for-subscribers', type=float, default=0.0, metavar='S',
-                   help='wait up to S seconds until every publisher has a subscriber')
+                   help='wait up to S seconds until every publisher has a subscriber '
+                        '(then 0.5 s more for discovery to settle)')
     p.add_argument('--max-loops', type=int, default=0, help='with --loop: stop after N plays')
     p.set_defaults(func=cmd_play)
 
@@ -427,6 +428,9 @@ def cmd_play(args: argparse.Namespace) -> int:
             while time.monotonic() < deadline and not all(
                     p.get_subscription_count() > 0 for p in waited):
                 time.sleep(0.02)
+            # the publisher sees the subscription before the subscriber has matched the
+            # publisher; a sample sent in between is dropped (seen on a loaded machine)
+            time.sleep(SETTLE_S)
         if args.delay > 0:
             time.sleep(args.delay)
         messages = [m for m in mcap_io.read_messages(args.file, sorted(pubs))]
@@ -440,6 +444,13 @@ def cmd_play(args: argparse.Namespace) -> int:
             print(f'played {n} messages ({plays})', flush=True)
             if not args.loop or (args.max_loops and plays >= args.max_loops):
                 break
+        # reliable samples still in flight are lost if the process ends now (seen: the last
+        # 1-4 messages): wait until every subscriber acknowledged them (rosbag2's
+        # --wait-for-all-acked), at most ACK_TIMEOUT_S per publisher
+        from rclpy.duration import Duration
+
+        for pub in pubs.values():
+            pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -457,6 +468,11 @@ def _clock_msg(t_ns: int):
     return msg
 
 
+#: Wait after ``--wait-for-subscribers`` saw every subscriber, for discovery to finish on the
+#: subscribers' side too.
+SETTLE_S = 0.5
+#: Seconds a publisher waits at the end for its subscribers to acknowledge everything.
+ACK_TIMEOUT_S = 5.0
 #: A message due within this many seconds is published now instead of sleeping for it: a
 #: sleep this short overshoots by more than it waits (and a loaded machine makes it worse).
 EARLY_S = 0.0003
