@@ -282,13 +282,22 @@ def _resolve_move(args) -> tuple[str, list[float], list[float]]:
     return resolve(args)
 
 
-def _wait(executor, predicate, timeout_s: float, graph: Graph, what: str) -> None:
+def _wait(executor, predicate, timeout_s: float, graph: Graph, what: str,
+          check_s: float = 0.05) -> None:
+    """Spin until ``predicate()``; check it (and the processes) every ``check_s`` s only,
+    since each spin_once runs one callback and the trace arrives at thousands per second."""
     deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if graph.dead():
-            raise RuntimeError(f'while waiting for {what}: process ended: {graph.dead()}')
-        if time.monotonic() > deadline:
-            raise RuntimeError(f'timed out after {timeout_s:.0f} s waiting for {what}')
+    next_check = 0.0
+    while True:
+        now = time.monotonic()
+        if now >= next_check:
+            if predicate():
+                return
+            if graph.dead():
+                raise RuntimeError(f'while waiting for {what}: process ended: {graph.dead()}')
+            if now > deadline:
+                raise RuntimeError(f'timed out after {timeout_s:.0f} s waiting for {what}')
+            next_check = now + check_s
         executor.spin_once(timeout_sec=0.02)
 
 
