@@ -241,14 +241,14 @@ def test_planner_refusal_and_stage1_timeout_fail_the_goal_with_the_reason(
     assert client.action.wait_for_server(timeout_sec=WAIT_S)
     sent = client.action.send_goal_async(MoveTo.Goal(
         q1_target=TARGET[0], q2_target=TARGET[1],
-        options=PlanOptions(objective=PlanOptions.OBJECTIVE_MIN_EFFORT)))
+        options=PlanOptions(b_max_m=1e6)))
     assert client.spin_until(sent.done, WAIT_S) and sent.result().accepted
     result = sent.result().get_result_async()
     assert client.spin_until(result.done, WAIT_S)
     res = result.result().result
-    assert not res.success and 'objective 3 is not supported' in res.reason, res.reason
-    assert not res.plan.success and 'objective 3' in res.plan.reason
-    assert client.spin_until(lambda: any(m.stage == S.STAGE_FAILED and 'objective 3' in m.reason
+    assert not res.success and 'options.b_max_m = 1000000.0 exceeds' in res.reason, res.reason
+    assert not res.plan.success and 'b_max_m' in res.plan.reason
+    assert client.spin_until(lambda: any(m.stage == S.STAGE_FAILED and 'b_max_m' in m.reason
                                          for m in client.status), 5.0), 'FAILED not reported'
     assert abs(res.final_state[0] - TARGET[0]) < 1e-3 and abs(res.final_state[2]) < 1e-3
     # a valid goal after it succeeds

@@ -109,8 +109,8 @@ def _must_refuse(req) -> str:
         return 'negative option'
     if opts.time_budget_s > 60.0 or opts.b_max_m > 10.0:
         return 'absurd option'
-    if opts.objective > 1 or opts.max_effort_n > 0.0 or opts.control_period_s > 0.0:
-        return 'unsupported option'
+    if opts.objective > 3:   # no such PlanOptions constant (0-3 may be implemented later)
+        return 'undefined objective'
     if not (-2.0 <= state[0] <= 2.0 and -2.0 <= req.q1_target <= 2.0):
         return 'slider range'
     if abs(state[0] - req.q1_target) > 0.05 or abs(state[2]) > 0.05:
@@ -134,8 +134,6 @@ def _check(req, resp) -> None:
 
 
 def test_specific_reasons_for_bad_requests(planner_process, client_node):
-    from pr_robot_msgs.msg import PlanOptions
-
     executor, client, _ = client_node
     assert client.wait_for_service(timeout_sec=WAIT_S)
     cases = {
@@ -157,8 +155,7 @@ def test_specific_reasons_for_bad_requests(planner_process, client_node):
         'unreachable q2': (_request([-0.3, 0.0, 0.0, 0.0], (-0.3, 1.0)), 'not reachable'),
         'unreachable at pi': (_request([-0.3, math.pi, 0.0, 0.0], (-0.3, 0.5)),
                               'not reachable'),
-        'objective': (_request(SWITCH, TARGET, objective=PlanOptions.OBJECTIVE_MIN_EFFORT),
-                      'objective'),
+        'undefined objective': (_request(SWITCH, TARGET, objective=200), 'objective 200'),
     }
     responses = _call_all(executor, client, [req for req, _ in cases.values()])
     for (name, (_, word)), resp in zip(cases.items(), responses):
