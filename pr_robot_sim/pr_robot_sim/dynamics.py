@@ -94,8 +94,15 @@ def slide_momentum(x: FloatArray, p: RobotParams) -> float:
     return (p.m1 + p.m2) * x[DQ1] - p.m2 * p.l2 * math.sin(x[Q2]) * x[DQ2]
 
 
-def _force_at(force: Force, t: float, x: FloatArray) -> float:
-    return force(t, x) if callable(force) else force
+def _derivative(q2, dq1, dq2, tau1, p):
+    """Scalar ẋ of eq. (9) with the same arithmetic as :func:`drift_and_gain`."""
+    s, c = math.sin(q2), math.cos(q2)
+    inertia = p.passive_inertia
+    ml = p.m2 * p.l2
+    det = (p.m1 + p.m2) * inertia - (ml * s) ** 2
+    centrifugal = ml * c * dq2 ** 2
+    return (dq1, dq2, inertia * centrifugal / det + inertia / det * tau1,
+            ml * s * centrifugal / det + ml * s / det * tau1)
 
 
 def rk4_step(x: FloatArray, t: float, dt: float, force: Force, p: RobotParams) -> FloatArray:
@@ -105,14 +112,30 @@ def rk4_step(x: FloatArray, t: float, dt: float, force: Force, p: RobotParams) -
     ``force`` is either a number (tau1 held constant over the step: a sampled controller, zero-
     order hold) or a law ``u(t, x) -> tau1`` evaluated at every RK stage (the control law acting
     continuously, as the paper's Simulink model does). This is the one integrator step that
-    every simulation of the suite uses (offline, simulator node, tests).
+    every simulation of the suite uses (offline, simulator node, tests). Scalar arithmetic
+    (a 4-state step is dominated by per-call overhead, not by flops).
     """
-    x = np.asarray(x, dtype=float)
-    k1 = state_derivative(x, _force_at(force, t, x), p)
-    x2 = x + 0.5 * dt * k1
-    k2 = state_derivative(x2, _force_at(force, t + 0.5 * dt, x2), p)
-    x3 = x + 0.5 * dt * k2
-    k3 = state_derivative(x3, _force_at(force, t + 0.5 * dt, x3), p)
-    x4 = x + dt * k3
-    k4 = state_derivative(x4, _force_at(force, t + dt, x4), p)
-    return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    law = force if callable(force) else None
+    tau = 0.0 if law is not None else float(force)
+    x0, x1, x2, x3 = (float(v) for v in x)
+    h2 = 0.5 * dt
+    if law is not None:
+        tau = law(t, np.array((x0, x1, x2, x3)))
+    a0, a1, a2, a3 = _derivative(x1, x2, x3, tau, p)
+    y0, y1, y2, y3 = x0 + h2 * a0, x1 + h2 * a1, x2 + h2 * a2, x3 + h2 * a3
+    if law is not None:
+        tau = law(t + h2, np.array((y0, y1, y2, y3)))
+    b0, b1, b2, b3 = _derivative(y1, y2, y3, tau, p)
+    y0, y1, y2, y3 = x0 + h2 * b0, x1 + h2 * b1, x2 + h2 * b2, x3 + h2 * b3
+    if law is not None:
+        tau = law(t + h2, np.array((y0, y1, y2, y3)))
+    c0, c1, c2, c3 = _derivative(y1, y2, y3, tau, p)
+    y0, y1, y2, y3 = x0 + dt * c0, x1 + dt * c1, x2 + dt * c2, x3 + dt * c3
+    if law is not None:
+        tau = law(t + dt, np.array((y0, y1, y2, y3)))
+    d0, d1, d2, d3 = _derivative(y1, y2, y3, tau, p)
+    k = dt / 6.0
+    return np.array((x0 + k * (a0 + 2.0 * b0 + 2.0 * c0 + d0),
+                     x1 + k * (a1 + 2.0 * b1 + 2.0 * c1 + d1),
+                     x2 + k * (a2 + 2.0 * b2 + 2.0 * c2 + d2),
+                     x3 + k * (a3 + 2.0 * b3 + 2.0 * c3 + d3)))
