@@ -165,18 +165,24 @@ def test_sigkill_then_recover_loses_at_most_the_open_chunk(processes, tmp_path):
     assert info['indexed'] and info['message_count'] > 6000
     seqs, stamps = _seqs(fixed)
     assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
-    # Lost = what the recorder had received after the last recovered message: the publisher
-    # stamps wall time, so that is (t_kill - stamp of the last recovered) of 2 topics at 1 kHz.
-    lost_s = (t_kill - stamps[-1]) * 1e-9
+    # Lost = what the recorder had taken after the last recovered message. pr_record runs on
+    # wall time here, so its log times say when it took each message: the loss spans
+    # (t_kill - last recovered log time) of the recorder's own intake, however far it lagged
+    # behind the publisher. The writer closes a chunk at 64 KiB or after 1 s, so the loss is
+    # under 1 s and under 64 KiB of records at the intake rate before the kill.
     with open(fixed, 'rb') as f:
-        sizes = [len(m.data) + 31 for _, _, m in make_reader(f).iter_messages()]
-    per_chunk_s = mcap_io.DEFAULT_CHUNK_SIZE / (np.mean(sizes) * 2000.0)
-    # + 0.25 s for messages still queued for the recorder when it was killed (scheduling on a
-    # loaded 2-core machine); losing two chunks (~0.6 s) would still fail
-    bound_s = min(per_chunk_s, mcap_io.DEFAULT_FLUSH_PERIOD_S) + 0.25
-    print(f'SIGKILL loss: {lost_s * 1e3:.0f} ms of data (~{lost_s * 2000:.0f} messages); '
-          f'one chunk = {per_chunk_s * 1e3:.0f} ms')
-    assert 0.0 <= lost_s <= bound_s
+        msgs = [(m.log_time, len(m.data) + 31) for _, _, m in make_reader(f).iter_messages()]
+    log_t = np.array([t for t, _ in msgs])
+    lost_s = (t_kill - log_t.max()) * 1e-9
+    recent = log_t >= log_t.max() - 500_000_000  # intake over the last 0.5 s kept
+    bytes_per_s = sum(n for (_, n), r in zip(msgs, recent) if r) / 0.5
+    lost_bytes = lost_s * bytes_per_s
+    lost_pub_s = (t_kill - stamps[-1]) * 1e-9  # incl. what was still queued for the recorder
+    print(f"SIGKILL loss: {lost_s * 1e3:.0f} ms of the recorder's intake "
+          f'(~{lost_bytes / 1024:.0f} KiB of records, ~{lost_s * 2000:.0f} messages); '
+          f'{lost_pub_s * 1e3:.0f} ms behind the publisher')
+    assert 0.0 <= lost_s <= mcap_io.DEFAULT_FLUSH_PERIOD_S + 0.1  # + kill latency
+    assert lost_bytes <= 1.25 * mcap_io.DEFAULT_CHUNK_SIZE  # one open chunk (rate estimate)
 
 
 # ---------------------------------------------------------------------------------------------
