@@ -25,6 +25,18 @@ pr_controller:
       e2: 5.0e-05        # m/s, ... and |q1_dot| <= e2
       max_effort: 0.0    # N, |tau1| saturation; 0.0 = none (the paper has none)
       hold_s: 10.0       # s, hold q1 at q1d after tf, then report DONE
+    # Stage-2 correction (issue 7, correction.py, docs/robustness.md). Schema: CorrectionParams.
+    correction:
+      mode: paper                # paper: open loop as published; corrected: re-plan in stage 2
+      replan_period_s: 0.25      # s, receding-horizon re-plan period (trajectory clock)
+      stop_fraction: 0.7         # no re-plans after tm + this * (tf - tm)
+      control_period_s: 0.001    # s, force hold the re-plans assume (0: continuous law)
+      dt_s: 0.001                # s, integration step of the re-plan shooting
+      tol: 1.0e-06               # predicted k at which a re-plan stops
+      max_iter: 6                # Gauss-Newton iterations per re-plan
+      stage1_exit: 0.01          # m, m/s: e1 = e2 of eq. (19), corrected mode (0: controller's)
+      identify_coupling: true    # fit c of eq. (2) online for the re-plans (law stays nominal)
+      filter_gain: 1.0           # position blend per tick of the re-plan state (1: raw)
     # Node-only keys of pr_controller (controller_node.py, docs/nodes.md). Schema:
     # ControllerNodeParams. The per-run keys (start_on_launch, q1_target, q2_target, plan_seed,
     # plan_time_budget_s) are not set here: a node section beats a plain -p on the command line.
@@ -69,16 +81,6 @@ pr_planner:
     node:
       workers: 2             # plans that run at once (threads); further requests queue (FIFO)
       progress_every: 10     # log DE progress (generation, best k) every this many generations
-
-pr_record:
-  ros__parameters:
-    # MCAP recorder (pr_robot_control/recorder_node.py, docs/recording.md). Schema: RecordParams.
-    # output, topics, regex, all, exclude, case, seed, custom_data are per-run: give them with
-    # -p on the command line. They are NOT set here, because a node section of a params file
-    # wins over a plain `-p name:=value` (rclpy applies `/**` overrides first, then the node's).
-    chunk_size: 65536          # bytes of records per zstd chunk: a SIGKILL loses at most one
-    flush_period_s: 1.0        # s (wall), an open chunk is written after this at the latest
-    qos_depth: 10000           # history depth of the recording subscriptions (10 s at 1 kHz)
       request_depth: 1000    # plan_move request queue depth (rmw default 10 drops bursts > 10)
     # What a plan_move request may ask (planner ros_io.RequestLimits, docs/reliability.md); a
     # request outside gets success=false with the reason, before any DE run.
@@ -93,6 +95,16 @@ pr_record:
       max_b_m: 10.0            # m, options.b_max_m at most
       min_pulse_s: 0.1         # s, options.pulse_min_s / pulse_max_s (when given) at least
       max_pulse_s: 100.0       # s, options.pulse_min_s / pulse_max_s at most
+
+pr_record:
+  ros__parameters:
+    # MCAP recorder (pr_robot_control/recorder_node.py, docs/recording.md). Schema: RecordParams.
+    # output, topics, regex, all, exclude, case, seed, custom_data are per-run: give them with
+    # -p on the command line. They are NOT set here, because a node section of a params file
+    # wins over a plain `-p name:=value` (rclpy applies `/**` overrides first, then the node's).
+    chunk_size: 65536          # bytes of records per zstd chunk: a SIGKILL loses at most one
+    flush_period_s: 1.0        # s (wall), an open chunk is written after this at the latest
+    qos_depth: 10000           # history depth of the recording subscriptions (10 s at 1 kHz)
     poll_period_s: 0.5         # s (wall) between graph polls for new topics
     drain_s: 3.0               # s (wall) at most, after SIGINT/SIGTERM, to write queued messages
 

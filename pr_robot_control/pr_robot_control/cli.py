@@ -20,7 +20,7 @@ import sys
 from typing import Optional
 
 #: The subcommand modules of ``pr_robot_control``, in the order ``--help`` lists them.
-SUBCOMMAND_MODULES = ('simulate_cmd', 'bag_cmd', 'launch_cmd')
+SUBCOMMAND_MODULES = ('simulate_cmd', 'bag_cmd', 'launch_cmd', 'sweep_cmd')
 
 
 def build_parser() -> argparse.ArgumentParser:

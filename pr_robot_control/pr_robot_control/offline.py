@@ -26,7 +26,7 @@ sample falls exactly on tf (the "final" state of the summary) and on the end of 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 import time  # wall time of a run, for the report only (the simulation never reads it)
 from typing import Any, Optional
@@ -91,6 +91,11 @@ class SimResult:
     control_period: Optional[float]
     dt: float
     wall_s: float = field(default=math.nan)
+    #: 'paper' or 'corrected' (issue 7) and the trajectory tracked at the end (after re-plans)
+    mode: str = 'paper'
+    trajectory: Any = None
+    #: (trajectory time s, RefineResult) of every stage-2 re-plan (corrected mode)
+    replans: list = field(default_factory=list)
 
     @property
     def success(self) -> bool:
@@ -119,7 +124,8 @@ class SimResult:
         """Time (s) at which stage 2 ended (t0 + tf of the plan), None without stage 2."""
         if Stage.STAGE2 not in self.stage_times:
             return None
-        return self.stage_times[Stage.STAGE2] + float(self.plan.tf)
+        tf = self.trajectory.tf if self.trajectory is not None else self.plan.tf
+        return self.stage_times[Stage.STAGE2] + float(tf)
 
     def events(self) -> list[tuple[float, str]]:
         """Return the stage switches as (time s, label) for :func:`plotting.plot_run`."""
@@ -136,10 +142,10 @@ class SimResult:
         if Stage.STAGE2 not in self.stage_times:
             return None
         t0 = self.stage_times[Stage.STAGE2]
-        tt = np.linspace(0.0, float(self.plan.tf), n)
-        pos, _, _ = sech_reference(tt, self.target[0], float(self.plan.b1),
-                                   float(self.plan.b2), float(self.plan.tm),
-                                   float(self.plan.tf))
+        tr = self.trajectory if self.trajectory is not None else self.plan
+        tt = np.linspace(0.0, float(tr.tf), n)
+        pos, _, _ = sech_reference(tt, self.target[0], float(tr.b1), float(tr.b2),
+                                   float(tr.tm), float(tr.tf))
         return tt + t0, np.asarray(pos, dtype=float)
 
     def summary(self) -> dict[str, Any]:
@@ -147,7 +153,7 @@ class SimResult:
         Return the run as the JSON object of issue 2 (SI units, times from the run's start).
 
         "final" is the state at tf with errors against q1d and the plan's q2_goal; "hold" is
-        the state at the end of the hold. Entries that do not exist for a failed run are None.
+        the state at the end of the hold; "correction" (corrected mode only) the re-plans. Entries that do not exist for a failed run are None.
         """
         q1d = self.target[0]
         switch = self.switch_s
@@ -167,7 +173,7 @@ class SimResult:
             error = {'q1': None, 'q2': None, 'dq1': None, 'dq2': None}
         hold_start = self.stage_times.get(Stage.HOLD)
         hold_end = self.stage_times.get(Stage.DONE)
-        return {
+        out = {
             'case': self.case,
             'x0': [float(v) for v in self.x0],
             'target': [float(v) for v in self.target],
@@ -180,6 +186,15 @@ class SimResult:
             'hold': {'duration_s': (hold_end - hold_start) if hold_end is not None else None,
                      'state': self._state_at(hold_end)},
         }
+        if self.mode != 'paper':  # issue 2's schema unchanged in the paper mode
+            walls = [r.wall_s for _, r in self.replans]
+            out['correction'] = {
+                'mode': self.mode, 'replans': len(self.replans),
+                'max_wall_s': max(walls, default=None),
+                'median_wall_s': float(np.median(walls)) if walls else None,
+                'trajectory': None if self.trajectory is None else {
+                    k: float(getattr(self.trajectory, k)) for k in ('b1', 'b2', 'tm', 'tf')}}
+        return out
 
 
 def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
@@ -187,7 +202,9 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
              dt: float = 1e-3, control_period: Optional[float] = None,
              hold_s: Optional[float] = None, case: str = 'custom',
              plan_fn: Optional[PlanFn] = None, plan_latency_s: float = 0.0,
-             predict: bool = True) -> SimResult:
+             predict: bool = True, mode: str = 'paper', correction: Any = None,
+             plant: Optional[RobotParams] = None, noise_std: float = 0.0,
+             noise_seed: int = 0) -> SimResult:
     """
     Run one whole move from ``x0`` to ``target`` = (q1d, q2d) and return its :class:`SimResult`.
 
@@ -219,6 +236,17 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
         With a latency, plan from the state predicted at the start of stage 2
         (``plan_request(lead_s=plan_latency_s)``, the default) or, if False, from the state
         measured at the switch (shows the error the link's drift then causes).
+    mode : str
+        'paper' (open loop in q2, the default) or 'corrected': a
+        :class:`pr_robot_control.correction.Corrector` re-plans stage 2 from the measured
+        state (issue 7), with the settings ``correction`` (``CorrectionParams``; default
+        its defaults) and this run's control period.
+    plant : RobotParams or None
+        The simulated robot when it differs from the controller's and planner's model
+        ``robot`` (model-error studies); default ``robot``.
+    noise_std : float
+        σ (m, rad) of Gaussian noise added to the measured q1 and q2 the controller sees
+        (velocities unchanged); needs ``control_period``. ``noise_seed`` seeds it.
 
     """
     wall0 = time.perf_counter()
@@ -234,6 +262,18 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
     if not (np.all(np.isfinite(x)) and math.isfinite(q1d) and math.isfinite(q2d)):
         raise ValueError(f'x0 and target must be finite, got {list(x0)}, {list(target)}')
     plan_fn = plan_fn or default_planner()
+    if noise_std > 0.0 and control_period is None:
+        raise ValueError('noise_std needs a control_period (noise is drawn per control tick)')
+    plant = robot if plant is None else plant
+    from pr_robot_control.correction import CorrectionParams, corrected_gains, Corrector, MODES
+    if mode not in MODES:
+        raise ValueError(f'mode must be one of {MODES}, got {mode!r}')
+    params = correction if correction is not None else CorrectionParams()
+    params = replace(params, mode=mode)
+    gains = corrected_gains(gains, params)
+    corrector = Corrector(robot, gains, params,
+                          period=0.0 if control_period is None else control_period)
+    noise_rng = np.random.default_rng(noise_seed)
     ctl = TwoStageController(robot, gains, hold_s)
     ctl.start(q1d, q2d, 0.0)
 
@@ -248,7 +288,12 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
     held = 0.0
     eps = 1e-12
     while True:
-        stage = ctl.update(t, x)
+        on_tick = control_period is None or t >= next_tick - eps
+        x_meas = x
+        if noise_std > 0.0 and on_tick:
+            x_meas = x.copy()
+            x_meas[:2] += noise_std * noise_rng.standard_normal(2)
+        stage = ctl.update(t, x_meas)
         if ctl.wants_plan():
             req = ctl.plan_request(lead_s=plan_latency_s if predict else 0.0)
             plan = plan_fn(np.array(req.x_start), q1d, q2d, robot, planner_params,
@@ -258,12 +303,14 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
         elif stage is Stage.STAGE1 and t > STAGE1_TIMEOUT_S:
             ctl.go_safe(f'stage 1 did not meet eq. (19) within {STAGE1_TIMEOUT_S} s')
             stage = ctl.stage
+        if on_tick and corrector.step(ctl, t, x_meas) is not None:
+            stage = ctl.stage
         if control_period is None:
             tau = ctl.force(t, x)
             law: Any = ctl.force
         else:
             if t >= next_tick - eps:  # a control instant: compute the force and hold it
-                held = ctl.force(t, x)
+                held = ctl.force(t, x_meas)
                 while next_tick <= t + eps:
                     tick += 1
                     next_tick = tick * control_period
@@ -286,7 +333,7 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
         if h > dt - eps:  # a full step (cuts that differ from dt by rounding count as none)
             h = dt
         h = max(h, eps)  # deadlines within TIME_EPS_S were already taken by update()
-        x = rk4_step(x, t, h, law, robot)
+        x = rk4_step(x, t, h, law, plant)
         if h == dt:  # count full steps from the last cut so the sample times do not drift
             n_steps += 1
             t = origin + n_steps * dt
@@ -305,4 +352,5 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
         t=np.array(ts), x=np.array(xs), tau1=np.array(taus),
         stage=np.array(stages, dtype=int), plan=plan, stage_times=ctl.stage_times,
         final_stage=ctl.stage, reason=ctl.reason, q2_goal=ctl.q2_goal, hold_s=ctl.hold_s,
-        control_period=control_period, dt=dt, wall_s=time.perf_counter() - wall0)
+        control_period=control_period, dt=dt, wall_s=time.perf_counter() - wall0, mode=mode,
+        trajectory=ctl.trajectory, replans=list(corrector.history))

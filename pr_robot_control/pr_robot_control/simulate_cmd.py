@@ -57,6 +57,17 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--no-predict', action='store_true',
                         help='with --plan-latency: plan from the state measured at the switch '
                              'instead of the state predicted at the start of stage 2')
+    parser.add_argument('--mode', choices=('paper', 'corrected'), default=None,
+                        help="stage 2: 'paper' open loop, or 'corrected' re-planned from the "
+                             'measured state (issue 7; default: correction.mode of the '
+                             'parameters file)')
+    parser.add_argument('--plant', nargs='*', default=(), metavar='NAME=FACTOR',
+                        help='simulate a robot whose parameters differ from the model the '
+                             'controller and planner use, e.g. --plant m2=1.1')
+    parser.add_argument('--noise', type=float, metavar='SIGMA', default=0.0,
+                        help='sigma (m, rad) of Gaussian noise on the measured q1, q2 '
+                             '(needs --control-period)')
+    parser.add_argument('--noise-seed', type=int, default=0, help='noise RNG seed (default 0)')
     parser.add_argument('--dt', type=float, metavar='S', default=1e-3,
                         help='integration step (default 0.001 s)')
     parser.add_argument('--params', metavar='FILE',
@@ -73,6 +84,25 @@ def load_planner_params(path: Optional[str]) -> Any:
         return loader(path)
     from pr_robot_sim.params import from_section, load_section
     return from_section(de_planner.PlannerParams, load_section('pr_planner', path), 'planner')
+
+
+def parse_factors(items) -> dict[str, float]:
+    """Return {'m2': 1.1, ...} from ['m2=1.1', ...]; ValueError on a bad item or name."""
+    from dataclasses import fields
+
+    from pr_robot_sim.params import RobotParams
+    known = {f.name for f in fields(RobotParams)}
+    out = {}
+    for item in items:
+        name, sep, value = item.partition('=')
+        if not sep or name not in known:
+            raise ValueError(f'bad --plant item {item!r}: need NAME=FACTOR, NAME in '
+                             f'{sorted(known)}')
+        factor = float(value)
+        if not (math.isfinite(factor) and factor > 0.0):
+            raise ValueError(f'bad --plant factor in {item!r}: need a positive number')
+        out[name] = factor
+    return out
 
 
 def _resolve_move(args: argparse.Namespace) -> tuple[str, list[float], list[float]]:
@@ -134,18 +164,30 @@ def run(args: argparse.Namespace) -> int:
 
     from pr_robot_sim.params import load_robot
 
+    from pr_robot_control.correction import load_correction
     from pr_robot_control.laws import load_gains
     from pr_robot_control.offline import simulate
     try:
         robot = load_robot(args.params)
         gains = load_gains(args.params)
         planner_params = load_planner_params(args.params)
+        correction = load_correction(args.params)
     except (ValueError, FileNotFoundError) as exc:
         parser.error(f'bad parameters file: {exc}')
+    try:
+        plant = robot.scaled(**parse_factors(args.plant))
+    except ValueError as exc:
+        parser.error(str(exc))
+    if args.noise < 0.0 or not math.isfinite(args.noise) or (
+            args.noise > 0.0 and args.control_period is None):
+        parser.error('--noise must be >= 0 and needs --control-period')
+    mode = args.mode or correction.mode
 
     result = simulate(x0, target, robot, gains, planner_params, args.seed, dt=args.dt,
                       control_period=args.control_period, hold_s=args.hold, case=case,
-                      plan_latency_s=args.plan_latency, predict=not args.no_predict)
+                      plan_latency_s=args.plan_latency, predict=not args.no_predict,
+                      mode=mode, correction=correction, plant=plant, noise_std=args.noise,
+                      noise_seed=args.noise_seed)
     summary = result.summary()
     if result.success:
         LOG.info('%s: done in %.3f s wall time', case, result.wall_s)

@@ -375,6 +375,21 @@ class TwoStageController:
             self._enter(Stage.STAGE2, float(t0))
         return True
 
+    def replace_trajectory(self, trajectory: SechTrajectory) -> bool:
+        """
+        Swap the stage-2 reference for a re-planned one on the same clock (issue 7).
+
+        Allowed while a plan is tracked or pending (STAGE2, or AWAIT_PLAN with a plan); keeps
+        t0 and q2_goal, so stage 2 now ends at t0 + the new tf. Used by
+        :class:`pr_robot_control.correction.Corrector`. Returns False when no plan is active.
+        """
+        if self._trajectory is None or self._stage not in (Stage.STAGE2, Stage.AWAIT_PLAN):
+            return False
+        if not math.isclose(trajectory.q1d, self._q1d, rel_tol=0.0, abs_tol=1e-12):
+            raise ValueError(f'trajectory ends at q1d={trajectory.q1d}, move is to {self._q1d}')
+        self._trajectory = trajectory
+        return True
+
     def reject_plan(self, reason: str) -> None:
         """End the move as FAILED with ``reason``; the stage-1 law keeps holding q1 at q1d."""
         if self._stage in ACTIVE_STAGES:

@@ -1,0 +1,173 @@
+"""
+``pr-robot sweep``: robustness of the two modes against plant-model error and noise (issue 7).
+
+Runs the offline move (:func:`pr_robot_control.offline.simulate`, force held every
+``--control-period``) for every case × condition × mode, where the conditions are: the nominal
+plant; each single parameter of ``--params`` scaled by 1 + each of ``--errors`` (the
+controller and the planner keep the nominal model); and σ = ``--noise`` on the measured q1, q2
+for ``--seeds`` noise seeds. Prints one JSON object per run (``--jsonl``) or a table of the
+final errors |q2 − q2_goal| (rad) and |q̇2| (rad/s) at tf, median and worst over the seeds.
+
+Example::
+
+    pr-robot sweep --cases case1 case2 --errors 0.05 0.1 --seeds 10 --workers 2 --out sweep.json
+
+Exit 0 when every run reached DONE, 1 otherwise, 2 on bad usage.
+"""
+
+from __future__ import annotations
+
+import argparse
+from concurrent.futures import ProcessPoolExecutor
+import json
+import math
+import sys
+from typing import Any, Optional
+
+import numpy as np
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``sweep`` subcommand to the ``pr-robot`` parser."""
+    parser = subparsers.add_parser(
+        'sweep', help='robustness sweep: cases x model error x noise, paper vs corrected mode',
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--cases', nargs='+', default=['case1', 'case2', 'case3'])
+    parser.add_argument('--params', nargs='*', default=['m2', 'l2', 'J2'],
+                        help='plant parameters to perturb one at a time')
+    parser.add_argument('--errors', nargs='*', type=float, default=[0.05, 0.10],
+                        help='relative errors (0.1 = +10 %%)')
+    parser.add_argument('--noise', type=float, default=1e-3,
+                        help='sigma (m, rad) of the position noise condition (0: none)')
+    parser.add_argument('--seeds', type=int, default=10, help='noise seeds (default 10)')
+    parser.add_argument('--modes', nargs='+', choices=('paper', 'corrected'),
+                        default=['paper', 'corrected'])
+    parser.add_argument('--control-period', type=float, default=1e-3, metavar='S')
+    parser.add_argument('--hold', type=float, default=0.0, metavar='S',
+                        help='hold after tf (default 0: the errors are taken at tf)')
+    parser.add_argument('--workers', type=int, default=1, help='processes (default 1)')
+    parser.add_argument('--out', metavar='FILE.json', help='write all runs as a JSON list')
+    parser.add_argument('--jsonl', action='store_true', help='print one JSON line per run')
+    parser.add_argument('--params-file', metavar='FILE', default=None,
+                        help='parameters file (default: config/pr_robot.yaml)')
+    parser.set_defaults(func=run, parser=parser)
+
+
+def conditions(params, errors, noise: float, seeds: int) -> list[dict[str, Any]]:
+    """Return the list of conditions {'label', 'factors', 'noise', 'noise_seed'}."""
+    out = [{'label': 'nominal', 'factors': {}, 'noise': 0.0, 'noise_seed': 0}]
+    for name in params:
+        for err in errors:
+            out.append({'label': f'{name} {err * 100:+g} %', 'factors': {name: 1.0 + err},
+                        'noise': 0.0, 'noise_seed': 0})
+    if noise > 0.0:
+        for seed in range(seeds):
+            out.append({'label': f'noise {noise:g}', 'factors': {}, 'noise': noise,
+                        'noise_seed': seed})
+    return out
+
+
+def run_one(job: dict[str, Any]) -> dict[str, Any]:
+    """Run one move of the sweep and return its record (plain JSON types)."""
+    from pr_robot_sim.params import load_cases, load_robot
+
+    from pr_robot_control.correction import load_correction
+    from pr_robot_control.laws import load_gains
+    from pr_robot_control.offline import simulate
+    from pr_robot_control.simulate_cmd import load_planner_params
+    path = job.get('params_file')
+    robot = load_robot(path)
+    case = load_cases()[job['case']]
+    res = simulate(case['x0'], case['target'], robot, load_gains(path),
+                   load_planner_params(path), 0, control_period=job['control_period'],
+                   hold_s=job['hold'], case=job['case'], mode=job['mode'],
+                   correction=load_correction(path), plant=robot.scaled(**job['factors']),
+                   noise_std=job['noise'], noise_seed=job['noise_seed'])
+    summary = res.summary()
+    err = summary['final']['error']
+    return {**{k: job[k] for k in ('case', 'mode', 'label', 'factors', 'noise', 'noise_seed')},
+            'success': bool(res.success), 'reason': res.reason,
+            'q2_error': None if err['q2'] is None else abs(err['q2']),
+            'dq2': None if err['dq2'] is None else abs(err['dq2']),
+            'q1_error': None if err['q1'] is None else abs(err['q1']),
+            'stage2_max_force': summary['stage2']['max_abs_force'],
+            'replans': summary.get('correction', {}).get('replans', 0),
+            'replan_max_wall_s': summary.get('correction', {}).get('max_wall_s')}
+
+
+def table(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Group records by (case, label, mode): median and worst |q2 error|, |q̇2|, successes."""
+    groups: dict[tuple, list] = {}
+    for rec in records:
+        groups.setdefault((rec['case'], rec['label'], rec['mode']), []).append(rec)
+    rows = []
+    for (case, label, mode), recs in groups.items():
+        q2 = [r['q2_error'] if r['q2_error'] is not None else math.inf for r in recs]
+        dq2 = [r['dq2'] if r['dq2'] is not None else math.inf for r in recs]
+        rows.append({'case': case, 'condition': label, 'mode': mode, 'runs': len(recs),
+                     'done': sum(r['success'] for r in recs),
+                     'q2_median': float(np.median(q2)), 'q2_worst': float(np.max(q2)),
+                     'dq2_median': float(np.median(dq2)), 'dq2_worst': float(np.max(dq2))})
+    return rows
+
+
+def format_table(rows: list[dict[str, Any]]) -> str:
+    """Return the rows as a markdown table."""
+    lines = ['| case | condition | mode | done | median abs q2 err (rad) | worst | '
+             'median abs dq2 (rad/s) | worst |', '|---|---|---|---|---|---|---|---|']
+    for r in rows:
+        lines.append(f"| {r['case']} | {r['condition']} | {r['mode']} | {r['done']}/{r['runs']}"
+                     f" | {r['q2_median']:.1e} | {r['q2_worst']:.1e} | {r['dq2_median']:.1e} | "
+                     f"{r['dq2_worst']:.1e} |")
+    return '\n'.join(lines)
+
+
+def sweep(cases, params, errors, noise, seeds, modes, control_period, hold, workers,
+          params_file: Optional[str] = None, on_record=None) -> list[dict[str, Any]]:
+    """Run the whole sweep; return the records (in job order)."""
+    jobs = [{'case': case, 'mode': mode, 'control_period': control_period, 'hold': hold,
+             'params_file': params_file, **cond}
+            for case in cases for cond in conditions(params, errors, noise, seeds)
+            for mode in modes]
+    records = []
+    if workers <= 1:
+        for job in jobs:
+            records.append(run_one(job))
+            if on_record:
+                on_record(records[-1])
+        return records
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        for rec in pool.map(run_one, jobs):
+            records.append(rec)
+            if on_record:
+                on_record(rec)
+    return records
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the ``sweep`` subcommand; return the exit code."""
+    parser = args.parser
+    if args.seeds < 1 or args.workers < 1:
+        parser.error('--seeds and --workers must be >= 1')
+    if not (args.control_period > 0.0 and math.isfinite(args.control_period)):
+        parser.error('--control-period must be > 0')
+    if args.noise < 0.0 or any(not math.isfinite(e) or e <= -1.0 for e in args.errors):
+        parser.error('--noise must be >= 0 and every --errors value > -1')
+    from pr_robot_sim.params import load_cases
+    known = load_cases()
+    for case in args.cases:
+        if case not in known:
+            parser.error(f'unknown case {case!r} (known: {", ".join(sorted(known))})')
+
+    def emit(rec):
+        if args.jsonl:
+            sys.stdout.write(json.dumps(rec) + '\n')
+            sys.stdout.flush()
+    records = sweep(args.cases, args.params, args.errors, args.noise, args.seeds, args.modes,
+                    args.control_period, args.hold, args.workers, args.params_file, emit)
+    if args.out:
+        with open(args.out, 'w', encoding='utf-8') as stream:
+            json.dump(records, stream, indent=1)
+    if not args.jsonl:
+        print(format_table(table(records)))
+    return 0 if all(r['success'] for r in records) else 1

@@ -1,0 +1,300 @@
+"""
+Re-planning stage 2 from a measured state with the controller's sampling included (issue 7).
+
+The DE planner (:mod:`.de_planner`, cost :mod:`.cost`) integrates only the passive row of
+eq. (2) under the ideal continuous stage-2 loop. A real controller holds τ1 over each control
+period T (zero-order hold); then q̈1 = f1(x) + g11(x)·τ1 is no longer T̈r + ë but depends on
+the whole state (q2, q̇2 through f1, g11, eq. 10), so this module integrates the **full 4-state
+closed loop**: the model of eq. (1) (RK4, steps ≤ dt) under the stage-2 law of eq. (21)
+evaluated once per control tick and held (or, with ``period = 0``, evaluated inside every RK4
+stage: the continuous law). :func:`closed_loop_end_states` is that shooting integrator
+(numba, one call for a batch of parameter sets); :func:`refine_trajectory` solves
+
+    r(p) = [q2(tf) − q2_goal, q̇2(tf)] = 0                                          (eq. 8)
+
+for a chosen subset of the trajectory's parameters p = (B1, B2, tm, tf) by damped
+Gauss-Newton (minimum-norm steps in scaled coordinates, forward-difference Jacobian),
+starting from the trajectory being tracked and from the measured state x(t) at trajectory
+time t. The new parameters take effect at ``t_apply`` ≥ t (default t): between t and t_apply
+the old ones are tracked, so a re-plan can be computed ahead of the instant it is applied.
+
+Units: m, rad, m/s, rad/s, N, s. No ROS import.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+import time
+from typing import Optional, Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from pr_robot_planner.sech_trajectory import SechTrajectory, THETA_HALF
+from pr_robot_sim.params import RobotParams
+
+try:  # numba is optional, as in .cost
+    import numba
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover
+    numba = None
+    HAVE_NUMBA = False
+
+FloatArray = npt.NDArray[np.float64]
+#: Parameter names of a trajectory in the order of the parameter vector p.
+PARAM_NAMES = ('b1', 'b2', 'tm', 'tf')
+
+
+def _py_reference(t, q1d, b1, b2, tm, tf):
+    """(Tr, Ṫr, T̈r) of eq. (4), (6), (7) with the :class:`SechTrajectory` clamping."""
+    if t > tf:
+        return q1d, 0.0, 0.0
+    hold = False
+    if t < 0.0:
+        t, hold = 0.0, True
+    k2, k1 = 2.0 * THETA_HALF / tm, 2.0 * THETA_HALF / (tf - tm)
+    th2 = THETA_HALF * (2.0 * t - tm) / tm
+    th1 = THETA_HALF * (2.0 * t - tm - tf) / (tf - tm)
+    s2, s1 = 1.0 / math.cosh(th2), 1.0 / math.cosh(th1)
+    h2, h1 = math.tanh(th2), math.tanh(th1)
+    pos = q1d + b1 * s2 + b2 * s1
+    if hold:
+        return pos, 0.0, 0.0
+    vel = -k2 * b1 * s2 * h2 - k1 * b2 * s1 * h1
+    acc = k2 * k2 * b1 * (s2 * h2 * h2 - s2 ** 3) + k1 * k1 * b2 * (s1 * h1 * h1 - s1 ** 3)
+    return pos, vel, acc
+
+
+def _py_force(x0, x1, x2, x3, t, traj, m1, m2, l2, j2, p2, d2, max_effort):
+    """τ1 (N) of eq. (21) at (t, x) with the drift of eq. (10) cancelled, saturated."""
+    pos, vel, acc = _reference(t, traj[0], traj[1], traj[2], traj[3], traj[4])
+    s, c = math.sin(x1), math.cos(x1)
+    inertia = m2 * l2 * l2 + j2
+    ml = m2 * l2
+    det = (m1 + m2) * inertia - (ml * s) ** 2
+    f1 = inertia * ml * c * x3 * x3 / det
+    g11 = inertia / det
+    u = acc - p2 * (x0 - pos) - d2 * (x2 - vel)
+    tau = (u - f1) / g11
+    if max_effort > 0.0:
+        tau = min(max(tau, -max_effort), max_effort)
+    return tau
+
+
+def _py_deriv(x0, x1, x2, x3, tau, m1, m2, l2, j2):
+    """ẋ of eq. (9) (returns dq1, dq2, ddq1, ddq2)."""
+    s, c = math.sin(x1), math.cos(x1)
+    inertia = m2 * l2 * l2 + j2
+    ml = m2 * l2
+    det = (m1 + m2) * inertia - (ml * s) ** 2
+    cen = ml * c * x3 * x3
+    return (x2, x3, (inertia * cen + inertia * tau) / det, (ml * s * cen + ml * s * tau) / det)
+
+
+def _py_loop(x_start, t_start, t_apply, old, new, model, plant, gains, period, dt, out):
+    """Integrate the closed loop for each row of ``new`` from (t_start, x_start) to its tf."""
+    m1, m2, l2, j2 = model[0], model[1], model[2], model[3]
+    n1, n2, k2, i2 = plant[0], plant[1], plant[2], plant[3]
+    p2, d2, max_effort = gains[0], gains[1], gains[2]
+    for i in range(new.shape[0]):
+        tf = new[i, 4]
+        x0, x1, x2, x3 = x_start[0], x_start[1], x_start[2], x_start[3]
+        tick = 0
+        t = t_start
+        while t < tf - 1e-12:
+            using_old = t < t_apply - 1e-12
+            tr = old if using_old else new[i]
+            t_next = t_start + (tick + 1) * period if period > 0.0 else t + dt
+            t_next = min(t_next, tf)
+            if period > 0.0 and using_old:
+                t_next = min(t_next, max(t_apply, t + 1e-12))
+            tau = _force(x0, x1, x2, x3, t, tr, m1, m2, l2, j2, p2, d2, max_effort)
+            while t < t_next - 1e-12:
+                h = min(dt, t_next - t)
+                if period > 0.0:
+                    ta = tb = tc = tau
+                    a1 = _deriv(x0, x1, x2, x3, ta, n1, n2, k2, i2)
+                    y0, y1 = x0 + 0.5 * h * a1[0], x1 + 0.5 * h * a1[1]
+                    y2, y3 = x2 + 0.5 * h * a1[2], x3 + 0.5 * h * a1[3]
+                    a2 = _deriv(y0, y1, y2, y3, tb, n1, n2, k2, i2)
+                    y0, y1 = x0 + 0.5 * h * a2[0], x1 + 0.5 * h * a2[1]
+                    y2, y3 = x2 + 0.5 * h * a2[2], x3 + 0.5 * h * a2[3]
+                    a3 = _deriv(y0, y1, y2, y3, tb, n1, n2, k2, i2)
+                    y0, y1 = x0 + h * a3[0], x1 + h * a3[1]
+                    y2, y3 = x2 + h * a3[2], x3 + h * a3[3]
+                    a4 = _deriv(y0, y1, y2, y3, tc, n1, n2, k2, i2)
+                else:  # continuous law: evaluated at every RK4 stage
+                    ta = _force(x0, x1, x2, x3, t, tr, m1, m2, l2, j2, p2, d2, max_effort)
+                    a1 = _deriv(x0, x1, x2, x3, ta, n1, n2, k2, i2)
+                    y0, y1 = x0 + 0.5 * h * a1[0], x1 + 0.5 * h * a1[1]
+                    y2, y3 = x2 + 0.5 * h * a1[2], x3 + 0.5 * h * a1[3]
+                    tb = _force(y0, y1, y2, y3, t + 0.5 * h, tr, m1, m2, l2, j2, p2, d2,
+                                max_effort)
+                    a2 = _deriv(y0, y1, y2, y3, tb, n1, n2, k2, i2)
+                    y0, y1 = x0 + 0.5 * h * a2[0], x1 + 0.5 * h * a2[1]
+                    y2, y3 = x2 + 0.5 * h * a2[2], x3 + 0.5 * h * a2[3]
+                    tb = _force(y0, y1, y2, y3, t + 0.5 * h, tr, m1, m2, l2, j2, p2, d2,
+                                max_effort)
+                    a3 = _deriv(y0, y1, y2, y3, tb, n1, n2, k2, i2)
+                    y0, y1 = x0 + h * a3[0], x1 + h * a3[1]
+                    y2, y3 = x2 + h * a3[2], x3 + h * a3[3]
+                    tc = _force(y0, y1, y2, y3, t + h, tr, m1, m2, l2, j2, p2, d2, max_effort)
+                    a4 = _deriv(y0, y1, y2, y3, tc, n1, n2, k2, i2)
+                x0 += h / 6.0 * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0])
+                x1 += h / 6.0 * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1])
+                x2 += h / 6.0 * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2])
+                x3 += h / 6.0 * (a1[3] + 2.0 * a2[3] + 2.0 * a3[3] + a4[3])
+                t += h
+            t = t_next
+            tick += 1
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = x0, x1, x2, x3
+
+
+if HAVE_NUMBA:
+    _reference = numba.njit(cache=True, nogil=True)(_py_reference)
+    _force = numba.njit(cache=True, nogil=True)(_py_force)
+    _deriv = numba.njit(cache=True, nogil=True)(_py_deriv)
+    _loop = numba.njit(cache=True, nogil=True)(_py_loop)
+else:  # pragma: no cover
+    _reference, _force, _deriv, _loop = _py_reference, _py_force, _py_deriv, _py_loop
+
+
+def closed_loop_end_states(x_start, t_start: float, trajectories, robot: RobotParams,
+                           p2: float, d2: float, max_effort: float = 0.0,
+                           period: float = 1e-3, dt: float = 1e-3,
+                           t_apply: Optional[float] = None,
+                           current: Optional[Sequence[float]] = None,
+                           plant: Optional[RobotParams] = None) -> FloatArray:
+    """
+    Return the states x(tf) (shape (P, 4)) of the closed stage-2 loop for P trajectories.
+
+    ``x_start`` is the state at trajectory time ``t_start`` (s, a control instant);
+    ``trajectories`` rows are (q1d, B1, B2, tm, tf) (m, m, m, s, s). The law of eq. (21) is
+    applied once per ``period`` s and held (``period = 0``: inside every RK4 stage); the
+    model integrates with steps ≤ ``dt``. Until ``t_apply`` the trajectory ``current``
+    (same layout) is tracked instead. ``max_effort`` > 0 saturates τ1 (N). The law uses
+    ``robot``; the simulated plant is ``plant`` (default ``robot``), e.g. an identified model.
+    """
+    new = np.ascontiguousarray(np.atleast_2d(np.asarray(trajectories, dtype=float)))
+    xs = np.ascontiguousarray(np.asarray(x_start, dtype=float).reshape(4))
+    if t_apply is None or current is None:
+        t_apply, old = t_start, new[0].copy()
+    else:
+        old = np.ascontiguousarray(np.asarray(current, dtype=float).reshape(5))
+    model = np.array([robot.m1, robot.m2, robot.l2, robot.J2], dtype=float)
+    plant = robot if plant is None else plant
+    plant_a = np.array([plant.m1, plant.m2, plant.l2, plant.J2], dtype=float)
+    gains = np.array([p2, d2, max_effort], dtype=float)
+    out = np.empty((new.shape[0], 4))
+    _loop(xs, float(t_start), float(t_apply), old, new, model, plant_a, gains, float(period),
+          float(dt), out)
+    return out
+
+
+@dataclass(frozen=True)
+class RefineResult:
+    """
+    Outcome of :func:`refine_trajectory`.
+
+    ``trajectory`` the new reference (the old one when nothing better was found), ``k`` and
+    ``k_before`` the predicted k of eq. (8) (rad + rad/s) with the new and the old parameters,
+    ``improved`` whether the trajectory changed, ``iterations``, ``simulations`` (closed-loop
+    integrations) and ``wall_s`` (s).
+    """
+
+    trajectory: SechTrajectory
+    k: float
+    k_before: float
+    improved: bool
+    iterations: int
+    simulations: int
+    wall_s: float
+
+
+def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
+                      q2_goal: float, robot: RobotParams, p2: float, d2: float,
+                      free: Sequence[str] = ('b2', 'tf'), max_effort: float = 0.0,
+                      period: float = 1e-3, dt: float = 1e-3, t_apply: Optional[float] = None,
+                      tol: float = 1e-6, max_iter: int = 6, max_step: float = 0.3,
+                      min_pulse_s: float = 2.0, b_limit: float = 3.0,
+                      plant: Optional[RobotParams] = None) -> RefineResult:
+    """
+    Re-plan the trajectory's ``free`` parameters from the measured state ``x`` at time ``t``.
+
+    Solves r = [q2(tf) − q2_goal, q̇2(tf)] = 0 on the sampled full-model loop
+    (:func:`closed_loop_end_states`, nominal ``robot``) by Gauss-Newton: minimum-norm steps in
+    units of 1 m / 1 s, each at most ``max_step`` long, step halving until |r|₁ drops. The
+    new parameters apply from ``t_apply`` (default ``t``). Constraints: tm > ``t_apply``
+    when tm is free, pulses ≥ ``min_pulse_s``, tf > t_apply + ``min_pulse_s``·½, |B| ≤
+    ``b_limit``. Stops when |r|₁ ≤ ``tol``. Never raises for a failed solve: it returns the
+    old trajectory with ``improved=False``. ``plant``: the model the shooting simulates
+    (default ``robot``; the law always uses ``robot``).
+    """
+    t0 = time.perf_counter()
+    idx = np.array([PARAM_NAMES.index(n) for n in free], dtype=int)
+    t_apply = float(t if t_apply is None else t_apply)
+    cur = np.array([trajectory.q1d, trajectory.b1, trajectory.b2, trajectory.tm,
+                    trajectory.tf], dtype=float)
+    sims = 0
+
+    def run(rows):
+        nonlocal sims
+        sims += len(rows)
+        return closed_loop_end_states(x, t, rows, robot, p2, d2, max_effort, period, dt,
+                                      t_apply=t_apply, current=cur, plant=plant)
+
+    def residual(end):
+        return np.stack([end[:, 1] - q2_goal, end[:, 3]], axis=1)
+
+    def admissible(p):
+        b1, b2, tm, tf = p[1], p[2], p[3], p[4]
+        if abs(b1) > b_limit or abs(b2) > b_limit:
+            return False
+        if tm < min_pulse_s or tf - tm < min_pulse_s:
+            return False
+        if 'tm' in free and tm <= t_apply and tm != trajectory.tm:
+            return False
+        return tf > t_apply + 0.5 * min_pulse_s
+
+    p = cur.copy()
+    r = residual(run(p[None, :]))[0]
+    k0 = k = float(np.abs(r).sum())
+    best_p, best_k = p.copy(), k
+    fd = 1e-6
+    it = 0
+    for it in range(1, max_iter + 1):
+        if not math.isfinite(k) or k <= tol:
+            break
+        rows = np.repeat(p[None, :], len(idx), axis=0)
+        rows[np.arange(len(idx)), 1 + idx] += fd
+        jac = (residual(run(rows)) - r[None, :]).T / fd           # (2, n_free)
+        if not np.all(np.isfinite(jac)):
+            break
+        step = -np.linalg.lstsq(jac, r, rcond=None)[0]
+        norm = float(np.linalg.norm(step))
+        if norm > max_step:
+            step *= max_step / norm
+        lam, accepted = 1.0, False
+        for _ in range(5):
+            trial = p.copy()
+            trial[1 + idx] += lam * step
+            if admissible(trial):
+                rt = residual(run(trial[None, :]))[0]
+                kt = float(np.abs(rt).sum())
+                if kt < k:
+                    p, r, k, accepted = trial, rt, kt, True
+                    break
+            lam *= 0.5
+        if not accepted:
+            break
+        if k < best_k:
+            best_p, best_k = p.copy(), k
+    improved = best_k < k0
+    new = trajectory
+    if improved:
+        new = SechTrajectory(q1d=trajectory.q1d, b1=float(best_p[1]), b2=float(best_p[2]),
+                             tm=float(best_p[3]), tf=float(best_p[4]))
+    return RefineResult(trajectory=new, k=best_k if improved else k0, k_before=k0,
+                        improved=improved, iterations=it, simulations=sims,
+                        wall_s=time.perf_counter() - t0)
