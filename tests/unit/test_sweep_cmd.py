@@ -1,0 +1,35 @@
+"""Tests of ``pr-robot sweep``: the conditions, the table, the parser (no long runs)."""
+
+import math
+
+import pytest
+from pr_robot_control.cli import build_parser
+from pr_robot_control.sweep_cmd import conditions, format_table, table
+
+
+def test_conditions_cover_every_single_error_and_the_noise_seeds():
+    conds = conditions(['m2', 'l2', 'J2'], [0.05, 0.1], 1e-3, 10)
+    assert len(conds) == 1 + 6 + 10
+    assert conds[0]['factors'] == {} and conds[0]['noise'] == 0.0
+    singles = [c['factors'] for c in conds if c['factors']]
+    assert {'m2': 1.1} in singles and {'J2': 1.05} in singles
+    assert all(len(f) == 1 for f in singles)
+    assert sorted(c['noise_seed'] for c in conds if c['noise'] > 0) == list(range(10))
+    assert len(conditions(['m2'], [0.1], 0.0, 10)) == 2
+
+
+def test_table_takes_medians_and_counts_failures():
+    recs = [{'case': 'c', 'label': 'noise', 'mode': 'corrected', 'success': True,
+             'q2_error': v, 'dq2': v / 10} for v in (1e-4, 3e-4, 2e-3)]
+    recs.append({'case': 'c', 'label': 'noise', 'mode': 'corrected', 'success': False,
+                 'q2_error': None, 'dq2': None})
+    (row,) = table(recs)
+    assert row['runs'] == 4 and row['done'] == 3
+    assert row['q2_median'] == pytest.approx(0.5 * (3e-4 + 2e-3))
+    assert math.isinf(row['q2_worst'])
+    assert '| c | noise | corrected | 3/4 |' in format_table([row])
+
+
+def test_sweep_is_a_subcommand():
+    args = build_parser().parse_args(['sweep', '--cases', 'case1', '--seeds', '2'])
+    assert args.command == 'sweep' and args.seeds == 2 and args.modes == ['paper', 'corrected']
