@@ -122,6 +122,10 @@ class PlannerParams:
         'doc': 'm/s, bound on the slider speed of the reference itself at tf, |Ṫr(tf)| = '
                '18 |B2| sech 9 tanh 9 / (tf − tm) (eq. 6): caps |B2| for short last pulses',
         'range': (1e-12, 1e3)})
+    max_effort: float = field(default=0.0, metadata={
+        'doc': 'N, reject solutions whose peak |tau1| on the sampled closed loop (1 ms hold, '
+               'nominal model, replan.closed_loop_end_states) exceeds this; 0 = no limit',
+        'range': (0.0, 1e6)})
     grid_beta: float = field(default=3.0, metadata={
         'doc': 'crowding of the RK4 grid into the middle of each pulse (0 = uniform)',
         'range': (0.0, 10.0)})
@@ -414,7 +418,7 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
     # best_k: best search cost (with the duration bias); k_any: best unbiased k of any
     # polish (search grid); k, x, goal: the best fine-grid result
     state = {'generations': 0, 'best_k': math.inf, 'k_any': math.inf, 'k': math.inf, 'x': None,
-             'goal': math.nan, 'tried': 0}
+             'goal': math.nan, 'tried': 0, 'effort_rejects': 0, 'peak_min': math.inf}
 
     def nearest_goal(q2_end: float) -> float:
         return float(goals[np.argmin(np.abs(goals - q2_end))])
@@ -440,6 +444,15 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
             return False
         xf, kf = _newton_polish(problem, xc, goal, lo, hi, pp.final_steps, tol=1e-2 * eps,
                                 max_iter=5, chord_steps=pp.search_steps)
+        if pp.max_effort > 0.0 and kf <= eps:
+            from pr_robot_planner.replan import closed_loop_end_states
+            b1, b2, w1, w2 = problem.decode(xf)[0]
+            _, peak = closed_loop_end_states(xs, 0.0, [[q1d, b1, b2, w1, w1 + w2]], robot, p2,
+                                             d2, period=1e-3, with_peak=True)
+            if peak[0] > pp.max_effort:     # a solution, but too strong: rejected
+                state['effort_rejects'] += 1
+                state['peak_min'] = min(state['peak_min'], float(peak[0]))
+                return False
         if kf < state['k']:
             state.update(k=kf, x=xf, goal=goal)
         return kf <= eps
@@ -483,6 +496,9 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
             k_best = state['best_k']
         why = (f'out of the {budget:g} s time budget' if time.perf_counter() >= deadline else
                f'after {pp.restarts} DE runs')
+        if state['effort_rejects']:
+            why += (f"; {state['effort_rejects']} solutions rejected by max_effort = "
+                    f"{pp.max_effort:g} N (the gentlest needed {state['peak_min']:.3g} N)")
         return PlanResult(success=False,
                           reason=f"not reachable within the planner's bounds (best k={k_best:.3g}"
                                  f', {why})', cost=k_best, q2_goal=state['goal'], **common)

@@ -102,6 +102,7 @@ def _py_loop(x_start, t_start, t_apply, old, new, model, plant, gains, period, d
         x0, x1, x2, x3 = x_start[0], x_start[1], x_start[2], x_start[3]
         tick = 0
         t = t_start
+        peak = 0.0
         while t < tf - 1e-12:
             using_old = t < t_apply - 1e-12
             tr = old if using_old else new[i]
@@ -110,6 +111,7 @@ def _py_loop(x_start, t_start, t_apply, old, new, model, plant, gains, period, d
             if period > 0.0 and using_old:
                 t_next = min(t_next, max(t_apply, t + 1e-12))
             tau = _force(x0, x1, x2, x3, t, tr, m1, m2, l2, j2, p2, d2, max_effort)
+            peak = max(peak, abs(tau))
             while t < t_next - 1e-12:
                 h = min(dt, t_next - t)
                 if period > 0.0:
@@ -148,7 +150,7 @@ def _py_loop(x_start, t_start, t_apply, old, new, model, plant, gains, period, d
                 t += h
             t = t_next
             tick += 1
-        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = x0, x1, x2, x3
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4] = x0, x1, x2, x3, peak
 
 
 if HAVE_NUMBA:
@@ -165,7 +167,7 @@ def closed_loop_end_states(x_start, t_start: float, trajectories, robot: RobotPa
                            period: float = 1e-3, dt: float = 1e-3,
                            t_apply: Optional[float] = None,
                            current: Optional[Sequence[float]] = None,
-                           plant: Optional[RobotParams] = None) -> FloatArray:
+                           plant: Optional[RobotParams] = None, with_peak: bool = False):
     """
     Return the states x(tf) (shape (P, 4)) of the closed stage-2 loop for P trajectories.
 
@@ -175,6 +177,7 @@ def closed_loop_end_states(x_start, t_start: float, trajectories, robot: RobotPa
     model integrates with steps ≤ ``dt``. Until ``t_apply`` the trajectory ``current``
     (same layout) is tracked instead. ``max_effort`` > 0 saturates τ1 (N). The law uses
     ``robot``; the simulated plant is ``plant`` (default ``robot``), e.g. an identified model.
+    With ``with_peak`` returns (states, peak |τ1| (N) at the control instants).
     """
     new = np.ascontiguousarray(np.atleast_2d(np.asarray(trajectories, dtype=float)))
     xs = np.ascontiguousarray(np.asarray(x_start, dtype=float).reshape(4))
@@ -186,10 +189,12 @@ def closed_loop_end_states(x_start, t_start: float, trajectories, robot: RobotPa
     plant = robot if plant is None else plant
     plant_a = np.array([plant.m1, plant.m2, plant.l2, plant.J2], dtype=float)
     gains = np.array([p2, d2, max_effort], dtype=float)
-    out = np.empty((new.shape[0], 4))
+    out = np.empty((new.shape[0], 5))
     _loop(xs, float(t_start), float(t_apply), old, new, model, plant_a, gains, float(period),
           float(dt), out)
-    return out
+    if with_peak:
+        return out[:, :4], out[:, 4]
+    return out[:, :4]
 
 
 @dataclass(frozen=True)
