@@ -153,7 +153,8 @@ class SimResult:
         Return the run as the JSON object of issue 2 (SI units, times from the run's start).
 
         "final" is the state at tf with errors against q1d and the plan's q2_goal; "hold" is
-        the state at the end of the hold; "correction" (corrected mode only) the re-plans. Entries that do not exist for a failed run are None.
+        the state at the end of the hold; "correction" (corrected mode only) the re-plans.
+        Entries that do not exist for a failed run are None.
         """
         q1d = self.target[0]
         switch = self.switch_s

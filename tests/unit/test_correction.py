@@ -98,3 +98,22 @@ def test_corrector_and_stage_machine_contract():
     with pytest.raises(ValueError):
         simulate([0, 0.5, 0, 0], [0, 1], ROBOT, GAINS, PLANNER, 0, noise_std=1e-3)
     assert math.isfinite(GAINS.p2)
+
+
+def test_parameters_applied_later_track_the_old_reference_until_then():
+    x = np.array([0.0, 0.6, 0.0, 0.05])
+    old = [0.0, 0.3, -0.4, 5.0, 11.0]
+    new = [0.0, 0.35, -0.35, 5.0, 11.5]
+    plain_old = closed_loop_end_states(x, 0.0, [old], ROBOT, GAINS.p2, GAINS.d2)[0]
+    same = closed_loop_end_states(x, 0.0, [old], ROBOT, GAINS.p2, GAINS.d2, t_apply=3.0,
+                                  current=old)[0]
+    np.testing.assert_allclose(same, plain_old, atol=1e-12)
+    at_once = closed_loop_end_states(x, 0.0, [new], ROBOT, GAINS.p2, GAINS.d2)[0]
+    later = closed_loop_end_states(x, 0.0, [new], ROBOT, GAINS.p2, GAINS.d2, t_apply=3.0,
+                                   current=old)[0]
+    assert abs(later[1] - at_once[1]) > 1e-6       # the first 3 s followed the old one
+    # refine with a later t_apply predicts the state meanwhile and still solves r = 0
+    base = SechTrajectory(*old)
+    res = refine_trajectory(base, x + np.array([0, 0.01, 0, 0]), 0.0, plain_old[1], ROBOT,
+                            GAINS.p2, GAINS.d2, t_apply=2.0)
+    assert res.improved and res.k < 1e-5
