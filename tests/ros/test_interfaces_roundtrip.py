@@ -92,15 +92,20 @@ def test_move_to_goal_feedback_and_result(server, client_node, spin_until, proce
 
     node, executor = client_node
     client = ActionClient(node, MoveTo, 'move_to')
+    # rclpy's ActionClient drops feedback that it takes after the goal's result (one feedback
+    # message per executor pass, and the feedback callback is removed with the result), so a
+    # loaded machine can lose feedback between the two. Read the feedback topic directly too:
+    # the same generated type, with its own reliable reader.
+    feedback = []
+    node.create_subscription(MoveTo.Impl.FeedbackMessage, 'move_to/_action/feedback',
+                             lambda message: feedback.append(message.feedback), 10)
     try:
         assert client.wait_for_server(timeout_sec=DISCOVERY_S), processes.describe()
-        feedback = []
         goal = MoveTo.Goal()
         goal.q1_target = 0.3
         goal.q2_target = 1.0
         goal.options.seed = 7
-        send = client.send_goal_async(
-            goal, feedback_callback=lambda message: feedback.append(message.feedback))
+        send = client.send_goal_async(goal)
         assert spin_until(executor, send.done, CALL_S), processes.describe()
         goal_handle = send.result()
         assert goal_handle.accepted
