@@ -11,9 +11,16 @@ PYTEST_ARGS ?=
 setup:
 	@bash tools/setup_venv.sh
 
+# The main job: a full move of case 1 through the ROS graph (pr_sim, pr_planner, pr_controller,
+# pr_record as separate processes, lockstep at 1 kHz in sim time), recorded to MCAP and plotted
+# from the recording. DEMO_DOMAIN picks the DDS domain; discovery stays on this host.
+DEMO_DOMAIN ?= 42
 demo: setup
 	@mkdir -p runs
-	$(VENV)/bin/pr-robot simulate --case case1 --plot runs/case1.png --json
+	ROS_DOMAIN_ID=$(DEMO_DOMAIN) ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
+	  $(VENV)/bin/pr-robot launch --case case1 --seed 0 --record runs/demo_case1.mcap --json
+	$(VENV)/bin/pr-robot bag info runs/demo_case1.mcap
+	$(VENV)/bin/pr-robot bag plot runs/demo_case1.mcap -o runs/demo_case1.png
 
 # pytest exit 5 means "no tests collected": that is a failure here, not a pass.
 test: setup
