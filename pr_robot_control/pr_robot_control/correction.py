@@ -46,7 +46,7 @@ from typing import Optional
 
 import numpy as np
 import numpy.typing as npt
-from pr_robot_planner.replan import RefineResult, refine_trajectory
+from pr_robot_planner.replan import RefineResult, refine_trajectory, warm_up
 from pr_robot_sim.params import RobotParams, from_section, load_section
 
 from pr_robot_control.laws import ControlGains, SECTION
@@ -120,6 +120,8 @@ class Corrector:
         self.gains = gains
         self.params = params
         self.period = float(params.control_period_s if period is None else period)
+        if self.enabled:
+            warm_up()   # the kernel's JIT (seconds in a fresh process) not in the first re-plan
         self.reset()
 
     @property

@@ -303,3 +303,17 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
     return RefineResult(trajectory=new, k=best_k if improved else k0, k_before=k0,
                         improved=improved, iterations=it, simulations=sims,
                         wall_s=time.perf_counter() - t0)
+
+
+_WARM: list = []
+
+
+def warm_up() -> float:
+    """Compile (or load from numba's cache) the shooting kernel once; return the seconds taken."""
+    if _WARM:
+        return 0.0
+    t0 = time.perf_counter()
+    closed_loop_end_states(np.array([0.0, 0.5, 0.0, 0.0]), 0.0, [[0.0, 0.1, 0.1, 3.0, 3.01]],
+                           RobotParams(), 1.0, 1.8)
+    _WARM.append(True)
+    return time.perf_counter() - t0
