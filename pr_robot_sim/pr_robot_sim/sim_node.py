@@ -61,6 +61,10 @@ MODES = ('lockstep', 'realtime')
 PER_RUN_KEYS = ('x0', 'start_paused')
 
 
+#: History depth of the joint_states writer (samples kept for reliable re-sends).
+JOINT_STATES_DEPTH = 10000
+
+
 @dataclass(frozen=True)
 class SimNodeParams:
     """Settings of the simulator node; YAML keys ``sim.<field>`` in the ``pr_sim`` section."""
@@ -123,11 +127,13 @@ class SimNode(Node):
         self._js_cdr = ros_io.JointStateCdr(p.frame_id)
 
         qos = QoSProfile(depth=10)
-        # joint_states keeps 1000 samples for reliable re-sends: a reader that falls behind
-        # for a moment (the launcher's trace, the recorder) still gets every sample
+        # joint_states keeps 10 s of 1 kHz samples for reliable re-sends: a reader that falls
+        # behind (the launcher's trace, the recorder on a loaded 2-core machine; with 1000 the
+        # launcher's trace lost samples once in CI) still gets every sample
         self._clock_pub = (self.create_publisher(ClockMsg, '/clock', qos)
                            if p.publish_clock else None)
-        self._js_pub = self.create_publisher(JointState, 'joint_states', QoSProfile(depth=1000))
+        self._js_pub = self.create_publisher(JointState, 'joint_states',
+                                              QoSProfile(depth=JOINT_STATES_DEPTH))
         self._status_pub = self.create_publisher(SimStatus, 'sim/status', qos)
         self.create_subscription(Float64MultiArray, 'effort_controller/commands',
                                  self._on_command, qos, raw=True)
