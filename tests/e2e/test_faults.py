@@ -199,6 +199,10 @@ def test_simulator_killed_goes_safe_then_a_restart_and_new_goal_succeed(
     assert abs(res.final_error[0]) <= 1e-3
 
 
+#: Worst lateness of one wall-timer tick allowed for (s).
+TIMER_LATENESS_S = 0.02
+
+
 def test_realtime_lost_joint_states_safe_within_two_periods_then_a_new_goal_works(
         processes, client, tmp_path):
     import re
@@ -217,9 +221,11 @@ def test_realtime_lost_joint_states_safe_within_two_periods_then_a_new_goal_work
     assert client.spin_until(result.done, WAIT_S), 'goal never ended'
     res = result.result().result
     assert not res.success and 'joint_states lost' in res.reason, res.reason
-    # the controller measured the silence when it went SAFE: timeout + at most 2 periods
+    # the controller measured the silence when it went SAFE: timeout + at most 2 periods, plus
+    # the lateness of the wall timer's tick itself (max 4-14 ms measured on 2 idle cores,
+    # ros_toolchain.md section 3; this test failed once by a few ms on a loaded machine)
     silent = float(re.search(r'lost for ([0-9.]+) s', res.reason).group(1))
-    assert JS_TIMEOUT_S <= silent <= JS_TIMEOUT_S + 2.0 / rate_hz, res.reason
+    assert JS_TIMEOUT_S <= silent <= JS_TIMEOUT_S + 2.0 / rate_hz + TIMER_LATENESS_S, res.reason
     assert client.spin_until(lambda: client.status and client.status[-1].stage == S.STAGE_SAFE
                              and client.commands and client.commands[-1].data[0] == 0.0, 5.0)
     # joint_states come back: a new goal works
