@@ -40,6 +40,7 @@ Executor: the EventsExecutor (1-argument callbacks only), which also runs the ac
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 import math
 import sys
@@ -73,6 +74,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from pr_robot_control import ros_io
+from pr_robot_control.correction import corrected_gains, CorrectionParams, Corrector
 from pr_robot_control.laws import ControlGains
 from pr_robot_control.stages import ACTIVE_STAGES, Stage, TwoStageController
 
@@ -134,6 +136,15 @@ class ControllerNode(Node):
         self.robot = declare_schema(self, RobotParams, 'robot')
         self.gains = declare_schema(self, ControlGains, 'controller')
         self.params = p = declare_schema(self, ControllerNodeParams, 'node')
+        # Stage-2 correction (issue 7): the same Corrector as `pr-robot simulate --mode corrected`.
+        self.correction = declare_schema(self, CorrectionParams, 'correction')
+        if self.correction.mode == 'corrected' and p.mode != 'lockstep':
+            # a re-plan takes 40-300 ms of CPU (bench/replan_bench.py): in lockstep the sim waits
+            # for it; a realtime loop would need the run-ahead path (t_apply), not wired yet
+            raise ValueError('correction.mode corrected needs node.mode lockstep (re-plans '
+                             'take 40-300 ms; the realtime run-ahead path is not wired)')
+        self.gains = corrected_gains(self.gains, self.correction)
+        self._corrector = Corrector(self.robot, self.gains, self.correction)
         self.core = TwoStageController(self.robot, self.gains,
                                        stage1_timeout_s=p.stage1_timeout_s or None)
         self.lockstep = p.mode == 'lockstep'
@@ -241,6 +252,7 @@ class ControllerNode(Node):
                 self._held = (t, x)
                 self._report(t, x, before)
                 return
+        self._corrector.step(core, t, x)   # no-op in the paper mode
         self._answer(t, x, before)
 
     def _answer(self, t: float, x: np.ndarray, before: Stage) -> None:
@@ -298,6 +310,7 @@ class ControllerNode(Node):
         if self._held is not None:
             t, x = self._held
             self._held = None
+            self._corrector.step(self.core, t, x)   # the first re-plan is at the switch sample
             self._answer(t, x, Stage.AWAIT_PLAN)
 
     # ----------------------------------------------------------------------------- watchdog
@@ -391,8 +404,14 @@ class ControllerNode(Node):
         handle = self._goal
         self._goal = None
         self._cancelling = False
-        result = ros_io.result_msg(self.core, self._last_state(), self._plan_msg,
-                                   self._t_start)
+        plan_msg = self._plan_msg
+        traj = self.core.trajectory
+        if self._corrector.history and traj is not None:
+            # corrected mode: the result carries the trajectory tracked at the end (re-planned)
+            plan_msg = copy.copy(plan_msg)
+            plan_msg.b1, plan_msg.b2, plan_msg.tm, plan_msg.tf = (
+                traj.b1, traj.b2, traj.tm, traj.tf)
+        result = ros_io.result_msg(self.core, self._last_state(), plan_msg, self._t_start)
         if outcome == 'preempted':
             result.success, result.reason = False, 'preempted by a new goal'
         self._results[id(handle)] = (outcome, result)

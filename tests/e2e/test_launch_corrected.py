@@ -1,0 +1,63 @@
+"""The corrected mode (issue 7) through the ROS graph: ``pr-robot launch`` with
+``correction.mode: corrected`` must land where ``pr-robot simulate --mode corrected
+--control-period 0.001`` lands (same Corrector, same arithmetic), and within 1e-3 of the goal,
+where the paper mode at 1 ms held force misses case 2 by ~2e-2 rad.
+"""
+
+import json
+from pathlib import Path
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = [pytest.mark.e2e, pytest.mark.ros, pytest.mark.timeout(400)]
+
+BIN = Path(sys.executable).parent
+CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'pr_robot.yaml'
+MOVE = ['--case', 'case2', '--seed', '0', '--hold', '1.0']
+
+
+def _corrected_params(tmp_path: Path) -> Path:
+    text = CONFIG.read_text(encoding='utf-8')
+    old = '      mode: paper '
+    assert text.count(old) == 1, 'config/pr_robot.yaml: correction.mode line not found'
+    path = tmp_path / 'corrected.yaml'
+    path.write_text(text.replace(old, '      mode: corrected '), encoding='utf-8')
+    return path
+
+
+def _run(argv, env, timeout_s):
+    return subprocess.run([str(BIN / 'pr-robot'), *argv], env=env, capture_output=True,
+                          text=True, timeout=timeout_s, stdin=subprocess.DEVNULL)
+
+
+def test_launched_corrected_move_equals_offline_and_reaches_the_goal(ros_env, tmp_path):
+    params = _corrected_params(tmp_path)
+    launch = _run(['launch', *MOVE, '--json', '--no-record', '--params', str(params),
+                   '--log-dir', str(tmp_path / 'logs')], ros_env, 300)
+    assert launch.returncode == 0, launch.stderr[-3000:]
+    graph = json.loads(launch.stdout)
+    offline = _run(['simulate', *MOVE, '--json', '--control-period', '0.001',
+                    '--mode', 'corrected'], ros_env, 200)
+    assert offline.returncode == 0, offline.stderr[-3000:]
+    offline = json.loads(offline.stdout)
+    assert graph['success'] and offline['success'] and offline['correction']['replans'] > 0
+    # the result carries the trajectory tracked at the end: the offline run's last re-plan
+    for key, value in offline['correction']['trajectory'].items():
+        assert graph['plan'][key] == pytest.approx(value, rel=0.0, abs=1e-9), key
+    for a, b in zip(graph['final']['state'], offline['final']['state']):
+        assert a == pytest.approx(b, rel=0.0, abs=1e-6)
+    err = graph['final']['error']
+    assert abs(err['q2']) <= 1e-3 and abs(err['dq2']) <= 1e-3, err
+    assert abs(err['q1']) <= 1e-3 and abs(err['dq1']) <= 1e-3, err
+
+
+def test_corrected_mode_in_realtime_is_refused_at_start(ros_env, tmp_path):
+    params = _corrected_params(tmp_path)
+    proc = subprocess.run([str(BIN / 'pr_controller'), '--ros-args', '--params-file', str(params),
+                           '-p', 'pr_controller:node.mode:=realtime'],
+                          env=ros_env, capture_output=True, text=True, timeout=60,
+                          stdin=subprocess.DEVNULL)
+    assert proc.returncode == 2, (proc.returncode, proc.stderr[-2000:])
+    assert 'needs node.mode lockstep' in proc.stderr
