@@ -56,6 +56,7 @@ from pr_robot_sim.ros_io import (
     declare_schema,
     effort_command_cdr,
     effort_command_msg,
+    init_ros,
     joint_state_from_cdr,
     make_executor,
     spin_until_shutdown,
@@ -434,7 +435,7 @@ class ControllerNode(Node):
 
 def main(args=None) -> None:
     """Console script ``pr_controller``: ``pr_controller --ros-args --params-file ...``."""
-    rclpy.init(args=args)
+    init_ros(args)   # SIGINT/SIGTERM set a flag (ros_io.init_ros)
     node = None
     try:
         node = ControllerNode()

@@ -361,7 +361,7 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
     from pr_robot_sim.ros_io import make_executor
     import rclpy
     from rclpy.action import ActionClient
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
     from std_srvs.srv import SetBool
 
@@ -428,6 +428,14 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
 
         def ready() -> bool:
             if not planner.service_is_ready():
+                return False
+            # each plan is published once: the recorder must have re-subscribed planner/plans
+            # as transient local (it adapts to the planner's offer), so a late data-level match
+            # still delivers the plan and no volatile reader of its is left to double it
+            if record_path is not None and not any(
+                    i.node_name == 'pr_record'
+                    and i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                    for i in node.get_subscriptions_info_by_topic('/planner/plans')):
                 return False
             for r in robots:
                 if not (r.action.server_is_ready() and r.pause.service_is_ready()):

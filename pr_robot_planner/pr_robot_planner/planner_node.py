@@ -33,12 +33,12 @@ import time
 from pr_robot_msgs.msg import Plan
 from pr_robot_msgs.srv import PlanMove
 from pr_robot_sim.params import RobotParams
-from pr_robot_sim.ros_io import declare_schema, make_executor, spin_until_shutdown
+from pr_robot_sim.ros_io import declare_schema, init_ros, make_executor, spin_until_shutdown
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.task import Future
 
 from pr_robot_planner import ros_io
@@ -75,7 +75,11 @@ class PlannerNode(Node):
         self._ids = itertools.count(1)
         self.running = 0            # plans in the pool (running or queued)
         self._warm_up()
-        self._plans_pub = self.create_publisher(Plan, 'planner/plans', QoSProfile(depth=10))
+        # transient local: a recorder that matched late still gets the plans (each is published
+        # once; a volatile writer lost one now and then to discovery lag)
+        self._plans_pub = self.create_publisher(
+            Plan, 'planner/plans',
+            QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         # reentrant: a request awaiting its DE run must not keep the next one from being taken
         self.create_service(PlanMove, 'plan_move', self._on_plan_move,
                             qos_profile=QoSProfile(depth=self.node_params.request_depth),
@@ -156,7 +160,7 @@ class PlannerNode(Node):
 
 def main(args=None) -> None:
     """Console script ``pr_planner``: ``pr_planner --ros-args --params-file config/...``."""
-    rclpy.init(args=args)
+    init_ros(args)   # SIGINT/SIGTERM set a flag (ros_io.init_ros)
     node = None
     try:
         node = PlannerNode()

@@ -16,6 +16,7 @@ from __future__ import annotations
 from array import array
 from dataclasses import MISSING, fields
 import math
+import signal
 import struct
 from typing import Any, Optional
 
@@ -209,6 +210,31 @@ def make_executor(kind: str = 'events', context=None):
     raise ValueError(f"executor must be 'events' or 'single', got {kind!r}")
 
 
+#: Name of the first SIGINT/SIGTERM received by a node started with :func:`init_ros` ('' none).
+_STOP_SIGNAL = ['']
+
+
+def _on_stop_signal(signum, frame) -> None:
+    if not _STOP_SIGNAL[0]:
+        _STOP_SIGNAL[0] = signal.Signals(signum).name
+
+
+def init_ros(args=None) -> None:
+    """
+    ``rclpy.init`` for the suite's nodes, with SIGINT/SIGTERM handlers that only set a flag.
+
+    rclpy's own handlers raise KeyboardInterrupt wherever Python happens to be; inside a
+    subscription callback the EventsExecutor then logs a FATAL exception and the process exits
+    non-zero (seen when ``pr-robot launch`` stopped a lockstep controller mid-callback). With the
+    flag, :func:`spin_until_shutdown` returns at its next ``spin_once`` boundary instead.
+    """
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _on_stop_signal)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+
+
 def spin_until_shutdown(executor, context=None, period_s: float = 0.25) -> None:
     """
     Spin ``executor`` until its context shuts down (SIGINT, SIGTERM, ``rclpy.shutdown``).
@@ -219,7 +245,7 @@ def spin_until_shutdown(executor, context=None, period_s: float = 0.25) -> None:
     """
     import rclpy
     context = context if context is not None else rclpy.get_default_context()
-    while context.ok():
+    while context.ok() and not _STOP_SIGNAL[0]:
         try:
             executor.spin_once(timeout_sec=period_s)
         except Exception:

@@ -264,7 +264,7 @@ class SimNode(Node):
 
 def main(args=None) -> None:
     """Console script ``pr_sim``: ``pr_sim --ros-args --params-file config/pr_robot.yaml``."""
-    rclpy.init(args=args)
+    ros_io.init_ros(args)   # SIGINT/SIGTERM set a flag (ros_io.init_ros)
     node = None
     try:
         node = SimNode()
