@@ -45,6 +45,7 @@ pr_controller:
       rate_hz: 1000.0               # Hz, realtime: control rate (steady-clock timer)
       joint_state_timeout_s: 1.0    # s (wall), during a move: no joint_states -> SAFE, zero force
       plan_timeout_s: 30.0          # s (wall), no plan this long after stage 1 -> FAILED
+      plan_retry_s: 1.0             # s (wall), no answer this long -> same request re-sent
       stage1_timeout_s: 60.0        # s (sim), stage 1 not ending (eq. 19) -> FAILED; 0 = never
       status_period_s: 0.05         # s (sim), controller/status period (and on stage changes)
       feedback_period_s: 0.1        # s (sim), move_to feedback period (and on stage changes)
@@ -82,6 +83,7 @@ pr_planner:
       workers: 2             # plans that run at once (threads); further requests queue (FIFO)
       progress_every: 10     # log DE progress (generation, best k) every this many generations
       request_depth: 1000    # plan_move request queue depth (rmw default 10 drops bursts > 10)
+      answer_cache: 256      # answers kept for re-sent requests (same stamp and fields)
     # What a plan_move request may ask (planner ros_io.RequestLimits, docs/reliability.md); a
     # request outside gets success=false with the reason, before any DE run.
     limits:

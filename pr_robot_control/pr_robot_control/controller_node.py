@@ -98,6 +98,10 @@ class ControllerNodeParams:
         'range': (1e-3, 3600.0)})
     plan_timeout_s: float = field(default=30.0, metadata={
         'doc': 's (wall), no plan this long after stage 1 -> FAILED', 'range': (1e-3, 3600.0)})
+    plan_retry_s: float = field(default=1.0, metadata={
+        'doc': 's (wall), no answer this long -> the same request is sent again (attempt + 1; '
+               'the planner answers a re-send from the same run); also re-sent at once when '
+               'plan_move re-appears; 0 = never re-send', 'range': (0.0, 3600.0)})
     stage1_timeout_s: float = field(default=0.0, metadata={
         'doc': 's (sim time), stage 1 not ending (eq. 19) this long -> FAILED with the '
                'measured miss, q1 held; 0 = wait for ever', 'range': (0.0, 1e6)})
@@ -160,9 +164,12 @@ class ControllerNode(Node):
         self._start: Optional[tuple[float, float, PlanOptions]] = None  # move to begin
         self._options = PlanOptions()
         self._t_start = math.nan
-        self._plan_future = None
+        self._plan_future = None                # the latest send of the current request
+        self._plan_futures: list = []           # every send of it: the first answer counts
         self._plan_request: Optional[PlanMove.Request] = None
-        self._plan_sent = math.nan              # wall time the request went out
+        self._plan_sent = math.nan              # wall time the request went out (first send)
+        self._plan_last_send = math.nan         # wall time of its latest (re-)send
+        self._planner_ready = False             # plan_move seen at the latest check
         self._plan_msg = ros_io.plan_msg_from(PlanMove.Request(), None)
         self._next_status = -math.inf
         self._next_feedback = -math.inf
@@ -238,8 +245,7 @@ class ControllerNode(Node):
             self._start = None
             core.start(q1d, q2d, t)
             self._t_start = t
-            self._plan_future, self._plan_request = None, None
-            self._plan_sent = math.nan
+            self._forget_plan()
             self._plan_msg = ros_io.plan_msg_from(PlanMove.Request(), None)
             self._next_status = self._next_feedback = -math.inf
             # STAGE_1 is reported even when eq. (19) already holds at this very sample
@@ -278,22 +284,62 @@ class ControllerNode(Node):
             self._finish_goal(x)
 
     # ----------------------------------------------------------------------------- planner
+    def _forget_plan(self) -> None:
+        """Drop the current request: later answers to any of its sends are ignored."""
+        self._plan_future, self._plan_request = None, None
+        self._plan_futures = []
+        self._plan_sent = self._plan_last_send = math.nan
+
     def _request_plan(self) -> None:
-        if not self._planner.service_is_ready():
+        self._planner_ready = ready = self._planner.service_is_ready()
+        if math.isnan(self._plan_sent):
+            self._plan_sent = time.monotonic()   # plan_timeout_s counts from here
+        if not ready:
             self.get_logger().warning('plan_move not available yet; retrying',
                                       throttle_duration_sec=1.0)
-            if math.isnan(self._plan_sent):
-                self._plan_sent = time.monotonic()
             return
         self._plan_request = ros_io.plan_request_msg(self.core.plan_request(), self._options)
-        if math.isnan(self._plan_sent):
-            self._plan_sent = time.monotonic()
-        self._plan_future = self._planner.call_async(self._plan_request)
-        self._plan_future.add_done_callback(self._on_plan)
+        self._send_plan_request()
+
+    def _send_plan_request(self) -> None:
+        self._plan_last_send = time.monotonic()
+        future = self._planner.call_async(self._plan_request)
+        self._plan_future = future
+        self._plan_futures.append(future)
+        future.add_done_callback(self._on_plan)
+
+    def _maybe_resend(self) -> None:
+        """
+        Re-send the outstanding request if it may have been lost (watchdog, wall clock).
+
+        Services are volatile: a request sent while the client still matched a planner that
+        died, or before it matched the request reader of a restarted one, is lost without an
+        error, and rclpy's client cannot tell (``service_is_ready()`` is true as soon as any
+        server matches). So the same request (same stamp and fields, ``attempt`` + 1) goes
+        out again when ``plan_move`` re-appears after being gone and after
+        ``node.plan_retry_s`` without an answer. The planner answers every copy from one run
+        (``planner_node``), and whichever answer comes first is used.
+        """
+        if self._plan_request is None:
+            return
+        ready = self._planner.service_is_ready()
+        back = ready and not self._planner_ready
+        self._planner_ready = ready
+        retry = self.params.plan_retry_s
+        late = retry > 0.0 and time.monotonic() - self._plan_last_send > retry
+        if ready and (back or late):
+            self._plan_request.attempt += 1
+            self.get_logger().warning(
+                f'no plan yet: request sent again (attempt {self._plan_request.attempt}, '
+                + ('plan_move re-appeared' if back else f'{retry} s without an answer') + ')')
+            self._send_plan_request()
 
     def _on_plan(self, future) -> None:
-        if future is not self._plan_future or not self.core.wants_plan():
+        if future not in self._plan_futures or not self.core.wants_plan():
             return  # a stale answer (the move was cancelled or replaced meanwhile)
+        if future.result() is None:
+            return
+        self._plan_futures = []
         self._plan_sent = math.nan
         resp = future.result()
         self._plan_msg = ros_io.plan_msg_from(self._plan_request, resp)
@@ -332,11 +378,12 @@ class ControllerNode(Node):
         if core.wants_plan():
             if self._plan_future is None:
                 self._request_plan()
+            else:
+                self._maybe_resend()
             waited = time.monotonic() - self._plan_sent
             if math.isfinite(waited) and waited > self.params.plan_timeout_s:
                 core.reject_plan(f'no plan within {self.params.plan_timeout_s} s')
-                self._plan_future = None
-                self._plan_sent = math.nan
+                self._forget_plan()
                 if self._held is not None:
                     self._release_held()
                 else:
@@ -370,8 +417,7 @@ class ControllerNode(Node):
             self._start = None
         if core.stage in ACTIVE_STAGES:
             core.cancel()
-            self._plan_future = None
-            self._plan_sent = math.nan
+            self._forget_plan()
         if self._held is not None:
             self._release_held()
         else:

@@ -48,3 +48,27 @@ float64 q2_goal
 
 # The DE seed actually used.
 int64 seed
+
+# --- Added in the second session (issue 7); filled for every objective.
+
+# The objective this plan minimised (PlanOptions.OBJECTIVE_*; DEFAULT resolved to the one used).
+uint8 objective
+
+# Trajectory family of `parameters`: 'sech2' (the paper's two sech pulses, eq. 4-5; parameters
+# [q1d m, b1 m, b2 m, tm s, tf s]) or a family of the direct planner (docs/nodes.md), which
+# pr_robot_planner.direct_planner.reference_from_parameters(family, parameters) rebuilds.
+string family
+
+# Flat parameters of the q1 reference in the layout `family` names (SI units; times in s
+# relative to the plan's time 0). Empty on a failure.
+float64[] parameters
+
+# Duration of the planned motion (reference time 0 to the end of the move, tf), s.
+float64 duration_s
+
+# Effort of the planned closed loop: integral of tau1^2 over [0, duration_s], N^2 s
+# (sampled at the control period the plan assumed). 0: not computed.
+float64 effort_n2s
+
+# Peak |tau1| of the planned closed loop, N (at the control instants). 0: not computed.
+float64 peak_force_n

@@ -10,8 +10,9 @@ float64 time_budget_s 0.0
 # Objective the search minimises.
 uint8 OBJECTIVE_DEFAULT=0     # the configured objective
 uint8 OBJECTIVE_PAPER_K=1     # the paper's cost k of eq. 8
-uint8 OBJECTIVE_MIN_TIME=2    # shortest stage-2 duration tf among admissible plans
-uint8 OBJECTIVE_MIN_EFFORT=3  # smallest peak actuator force among admissible plans
+uint8 OBJECTIVE_MIN_TIME=2    # direct move: shortest duration under |tau1| <= max_effort_n
+uint8 OBJECTIVE_MIN_EFFORT=3  # direct move: smallest effort (integral of tau1^2 dt, N^2 s) at
+                              # duration_s, under |tau1| <= max_effort_n
 uint8 objective 0
 
 # Bound on the sech pulse amplitudes |B1|, |B2| (eq. 4-5), m. 0: configured bound.
@@ -29,3 +30,8 @@ float64 max_effort_n 0.0
 # Control period used to evaluate the plan (reference sampling and q2 integration step), s.
 # 0: the configured period.
 float64 control_period_s 0.0
+
+# Direct moves (OBJECTIVE_MIN_TIME / OBJECTIVE_MIN_EFFORT): duration of the move, s; for
+# OBJECTIVE_MIN_EFFORT the duration at which the effort is minimised, for OBJECTIVE_MIN_TIME an
+# upper bound on it. 0: the configured duration (pr_planner direct.*). Ignored by the paper's k.
+float64 duration_s 0.0

@@ -24,11 +24,14 @@ planner is not on the control loop's path, so its latency does not matter here.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 import concurrent.futures as cf
 from dataclasses import dataclass, field
 import itertools
 import sys
+import threading
 import time
+from typing import Optional
 
 from pr_robot_msgs.msg import Plan
 from pr_robot_msgs.srv import PlanMove
@@ -59,6 +62,10 @@ class PlannerNodeParams:
         'doc': 'history depth of the plan_move request queue (the rmw default, 10, drops '
                'the oldest of a burst of more than 10 requests before the executor takes them)',
         'range': (1, 100000)})
+    answer_cache: int = field(default=256, metadata={
+        'doc': 'answers kept for re-sent requests (PlanMove attempt > 0, same stamp and '
+               'fields): a re-send is answered from them, or joins the run in progress',
+        'range': (1, 100000)})
 
 
 class PlannerNode(Node):
@@ -74,6 +81,12 @@ class PlannerNode(Node):
                                            thread_name_prefix='de')
         self._ids = itertools.count(1)
         self.running = 0            # plans in the pool (running or queued)
+        # identical requests (a client's re-sends, or two robots in the same state): one run,
+        # every copy answered from it (request_key -> waiting futures / the answer)
+        self._lock = threading.Lock()
+        self._inflight: dict[tuple, list[Future]] = {}
+        self._answers: OrderedDict[tuple, object] = OrderedDict()
+        self._published: OrderedDict[tuple, tuple[int, int]] = OrderedDict()
         self._warm_up()
         # transient local: a recorder that matched late still gets the plans (each is published
         # once; a volatile writer lost one now and then to discovery lag)
@@ -99,6 +112,54 @@ class PlannerNode(Node):
         plan_move((0.0, 0.5, 0.0, 0.0), 0.0, 0.6, self.robot, self.planner_params, seed=0,
                   time_budget_s=30.0)
         self.get_logger().info(f'warm-up plan took {time.perf_counter() - t0:.2f} s')
+
+    def _remember(self, cache: OrderedDict, key: tuple, value) -> None:
+        cache[key] = value
+        cache.move_to_end(key)
+        while len(cache) > self.node_params.answer_cache:
+            cache.popitem(last=False)
+
+    async def _result_for(self, key: Optional[tuple], plan_id: int, job: ros_io.PlanJob):
+        """
+        Return the result of ``job``: a run in the pool, shared by identical requests.
+
+        A request equal to one answered recently (or being planned) gets that answer: a
+        controller re-sends its request when it may have been lost (docs/nodes.md), and a
+        re-send must not start a second run.
+        """
+        executor = self.executor
+        done = Future(executor=executor)
+        with self._lock:
+            if key is not None and key in self._answers:
+                return self._answers[key]
+            start = key is None or key not in self._inflight
+            if key is not None:
+                self._inflight.setdefault(key, []).append(done)
+        if start:
+            def finished(worker: cf.Future) -> None:
+                result = worker.result()
+                with self._lock:
+                    waiters = self._inflight.pop(key, [done]) if key is not None else [done]
+                    if key is not None:
+                        self._remember(self._answers, key, result)
+                for fut in waiters:
+                    fut.set_result(result)
+                executor.wake()  # the executor does not wake on a Future set from a thread
+
+            self.running += 1
+            try:
+                self._pool.submit(self._run, plan_id, job).add_done_callback(finished)
+            except RuntimeError:  # pool shut down (node ending)
+                self.running -= 1
+                with self._lock:
+                    if key is not None:
+                        self._inflight.pop(key, None)
+                return ros_io.failure_result('planner shutting down', job.seed)
+            try:
+                return await done
+            finally:
+                self.running -= 1
+        return await done
 
     def destroy_node(self) -> None:
         """Stop taking work and let running plans finish before the node goes away."""
@@ -128,27 +189,30 @@ class PlannerNode(Node):
                             response: PlanMove.Response) -> PlanMove.Response:
         plan_id = next(self._ids)
         try:
+            key = ros_io.request_key(request)
+        except Exception:  # noqa: BLE001 - unhashable garbage: no sharing, checked below
+            key = None
+        try:
             job, why = ros_io.job_from_request(request, self.planner_params, self.limits)
         except Exception as exc:  # noqa: BLE001 - a malformed request is a failure response
             job, why = None, f'bad request: {type(exc).__name__}: {exc}'
         if job is None:
             result = ros_io.failure_result(why)
         else:
-            done = Future(executor=self.executor)
-            executor = self.executor
-
-            def finished(worker: cf.Future) -> None:
-                done.set_result(worker.result())
-                executor.wake()  # the executor does not wake on a Future set from a thread
-
-            self.running += 1
-            self._pool.submit(self._run, plan_id, job).add_done_callback(finished)
-            try:
-                result = await done
-            finally:
-                self.running -= 1
+            result = await self._result_for(key, plan_id, job)
         ros_io.fill_response(response, result)
-        self._plans_pub.publish(ros_io.plan_msg(request, response))
+        # planner/plans: one message per first send (two robots asking the same get two),
+        # and one for a question whose first send never arrived; re-sends add none
+        firsts, published = self._published.get(key, (0, 0)) if key is not None else (0, 0)
+        firsts += request.attempt == 0
+        if key is None or published < max(firsts, 1):
+            self._plans_pub.publish(ros_io.plan_msg(request, response))
+            published += 1
+        if key is not None:
+            self._remember(self._published, key, (firsts, published))
+        if request.attempt > 0:
+            self.get_logger().info(f'plan {plan_id}: re-sent request (attempt '
+                                   f'{request.attempt}) answered from the same run')
         if result.success:
             self.get_logger().info(
                 f'plan {plan_id}: k={result.cost:.3g} tm={result.tm:.3f} s tf={result.tf:.3f} s '

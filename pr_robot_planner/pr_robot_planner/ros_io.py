@@ -176,6 +176,24 @@ def job_from_request(request: PlanMove.Request, params: PlannerParams,
                    budget), ''
 
 
+#: PlanOptions fields, in the order :func:`request_key` reads them.
+OPTION_FIELDS = ('seed', 'time_budget_s', 'objective', 'b_max_m', 'pulse_min_s', 'pulse_max_s',
+                 'max_effort_n', 'control_period_s', 'duration_s')
+
+
+def request_key(request: PlanMove.Request) -> tuple:
+    """
+    Return what makes two PlanMove requests the same question (every field but ``attempt``).
+
+    Floats are compared by their bit patterns (``repr``), so NaN fields give equal keys too.
+    """
+    opts = request.options
+    return ((int(request.stamp.sec), int(request.stamp.nanosec)),
+            tuple(repr(float(v)) for v in request.state),
+            repr(float(request.q1_target)), repr(float(request.q2_target)),
+            tuple(repr(getattr(opts, name)) for name in OPTION_FIELDS))
+
+
 def failure_result(reason: str, seed: int = 0, wall_s: float = 0.0) -> PlanResult:
     """Return a failed :class:`PlanResult` carrying ``reason`` (for refused requests)."""
     return PlanResult(success=False, reason=reason, seed=max(int(seed), 0), wall_s=wall_s)

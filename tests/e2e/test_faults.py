@@ -5,8 +5,8 @@ hold, so a whole move takes seconds) on this run's isolated domain; the test pro
 ``move_to`` action client. Checked:
 
 * the planner killed -9 in the middle of a plan: the goal fails with the reason within the
-  controller's ``node.plan_timeout_s``, q1 is held; a restarted planner serves the next goal,
-  which succeeds;
+  controller's ``node.plan_timeout_s``, q1 is held; a restarted planner serves the first goal
+  sent after it (a request lost to the restart is re-sent), which succeeds;
 * the simulator killed -9 during stage 2: the controller goes SAFE (zero force, reason on
   status and in the goal's result) within ``node.joint_state_timeout_s`` plus its watchdog
   period; a restarted simulator and a new goal give a successful move.
@@ -160,18 +160,14 @@ def test_planner_killed_during_a_plan_fails_the_goal_then_a_restart_serves(
     assert client.spin_until(lambda: any(m.stage == S.STAGE_FAILED and 'no plan' in m.reason
                                          for m in client.status), 5.0), 'FAILED not reported'
     assert abs(res.final_state[0] - SLOW_X0[0]) < 1e-3   # q1 held where stage 1 left it
-    # a restarted planner serves the next goal
+    # a restarted planner serves the very next goal: a request lost while the controller's
+    # client still matched the dead server (or not yet the new one) is sent again
+    # (node.plan_retry_s, or when plan_move re-appears), well inside plan_timeout_s
     _start(processes, args, 'pr_planner')
-    # Known limit (left open, see the session note): a plan request sent while the controller's
-    # client is still matching the restarted server can be lost, and the controller does not
-    # re-send it, so the goal ends 'no plan within' (seen once in CI). One more goal is allowed.
-    for attempt in range(2):
-        client.reset_sim(MOVE_X0)
-        result = client.send_goal()
-        assert client.spin_until(result.done, WAIT_S), 'second goal never ended'
-        res = result.result().result
-        if res.success or f'no plan within {PLAN_TIMEOUT_S} s' not in res.reason:
-            break
+    client.reset_sim(MOVE_X0)
+    result = client.send_goal()
+    assert client.spin_until(result.done, WAIT_S), 'first goal after the restart never ended'
+    res = result.result().result
     assert res.success, res.reason
     assert abs(res.final_error[0]) <= 1e-3 and res.plan.success
 

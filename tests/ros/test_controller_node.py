@@ -32,7 +32,7 @@ def _config(node_name, **extra):
 class Graph:
     """sim + planner + controller + a probe node on one SingleThreadedExecutor."""
 
-    def __init__(self, context, controller_extra=None, sim_extra=None):
+    def __init__(self, context, controller_extra=None, sim_extra=None, planner_cls=None):
         from pr_robot_control.controller_node import ControllerNode
         from pr_robot_msgs.action import MoveTo
         from pr_robot_msgs.msg import ControllerStatus, Plan
@@ -49,7 +49,8 @@ class Graph:
         ctl = {'controller.hold_s': 0.5, 'node.plan_seed': 3}
         ctl.update(controller_extra or {})
         self.sim = SimNode(context=context, parameter_overrides=_config('pr_sim', **sim))
-        self.planner = PlannerNode(context=context, parameter_overrides=_config('pr_planner'))
+        self.planner = (planner_cls or PlannerNode)(context=context,
+                                                    parameter_overrides=_config('pr_planner'))
         self.controller = ControllerNode(context=context,
                                          parameter_overrides=_config('pr_controller', **ctl))
         self.probe = rclpy.create_node('controller_probe', context=context)
@@ -208,3 +209,34 @@ def test_bad_joint_states_are_dropped_and_nan_goes_safe(graph, spin_until):
     assert [m for m in graph.status if m.stage == S.STAGE_SAFE][0].reason == \
         'non-finite state measured'
     assert graph.commands[-1].data[0] == 0.0
+
+
+def _lossy_planner_cls():
+    """A planner that never answers the first send of a request (as if DDS had lost it)."""
+    from pr_robot_planner.planner_node import PlannerNode
+    from rclpy.task import Future
+
+    class LossyPlanner(PlannerNode):
+        attempts: list = []
+
+        async def _on_plan_move(self, request, response):
+            self.attempts.append(int(request.attempt))
+            if request.attempt == 0:
+                await Future(executor=self.executor)   # never done: this copy is "lost"
+            return await super()._on_plan_move(request, response)
+    return LossyPlanner
+
+
+@pytest.mark.parametrize('graph', [{'planner_cls': _lossy_planner_cls(), 'controller_extra': {
+    'node.plan_retry_s': 0.5, 'node.plan_timeout_s': 20.0}}], indirect=True)
+def test_a_lost_plan_request_is_sent_again_and_the_move_succeeds(graph, spin_until):
+    from action_msgs.msg import GoalStatus
+
+    handle = _send_goal(graph, spin_until, [])
+    result_future = handle.get_result_async()
+    assert spin_until(graph.executor, result_future.done, WAIT_S)
+    wrapped = result_future.result()
+    assert wrapped.status == GoalStatus.STATUS_SUCCEEDED, wrapped.result.reason
+    assert graph.planner.attempts[:2] == [0, 1], graph.planner.attempts
+    # the re-send carried the same question: same stamp and state as the plan tracked
+    assert wrapped.result.plan.success and len(graph.plans) == 1

@@ -95,7 +95,7 @@ def test_bad_requests_get_a_failure_with_a_reason(planner, spin_until):
     cases = {
         'nan state': (_request([math.nan, 0.0, 0.0, 0.0], TARGET), 'finite'),
         'inf target': (_request(SWITCH, (math.inf, 0.3)), 'finite'),
-        'objective': (_request(SWITCH, TARGET, objective=PlanOptions.OBJECTIVE_MIN_TIME),
+        'objective': (_request(SWITCH, TARGET, objective=PlanOptions.OBJECTIVE_MIN_EFFORT + 7),
                       'objective'),
         'budget': (_request(SWITCH, TARGET, budget=-1.0), 'time_budget_s'),
     }
@@ -132,3 +132,23 @@ def test_a_long_plan_does_not_block_other_requests_or_parameters(planner, spin_u
     assert spin_until(executor, slow.done, WAIT_S)
     assert not slow.result().success and 'not reachable' in slow.result().reason
     assert time.monotonic() - t0 < WAIT_S
+
+
+def test_a_re_sent_request_is_answered_from_the_same_run_and_published_once(
+        planner, spin_until):
+    from pr_robot_msgs.srv import PlanMove
+
+    node, probe, executor, plans = planner
+    client = probe.create_client(PlanMove, 'plan_move')
+    assert client.wait_for_service(timeout_sec=WAIT_S)
+    first = _request(SWITCH, TARGET, seed=5, budget=5.0)
+    again = _request(SWITCH, TARGET, seed=5, budget=5.0)
+    again.attempt = 1
+    futures = [client.call_async(first), client.call_async(again)]
+    assert spin_until(executor, lambda: all(f.done() for f in futures), WAIT_S)
+    a, b = (f.result() for f in futures)
+    assert a.success and a == b, (a.reason, b.reason)   # one run, the same answer (wall_s too)
+    late = client.call_async(again)                      # after the run: from the answers kept
+    assert spin_until(executor, late.done, WAIT_S) and late.result() == a
+    spin_until(executor, lambda: len(plans) > 1, 1.0)
+    assert len(plans) == 1 and plans[0].b1 == a.b1
