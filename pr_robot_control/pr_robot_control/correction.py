@@ -24,11 +24,33 @@ force. It returns the :class:`~pr_robot_planner.replan.RefineResult` of a re-pla
 The computation is synchronous; its time is in ``bench/README.md`` (a shell with a tighter
 cycle can pass ``t_apply`` = a later tick: see :meth:`Corrector.step`).
 
-Model error: the passive row of eq. (2), q̈2 = c·sin(q2)·q̈1, holds for the real plant with
-its true c = m2 l2 / (m2 l2² + J2). With ``identify_coupling`` the corrector fits c by least
-squares to the measured velocity increments of every control tick since the start of the move
-(Δq̇2 ≈ c·sin(q2)·Δq̇1) and the re-plans simulate a plant whose J2 gives that c; the control
-law keeps the nominal model throughout (the plant's error is not told to the controller).
+Model error: the plant's motion depends on three inertia combinations, a = m1 + m2,
+b = m2 l2 and I = m2 l2² + J2 (eq. 1-2): with M(q2) = [[a, −b sin q2], [−b sin q2, I]]
+
+    passive row (eq. 2):   I q̈2 = b sin(q2) q̈1,  i.e. q̈2 = c sin(q2) q̈1,  c = b / I;
+    slider row (eq. 1):    a q̈1 − b (sin(q2) q̈2 + cos(q2) q̇2²) = τ1,
+                           i.e. d/dt (a q̇1 − b sin(q2) q̇2) = τ1 (momentum along the rail).
+
+With ``identify_coupling`` the corrector fits c by least squares to the measured velocity
+increments of every control tick since the start of the move (Δq̇2 ≈ c·sin(q2)·Δq̇1). With
+``identify_inertia`` as well, it fits (a, b) and an offset to the rail momentum,
+a q̇1(t) − b sin(q2) q̇2(t) + κ = ∫ τ1 dt (the force it applied, held per tick), which is exact
+at the samples whatever happens between them; then I = b / c. The re-plans simulate the plant
+(m1 nominal, m2 = a − m1, l2 = b / m2, J2 = I − m2 l2²) while the simulated law keeps the
+nominal model, as the real law does (the plant's error is not told to the controller). An
+estimate that is ill-conditioned (too little motion yet) or implausible (outside 0.5-2× the
+nominal values, or a singular mass matrix) falls back to the nominal value.
+
+Run-ahead (``latency_s`` = L > 0): a re-plan due at the tick t is computed from the state
+measured at t for parameters that take effect at t + L (the shooting tracks the old reference
+until then, :func:`~pr_robot_planner.replan.refine_trajectory` ``t_apply``) and the Corrector
+swaps the reference only at the first tick at or after t + L. A real-time shell computes it in
+another thread and must have it by t + L; offline the latency is exactly L whatever the
+machine's speed. L is rounded up to whole control periods.
+
+Force limit (``max_effort`` > 0, N; 0 takes ``controller.max_effort``): a re-plan only accepts parameters whose predicted peak
+|τ1| over the rest of stage 2 (at the control instants, sampled loop) is within the bound; if
+the tracked reference already exceeds it, a re-plan first lowers the predicted peak.
 
 Noise: with ``filter_gain`` < 1 the positions used for re-planning come from a fixed-gain
 filter (predict with the measured velocities over the control period, blend in the measured
@@ -88,6 +110,21 @@ class CorrectionParams:
     filter_gain: float = field(default=1.0, metadata={
         'doc': 'blend of the measured positions per control tick in the re-plan state '
                '(1: raw measurement)', 'range': (1e-4, 1.0)})
+    identify_inertia: bool = field(default=True, metadata={
+        'doc': 'with identify_coupling: also fit a = m1 + m2 and b = m2 l2 to the rail '
+               'momentum (slider row of eq. 1), so the re-plans simulate the whole plant'})
+    max_effort: float = field(default=0.0, metadata={
+        'doc': 'N, bound on the predicted peak |tau1| of a re-plan (0: controller.max_effort,'
+               ' itself 0 = none)',
+        'range': (0.0, 1e6)})
+    latency_s: float = field(default=0.0, metadata={
+        'doc': 's, run-ahead: a re-plan from the state at t takes effect at t + this '
+               '(rounded up to control periods; 0: at once)', 'range': (0.0, 10.0)})
+    final_period_s: float = field(default=0.0, metadata={
+        'doc': 's, re-plan period after tm + stop_fraction (tf − tm) until tf − '
+               'final_margin_s (0: no re-plans there)', 'range': (0.0, 100.0)})
+    final_margin_s: float = field(default=0.5, metadata={
+        'doc': 's, no re-plan later than this before tf', 'range': (0.0, 100.0)})
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -111,7 +148,8 @@ class Corrector:
     Receding-horizon re-planner of stage 2 (see the module docstring); one per controller.
 
     ``period`` overrides ``params.control_period_s`` (the offline simulator passes its own).
-    ``history`` lists (trajectory time s, RefineResult) of every re-plan of the current move.
+    ``history`` lists (trajectory time s, RefineResult) of every re-plan of the current move
+    (the time it was computed from; with a latency it takes effect ``latency`` s later).
     """
 
     def __init__(self, robot: RobotParams, gains: ControlGains, params: CorrectionParams,
@@ -120,6 +158,12 @@ class Corrector:
         self.gains = gains
         self.params = params
         self.period = float(params.control_period_s if period is None else period)
+        lat = float(params.latency_s)
+        if lat > 0.0 and self.period > 0.0:   # whole control periods (the shooting's ticks)
+            lat = math.ceil(lat / self.period - 1e-9) * self.period
+        self.latency = lat
+        #: N, the re-plans' bound on the predicted peak |tau1| (0: none)
+        self.effort_limit = float(params.max_effort or gains.max_effort)
         if self.enabled:
             warm_up()   # the kernel's JIT (seconds in a fresh process) not in the first re-plan
         self.reset()
@@ -135,10 +179,20 @@ class Corrector:
         self._t0 = math.nan
         self._next = math.nan
         self._est: Optional[FloatArray] = None
+        self._pending: Optional[tuple[float, RefineResult]] = None
+        self._forget_motion()
+
+    def _forget_motion(self) -> None:
         self._prev: Optional[FloatArray] = None
+        self._prev_t = math.nan
+        self._tau = 0.0
+        self._impulse = 0.0
         self._sab = 0.0
         self._saa = 0.0
+        self._nn = np.zeros((3, 3))
+        self._ny = np.zeros(3)
 
+    # ------------------------------------------------------------------ identification
     def coupling_estimate(self) -> float:
         """Return the identified c (1/m), the nominal one until enough motion was seen."""
         nominal = self.robot.coupling_gain
@@ -147,22 +201,67 @@ class Corrector:
         c = self._sab / self._saa
         return c if 0.5 * nominal < c < 2.0 * nominal else nominal
 
+    def inertia_estimate(self) -> tuple[float, float]:
+        """
+        Return the identified (a, b) = (m1 + m2 in kg, m2 l2 in kg m) of the slider row.
+
+        Least squares of the rail momentum (module docstring); the nominal values while the
+        fit is ill-conditioned or implausible.
+        """
+        r = self.robot
+        a0, b0 = r.m1 + r.m2, r.m2 * r.l2
+        nn = self._nn
+        if nn[2, 2] < 10.0:   # fewer than ten samples
+            return a0, b0
+        scale = np.sqrt(np.maximum(np.diag(nn), 1e-300))
+        ns = nn / np.outer(scale, scale)
+        eig = np.linalg.eigvalsh(ns)
+        if eig[0] < 1e-9 * eig[-1]:
+            return a0, b0
+        sol = np.linalg.solve(ns, self._ny / scale) / scale
+        a, b = float(sol[0]), float(sol[1])
+        if not (0.5 * a0 < a < 2.0 * a0 and 0.5 * b0 < b < 2.0 * b0):
+            return a0, b0
+        return a, b
+
     def plant_model(self) -> RobotParams:
-        """Return the model the re-plans simulate: nominal, J2 set to give the identified c."""
+        """
+        Return the model the re-plans simulate: nominal, or the identified plant.
+
+        With ``identify_coupling`` only: J2 set to give the identified c. With
+        ``identify_inertia`` too: m2, l2, J2 from the identified (a, b, I = b / c), m1 kept.
+        """
         if not self.params.identify_coupling:
             return self.robot
         r = self.robot
+        c = self.coupling_estimate()
+        if self.params.identify_inertia:
+            a, b = self.inertia_estimate()
+            m2 = a - r.m1
+            inertia = b / c
+            if m2 > 0.0 and a * inertia > b * b:   # M(q2) positive definite for every q2
+                l2 = b / m2
+                return replace(r, m2=m2, l2=l2, J2=inertia - m2 * l2 * l2)
         ml = r.m2 * r.l2
-        j2 = ml / self.coupling_estimate() - ml * r.l2
+        j2 = ml / c - ml * r.l2
         return replace(r, J2=j2) if j2 > 0.0 else r
 
-    def _identify(self, x: FloatArray) -> None:
+    def _identify(self, t: float, x: FloatArray) -> None:
         prev, self._prev = self._prev, x.copy()
+        prev_t, self._prev_t = self._prev_t, float(t)
         if prev is None:
+            self._add_momentum_row(x)
             return
         a = math.sin(0.5 * (prev[1] + x[1])) * (x[2] - prev[2])
         self._sab += a * (x[3] - prev[3])
         self._saa += a * a
+        self._impulse += self._tau * (float(t) - prev_t)   # the force held since prev
+        self._add_momentum_row(x)
+
+    def _add_momentum_row(self, x: FloatArray) -> None:
+        phi = np.array([x[2], -math.sin(x[1]) * x[3], 1.0])
+        self._nn += np.outer(phi, phi)
+        self._ny += phi * self._impulse
 
     def _estimate(self, x: FloatArray) -> FloatArray:
         x = np.asarray(x, dtype=float).reshape(4)
@@ -178,44 +277,75 @@ class Corrector:
         self._est = pred
         return pred
 
+    # ------------------------------------------------------------------ re-planning
     def step(self, ctl: TwoStageController, t: float, x: FloatArray,
              t_apply: Optional[float] = None) -> Optional[RefineResult]:
         """
         Re-plan if one is due at time ``t`` (s, caller's clock) with the measured ``x``.
 
-        Call once per control tick after ``ctl.update``. ``t_apply`` (s, caller's clock,
-        ≥ t) applies the new parameters from a later tick (the plan then also predicts the
-        state meanwhile). Returns the re-plan's result, None when none was due.
+        Call once per control tick after ``ctl.update`` and before ``ctl.force(t, x)`` (the
+        Corrector takes that force as the one held until the next call, for the
+        identification). ``t_apply`` (s, caller's clock, ≥ t) applies the new parameters
+        from a later tick (the plan then also predicts the state meanwhile) and the
+        reference is swapped at once; with ``params.latency_s`` > 0 (and no ``t_apply``)
+        the Corrector itself holds the result and swaps the reference at the first call
+        with t ≥ t + latency. Returns the re-plan's result, None when none was computed.
         """
         if not self.enabled:
             return None
-        est = self._estimate(x)
+        xa = np.asarray(x, dtype=float).reshape(4)
+        est = self._estimate(xa)
         if ctl.stage in ACTIVE_STAGES:
-            self._identify(np.asarray(x, dtype=float).reshape(4))
+            self._identify(t, xa)
         else:
-            self._prev = None
-            self._sab = self._saa = 0.0
+            self._forget_motion()
+        res = self._replan(ctl, t, est, t_apply)
+        if ctl.stage in ACTIVE_STAGES:
+            self._tau = float(ctl.force(t, xa))   # what the shell holds until the next tick
+        return res
+
+    def _replan(self, ctl: TwoStageController, t: float, est: FloatArray,
+                t_apply: Optional[float]) -> Optional[RefineResult]:
         if ctl.stage is not Stage.STAGE2 or ctl.trajectory is None:
+            self._pending = None
             return None
         if ctl.plan_t0 != self._t0:   # a new move (or a new plan): start over
             self.history = []
             self._t0 = ctl.plan_t0
             self._next = 0.0
+            self._pending = None
         tt = t - self._t0
+        if self._pending is not None and tt >= self._pending[0] - 1e-9:
+            if self._pending[1].improved:
+                ctl.replace_trajectory(self._pending[1].trajectory)
+            self._pending = None
+        if self._pending is not None:   # one re-plan in flight at a time
+            return None
         traj = ctl.trajectory
-        if tt < self._next - 1e-9 or tt > traj.tm + self.params.stop_fraction * (traj.tf
-                                                                                 - traj.tm):
+        p = self.params
+        late = traj.tm + p.stop_fraction * (traj.tf - traj.tm)
+        if tt < self._next - 1e-9:
+            return None
+        if tt > late and (p.final_period_s <= 0.0 or tt > traj.tf - p.final_margin_s):
             return None
         first = not self.history
         free = ('b1', 'b2', 'tm', 'tf') if first else ('b2', 'tf')
-        ta = None if t_apply is None else t_apply - self._t0
+        if t_apply is not None:
+            ta, hold = t_apply - self._t0, False
+        elif self.latency > 0.0:
+            ta, hold = tt + self.latency, True
+        else:
+            ta, hold = None, False
         res = refine_trajectory(traj, est, tt, ctl.q2_goal, self.robot, self.gains.p2,
                                 self.gains.d2, free=free, max_effort=self.gains.max_effort,
-                                period=self.period, dt=self.params.dt_s, t_apply=ta,
-                                tol=self.params.tol, max_iter=self.params.max_iter,
-                                plant=self.plant_model())
-        if res.improved:
+                                period=self.period, dt=p.dt_s, t_apply=ta,
+                                tol=p.tol, max_iter=p.max_iter,
+                                plant=self.plant_model(), effort_limit=self.effort_limit)
+        if hold:
+            self._pending = (ta, res)
+        elif res.improved:
             ctl.replace_trajectory(res.trajectory)
         self.history.append((tt, res))
-        self._next = tt + self.params.replan_period_s
+        period = p.replan_period_s if tt <= late else p.final_period_s
+        self._next = tt + max(period, self.latency)
         return res

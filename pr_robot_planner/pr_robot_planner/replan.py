@@ -111,7 +111,8 @@ def _py_loop(x_start, t_start, t_apply, old, new, model, plant, gains, period, d
             if period > 0.0 and using_old:
                 t_next = min(t_next, max(t_apply, t + 1e-12))
             tau = _force(x0, x1, x2, x3, t, tr, m1, m2, l2, j2, p2, d2, max_effort)
-            peak = max(peak, abs(tau))
+            if not using_old:   # the peak of the new parameters only (the past is fixed)
+                peak = max(peak, abs(tau))
             while t < t_next - 1e-12:
                 h = min(dt, t_next - t)
                 if period > 0.0:
@@ -177,7 +178,8 @@ def closed_loop_end_states(x_start, t_start: float, trajectories, robot: RobotPa
     model integrates with steps ≤ ``dt``. Until ``t_apply`` the trajectory ``current``
     (same layout) is tracked instead. ``max_effort`` > 0 saturates τ1 (N). The law uses
     ``robot``; the simulated plant is ``plant`` (default ``robot``), e.g. an identified model.
-    With ``with_peak`` returns (states, peak |τ1| (N) at the control instants).
+    With ``with_peak`` returns (states, peak |τ1| (N) at the control instants from
+    ``t_apply`` on, i.e. of the new parameters).
     """
     new = np.ascontiguousarray(np.atleast_2d(np.asarray(trajectories, dtype=float)))
     xs = np.ascontiguousarray(np.asarray(x_start, dtype=float).reshape(4))
@@ -205,7 +207,8 @@ class RefineResult:
     ``trajectory`` the new reference (the old one when nothing better was found), ``k`` and
     ``k_before`` the predicted k of eq. (8) (rad + rad/s) with the new and the old parameters,
     ``improved`` whether the trajectory changed, ``iterations``, ``simulations`` (closed-loop
-    integrations) and ``wall_s`` (s).
+    integrations), ``wall_s`` (s) and ``peak`` the predicted peak |τ1| (N) of the returned
+    trajectory from ``t_apply`` to tf.
     """
 
     trajectory: SechTrajectory
@@ -215,6 +218,7 @@ class RefineResult:
     iterations: int
     simulations: int
     wall_s: float
+    peak: float = math.nan
 
 
 def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
@@ -223,7 +227,8 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
                       period: float = 1e-3, dt: float = 1e-3, t_apply: Optional[float] = None,
                       tol: float = 1e-6, max_iter: int = 6, max_step: float = 0.3,
                       min_pulse_s: float = 2.0, b_limit: float = 3.0,
-                      plant: Optional[RobotParams] = None) -> RefineResult:
+                      plant: Optional[RobotParams] = None,
+                      effort_limit: float = 0.0) -> RefineResult:
     """
     Re-plan the trajectory's ``free`` parameters from the measured state ``x`` at time ``t``.
 
@@ -235,6 +240,13 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
     ``b_limit``. Stops when |r|₁ ≤ ``tol``. Never raises for a failed solve: it returns the
     old trajectory with ``improved=False``. ``plant``: the model the shooting simulates
     (default ``robot``; the law always uses ``robot``).
+
+    ``effort_limit`` > 0 (N) bounds the predicted peak |τ1| of the new parameters (control
+    instants from ``t_apply`` to tf): a trial that exceeds it is accepted only if it lowers
+    the excess of the current parameters (feasibility first), and when a Gauss-Newton step
+    would cross the bound, the step also solves the linearised peak = 0.98 × bound (a
+    weighted extra row). ``peak`` of the result is that prediction for the returned
+    trajectory (N).
     """
     t0 = time.perf_counter()
     idx = np.array([PARAM_NAMES.index(n) for n in free], dtype=int)
@@ -242,15 +254,24 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
     cur = np.array([trajectory.q1d, trajectory.b1, trajectory.b2, trajectory.tm,
                     trajectory.tf], dtype=float)
     sims = 0
+    limit = float(effort_limit)
 
     def run(rows):
         nonlocal sims
         sims += len(rows)
-        return closed_loop_end_states(x, t, rows, robot, p2, d2, max_effort, period, dt,
-                                      t_apply=t_apply, current=cur, plant=plant)
+        end, peak = closed_loop_end_states(x, t, rows, robot, p2, d2, max_effort, period, dt,
+                                           t_apply=t_apply, current=cur, plant=plant,
+                                           with_peak=True)
+        return np.stack([end[:, 1] - q2_goal, end[:, 3]], axis=1), peak
 
-    def residual(end):
-        return np.stack([end[:, 1] - q2_goal, end[:, 3]], axis=1)
+    def excess(peak):
+        return max(0.0, float(peak) - limit) if limit > 0.0 else 0.0
+
+    def better(k_a, v_a, k_b, v_b):
+        """(k_a, excess v_a) better than (k_b, v_b): feasibility first, then k."""
+        if v_b > 0.0:
+            return v_a < v_b - 1e-9
+        return v_a == 0.0 and k_a < k_b
 
     def admissible(p):
         b1, b2, tm, tf = p[1], p[2], p[3], p[4]
@@ -263,20 +284,30 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
         return tf > t_apply + 0.5 * min_pulse_s
 
     p = cur.copy()
-    r = residual(run(p[None, :]))[0]
+    res0, pk0 = run(p[None, :])
+    r, peak = res0[0], float(pk0[0])
     k0 = k = float(np.abs(r).sum())
-    best_p, best_k = p.copy(), k
+    v0 = v = excess(peak)
+    best_p, best_k, best_v, best_peak = p.copy(), k, v, peak
     fd = 1e-6
     it = 0
     for it in range(1, max_iter + 1):
-        if not math.isfinite(k) or k <= tol:
+        if not math.isfinite(k) or (k <= tol and v == 0.0):
             break
         rows = np.repeat(p[None, :], len(idx), axis=0)
         rows[np.arange(len(idx)), 1 + idx] += fd
-        jac = (residual(run(rows)) - r[None, :]).T / fd           # (2, n_free)
+        res_j, pk_j = run(rows)
+        jac = (res_j - r[None, :]).T / fd           # (2, n_free)
+        grad = (pk_j - peak) / fd                    # (n_free,) d peak / d p
         if not np.all(np.isfinite(jac)):
             break
         step = -np.linalg.lstsq(jac, r, rcond=None)[0]
+        if limit > 0.0 and np.all(np.isfinite(grad)) and (
+                v > 0.0 or peak + float(grad @ step) > 0.98 * limit):
+            w = 10.0 / limit                         # 0.1 N of excess weighs as 1e-2 rad
+            a_mat = np.vstack([jac, w * grad[None, :]])
+            rhs = -np.concatenate([r, [w * (peak - 0.98 * limit)]])
+            step = np.linalg.lstsq(a_mat, rhs, rcond=None)[0]
         norm = float(np.linalg.norm(step))
         if norm > max_step:
             step *= max_step / norm
@@ -285,24 +316,26 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
             trial = p.copy()
             trial[1 + idx] += lam * step
             if admissible(trial):
-                rt = residual(run(trial[None, :]))[0]
-                kt = float(np.abs(rt).sum())
-                if kt < k:
-                    p, r, k, accepted = trial, rt, kt, True
+                res_t, pk_t = run(trial[None, :])
+                rt, peak_t = res_t[0], float(pk_t[0])
+                kt, vt = float(np.abs(rt).sum()), excess(peak_t)
+                if math.isfinite(kt) and better(kt, vt, k, v):
+                    p, r, k, v, peak, accepted = trial, rt, kt, vt, peak_t, True
                     break
             lam *= 0.5
         if not accepted:
             break
-        if k < best_k:
-            best_p, best_k = p.copy(), k
-    improved = best_k < k0
+        if better(k, v, best_k, best_v):
+            best_p, best_k, best_v, best_peak = p.copy(), k, v, peak
+    improved = better(best_k, best_v, k0, v0)
     new = trajectory
     if improved:
         new = SechTrajectory(q1d=trajectory.q1d, b1=float(best_p[1]), b2=float(best_p[2]),
                              tm=float(best_p[3]), tf=float(best_p[4]))
     return RefineResult(trajectory=new, k=best_k if improved else k0, k_before=k0,
                         improved=improved, iterations=it, simulations=sims,
-                        wall_s=time.perf_counter() - t0)
+                        wall_s=time.perf_counter() - t0,
+                        peak=best_peak if improved else float(pk0[0]))
 
 
 _WARM: list = []
