@@ -237,6 +237,8 @@ class Corrector:
         c = self.coupling_estimate()
         if self.params.identify_inertia:
             a, b = self.inertia_estimate()
+            if (a, b, c) == (r.m1 + r.m2, r.m2 * r.l2, r.coupling_gain):
+                return r   # nothing identified yet
             m2 = a - r.m1
             inertia = b / c
             if m2 > 0.0 and a * inertia > b * b:   # M(q2) positive definite for every q2
@@ -244,7 +246,7 @@ class Corrector:
                 return replace(r, m2=m2, l2=l2, J2=inertia - m2 * l2 * l2)
         ml = r.m2 * r.l2
         j2 = ml / c - ml * r.l2
-        return replace(r, J2=j2) if j2 > 0.0 else r
+        return replace(r, J2=j2) if j2 > 0.0 and c != r.coupling_gain else r
 
     def _identify(self, t: float, x: FloatArray) -> None:
         prev, self._prev = self._prev, x.copy()

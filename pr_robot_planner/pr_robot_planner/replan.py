@@ -242,8 +242,8 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
     (default ``robot``; the law always uses ``robot``).
 
     ``effort_limit`` > 0 (N) bounds the predicted peak |τ1| of the new parameters (control
-    instants from ``t_apply`` to tf): a trial that exceeds it is accepted only if it lowers
-    the excess of the current parameters (feasibility first), and when a Gauss-Newton step
+    instants from ``t_apply`` to tf): trials are ranked by their excess over the bound first,
+    then by |r|₁ (a reference that already exceeds it is first brought down), and when a Gauss-Newton step
     would cross the bound, the step also solves the linearised peak = 0.98 × bound (a
     weighted extra row). ``peak`` of the result is that prediction for the returned
     trajectory (N).
@@ -268,10 +268,10 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
         return max(0.0, float(peak) - limit) if limit > 0.0 else 0.0
 
     def better(k_a, v_a, k_b, v_b):
-        """(k_a, excess v_a) better than (k_b, v_b): feasibility first, then k."""
-        if v_b > 0.0:
-            return v_a < v_b - 1e-9
-        return v_a == 0.0 and k_a < k_b
+        """(k_a, excess v_a) better than (k_b, v_b): lower excess first, then lower k."""
+        if abs(v_a - v_b) <= 1e-6:   # N: same excess (both feasible, or at a floor)
+            return k_a < k_b
+        return v_a < v_b
 
     def admissible(p):
         b1, b2, tm, tf = p[1], p[2], p[3], p[4]
@@ -292,7 +292,7 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
     fd = 1e-6
     it = 0
     for it in range(1, max_iter + 1):
-        if not math.isfinite(k) or (k <= tol and v == 0.0):
+        if not math.isfinite(k) or (k <= tol and v <= 1e-6):
             break
         rows = np.repeat(p[None, :], len(idx), axis=0)
         rows[np.arange(len(idx)), 1 + idx] += fd
