@@ -83,6 +83,28 @@ pr_planner:
       accel_weight: 0.0      # s^2/m, bias to gentle motion: + weight * peak |d2Tr/dt2|
       max_end_speed: 0.0005  # m/s, |dTr/dt(tf)| = 18 |B2| sech9 tanh9 / (tf - tm) <= this
       grid_beta: 3.0         # crowding of the RK4 grid into each pulse's middle (0 = uniform)
+    # Direct planner (issue 7, direct_planner.py, docs/direct.md): one rest-to-rest B-spline
+    # motion to (q1d, q2d), objectives min_time / min_effort. Schema: DirectParams.
+    direct:
+      spans: 16               # B-spline spans (15 free control points)
+      grid_steps: 240         # RK4 steps over [0, tf] of the search model
+      starts: 4               # local solves per goal q2d + 2 pi n
+      pool: 200               # random low-frequency shapes scored for the starts
+      goal_turns: 1           # goals: nearest to the start angle +- this many turns
+      max_effort_n: 2.0       # N, default |tau1| bound (a request may give its own)
+      duration_s: 23.0        # s, default min_effort duration (paper, case 1)
+      min_duration_s: 0.1     # s
+      max_duration_s: 60.0    # s, longest plan
+      force_margin: 0.99      # search model keeps |tau1| <= this x the bound
+      tol: 1.0e-06            # rad, rad/s: terminal residual of the sampled loop after polish
+      accept_cost: 0.001      # rad + rad/s: larger k of the sampled loop -> failure
+      init_amplitude_m: 1.5   # m, largest sine-mode amplitude of the pool shapes
+      max_iter: 200           # iterations per local solve
+      polish_iter: 8          # Gauss-Newton iterations on the sampled loop
+      time_budget_s: 10.0     # s, wall-time budget of one plan
+      seed: 0                 # default RNG seed
+      p2: 1.0                 # 1/s^2, stage-2 gains of the executing loop (= controller.p2)
+      d2: 1.8                 # 1/s (= controller.d2)
     # Node-only keys of pr_planner (planner_node.py, docs/nodes.md). Schema: PlannerNodeParams.
     node:
       workers: 2             # plans that run at once (threads); further requests queue (FIFO)

@@ -1,0 +1,896 @@
+"""
+Direct planner (issue 7): one rest-to-rest slider motion from the start state to (q1d, q2d).
+
+Instead of the paper's stage 1 (PD, eq. 13) followed by two sech pulses (eq. 4), the slider
+reference Tr(t) on [0, tf] is a clamped quintic B-spline with S spans
+(:mod:`.spline_trajectory`): Tr(0) = q1(0), Tr(tf) = q1d and Ṫr = T̈r = 0 at both ends are built
+in, the S − 1 interior control points c are free. The executing loop is the existing stage-2
+law (eq. 21), which imposes q̈1 = T̈r − P2 (q1 − Tr) − D2 (q̇1 − Ṫr); the passive link follows
+from the passive row of eq. (2)-(3), q̈2 = (m2 l2 / (m2 l2² + J2)) sin(q2) q̈1, and the force is
+the model's actuated row, τ1 = (q̈1 − f1) / g11 (eq. 10). So a plan is a choice of (tf, c) with
+
+    r(tf, c) = [q2(tf) − q2_goal, q̇2(tf)] = 0,   |τ1(t)| ≤ max_effort_n on [0, tf],   (eq. 8)
+
+q2_goal = q2d + 2πn (several n tried) and the objectives
+
+* ``min_time``:   minimise tf;
+* ``min_effort``: minimise E = ∫₀^tf τ1² dt at a given tf (``duration_s``; default
+  ``DirectParams.duration_s`` = 23.0 s, the paper's total maneuver time of case 1; the offline
+  run ``pr-robot simulate --case caseN --objective min_effort`` passes the case's own
+  ``paper.final_s``: 23.0, 24.5, 22.89 s).
+
+Why this family and this method
+-------------------------------
+*Time scaling.* From rest and with perfect tracking, q̈2 = c sin(q2) q̈1 is invariant under
+t → αt: the path q2(u), u = t/tf, depends only on the shape c, and τ1(t) = g(u; c) / tf² with
+g = (m1 + m2) q1'' − m2 l2 sin(q2) q2'' − m2 l2 cos(q2) q2'² (derivatives in u; eq. 1). So the
+terminal conditions do not depend on tf, the minimum-time tf for a shape is
+√(max|g| / max_effort_n), and the minimum-effort shape is the same at every duration
+(E = ∫g² du / tf³) until the force bound binds. The planner uses this to find shapes once
+(minimum ∫g² with r = 0, multistart SLSQP) and then solves the real problem with tf as a
+variable from the scaled shape (minimum tf, SLSQP with the force bound at the grid points).
+It does not rely on it: the search model is the full closed loop (any start velocity).
+*Spline.* The boundary conditions cost no constraints and every parameter vector is
+admissible; the force is continuous (T̈r is C²); the coefficients are linear in c.
+*SLSQP, not DE.* With the boundary conditions built in, the problem is smooth with 2
+equality constraints and 15 unknowns (S = 16); a gradient method from a few random shapes
+(and the three nearest goals) finds the basins that DE needs thousands of evaluations for.
+Forward-difference Jacobians of the numba shooting kernel cost ~1 ms.
+
+Two models
+----------
+1. Search (``grid_steps`` RK4 steps over [0, tf]): the full 4-state model of eq. (1) under the
+   continuous stage-2 law, force constraints at the grid nodes (with ``force_margin``).
+2. Execution check and polish: the same loop **sampled** as the controller runs it: τ1 from
+   eq. (21) at every control tick (``control_period_s``, default 1 ms), held over the tick,
+   RK4 steps of one tick; tf rounded to a whole number of ticks (up for ``min_time``). The
+   terminal residual r of this loop is driven below ``tol`` by Gauss-Newton on c (minimum-norm
+   steps, forward differences), so the executed move lands (measured |q2 − q2d| ~1e-7 rad).
+   The reported duration, effort (Σ τ1² Δt), peak force and cost are of this loop.
+   ``control_period_s = 0`` checks the continuous law instead.
+
+The numba kernels repeat the arithmetic of :func:`pr_robot_sim.dynamics.drift_and_gain` and
+:func:`pr_robot_control.laws.stage2_force` (numba cannot call them); the unit tests compare them
+with :func:`pr_robot_sim.dynamics.rk4_step` under the stage-2 law.
+
+Bad input never raises: :func:`plan_direct` returns ``success=False`` with a specific
+``reason`` (non-finite state, an unknown objective, a start at rest with sin q2 = 0 from which
+the link cannot be moved, no solution within the force bound and the longest duration, …).
+Units: m, rad, m/s, rad/s, N, s. No ROS import.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+import math
+import time
+from typing import Any, Optional
+
+import numpy as np
+import numpy.typing as npt
+from scipy.optimize import minimize
+
+from pr_robot_planner.spline_trajectory import (
+    CLAMPED, FAMILY, MAX_SPANS, span_basis, span_coefficients, SplineTrajectory)
+from pr_robot_sim.params import from_section, load_section, RobotParams
+
+try:  # numba is optional, as in .cost (same results, much slower without)
+    import numba
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover
+    numba = None
+    HAVE_NUMBA = False
+
+FloatArray = npt.NDArray[np.float64]
+OBJECTIVES = ('min_time', 'min_effort')
+TWO_PI = 2.0 * math.pi
+#: Families :func:`reference_from_parameters` rebuilds.
+FAMILIES = (FAMILY,)
+
+
+@dataclass(frozen=True)
+class DirectParams:
+    """
+    Settings of the direct planner; YAML keys ``direct.<field>`` in the ``pr_planner`` section.
+
+    SI units (m, s, N, rad).
+    """
+
+    spans: int = field(default=16, metadata={
+        'doc': 'B-spline spans S (S − 1 free control points)', 'range': (1, MAX_SPANS)})
+    grid_steps: int = field(default=240, metadata={
+        'doc': 'RK4 steps over [0, tf] of the search model (force checked at the nodes)',
+        'range': (8, 100000)})
+    starts: int = field(default=4, metadata={
+        'doc': 'local solves per goal q2d + 2πn (from the best of the pool)', 'range': (1, 1000)})
+    pool: int = field(default=200, metadata={
+        'doc': 'random low-frequency shapes scored for the starts', 'range': (1, 100000)})
+    goal_turns: int = field(default=1, metadata={
+        'doc': 'goals q2d + 2πn tried: the nearest to the start angle ± this many',
+        'range': (0, 20)})
+    max_effort_n: float = field(default=2.0, metadata={
+        'doc': 'N, default bound on |τ1| (a request may give its own)', 'range': (1e-6, 1e6)})
+    duration_s: float = field(default=23.0, metadata={
+        'doc': 's, default duration of a min_effort plan (paper, case 1: 23.0 s)',
+        'range': (1e-3, 1e4)})
+    min_duration_s: float = field(default=0.1, metadata={
+        'doc': 's, shortest plan', 'range': (1e-3, 1e4)})
+    max_duration_s: float = field(default=60.0, metadata={
+        'doc': 's, longest plan: a min_time plan longer than this fails', 'range': (1e-3, 1e4)})
+    force_margin: float = field(default=0.99, metadata={
+        'doc': 'search model keeps |τ1| ≤ this × the bound (the sampled loop differs a bit)',
+        'range': (0.5, 1.0)})
+    tol: float = field(default=1e-6, metadata={
+        'doc': 'rad, rad/s: terminal residual max(|q2(tf) − q2_goal|, |q̇2(tf)|) of the '
+               'sampled loop that the polish reaches', 'range': (1e-12, 1.0)})
+    accept_cost: float = field(default=1e-3, metadata={
+        'doc': 'rad + rad/s: a plan whose sampled-loop k = |Δq2| + |q̇2| exceeds this fails',
+        'range': (1e-12, 10.0)})
+    init_amplitude_m: float = field(default=1.5, metadata={
+        'doc': 'm, largest amplitude of each sine mode of the pool shapes',
+        'range': (0.0, 100.0)})
+    max_iter: int = field(default=200, metadata={
+        'doc': 'SLSQP iterations per solve', 'range': (1, 100000)})
+    polish_iter: int = field(default=8, metadata={
+        'doc': 'Gauss-Newton iterations on the sampled loop', 'range': (0, 1000)})
+    time_budget_s: float = field(default=10.0, metadata={
+        'doc': 's, wall-time budget of one plan (new starts stop after it)',
+        'range': (1e-3, 3600.0)})
+    seed: int = field(default=0, metadata={'doc': 'default RNG seed', 'range': (0, 2 ** 32 - 1)})
+    p2: float = field(default=1.0, metadata={
+        'doc': '1/s², stage-2 gain P2 of the executing loop (eq. 21; = controller.p2)',
+        'range': (1e-6, 1e4)})
+    d2: float = field(default=1.8, metadata={
+        'doc': '1/s, stage-2 gain D2 of the executing loop (eq. 21; = controller.d2)',
+        'range': (1e-6, 1e4)})
+
+
+def load_direct_params(path=None) -> DirectParams:
+    """Return the :class:`DirectParams` of the ``pr_planner`` section (``direct.*`` keys)."""
+    return from_section(DirectParams, load_section('pr_planner', path), 'direct')
+
+
+@dataclass(frozen=True)
+class DirectPlan:
+    """
+    Outcome of :func:`plan_direct` (SI units; times on the reference's clock, 0 = start).
+
+    ``reference`` is a :class:`SplineTrajectory` (None on failure); ``parameters`` its flat
+    parameters (layout named by ``family``); ``duration_s``, ``effort_n2s`` (∫τ1² dt, N² s),
+    ``peak_force_n`` and ``cost`` (|q2(tf) − q2_goal| + |q̇2(tf)|) are of the sampled closed
+    loop; ``wall_s`` the planner's wall time.
+    """
+
+    success: bool
+    reason: str
+    objective: str
+    family: str = FAMILY
+    parameters: tuple[float, ...] = ()
+    reference: Any = None
+    duration_s: float = math.nan
+    effort_n2s: float = math.nan
+    peak_force_n: float = math.nan
+    q2_goal: float = math.nan
+    cost: float = math.nan
+    evaluations: int = 0
+    wall_s: float = 0.0
+    seed: int = 0
+
+    @property
+    def tf(self) -> float:
+        """Duration of the motion (s), as ``reference.tf``."""
+        return self.duration_s
+
+
+def reference_from_parameters(family: str, parameters) -> SplineTrajectory:
+    """Rebuild the reference of a plan from ``family`` and flat ``parameters`` (ValueError)."""
+    if family != FAMILY:
+        raise ValueError(f'unknown trajectory family {family!r} (known: {FAMILIES})')
+    try:
+        values = [float(v) for v in parameters]
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f'parameters must be numbers: {exc}') from None
+    return SplineTrajectory.from_parameters(values)
+
+
+# ------------------------------------------------------------------------------- kernels
+def _py_reference(coef, tf, q1s, q1d, t):
+    """(Tr, Ṫr, T̈r) of the spline (module :mod:`.spline_trajectory`) with the hold contract."""
+    if t > tf:
+        return q1d, 0.0, 0.0
+    if t < 0.0:
+        return q1s, 0.0, 0.0
+    spans = coef.shape[0]
+    u = t / tf
+    j = min(int(u * spans), spans - 1)
+    s = u * spans - j
+    c0, c1, c2, c3, c4, c5 = coef[j, 0], coef[j, 1], coef[j, 2], coef[j, 3], coef[j, 4], coef[j, 5]
+    pos = ((((c5 * s + c4) * s + c3) * s + c2) * s + c1) * s + c0
+    vel = (((5.0 * c5 * s + 4.0 * c4) * s + 3.0 * c3) * s + 2.0 * c2) * s + c1
+    acc = ((20.0 * c5 * s + 12.0 * c4) * s + 6.0 * c3) * s + 2.0 * c2
+    k = spans / tf
+    return pos, vel * k, acc * k * k
+
+
+def _py_force(q1, q2, dq1, dq2, pos, vel, acc, p2, d2, m1, m2, l2, j2):
+    """Return (τ1, f1, f2, g11, g21): eq. (21) with the model of eq. (10) (drift_and_gain)."""
+    s, c = math.sin(q2), math.cos(q2)
+    inertia = m2 * l2 * l2 + j2
+    ml = m2 * l2
+    det = (m1 + m2) * inertia - (ml * s) ** 2
+    centrifugal = ml * c * dq2 * dq2
+    f1, f2 = inertia * centrifugal / det, ml * s * centrifugal / det
+    g11, g21 = inertia / det, ml * s / det
+    u = acc - p2 * (q1 - pos) - d2 * (dq1 - vel)
+    return (u - f1) / g11, f1, f2, g11, g21
+
+
+def _py_loop(coef, tf, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, forces):
+    """
+    Integrate the stage-2 loop over [0, tf] in n RK4 steps; return (q1, q2, q̇1, q̇2, effort).
+
+    ``held`` = 0: the law inside every RK4 stage (continuous), ``forces[k]`` the force at node
+    k (k = 0..n), effort by the trapezoid rule; ``held`` = 1: the force of node k held over
+    step k (zero-order hold, one step per control tick), effort Σ τ_k² h, ``forces[n]`` = 0.
+    """
+    h = tf / n
+    x0_, x1, x2, x3 = x0[0], x0[1], x0[2], x0[3]
+    effort = 0.0
+    for k in range(n):
+        t = k * h
+        pos, vel, acc = _py_reference(coef, tf, q1s, q1d, t)
+        tau, f1, f2, g11, g21 = _py_force(x0_, x1, x2, x3, pos, vel, acc, p2, d2, m1, m2, l2,
+                                          j2)
+        forces[k] = tau
+        a0, a1, a2, a3 = x2, x3, f1 + g11 * tau, f2 + g21 * tau
+        y0, y1, y2, y3 = x0_ + 0.5 * h * a0, x1 + 0.5 * h * a1, x2 + 0.5 * h * a2, x3 + 0.5 * h * a3
+        if held == 0:
+            pos, vel, acc = _py_reference(coef, tf, q1s, q1d, t + 0.5 * h)
+            tau, f1, f2, g11, g21 = _py_force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
+                                              l2, j2)
+        else:
+            _, f1, f2, g11, g21 = _py_force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2, l2,
+                                            j2)
+        b0, b1, b2, b3 = y2, y3, f1 + g11 * tau, f2 + g21 * tau
+        y0, y1, y2, y3 = x0_ + 0.5 * h * b0, x1 + 0.5 * h * b1, x2 + 0.5 * h * b2, x3 + 0.5 * h * b3
+        if held == 0:
+            tau, f1, f2, g11, g21 = _py_force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
+                                              l2, j2)
+        else:
+            _, f1, f2, g11, g21 = _py_force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2, l2,
+                                            j2)
+        c0, c1, c2, c3 = y2, y3, f1 + g11 * tau, f2 + g21 * tau
+        y0, y1, y2, y3 = x0_ + h * c0, x1 + h * c1, x2 + h * c2, x3 + h * c3
+        if held == 0:
+            pos, vel, acc = _py_reference(coef, tf, q1s, q1d, t + h)
+            tau, f1, f2, g11, g21 = _py_force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
+                                              l2, j2)
+        else:
+            _, f1, f2, g11, g21 = _py_force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2, l2,
+                                            j2)
+        d0, d1, d2_, d3 = y2, y3, f1 + g11 * tau, f2 + g21 * tau
+        w = h / 6.0
+        x0_ = x0_ + w * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
+        x1 = x1 + w * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
+        x2 = x2 + w * (a2 + 2.0 * b2 + 2.0 * c2 + d2_)
+        x3 = x3 + w * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+        if held == 1:
+            effort += forces[k] * forces[k] * h
+    if held == 0:
+        pos, vel, acc = _py_reference(coef, tf, q1s, q1d, tf)
+        forces[n] = _py_force(x0_, x1, x2, x3, pos, vel, acc, p2, d2, m1, m2, l2, j2)[0]
+        for k in range(n + 1):
+            wk = 0.5 * h if (k == 0 or k == n) else h
+            effort += wk * forces[k] * forces[k]
+    else:
+        forces[n] = 0.0
+    return x0_, x1, x2, x3, effort
+
+
+if HAVE_NUMBA:
+    _reference = numba.njit(cache=True, nogil=True)(_py_reference)
+    _force = numba.njit(cache=True, nogil=True)(_py_force)
+
+    @numba.njit(cache=True, nogil=True)
+    def _loop(coef, tf, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, forces):
+        h = tf / n
+        x0_, x1, x2, x3 = x0[0], x0[1], x0[2], x0[3]
+        effort = 0.0
+        for k in range(n):
+            t = k * h
+            pos, vel, acc = _reference(coef, tf, q1s, q1d, t)
+            tau, f1, f2, g11, g21 = _force(x0_, x1, x2, x3, pos, vel, acc, p2, d2, m1, m2, l2,
+                                           j2)
+            forces[k] = tau
+            a0, a1, a2, a3 = x2, x3, f1 + g11 * tau, f2 + g21 * tau
+            y0, y1 = x0_ + 0.5 * h * a0, x1 + 0.5 * h * a1
+            y2, y3 = x2 + 0.5 * h * a2, x3 + 0.5 * h * a3
+            if held == 0:
+                pos, vel, acc = _reference(coef, tf, q1s, q1d, t + 0.5 * h)
+                tau, f1, f2, g11, g21 = _force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
+                                               l2, j2)
+            else:
+                _, f1, f2, g11, g21 = _force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2,
+                                             l2, j2)
+            b0, b1, b2, b3 = y2, y3, f1 + g11 * tau, f2 + g21 * tau
+            y0, y1 = x0_ + 0.5 * h * b0, x1 + 0.5 * h * b1
+            y2, y3 = x2 + 0.5 * h * b2, x3 + 0.5 * h * b3
+            if held == 0:
+                tau, f1, f2, g11, g21 = _force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
+                                               l2, j2)
+            else:
+                _, f1, f2, g11, g21 = _force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2,
+                                             l2, j2)
+            c0, c1, c2, c3 = y2, y3, f1 + g11 * tau, f2 + g21 * tau
+            y0, y1, y2, y3 = x0_ + h * c0, x1 + h * c1, x2 + h * c2, x3 + h * c3
+            if held == 0:
+                pos, vel, acc = _reference(coef, tf, q1s, q1d, t + h)
+                tau, f1, f2, g11, g21 = _force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
+                                               l2, j2)
+            else:
+                _, f1, f2, g11, g21 = _force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2,
+                                             l2, j2)
+            d0, d1, dd2, d3 = y2, y3, f1 + g11 * tau, f2 + g21 * tau
+            w = h / 6.0
+            x0_ = x0_ + w * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
+            x1 = x1 + w * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
+            x2 = x2 + w * (a2 + 2.0 * b2 + 2.0 * c2 + dd2)
+            x3 = x3 + w * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+            if held == 1:
+                effort += forces[k] * forces[k] * h
+        if held == 0:
+            pos, vel, acc = _reference(coef, tf, q1s, q1d, tf)
+            forces[n] = _force(x0_, x1, x2, x3, pos, vel, acc, p2, d2, m1, m2, l2, j2)[0]
+            for k in range(n + 1):
+                wk = 0.5 * h if (k == 0 or k == n) else h
+                effort += wk * forces[k] * forces[k]
+        else:
+            forces[n] = 0.0
+        return x0_, x1, x2, x3, effort
+    @numba.njit(cache=True, nogil=True)
+    def _batch(coefs, tfs, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, ends, forces,
+               efforts):
+        # one run per variant v (coefs[v], tfs[v]): the base and its finite-difference steps
+        for v in range(coefs.shape[0]):
+            out = _loop(coefs[v], tfs[v], q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held,
+                        forces[v])
+            ends[v, 0], ends[v, 1], ends[v, 2], ends[v, 3] = out[0], out[1], out[2], out[3]
+            efforts[v] = out[4]
+else:  # pragma: no cover
+    _loop = _py_loop
+
+    def _batch(coefs, tfs, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, ends, forces,
+               efforts):
+        for v in range(coefs.shape[0]):
+            out = _loop(coefs[v], tfs[v], q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held,
+                        forces[v])
+            ends[v] = out[:4]
+            efforts[v] = out[4]
+
+
+def warm_up() -> float:
+    """Compile (or load from numba's cache) the kernel; return the seconds it took."""
+    t0 = time.perf_counter()
+    coef = span_coefficients(0.0, 0.1, np.zeros(3))
+    _loop(coef, 1.0, 0.0, 0.1, np.array([0.0, 0.5, 0.0, 0.0]), 1.0, 1.8, 1.0, 1.0, 0.5, 0.08,
+          4, 0, np.zeros(5))
+    _loop(coef, 1.0, 0.0, 0.1, np.array([0.0, 0.5, 0.0, 0.0]), 1.0, 1.8, 1.0, 1.0, 0.5, 0.08,
+          4, 1, np.zeros(5))
+    return time.perf_counter() - t0
+
+
+@dataclass
+class LoopRun:
+    """One integration of the stage-2 loop: end state, ∫τ1² dt (N² s), node forces (N)."""
+
+    end: FloatArray
+    effort: float
+    forces: FloatArray
+
+
+def run_loop(reference: SplineTrajectory, x0, robot: RobotParams, p2: float, d2: float,
+             n_steps: int, held: bool) -> LoopRun:
+    """
+    Integrate the stage-2 loop (eq. 21 on the model of eq. 1) along ``reference`` from x0.
+
+    ``held``: the force computed at each of the ``n_steps`` ticks of tf / n_steps seconds and
+    held (the controller's sampling); else the continuous law. See :func:`_py_loop`.
+    """
+    forces = np.zeros(n_steps + 1)
+    out = _loop(reference.coefficients, reference.tf, reference.q1s, reference.q1d,
+                np.asarray(x0, dtype=float), p2, d2, robot.m1, robot.m2, robot.l2, robot.J2,
+                int(n_steps), 1 if held else 0, forces)
+    return LoopRun(np.array(out[:4]), float(out[4]), forces)
+
+
+# ------------------------------------------------------------------------------- problem
+@dataclass
+class _Eval:
+    """One batch run: residual r (2,), forces (n+1,), effort, and optional Jacobians."""
+
+    r: FloatArray
+    forces: FloatArray
+    effort: float
+    end: FloatArray
+    jr: Optional[FloatArray] = None     # (2, m) over the free controls
+    jf: Optional[FloatArray] = None     # (n+1, m)
+    je: Optional[FloatArray] = None     # (m,)
+    dr_dt: Optional[FloatArray] = None  # (2,) over tf
+    df_dt: Optional[FloatArray] = None  # (n+1,)
+
+
+class _Problem:
+    """
+    The shooting problem of one request over the free controls c (m) and the duration tf (s).
+
+    ``held`` False: the search model (continuous law, ``n`` RK4 steps over tf); True: the
+    sampled loop (one step per control tick, ``n`` ticks). Jacobians are forward differences,
+    all runs of one Jacobian in one numba call (:func:`_batch`).
+    """
+
+    def __init__(self, x0, q1d, robot, p2, d2, spans, n_steps, held=False):
+        self.x0 = np.asarray(x0, dtype=float)
+        self.q1s = float(x0[0])
+        self.q1d = float(q1d)
+        self.robot = robot
+        self.p2, self.d2 = float(p2), float(d2)
+        self.m = spans - 1
+        self.n = int(n_steps)
+        self.held = 1 if held else 0
+        self.goal = 0.0
+        self.evaluations = 0
+        self.free_moving = True  # False: at rest with sin q2 = 0 (r is constant)
+        self.basis = np.ascontiguousarray(span_basis(spans)[CLAMPED:CLAMPED + self.m])
+        self.fixed = span_coefficients(self.q1s, self.q1d, np.zeros(self.m))
+
+    def coefficients(self, c: FloatArray) -> FloatArray:
+        """Return the (S, 6) span coefficients for free controls c."""
+        if self.m == 0:
+            return self.fixed.copy()
+        return self.fixed + np.tensordot(c, self.basis, axes=1)
+
+    def run(self, tf: float, c: FloatArray, jac: bool = False, jac_t: bool = False) -> _Eval:
+        """Integrate at (tf, c); with ``jac`` (``jac_t``) also the Jacobian over c (tf)."""
+        c = np.asarray(c, dtype=float)
+        base = self.coefficients(c)
+        variants = [base[None]]
+        tfs = [tf]
+        steps = 1e-6 * np.maximum(1.0, np.abs(c))
+        if jac and self.m:
+            variants.append(base[None] + steps[:, None, None] * self.basis)
+            tfs.extend([tf] * self.m)
+        t_step = 1e-6 * max(1.0, tf)
+        if jac_t:
+            variants.append(base[None])
+            tfs.append(tf + t_step)
+        coefs = np.ascontiguousarray(np.concatenate(variants))
+        tfs = np.array(tfs)
+        count = coefs.shape[0]
+        ends = np.zeros((count, 4))
+        forces = np.zeros((count, self.n + 1))
+        efforts = np.zeros(count)
+        rb = self.robot
+        _batch(coefs, tfs, self.q1s, self.q1d, self.x0, self.p2, self.d2, rb.m1, rb.m2, rb.l2,
+               rb.J2, self.n, self.held, ends, forces, efforts)
+        self.evaluations += count
+        res = np.stack([ends[:, 1] - self.goal, ends[:, 3]], axis=1)   # (count, 2)
+        out = _Eval(res[0], forces[0], float(efforts[0]), ends[0])
+        if jac and self.m:
+            sl = slice(1, 1 + self.m)
+            out.jr = ((res[sl] - res[0]) / steps[:, None]).T
+            out.jf = ((forces[sl] - forces[0]) / steps[:, None]).T
+            out.je = (efforts[sl] - efforts[0]) / steps
+        elif jac:
+            out.jr = np.zeros((2, 0))
+            out.jf = np.zeros((self.n + 1, 0))
+            out.je = np.zeros(0)
+        if jac_t:
+            out.dr_dt = (res[-1] - res[0]) / t_step
+            out.df_dt = (forces[-1] - forces[0]) / t_step
+        return out
+
+
+def _node_weights(n: int) -> FloatArray:
+    """Trapezoid weights of the n + 1 grid nodes on [0, 1]."""
+    w = np.full(n + 1, 1.0 / n)
+    w[0] = w[-1] = 0.5 / n
+    return w
+
+
+def _shape_sqp(problem: _Problem, c0: FloatArray, tf: float, power: int, max_iter: int,
+               tol: float, deadline: float) -> tuple[FloatArray, bool, _Eval]:
+    """
+    Minimise Σ w_k (τ_k / s)^p subject to r = 0 over c at fixed tf (Gauss-Newton SQP).
+
+    p = 2 is the effort ∫τ1² dt (up to the factor tf s²); a large even p approaches the
+    minimax of |τ1|, i.e. (time scaling) the minimum duration. Each iteration solves the KKT
+    system of the Gauss-Newton model (Hessian p(p−1) Σ w τ^(p−2) ∇τ∇τᵀ plus a Levenberg term)
+    with the linearised r = 0, then a backtracking line search on the ℓ1 merit function.
+    Returns (c, converged, evaluation at c).
+    """
+    w = _node_weights(problem.n)
+    c = np.array(c0, dtype=float)
+    ev = problem.run(tf, c, jac=True)
+    scale = max(float(np.max(np.abs(ev.forces))), 1e-9)
+    m = c.size
+    lev = 1e-8
+    rho = 1.0
+
+    def obj(forces):
+        return float(np.sum(w * (forces / scale) ** power))
+
+    f_val = obj(ev.forces)
+    converged = False
+    for _ in range(max_iter):
+        if time.perf_counter() > deadline:
+            break
+        y = ev.forces / scale
+        jf = ev.jf / scale
+        g = power * jf.T @ (w * y ** (power - 1))
+        hw = power * (power - 1) * w * y ** (power - 2)
+        hess = jf.T @ (hw[:, None] * jf)
+        diag = max(float(np.trace(hess)) / max(m, 1), 1e-12)
+        r = ev.r if problem.free_moving else np.zeros(2)
+        jr = ev.jr if problem.free_moving else np.zeros((2, m))
+        kkt = np.zeros((m + 2, m + 2))
+        kkt[:m, :m] = hess + lev * diag * np.eye(m)
+        kkt[:m, m:] = jr.T
+        kkt[m:, :m] = jr
+        rhs = np.concatenate([-g, -r])
+        try:
+            sol = np.linalg.lstsq(kkt, rhs, rcond=1e-13)[0]
+        except np.linalg.LinAlgError:
+            break
+        step, nu = sol[:m], sol[m:]
+        big = float(np.max(np.abs(step))) if m else 0.0
+        if big > 1.0:   # m: no step moves a control point by more than 1 m
+            step = step / big
+        rho = max(rho, 2.0 * float(np.max(np.abs(nu))) if nu.size else 0.0)
+        merit = f_val + rho * float(np.sum(np.abs(r)))
+        alpha, accepted = 1.0, False
+        while alpha > 1e-4:
+            trial = problem.run(tf, c + alpha * step)
+            tr = trial.r if problem.free_moving else np.zeros(2)
+            f_new = obj(trial.forces)
+            if np.all(np.isfinite(trial.forces)) and np.all(np.isfinite(tr)):
+                m_new = f_new + rho * float(np.sum(np.abs(tr)))
+                if m_new < merit - 1e-12 * max(1.0, abs(merit)) or (
+                        m_new <= merit and alpha * big < 1e-12):
+                    accepted = True
+                    break
+            alpha *= 0.5
+        if not accepted:
+            if float(np.max(np.abs(r))) <= tol and big * alpha < 1e-7:
+                converged = True
+                break
+            lev *= 100.0
+            if lev > 1e6:
+                break
+            continue
+        lev = max(lev * 0.1, 1e-10)
+        c = c + alpha * step
+        done_step = alpha * big < 1e-8 * (1.0 + float(np.max(np.abs(c))))
+        rel = abs(f_val - f_new) <= 1e-12 * max(abs(f_val), 1e-30)
+        f_val = f_new
+        ev = problem.run(tf, c, jac=True)
+        if float(np.max(np.abs(ev.r if problem.free_moving else np.zeros(2)))) <= tol and (
+                done_step or rel):
+            converged = True
+            break
+    ok = bool(np.all(np.isfinite(c))) and (
+        not problem.free_moving or float(np.max(np.abs(ev.r))) <= tol)
+    return c, ok and (converged or ok), ev
+
+
+def _min_time_slsqp(problem: _Problem, tf0: float, c0: FloatArray, bound: float,
+                    max_iter: int, t_lo: float, t_hi: float, deadline: float):
+    """
+    Minimise tf over (tf, c) with r = 0 and |τ1| ≤ bound at the grid nodes (SLSQP).
+
+    Returns (tf, c, success); used from the time-scaled minimax shape, so it starts feasible.
+    """
+    cache: dict[str, Any] = {}
+
+    def ev_at(v):
+        key = v.tobytes()
+        if cache.get('key') != key:
+            cache['key'] = key
+            cache['ev'] = problem.run(float(v[0]), v[1:], jac=True, jac_t=True)
+        return cache['ev']
+
+    def timed_out(_):
+        if time.perf_counter() > deadline:
+            raise StopIteration
+
+    cons = [{'type': 'ineq',
+             'fun': lambda v: np.concatenate([bound - ev_at(v).forces, bound + ev_at(v).forces]),
+             'jac': lambda v: np.vstack([
+                 -np.column_stack([ev_at(v).df_dt, ev_at(v).jf]),
+                 np.column_stack([ev_at(v).df_dt, ev_at(v).jf])])}]
+    if problem.free_moving:
+        cons.append({'type': 'eq', 'fun': lambda v: ev_at(v).r,
+                     'jac': lambda v: np.column_stack([ev_at(v).dr_dt, ev_at(v).jr])})
+    v0 = np.concatenate([[tf0], c0])
+    grad = np.zeros(v0.size)
+    grad[0] = 1.0
+    try:
+        with np.errstate(all='ignore'):
+            res = minimize(lambda v: float(v[0]), v0, jac=lambda v: grad, constraints=cons,
+                           method='SLSQP', bounds=[(t_lo, t_hi)] + [(None, None)] * c0.size,
+                           options={'maxiter': max_iter, 'ftol': 1e-9}, callback=timed_out)
+        v = res.x
+    except StopIteration:
+        v = np.frombuffer(cache['key'], dtype=float) if 'key' in cache else v0
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+        return tf0, c0, False
+    return float(v[0]), np.array(v[1:]), bool(np.all(np.isfinite(v)))
+
+
+def _goals(q2: float, q2d: float, turns: int) -> list[float]:
+    """Return q2d + 2πn for the n nearest to q2 and ``turns`` more either side, nearest first."""
+    n0 = round((q2 - q2d) / TWO_PI)
+    goals = [q2d + TWO_PI * (n0 + k) for k in range(-turns - 1, turns + 2)]
+    goals.sort(key=lambda g: abs(g - q2))
+    return goals[:2 * turns + 1]
+
+
+def _fail(reason: str, objective: str, seed: int, t0: float, evaluations: int = 0,
+          **kw) -> DirectPlan:
+    return DirectPlan(success=False, reason=reason, objective=str(objective),
+                      evaluations=evaluations, wall_s=time.perf_counter() - t0, seed=seed, **kw)
+
+
+def _finite(*values) -> bool:
+    try:
+        return all(math.isfinite(float(v)) for v in values)
+    except (TypeError, ValueError):
+        return False
+
+
+def _polish(problem: _Problem, c0: FloatArray, tf: float, tol: float, max_iter: int):
+    """
+    Gauss-Newton on the sampled loop's r(c) = [q2(tf) − goal, q̇2(tf)] (minimum-norm steps).
+
+    Returns (c, evaluation at c).
+    """
+    c = np.array(c0, dtype=float)
+    ev = problem.run(tf, c, jac=problem.free_moving and max_iter > 0)
+    for _ in range(max_iter):
+        if not problem.free_moving:
+            break
+        r = ev.r
+        if not np.all(np.isfinite(r)) or np.max(np.abs(r)) <= tol:
+            break
+        delta = -np.linalg.lstsq(ev.jr, r, rcond=None)[0]
+        improved = False
+        for alpha in (1.0, 0.5, 0.25):
+            trial = problem.run(tf, c + alpha * delta)
+            if np.all(np.isfinite(trial.r)) and np.max(np.abs(trial.r)) < np.max(np.abs(r)):
+                c = c + alpha * delta
+                improved = True
+                break
+        if not improved:
+            break
+        ev = problem.run(tf, c, jac=True)
+    return c, ev
+
+
+def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
+                robot: RobotParams, params: DirectParams, max_effort_n: Optional[float] = None,
+                duration_s: Optional[float] = None, control_period_s: float = 1e-3,
+                seed: int = 0, time_budget_s: Optional[float] = None,
+                progress: Optional[Callable[[int, float], None]] = None,
+                p2: Optional[float] = None, d2: Optional[float] = None) -> DirectPlan:
+    """
+    Plan one rest-to-rest slider motion from ``state`` to (q1_target, q2_target) (module doc).
+
+    Parameters
+    ----------
+    state : sequence of 4 floats
+        Start [q1, q2, q̇1, q̇2] (m, rad, m/s, rad/s), normally at rest.
+    q1_target, q2_target : float
+        Target (m, rad); q2 counts modulo 2π (goals q2d + 2πn, ``params.goal_turns``).
+    objective : str
+        'min_time' or 'min_effort' (:data:`OBJECTIVES`).
+    robot, params : RobotParams, DirectParams
+        Model and planner settings.
+    max_effort_n : float, optional
+        Bound on |τ1| (N) of the sampled loop (default ``params.max_effort_n``).
+    duration_s : float, optional
+        min_effort: the duration (s) (None or 0: ``params.duration_s``); min_time: ignored.
+    control_period_s : float
+        Force hold of the executing controller (s); 0: continuous law.
+    seed : int
+        RNG seed of the initial shapes (the plan is deterministic given it).
+    time_budget_s : float, optional
+        Wall-time budget (s, default ``params.time_budget_s``); no new start after it.
+    progress : callable, optional
+        ``progress(start_index, best_objective)`` after every start.
+    p2, d2 : float, optional
+        Stage-2 gains of the executing controller (default ``params.p2``, ``params.d2``).
+
+    """
+    t_wall = time.perf_counter()
+    try:
+        seed = int(seed)
+    except (TypeError, ValueError):
+        return _fail(f'seed must be an integer, got {seed!r}', objective, 0, t_wall)
+    if objective not in OBJECTIVES:
+        return _fail(f'unknown objective {objective!r} (known: {", ".join(OBJECTIVES)})',
+                     str(objective), seed, t_wall)
+    try:
+        x0 = np.asarray(state, dtype=float).reshape(4)
+    except (TypeError, ValueError):
+        return _fail(f'state must be 4 numbers [q1, q2, dq1, dq2], got {state!r}', objective,
+                     seed, t_wall)
+    if not (np.all(np.isfinite(x0)) and _finite(q1_target, q2_target)):
+        return _fail(f'non-finite state or target: state={x0.tolist()}, target='
+                     f'({q1_target}, {q2_target})', objective, seed, t_wall)
+    q1d, q2d = float(q1_target), float(q2_target)
+    bound = params.max_effort_n if max_effort_n is None or max_effort_n == 0.0 else max_effort_n
+    if not (_finite(bound) and bound > 0.0):
+        return _fail(f'max_effort_n must be a finite number > 0, got {bound!r}', objective,
+                     seed, t_wall)
+    bound = float(bound)
+    if not (_finite(control_period_s) and 0.0 <= control_period_s <= 1.0):
+        return _fail(f'control_period_s must be in [0, 1] s, got {control_period_s!r}',
+                     objective, seed, t_wall)
+    p2 = params.p2 if p2 is None else p2
+    d2 = params.d2 if d2 is None else d2
+    if not (_finite(p2, d2) and p2 > 0.0 and d2 > 0.0):
+        return _fail(f'stage-2 gains must be finite and > 0, got p2={p2!r}, d2={d2!r}',
+                     objective, seed, t_wall)
+    budget = params.time_budget_s if time_budget_s is None else time_budget_s
+    if not (_finite(budget) and budget > 0.0):
+        return _fail(f'time_budget_s must be > 0, got {budget!r}', objective, seed, t_wall)
+    t_lo, t_hi = params.min_duration_s, params.max_duration_s
+    if objective == 'min_effort':
+        tf_req = params.duration_s if duration_s is None or duration_s == 0.0 else duration_s
+        if not (_finite(tf_req) and t_lo <= tf_req <= t_hi):
+            return _fail(f'duration_s must be in [{t_lo:g}, {t_hi:g}] s, got {tf_req!r}',
+                         objective, seed, t_wall)
+        tf_req = float(tf_req)
+    else:
+        tf_req = None
+    deadline = t_wall + budget
+
+    goals = _goals(x0[1], q2d, params.goal_turns)
+    at_rest_fixed = abs(math.sin(x0[1])) < 1e-9 and abs(x0[3]) < 1e-12
+    if at_rest_fixed:
+        # eq. (2): q̈2 = c sin(q2) q̈1 with q̇2 = 0 keeps q2 where it is, whatever the slider does
+        if abs(goals[0] - x0[1]) > params.accept_cost:
+            return _fail(
+                f'not reachable: the link is at rest at q2 = {x0[1]:.6g} rad with sin q2 = 0, '
+                'where eq. (2) (q2_ddot = c sin(q2) q1_ddot) cannot move it; target q2 = '
+                f'{q2d:.6g} rad (mod 2 pi) differs', objective, seed, t_wall)
+        goals = [goals[0]]
+
+    m = params.spans - 1
+    search = _Problem(x0, q1d, robot, p2, d2, params.spans, params.grid_steps)
+    search.free_moving = not at_rest_fixed
+    rng = np.random.default_rng(seed)
+    line = x0[0] + (q1d - x0[0]) * (np.arange(1, m + 1) / (m + 1))
+    tf_shape = tf_req if tf_req is not None else min(max(10.0, t_lo), t_hi)
+    search_tol = 1e-9
+    margin_bound = params.force_margin * bound
+    power = 2 if objective == 'min_effort' else 16
+
+    # Phase 1: shapes of least Σ τ^p (force bound off) at tf_shape, every goal and start.
+    # Starts: the best-scoring members of a pool of low-frequency shapes (line + three sine
+    # modes): a rest-to-rest motion that stays where cos q2 keeps one sign and sin q2 ≠ 0 cannot
+    # exist (d/dt(q̇2 / sin q2 − c q̇1) = −cos q2 q̇2² / sin² q2), so local steps from small
+    # motions stall; the pool supplies swings large enough to cross those lines.
+    u = np.arange(1, m + 1) / (m + 1)
+    modes = np.array([np.sin(j * math.pi * u) for j in (1, 2, 3)])
+    pool = line + rng.uniform(-1.0, 1.0, (params.pool, 3)) * params.init_amplitude_m @ modes
+    starts: list[tuple[float, float, FloatArray]] = []
+    for goal in goals:
+        search.goal = goal
+        scores = []
+        for shape in pool:
+            res = search.run(tf_shape, shape).r
+            scores.append(abs(res[0]) + tf_shape / math.pi * abs(res[1]))
+        scores = np.nan_to_num(np.array(scores), nan=np.inf)
+        for i in np.argsort(scores)[:params.starts]:
+            starts.append((float(scores[i]), goal, pool[i]))
+    starts.sort(key=lambda s: s[0])
+    shapes: list[tuple[float, float, FloatArray, FloatArray]] = []   # (value, goal, c, forces)
+    best = math.inf
+    for index, (_, goal, c0) in enumerate(starts, start=1):
+        if index > 1 and time.perf_counter() > deadline:
+            break
+        search.goal = goal
+        c, ok, ev = _shape_sqp(search, c0, tf_shape, 2, params.max_iter, search_tol,
+                               deadline + budget)
+        if ok and power != 2:
+            for p in (4, 8, power):
+                c2, ok2, ev2 = _shape_sqp(search, c, tf_shape, p, params.max_iter,
+                                          search_tol, deadline + budget)
+                if not ok2:
+                    break
+                c, ev = c2, ev2
+        if ok:
+            peak = float(np.max(np.abs(ev.forces)))
+            value = ev.effort if objective == 'min_effort' else tf_shape * math.sqrt(
+                peak / margin_bound)
+            shapes.append((value, goal, c, ev.forces))
+            best = min(best, value)
+        if progress is not None:
+            progress(index, best)
+    if not shapes:
+        return _fail(f'no motion to q2 = {q2d:.6g} rad (mod 2 pi) found from {len(starts)} '
+                     'starts',
+                     objective, seed, t_wall, search.evaluations)
+    shapes.sort(key=lambda s: s[0])
+
+    # Phase 2: the objective with the force bound at the search model's nodes.
+    candidates: list[tuple[float, float, float, FloatArray]] = []   # (value, goal, tf, c)
+    for value, goal, c, forces in shapes[:3]:
+        search.goal = goal
+        peak = float(np.max(np.abs(forces)))
+        if objective == 'min_effort':
+            if peak <= margin_bound:
+                candidates.append((value, goal, tf_shape, c))
+            continue   # the force bound binds: not reachable at this duration with this shape
+        tf0 = min(max(value, t_lo), t_hi)
+        tf1, c1, ok = _min_time_slsqp(search, tf0, c, margin_bound, params.max_iter, t_lo,
+                                      t_hi, deadline + budget)
+        ev = search.run(tf1, c1)
+        if ok and np.max(np.abs(ev.r)) <= 1e-7 and np.max(np.abs(ev.forces)) <= margin_bound * (
+                1.0 + 1e-6) and tf1 < tf0:
+            candidates.append((tf1, goal, tf1, c1))
+        else:   # keep the time-scaled shape itself (feasible by construction from rest)
+            candidates.append((tf0, goal, tf0, c))
+    if not candidates:
+        return _fail(f'not reachable within max_effort_n={bound:g} N at duration_s='
+                     f'{tf_req:g} s (a min_time plan says the shortest duration)', objective,
+                     seed, t_wall, search.evaluations)
+    candidates.sort(key=lambda s: s[0])
+    if objective == 'min_time' and candidates[0][0] > t_hi:
+        return _fail(f'not reachable within max_effort_n={bound:g} N and duration <= '
+                     f'{t_hi:g} s (shortest found {candidates[0][0]:.4g} s)', objective, seed,
+                     t_wall, search.evaluations)
+
+    # Phase 3: the sampled loop the controller will run; polish; check the bound.
+    evals = search.evaluations
+    last_reason = ''
+    for value, goal, tf, c in candidates:
+        for _attempt in range(4):
+            if control_period_s > 0.0:
+                ticks = max(1, (math.ceil(tf / control_period_s - 1e-9)
+                                if tf_req is None else round(tf / control_period_s)))
+                tf = ticks * control_period_s
+                held = True
+            else:
+                ticks, held = max(params.grid_steps, int(math.ceil(tf / 1e-3))), False
+            loop = _Problem(x0, q1d, robot, p2, d2, params.spans, ticks, held=held)
+            loop.goal, loop.free_moving = goal, search.free_moving
+            c, ev = _polish(loop, c, tf, params.tol, params.polish_iter)
+            evals += loop.evaluations
+            n_forces = ticks if held else ticks + 1
+            peak = float(np.max(np.abs(ev.forces[:n_forces])))
+            cost = abs(ev.end[1] - goal) + abs(ev.end[3])
+            if not math.isfinite(cost) or cost > params.accept_cost:
+                last_reason = (f'the sampled closed loop misses the goal: k = {cost:.3g} '
+                               f'(> {params.accept_cost:g})')
+                break
+            if peak <= bound:
+                if tf > t_hi + 1e-9:
+                    last_reason = (f'not reachable within max_effort_n={bound:g} N and '
+                                   f'duration <= {t_hi:g} s')
+                    break
+                ref = SplineTrajectory(float(x0[0]), q1d, tf, tuple(float(v) for v in c))
+                return DirectPlan(
+                    success=True, reason='', objective=objective, family=FAMILY,
+                    parameters=ref.parameters(), reference=ref, duration_s=tf,
+                    effort_n2s=ev.effort, peak_force_n=peak, q2_goal=goal, cost=cost,
+                    evaluations=evals, wall_s=time.perf_counter() - t_wall, seed=seed)
+            if tf_req is not None:
+                last_reason = (f'not reachable within max_effort_n={bound:g} N at duration_s='
+                               f'{tf_req:g} s: the executed loop peaks at {peak:.4g} N')
+                break
+            # min_time: stretch by the time-scaling factor and try again
+            tf *= math.sqrt(peak / bound) * (1.0 + 1e-4)
+    return _fail(last_reason or 'no plan passed the sampled closed-loop check', objective,
+                 seed, t_wall, evals)
