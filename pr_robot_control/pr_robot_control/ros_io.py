@@ -9,11 +9,12 @@ core, integer nanoseconds in message stamps.
 from __future__ import annotations
 
 import math
-from typing import Optional
+from typing import Any, Optional
 
 from pr_robot_msgs.action import MoveTo
 from pr_robot_msgs.msg import ControllerStatus, Plan, PlanOptions
 from pr_robot_msgs.srv import PlanMove
+from pr_robot_planner.ros_io import RESPONSE_FIELDS, SECH_FAMILY
 from pr_robot_planner.sech_trajectory import SechTrajectory
 from pr_robot_sim.ros_io import NS_PER_S, time_msg
 
@@ -49,17 +50,29 @@ def plan_request_msg(req: PlanRequest, options: Optional[PlanOptions] = None
 
 
 def trajectory_from_response(resp: PlanMove.Response, q1d: float
-                             ) -> tuple[Optional[SechTrajectory], float, str]:
+                             ) -> tuple[Optional[Any], float, str]:
     """
-    Return ``(trajectory, q2_goal, '')`` for a usable plan, ``(None, nan, reason)`` otherwise.
+    Return ``(reference, q2_goal, '')`` for a usable plan, ``(None, nan, reason)`` otherwise.
 
-    A response claiming success with parameters that do not make a trajectory (non-finite,
-    tm ≥ tf) is treated as a failure too: the controller never tracks a broken plan.
+    The paper's plans (``family`` 'sech2', or empty from a planner older than the field)
+    become a :class:`SechTrajectory` from (B1, B2, tm, tf); any other family is rebuilt with
+    :func:`pr_robot_planner.direct_planner.reference_from_parameters` from ``parameters``
+    (it must end at ``q1d``). A response claiming success with parameters that do not make a
+    trajectory (non-finite, tm ≥ tf, an unknown family, another end point) is treated as a
+    failure too: the controller never tracks a broken plan.
     """
     if not resp.success:
         return None, math.nan, resp.reason or 'planner failed'
+    family = str(resp.family)
     try:
-        traj = SechTrajectory(q1d=q1d, b1=resp.b1, b2=resp.b2, tm=resp.tm, tf=resp.tf)
+        if family in ('', SECH_FAMILY):
+            traj = SechTrajectory(q1d=q1d, b1=resp.b1, b2=resp.b2, tm=resp.tm, tf=resp.tf)
+        else:
+            from pr_robot_planner.direct_planner import reference_from_parameters
+            traj = reference_from_parameters(family, list(resp.parameters))
+            if not (math.isfinite(traj.tf) and abs(float(traj.q1d) - q1d) <= 1e-9):
+                raise ValueError(f'the reference ends at q1 = {traj.q1d}, not at the target '
+                                 f'{q1d} m')
     except ValueError as exc:
         return None, math.nan, f'planner returned an unusable plan: {exc}'
     if not math.isfinite(resp.q2_goal):
@@ -75,11 +88,11 @@ def plan_msg_from(request: PlanMove.Request, resp: Optional[PlanMove.Response]) 
     msg.q1_target, msg.q2_target = float(request.q1_target), float(request.q2_target)
     if resp is None:
         msg.success, msg.reason = False, 'no plan'
-        for name in ('b1', 'b2', 'tm', 'tf', 'cost', 'wall_s', 'q2_goal'):
+        for name in ('b1', 'b2', 'tm', 'tf', 'cost', 'wall_s', 'q2_goal', 'duration_s'):
             setattr(msg, name, math.nan)
+        msg.objective = int(request.options.objective)
         return msg
-    for name in ('success', 'reason', 'b1', 'b2', 'tm', 'tf', 'cost', 'evaluations',
-                 'generations', 'wall_s', 'q2_goal', 'seed'):
+    for name in RESPONSE_FIELDS:
         setattr(msg, name, getattr(resp, name))
     return msg
 
@@ -136,11 +149,19 @@ def result_msg(core: TwoStageController, x, plan: Plan, t_start: float) -> MoveT
     return res
 
 
-def options_from_goal(goal: MoveTo.Goal, seed: int, time_budget_s: float) -> PlanOptions:
-    """Return the goal's PlanOptions with the node's defaults filled where the goal has none."""
+def options_from_goal(goal: MoveTo.Goal, seed: int, time_budget_s: float,
+                      objective: int = PlanOptions.OBJECTIVE_DEFAULT) -> PlanOptions:
+    """
+    Return the goal's PlanOptions with the node's defaults filled where the goal has none.
+
+    ``objective`` (the node's ``controller.objective`` as a PlanOptions constant) replaces a
+    goal's OBJECTIVE_DEFAULT, so the request names the method the controller runs.
+    """
     opts = goal.options
     if opts.seed < 0 and seed >= 0:
         opts.seed = int(seed)
     if opts.time_budget_s <= 0.0 and time_budget_s > 0.0:
         opts.time_budget_s = float(time_budget_s)
+    if opts.objective == PlanOptions.OBJECTIVE_DEFAULT:
+        opts.objective = int(objective)
     return opts

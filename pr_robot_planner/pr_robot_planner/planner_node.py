@@ -28,6 +28,7 @@ from collections import OrderedDict
 import concurrent.futures as cf
 from dataclasses import dataclass, field
 import itertools
+import math
 import sys
 import threading
 import time
@@ -44,8 +45,9 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.task import Future
 
-from pr_robot_planner import ros_io
+from pr_robot_planner import direct_planner, plan_metrics, ros_io
 from pr_robot_planner.de_planner import PlannerParams, plan_move
+from pr_robot_planner.direct_planner import DirectParams, plan_direct
 
 
 @dataclass(frozen=True)
@@ -62,10 +64,26 @@ class PlannerNodeParams:
         'doc': 'history depth of the plan_move request queue (the rmw default, 10, drops '
                'the oldest of a burst of more than 10 requests before the executor takes them)',
         'range': (1, 100000)})
+    objective: str = field(default='paper_k', metadata={
+        'doc': "objective of a request with OBJECTIVE_DEFAULT: 'paper_k' (k of eq. 8, "
+               "the paper's two-stage plan), 'min_time' or 'min_effort' (direct move)",
+        'choices': tuple(ros_io.OBJECTIVE_CODES)})
+    control_period_s: float = field(default=1e-3, metadata={
+        'doc': 's, control period (force hold) a direct plan assumes when the request gives '
+               "none (the controller's tick); also the tick of the paper plans' effort figures",
+        'range': (1e-6, 0.1)})
     answer_cache: int = field(default=256, metadata={
         'doc': 'answers kept for re-sent requests (PlanMove attempt > 0, same stamp and '
                'fields): a re-send is answered from them, or joins the run in progress',
         'range': (1, 100000)})
+
+
+def _objective_code(request: PlanMove.Request) -> int:
+    """The request's objective as sent (DEFAULT stays 0 in a refusal)."""
+    try:
+        return int(request.options.objective)
+    except (TypeError, ValueError):
+        return 0
 
 
 class PlannerNode(Node):
@@ -77,6 +95,7 @@ class PlannerNode(Node):
         self.planner_params = declare_schema(self, PlannerParams, 'planner')
         self.node_params = declare_schema(self, PlannerNodeParams, 'node')
         self.limits = declare_schema(self, ros_io.RequestLimits, 'limits')
+        self.direct_params = declare_schema(self, DirectParams, 'direct')
         self._pool = cf.ThreadPoolExecutor(max_workers=self.node_params.workers,
                                            thread_name_prefix='de')
         self._ids = itertools.count(1)
@@ -111,6 +130,8 @@ class PlannerNode(Node):
         t0 = time.perf_counter()
         plan_move((0.0, 0.5, 0.0, 0.0), 0.0, 0.6, self.robot, self.planner_params, seed=0,
                   time_budget_s=30.0)
+        plan_metrics.warm_up()
+        direct_planner.warm_up()
         self.get_logger().info(f'warm-up plan took {time.perf_counter() - t0:.2f} s')
 
     def _remember(self, cache: OrderedDict, key: tuple, value) -> None:
@@ -154,7 +175,8 @@ class PlannerNode(Node):
                 with self._lock:
                     if key is not None:
                         self._inflight.pop(key, None)
-                return ros_io.failure_result('planner shutting down', job.seed)
+                return ros_io.Answer(ros_io.failure_result('planner shutting down',
+                                                            job.seed), job.objective)
             try:
                 return await done
             finally:
@@ -175,15 +197,39 @@ class PlannerNode(Node):
                 logger.info(f'plan {plan_id}: generation {generation}, best k={best_k:.3g}')
         return report
 
-    def _run(self, plan_id: int, job: ros_io.PlanJob):
-        """Worker thread: one DE run; never raises (a crash becomes a failed result)."""
+    def _direct_progress(self, plan_id: int, name: str):
+        logger = self.get_logger()
+        every = self.node_params.progress_every
+
+        def report(start: int, best: float) -> None:
+            if every:
+                logger.info(f'plan {plan_id}: start {start}, best {name}={best:.4g}')
+        return report
+
+    def _run(self, plan_id: int, job: ros_io.PlanJob) -> ros_io.Answer:
+        """Worker thread: one planner run; never raises (a crash becomes a failed result)."""
         try:
-            return plan_move(job.x_start, job.q1d, job.q2d, self.robot, job.params,
-                             seed=job.seed, time_budget_s=job.time_budget_s,
-                             progress=self._progress(plan_id))
+            if job.objective in ros_io.DIRECT_OBJECTIVES:
+                name = job.objective_name
+                plan = plan_direct(job.x_start, job.q1d, job.q2d, objective=name,
+                                   robot=self.robot, params=job.direct,
+                                   max_effort_n=job.max_effort_n, duration_s=job.duration_s,
+                                   control_period_s=job.control_period_s, seed=job.seed,
+                                   time_budget_s=job.time_budget_s,
+                                   progress=self._direct_progress(plan_id, name))
+                return ros_io.direct_answer(plan, job)
+            result = plan_move(job.x_start, job.q1d, job.q2d, self.robot, job.params,
+                               seed=job.seed, time_budget_s=job.time_budget_s,
+                               progress=self._progress(plan_id))
+            effort = peak = math.nan
+            if result.success:   # ~10 ms: the planned loop once more, at the control tick
+                effort, peak = plan_metrics.sech_effort(
+                    job.x_start, job.q1d, result.b1, result.b2, result.tm, result.tf,
+                    self.robot, period=self.node_params.control_period_s)
+            return ros_io.sech_answer(result, job, effort, peak)
         except Exception as exc:  # noqa: BLE001 - reported to the caller, not swallowed
-            return ros_io.failure_result(f'planner error: {type(exc).__name__}: {exc}',
-                                         job.seed)
+            return ros_io.Answer(ros_io.failure_result(
+                f'planner error: {type(exc).__name__}: {exc}', job.seed), job.objective)
 
     async def _on_plan_move(self, request: PlanMove.Request,
                             response: PlanMove.Response) -> PlanMove.Response:
@@ -193,14 +239,17 @@ class PlannerNode(Node):
         except Exception:  # noqa: BLE001 - unhashable garbage: no sharing, checked below
             key = None
         try:
-            job, why = ros_io.job_from_request(request, self.planner_params, self.limits)
+            job, why = ros_io.job_from_request(
+                request, self.planner_params, self.limits, direct=self.direct_params,
+                default_objective=ros_io.OBJECTIVE_CODES[self.node_params.objective],
+                control_period_s=self.node_params.control_period_s)
         except Exception as exc:  # noqa: BLE001 - a malformed request is a failure response
             job, why = None, f'bad request: {type(exc).__name__}: {exc}'
         if job is None:
-            result = ros_io.failure_result(why)
+            answer = ros_io.Answer(ros_io.failure_result(why), _objective_code(request))
         else:
-            result = await self._result_for(key, plan_id, job)
-        ros_io.fill_response(response, result)
+            answer = await self._result_for(key, plan_id, job)
+        ros_io.fill_response(response, answer)
         # planner/plans: one message per first send (two robots asking the same get two),
         # and one for a question whose first send never arrived; re-sends add none
         firsts, published = self._published.get(key, (0, 0)) if key is not None else (0, 0)
@@ -213,10 +262,16 @@ class PlannerNode(Node):
         if request.attempt > 0:
             self.get_logger().info(f'plan {plan_id}: re-sent request (attempt '
                                    f'{request.attempt}) answered from the same run')
-        if result.success:
+        r = response
+        if r.success and r.family == ros_io.SECH_FAMILY:
             self.get_logger().info(
-                f'plan {plan_id}: k={result.cost:.3g} tm={result.tm:.3f} s tf={result.tf:.3f} s '
-                f'({result.generations} generations, {result.wall_s * 1e3:.1f} ms)')
+                f'plan {plan_id}: k={r.cost:.3g} tm={r.tm:.3f} s tf={r.tf:.3f} s '
+                f'({r.generations} generations, {r.wall_s * 1e3:.1f} ms)')
+        elif r.success:
+            self.get_logger().info(
+                f'plan {plan_id} ({ros_io.OBJECTIVE_NAMES[r.objective]}): tf={r.tf:.3f} s '
+                f'effort={r.effort_n2s:.4g} N^2 s peak={r.peak_force_n:.3g} N k={r.cost:.2g} '
+                f'({r.evaluations} evaluations, {r.wall_s * 1e3:.1f} ms)')
         else:
             self.get_logger().warning(f'plan {plan_id} failed: {response.reason}')
         return response

@@ -17,8 +17,18 @@ from pr_robot_msgs.srv import PlanMove
 
 from pr_robot_planner.de_planner import PlannerParams, PlanResult
 
-#: PlanOptions.objective values this planner implements (k of eq. 8 in both cases).
-SUPPORTED_OBJECTIVES = (PlanOptions.OBJECTIVE_DEFAULT, PlanOptions.OBJECTIVE_PAPER_K)
+#: PlanOptions.objective values this planner implements.
+SUPPORTED_OBJECTIVES = (PlanOptions.OBJECTIVE_DEFAULT, PlanOptions.OBJECTIVE_PAPER_K,
+                        PlanOptions.OBJECTIVE_MIN_TIME, PlanOptions.OBJECTIVE_MIN_EFFORT)
+#: Objective names (controller.objective, ``pr-robot --objective``) ⇄ PlanOptions constants.
+OBJECTIVE_NAMES = {PlanOptions.OBJECTIVE_PAPER_K: 'paper_k',
+                   PlanOptions.OBJECTIVE_MIN_TIME: 'min_time',
+                   PlanOptions.OBJECTIVE_MIN_EFFORT: 'min_effort'}
+OBJECTIVE_CODES = {name: code for code, name in OBJECTIVE_NAMES.items()}
+#: The objectives planned by :func:`pr_robot_planner.direct_planner.plan_direct`.
+DIRECT_OBJECTIVES = (PlanOptions.OBJECTIVE_MIN_TIME, PlanOptions.OBJECTIVE_MIN_EFFORT)
+#: Trajectory family of the paper's plans: parameters [q1d m, B1 m, B2 m, tm s, tf s].
+SECH_FAMILY = 'sech2'
 
 
 @dataclass(frozen=True)
@@ -55,6 +65,13 @@ class RequestLimits:
         'doc': 's, options.pulse_min_s (when given) at least this', 'range': (1e-3, 1e3)})
     max_pulse_s: float = field(default=100.0, metadata={
         'doc': 's, options.pulse_max_s at most this', 'range': (1e-3, 1e3)})
+    max_effort_n: float = field(default=1000.0, metadata={
+        'doc': 'N, options.max_effort_n (direct objectives) at most this', 'range': (1e-3, 1e6)})
+    max_duration_s: float = field(default=600.0, metadata={
+        'doc': 's, options.duration_s (direct objectives) at most this', 'range': (1e-3, 1e5)})
+    max_control_period_s: float = field(default=0.1, metadata={
+        'doc': 's, options.control_period_s (direct objectives) at most this',
+        'range': (1e-6, 1.0)})
 
 
 #: |sin q2| and |q2_dot| below this: the link sits on an equilibrium of the passive row
@@ -62,15 +79,16 @@ class RequestLimits:
 STUCK_TOL = 1e-9
 
 
-def check_request(request: PlanMove.Request, limits: RequestLimits, epsilon: float) -> str:
+def check_request(request: PlanMove.Request, limits: RequestLimits, epsilon: float,
+                  direct: bool = False) -> str:
     """
     Return '' for a request inside ``limits``, else the specific reason it is refused.
 
     Checks every numeric field for NaN/inf, the slider range, the start state (at rest at
-    q1_target, as the end of stage 1 leaves it), the option bounds, and the one unreachable
-    case the physics decides at once: q2 on sin q2 = 0 with q2_dot = 0 stays there whatever
-    the slider does (eq. 3), so any other goal (modulo 2 pi, ``epsilon`` rad) cannot be
-    reached.
+    q1_target, as the end of stage 1 leaves it; ``direct``: at rest anywhere in the range,
+    the direct move starts from it), the option bounds, and the one unreachable case the
+    physics decides at once: q2 on sin q2 = 0 with q2_dot = 0 stays there whatever the slider
+    does (eq. 3), so any other goal (modulo 2 pi, ``epsilon`` rad) cannot be reached.
     """
     state = [float(v) for v in request.state]
     names = ('q1', 'q2', 'q1_dot', 'q2_dot')
@@ -89,7 +107,7 @@ def check_request(request: PlanMove.Request, limits: RequestLimits, epsilon: flo
     for name, value in (('state.q2', state[1]), ('q2_target', q2d)):
         if abs(value) > lim.max_abs_q2:
             return f'|{name}| = {abs(value)} rad exceeds limits.max_abs_q2 = {lim.max_abs_q2}'
-    if abs(state[0] - q1d) > lim.max_start_offset:
+    if not direct and abs(state[0] - q1d) > lim.max_start_offset:
         return (f'start state not at the end of stage 1: |q1 - q1_target| = '
                 f'{abs(state[0] - q1d):.3g} m > limits.max_start_offset = {lim.max_start_offset}')
     if abs(state[2]) > lim.max_start_q1_speed:
@@ -100,7 +118,9 @@ def check_request(request: PlanMove.Request, limits: RequestLimits, epsilon: flo
                 f'{lim.max_start_q2_speed}')
     opts = request.options
     for name, top in (('time_budget_s', lim.max_time_budget_s), ('b_max_m', lim.max_b_m),
-                      ('pulse_min_s', lim.max_pulse_s), ('pulse_max_s', lim.max_pulse_s)):
+                      ('pulse_min_s', lim.max_pulse_s), ('pulse_max_s', lim.max_pulse_s),
+                      ('max_effort_n', lim.max_effort_n), ('duration_s', lim.max_duration_s),
+                      ('control_period_s', lim.max_control_period_s)):
         value = float(getattr(opts, name))
         if math.isfinite(value) and value > top:
             return f'options.{name} = {value} exceeds its limit {top}'
@@ -120,7 +140,14 @@ def check_request(request: PlanMove.Request, limits: RequestLimits, epsilon: flo
 
 @dataclass(frozen=True)
 class PlanJob:
-    """The arguments of one :func:`plan_move` call, decoded and checked from a request."""
+    """
+    The arguments of one planner call, decoded and checked from a request.
+
+    ``objective`` is the PlanOptions constant resolved (never DEFAULT); the paper's k uses
+    ``params``; the direct objectives use ``direct`` (a ``DirectParams``), ``max_effort_n``
+    (N), ``duration_s`` (s; min_effort: the duration, min_time: the longest allowed) and
+    ``control_period_s`` (s).
+    """
 
     x_start: tuple[float, float, float, float]
     q1d: float
@@ -128,37 +155,78 @@ class PlanJob:
     params: PlannerParams
     seed: int
     time_budget_s: float
+    objective: int = PlanOptions.OBJECTIVE_PAPER_K
+    direct: Any = None
+    max_effort_n: Optional[float] = None
+    duration_s: Optional[float] = None
+    control_period_s: float = 1e-3
+
+    @property
+    def objective_name(self) -> str:
+        """'paper_k', 'min_time' or 'min_effort'."""
+        return OBJECTIVE_NAMES[self.objective]
 
 
 def job_from_request(request: PlanMove.Request, params: PlannerParams,
-                     limits: Optional[RequestLimits] = None
-                     ) -> tuple[Optional[PlanJob], str]:
+                     limits: Optional[RequestLimits] = None, direct: Any = None,
+                     default_objective: int = PlanOptions.OBJECTIVE_PAPER_K,
+                     control_period_s: float = 1e-3) -> tuple[Optional[PlanJob], str]:
     """
     Return ``(job, '')`` for a request the planner can run, ``(None, reason)`` otherwise.
 
-    Zero / negative option fields mean "the configured value" (PlanOptions.msg). Options this
-    planner does not implement (objectives other than k, force bounds, a control period) are
-    refused with a reason rather than silently ignored. With ``limits`` the request is also
-    checked by :func:`check_request` (ranges, rest, reachability); :func:`plan_move` repeats
-    the finiteness checks of the state and target.
+    Zero / negative option fields mean "the configured value" (PlanOptions.msg):
+    ``OBJECTIVE_DEFAULT`` is ``default_objective``; the direct objectives take their defaults
+    from ``direct`` (``DirectParams``; None: they are refused) and ``control_period_s``.
+    Options an objective does not use (a force bound, a control period or a duration for the
+    paper's k; pulse bounds for a direct move) are refused with a reason rather than silently
+    ignored. With ``limits`` the request is also checked by :func:`check_request` (ranges,
+    rest, reachability); the planners repeat the finiteness checks of the state and target.
     """
     opts = request.options
     if opts.objective not in SUPPORTED_OBJECTIVES:
-        return None, (f'objective {opts.objective} is not supported (this planner minimises '
-                      'k of eq. 8: OBJECTIVE_DEFAULT or OBJECTIVE_PAPER_K)')
+        return None, (f'objective {opts.objective} is not supported (PlanOptions: '
+                      'OBJECTIVE_DEFAULT, _PAPER_K, _MIN_TIME or _MIN_EFFORT)')
+    objective = int(opts.objective) or int(default_objective)
+    is_direct = objective in DIRECT_OBJECTIVES
     for name in ('time_budget_s', 'b_max_m', 'pulse_min_s', 'pulse_max_s', 'max_effort_n',
-                 'control_period_s'):
+                 'control_period_s', 'duration_s'):
         value = float(getattr(opts, name))
         if not math.isfinite(value) or value < 0.0:
             return None, f'options.{name} = {value} must be finite and >= 0 (0 = configured)'
     if limits is not None:
-        why = check_request(request, limits, params.epsilon)
+        eps = direct.accept_cost if (is_direct and direct is not None) else params.epsilon
+        why = check_request(request, limits, eps, direct=is_direct)
         if why:
             return None, why
-    if opts.max_effort_n > 0.0:
-        return None, 'options.max_effort_n is not supported by this planner (no force bound)'
-    if opts.control_period_s > 0.0:
-        return None, 'options.control_period_s is not supported by this planner'
+    x = tuple(float(v) for v in request.state)
+    q1d, q2d = float(request.q1_target), float(request.q2_target)
+    if is_direct:
+        name = OBJECTIVE_NAMES[objective]
+        if direct is None:
+            return None, f'objective {name} is not available in this planner'
+        for field_name in ('b_max_m', 'pulse_min_s', 'pulse_max_s'):
+            if float(getattr(opts, field_name)) > 0.0:
+                return None, (f'options.{field_name} is a bound of the paper\'s sech pulses, '
+                              f'not used by the {name} objective')
+        seed = int(opts.seed) if opts.seed >= 0 else int(direct.seed)
+        budget = float(opts.time_budget_s) if opts.time_budget_s > 0.0 \
+            else float(direct.time_budget_s)
+        effort = float(opts.max_effort_n) if opts.max_effort_n > 0.0 else None
+        duration = float(opts.duration_s) if opts.duration_s > 0.0 else None
+        period = float(opts.control_period_s) if opts.control_period_s > 0.0 \
+            else float(control_period_s)
+        dp = direct
+        if objective == PlanOptions.OBJECTIVE_MIN_TIME and duration is not None:
+            if duration < dp.min_duration_s:
+                return None, (f'options.duration_s = {duration} s is below the shortest plan '
+                              f'direct.min_duration_s = {dp.min_duration_s} s')
+            dp = replace(dp, max_duration_s=duration)   # min_time: the longest allowed
+        return PlanJob(x, q1d, q2d, params, seed, budget, objective, dp, effort, duration,
+                       period), ''
+    for field_name in ('max_effort_n', 'control_period_s', 'duration_s'):
+        if float(getattr(opts, field_name)) > 0.0:
+            return None, (f'options.{field_name} is not supported by the paper_k objective '
+                          '(used by min_time / min_effort only)')
     pp = params
     if opts.b_max_m > 0.0:
         pp = replace(pp, b_min=-float(opts.b_max_m), b_max=float(opts.b_max_m))
@@ -171,9 +239,46 @@ def job_from_request(request: PlanMove.Request, params: PlannerParams,
                       f'pulse_max_s = {pp.w_max} s (options or configured)')
     seed = int(opts.seed) if opts.seed >= 0 else int(params.seed)
     budget = float(opts.time_budget_s) if opts.time_budget_s > 0.0 else params.time_budget_s
-    x = tuple(float(v) for v in request.state)
-    return PlanJob(x, float(request.q1_target), float(request.q2_target), pp, seed,
-                   budget), ''
+    return PlanJob(x, q1d, q2d, pp, seed, budget), ''
+
+
+@dataclass(frozen=True)
+class Answer:
+    """
+    A planner result with what every PlanMove response carries besides it (issue 7).
+
+    ``result`` is a :class:`PlanResult` (paper's k) or a ``DirectPlan``; ``objective`` the
+    PlanOptions constant used; ``family`` / ``parameters`` the reference (``'sech2'``:
+    [q1d, B1, B2, tm, tf]); ``duration_s`` (s), ``effort_n2s`` (∫τ1² dt, N² s) and
+    ``peak_force_n`` (N) of the planned sampled closed loop (NaN: not computed / failure).
+    """
+
+    result: Any
+    objective: int = PlanOptions.OBJECTIVE_PAPER_K
+    family: str = ''
+    parameters: tuple[float, ...] = ()
+    duration_s: float = math.nan
+    effort_n2s: float = math.nan
+    peak_force_n: float = math.nan
+
+
+def sech_answer(result: PlanResult, job: PlanJob, effort_n2s: float = math.nan,
+                peak_force_n: float = math.nan) -> Answer:
+    """Return the :class:`Answer` of a paper-style plan (parameters [q1d, B1, B2, tm, tf])."""
+    if not result.success:
+        return Answer(result, job.objective)
+    return Answer(result, job.objective, SECH_FAMILY,
+                  (job.q1d, float(result.b1), float(result.b2), float(result.tm),
+                   float(result.tf)), float(result.tf), effort_n2s, peak_force_n)
+
+
+def direct_answer(plan: Any, job: PlanJob) -> Answer:
+    """Return the :class:`Answer` of a ``DirectPlan`` (its own family and parameters)."""
+    if not plan.success:
+        return Answer(plan, job.objective)
+    return Answer(plan, job.objective, str(plan.family),
+                  tuple(float(v) for v in plan.parameters), float(plan.duration_s),
+                  float(plan.effort_n2s), float(plan.peak_force_n))
 
 
 #: PlanOptions fields, in the order :func:`request_key` reads them.
@@ -203,19 +308,48 @@ def _f(value: Any) -> float:
     return float(value) if value is not None else math.nan
 
 
-def fill_response(response: PlanMove.Response, result: PlanResult) -> PlanMove.Response:
-    """Copy a :class:`PlanResult` into a PlanMove response (NaN where a failure has no value)."""
+def fill_response(response: PlanMove.Response, answer) -> PlanMove.Response:
+    """
+    Copy an :class:`Answer` (or a bare :class:`PlanResult`) into a PlanMove response.
+
+    NaN where a failure (or a method) has no value: a direct plan has no B1, B2, tm or DE
+    generations (b1 = b2 = tm = NaN, generations 0); its ``tf`` is its duration and its
+    ``cost`` the terminal error |q2(tf) − q2_goal| + |q̇2(tf)| of the sampled loop. The new
+    effort fields are 0 when not computed (Plan.msg).
+    """
+    if not isinstance(answer, Answer):
+        answer = Answer(answer)
+    result = answer.result
     response.success = bool(result.success)
     response.reason = '' if result.success else (result.reason or 'planner failed')
-    response.b1, response.b2 = _f(result.b1), _f(result.b2)
-    response.tm, response.tf = _f(result.tm), _f(result.tf)
+    direct = hasattr(result, 'parameters')
+    if direct:
+        response.b1 = response.b2 = response.tm = math.nan
+        response.tf = _f(result.duration_s) if result.success else math.nan
+        response.generations = 0
+    else:
+        response.b1, response.b2 = _f(result.b1), _f(result.b2)
+        response.tm, response.tf = _f(result.tm), _f(result.tf)
+        response.generations = int(result.generations)
     response.cost = _f(result.cost)
     response.evaluations = int(result.evaluations)
-    response.generations = int(result.generations)
     response.wall_s = _f(result.wall_s)
     response.q2_goal = _f(result.q2_goal)
     response.seed = int(result.seed)
+    response.objective = int(answer.objective)
+    response.family = answer.family
+    response.parameters = [float(v) for v in answer.parameters]
+    response.duration_s = _f(answer.duration_s) if result.success else math.nan
+    for name in ('effort_n2s', 'peak_force_n'):
+        value = float(getattr(answer, name))
+        setattr(response, name, value if math.isfinite(value) else 0.0)
     return response
+
+
+#: The PlanMove response fields, all of which Plan.msg repeats.
+RESPONSE_FIELDS = ('success', 'reason', 'b1', 'b2', 'tm', 'tf', 'cost', 'evaluations',
+                   'generations', 'wall_s', 'q2_goal', 'seed', 'objective', 'family',
+                   'parameters', 'duration_s', 'effort_n2s', 'peak_force_n')
 
 
 def plan_msg(request: PlanMove.Request, response: PlanMove.Response) -> Plan:
@@ -225,8 +359,7 @@ def plan_msg(request: PlanMove.Request, response: PlanMove.Response) -> Plan:
     msg.start_state = [float(v) for v in request.state]
     msg.q1_target = float(request.q1_target)
     msg.q2_target = float(request.q2_target)
-    for name in ('success', 'reason', 'b1', 'b2', 'tm', 'tf', 'cost', 'evaluations',
-                 'generations', 'wall_s', 'q2_goal', 'seed'):
+    for name in RESPONSE_FIELDS:
         setattr(msg, name, getattr(response, name))
     return msg
 
@@ -238,5 +371,7 @@ def response_dict(response: PlanMove.Response) -> dict[str, Any]:
         value = getattr(response, name)
         if isinstance(value, float) and not math.isfinite(value):
             value = None
+        elif not isinstance(value, (bool, int, float, str)):
+            value = [float(v) for v in value]   # float64[] (an array.array)
         out[name] = value
     return out
