@@ -36,7 +36,7 @@ pr_controller:
       max_iter: 6                # Gauss-Newton iterations per re-plan
       stage1_exit: 0.01          # m, m/s: e1 = e2 of eq. (19), corrected mode (0: controller's)
       identify_coupling: true    # fit c of eq. (2) online for the re-plans (law stays nominal)
-      filter_gain: 1.0           # position blend per tick of the re-plan state (1: raw)
+      filter_gain: 0.01          # position blend per tick of the re-plan state (1: raw)
       identify_inertia: true     # also fit m1+m2, m2*l2 to the rail momentum (whole plant)
       max_effort: 0.0            # N, re-plans' bound on peak |tau1| (0: controller.max_effort)
       latency_s: 0.0             # s, run-ahead: a re-plan from x(t) takes effect at t + this

@@ -53,8 +53,9 @@ Force limit (``max_effort`` > 0, N; 0 takes ``controller.max_effort``): a re-pla
 the tracked reference already exceeds it, a re-plan first lowers the predicted peak.
 
 Noise: with ``filter_gain`` < 1 the positions used for re-planning come from a fixed-gain
-filter (predict with the measured velocities over the control period, blend in the measured
-positions by ``filter_gain``); the law itself uses the raw measurement.
+filter (predict with the measured velocities over the control period, trapezoid rule, then
+blend in the measured positions by ``filter_gain``); the law itself uses the raw measurement
+(the shell's).
 
 Units SI; no ROS import. Keys ``correction.<field>`` of the ``pr_controller`` section.
 """
@@ -107,7 +108,7 @@ class CorrectionParams:
     identify_coupling: bool = field(default=True, metadata={
         'doc': 'estimate the coupling c of eq. (2) online and let the re-plans simulate a '
                'plant with that c (the law keeps the nominal model)'})
-    filter_gain: float = field(default=1.0, metadata={
+    filter_gain: float = field(default=0.01, metadata={
         'doc': 'blend of the measured positions per control tick in the re-plan state '
                '(1: raw measurement)', 'range': (1e-4, 1.0)})
     identify_inertia: bool = field(default=True, metadata={
@@ -272,8 +273,9 @@ class Corrector:
             self._est = x.copy()
             return self._est
         pred = self._est.copy()
-        pred[0] += self.period * x[2]   # predict positions with the measured velocities
-        pred[1] += self.period * x[3]
+        # predict the positions with the measured velocities (trapezoid over the period)
+        pred[0] += 0.5 * self.period * (pred[2] + x[2])
+        pred[1] += 0.5 * self.period * (pred[3] + x[3])
         pred[2:] = x[2:]
         pred[:2] += g * (x[:2] - pred[:2])
         self._est = pred
