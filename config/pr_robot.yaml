@@ -111,6 +111,8 @@ pr_planner:
       progress_every: 10     # log DE progress (generation, best k) every this many generations
       request_depth: 1000    # plan_move request queue depth (rmw default 10 drops bursts > 10)
       answer_cache: 256      # answers kept for re-sent requests (same stamp and fields)
+      objective: paper_k     # objective of OBJECTIVE_DEFAULT requests (or min_time, min_effort)
+      control_period_s: 0.001  # s, force hold of direct plans (and of the effort figures)
     # What a plan_move request may ask (planner ros_io.RequestLimits, docs/reliability.md); a
     # request outside gets success=false with the reason, before any DE run.
     limits:
@@ -124,6 +126,9 @@ pr_planner:
       max_b_m: 10.0            # m, options.b_max_m at most
       min_pulse_s: 0.1         # s, options.pulse_min_s / pulse_max_s (when given) at least
       max_pulse_s: 100.0       # s, options.pulse_min_s / pulse_max_s at most
+      max_effort_n: 1000.0     # N, options.max_effort_n (direct objectives) at most
+      max_duration_s: 600.0    # s, options.duration_s (direct objectives) at most
+      max_control_period_s: 0.1  # s, options.control_period_s (direct) at most
 
 pr_record:
   ros__parameters:
