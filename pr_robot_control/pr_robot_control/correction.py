@@ -70,6 +70,7 @@ from typing import Optional
 import numpy as np
 import numpy.typing as npt
 from pr_robot_planner.replan import RefineResult, refine_trajectory, warm_up
+from pr_robot_planner.sech_trajectory import SechTrajectory
 from pr_robot_sim.params import RobotParams, from_section, load_section
 
 from pr_robot_control.laws import ControlGains, SECTION
@@ -310,8 +311,8 @@ class Corrector:
 
     def _replan(self, ctl: TwoStageController, t: float, est: FloatArray,
                 t_apply: Optional[float]) -> Optional[RefineResult]:
-        if ctl.stage is not Stage.STAGE2 or ctl.trajectory is None:
-            self._pending = None
+        if ctl.stage is not Stage.STAGE2 or not isinstance(ctl.trajectory, SechTrajectory):
+            self._pending = None   # nothing to re-plan (or a reference of another family)
             return None
         if ctl.plan_t0 != self._t0:   # a new move (or a new plan): start over
             self.history = []

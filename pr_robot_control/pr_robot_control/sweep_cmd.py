@@ -130,7 +130,11 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
             'stage1_s': summary['stage1']['end_s'],
             'tf_s': summary['stage2']['end_s'],
             'replans': summary.get('correction', {}).get('replans', 0),
-            'replan_max_wall_s': summary.get('correction', {}).get('max_wall_s')}
+            'replan_max_wall_s': summary.get('correction', {}).get('max_wall_s'),
+            'replan_max_cpu_s': max((r.cpu_s for _, r in res.replans), default=None),
+            'replan_max_sims': max((r.simulations for _, r in res.replans), default=None),
+            'replan_first_sims': res.replans[0][1].simulations if res.replans else None,
+            'latency_s': job.get('latency')}
 
 
 def table(records: list[dict[str, Any]]) -> list[dict[str, Any]]:

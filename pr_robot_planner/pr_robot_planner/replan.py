@@ -207,7 +207,8 @@ class RefineResult:
     ``trajectory`` the new reference (the old one when nothing better was found), ``k`` and
     ``k_before`` the predicted k of eq. (8) (rad + rad/s) with the new and the old parameters,
     ``improved`` whether the trajectory changed, ``iterations``, ``simulations`` (closed-loop
-    integrations), ``wall_s`` (s) and ``peak`` the predicted peak |τ1| (N) of the returned
+    integrations), ``wall_s`` (s), ``cpu_s`` (s, CPU time of the calling thread: what it
+    costs on a core of its own) and ``peak`` the predicted peak |τ1| (N) of the returned
     trajectory from ``t_apply`` to tf.
     """
 
@@ -219,6 +220,7 @@ class RefineResult:
     simulations: int
     wall_s: float
     peak: float = math.nan
+    cpu_s: float = math.nan
 
 
 def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
@@ -248,7 +250,7 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
     weighted extra row). ``peak`` of the result is that prediction for the returned
     trajectory (N).
     """
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.thread_time()
     idx = np.array([PARAM_NAMES.index(n) for n in free], dtype=int)
     t_apply = float(t if t_apply is None else t_apply)
     cur = np.array([trajectory.q1d, trajectory.b1, trajectory.b2, trajectory.tm,
@@ -335,7 +337,8 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
     return RefineResult(trajectory=new, k=best_k if improved else k0, k_before=k0,
                         improved=improved, iterations=it, simulations=sims,
                         wall_s=time.perf_counter() - t0,
-                        peak=best_peak if improved else float(pk0[0]))
+                        peak=best_peak if improved else float(pk0[0]),
+                        cpu_s=time.thread_time() - cpu0)
 
 
 _WARM: list = []

@@ -16,6 +16,12 @@ def test_conditions_cover_every_single_error_and_the_noise_seeds():
     assert all(len(f) == 1 for f in singles)
     assert sorted(c['noise_seed'] for c in conds if c['noise'] > 0) == list(range(10))
     assert len(conditions(['m2'], [0.1], 0.0, 10)) == 2
+    both = conditions(['m2', 'l2', 'J2'], [0.05, 0.1], 1e-3, 10, combined=True)
+    assert len(both) == 1 + 6 + 10 + 6 * 10
+    mixed = [c for c in both if c['factors'] and c['noise'] > 0]
+    assert len(mixed) == 60 and {'l2': 1.05} in [c['factors'] for c in mixed]
+    assert sorted({c['noise_seed'] for c in mixed}) == list(range(10))
+    assert len({c['label'] for c in mixed}) == 6
 
 
 def test_table_takes_medians_and_counts_failures():
@@ -33,3 +39,18 @@ def test_table_takes_medians_and_counts_failures():
 def test_sweep_is_a_subcommand():
     args = build_parser().parse_args(['sweep', '--cases', 'case1', '--seeds', '2'])
     assert args.command == 'sweep' and args.seeds == 2 and args.modes == ['paper', 'corrected']
+    assert args.combined and args.max_effort is None and args.latency is None
+    args = build_parser().parse_args(['sweep', '--no-combined', '--max-effort', '20',
+                                      '--latency', '0.5'])
+    assert not args.combined and args.max_effort == 20.0 and args.latency == 0.5
+
+
+def test_sweep_bounds_only_the_corrected_mode_and_passes_the_latency():
+    from pr_robot_control.sweep_cmd import run_one
+    job = {'case': 'case2', 'label': 'nominal', 'factors': {}, 'noise': 0.0, 'noise_seed': 0,
+           'control_period': 1e-3, 'hold': 0.0, 'max_effort': 10.0, 'latency': 0.5}
+    corrected = run_one({**job, 'mode': 'corrected'})
+    assert corrected['success'] and corrected['stage2_max_force'] <= 10.0
+    assert corrected['latency_s'] == 0.5 and corrected['replan_max_sims'] >= 1
+    paper = run_one({**job, 'mode': 'paper'})      # the published method, unbounded
+    assert paper['success'] and paper['stage2_max_force'] > 10.0
