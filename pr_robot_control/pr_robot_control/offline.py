@@ -17,6 +17,12 @@ controller node wraps, with the suite's one integrator
 * ``control_period=T``: tau1 is computed once every T seconds and held over the steps in
   between (zero-order hold, what the nodes do).
 
+Objectives (issue 7): ``objective='paper_k'`` (default) is the paper's two-stage method above;
+``'min_time'`` and ``'min_effort'`` run the **direct** path instead: no stage 1, the direct
+planner (:func:`pr_robot_planner.direct_planner.plan_direct`) is called at t = 0 with the
+measured start state and the controller's sampling, and stage 2 tracks its B-spline reference
+with the same law (eq. 21) from there; then hold and done as before.
+
 The stage machine is updated at every sample. Planning takes zero simulated time: at the
 sample where eq. (19) first holds, the planner is called with that measured state and stage 2
 starts at the same instant (trajectory clock t1 = 0 there). Steps are shortened so that a
@@ -44,6 +50,8 @@ FloatArray = npt.NDArray[np.float64]
 
 #: Planner signature: plan(x_start, q1d, q2d, robot, planner_params, p2=, d2=, seed=) -> result.
 PlanFn = Callable[..., Any]
+#: What ``simulate(objective=...)`` accepts: the paper's method, or a direct-planner objective.
+OBJECTIVES = ('paper_k', 'min_time', 'min_effort')
 
 #: Give up (stage SAFE) if stage 1 has not met eq. (19) after this long (s); the PD of eq. (13)
 #: settles to 5e-5 in ~12 s from 1 m, so this only ever fires on a broken configuration.
@@ -96,6 +104,8 @@ class SimResult:
     trajectory: Any = None
     #: (trajectory time s, RefineResult) of every stage-2 re-plan (corrected mode)
     replans: list = field(default_factory=list)
+    #: 'paper_k' (two-stage method) or the direct planner's 'min_time' / 'min_effort'
+    objective: str = 'paper_k'
 
     @property
     def success(self) -> bool:
@@ -144,9 +154,32 @@ class SimResult:
         t0 = self.stage_times[Stage.STAGE2]
         tr = self.trajectory if self.trajectory is not None else self.plan
         tt = np.linspace(0.0, float(tr.tf), n)
-        pos, _, _ = sech_reference(tt, self.target[0], float(tr.b1), float(tr.b2),
-                                   float(tr.tm), float(tr.tf))
+        if hasattr(tr, 'sample_array'):   # a direct plan's B-spline
+            pos = tr.sample_array(tt)[0]
+        else:
+            pos, _, _ = sech_reference(tt, self.target[0], float(tr.b1), float(tr.b2),
+                                       float(tr.tm), float(tr.tf))
         return tt + t0, np.asarray(pos, dtype=float)
+
+    def maneuver(self) -> dict[str, Optional[float]]:
+        """
+        Return the executed move's duration_s (run start to tf, s), effort_n2s (∫τ1² dt over
+        it, N² s, the force as applied: held per tick or the law at each sample) and
+        peak_force_n (max |τ1| over it, N); None without a stage 2.
+        """
+        tf_s = self.tf_s
+        if tf_s is None:
+            return {'duration_s': None, 'effort_n2s': None, 'peak_force_n': None}
+        upto = int(np.searchsorted(self.t, tf_s - 1e-9))   # samples before tf
+        tau = self.tau1[:upto]
+        widths = np.diff(self.t[:upto + 1])
+        if self.control_period is None:   # the law at each sample: trapezoid rule
+            sq = self.tau1[:upto + 1] ** 2
+            effort = float(np.sum(0.5 * (sq[:-1] + sq[1:]) * widths))
+        else:                             # held force: exact for the zero-order hold
+            effort = float(np.sum(tau ** 2 * widths))
+        return {'duration_s': float(tf_s - self.t[0]), 'effort_n2s': effort,
+                'peak_force_n': float(np.max(np.abs(tau))) if tau.size else 0.0}
 
     def summary(self) -> dict[str, Any]:
         """
@@ -187,6 +220,12 @@ class SimResult:
             'hold': {'duration_s': (hold_end - hold_start) if hold_end is not None else None,
                      'state': self._state_at(hold_end)},
         }
+        out['objective'] = self.objective
+        out.update(self.maneuver())
+        if self.objective != 'paper_k' and plan is not None:
+            out['plan']['family'] = getattr(plan, 'family', None)
+            out['plan']['parameters'] = [float(v) for v in getattr(plan, 'parameters', ())]
+            out['plan']['reason'] = getattr(plan, 'reason', '')
         if self.mode != 'paper':  # issue 2's schema unchanged in the paper mode
             walls = [r.wall_s for _, r in self.replans]
             out['correction'] = {
@@ -205,7 +244,9 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
              plan_fn: Optional[PlanFn] = None, plan_latency_s: float = 0.0,
              predict: bool = True, mode: str = 'paper', correction: Any = None,
              plant: Optional[RobotParams] = None, noise_std: float = 0.0,
-             noise_seed: int = 0) -> SimResult:
+             noise_seed: int = 0, objective: str = 'paper_k', direct_params: Any = None,
+             max_effort_n: Optional[float] = None,
+             duration_s: Optional[float] = None) -> SimResult:
     """
     Run one whole move from ``x0`` to ``target`` = (q1d, q2d) and return its :class:`SimResult`.
 
@@ -248,6 +289,14 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
     noise_std : float
         σ (m, rad) of Gaussian noise added to the measured q1 and q2 the controller sees
         (velocities unchanged); needs ``control_period``. ``noise_seed`` seeds it.
+    objective : str
+        'paper_k' (the two-stage method, default) or 'min_time' / 'min_effort': the direct
+        path (no stage 1; ``plan_fn`` defaults to ``plan_direct``, called as
+        ``plan_fn(x, q1d, q2d, objective=, robot=, params=direct_params, max_effort_n=,
+        duration_s=, control_period_s=, seed=, p2=, d2=)``). Paper mode only.
+    direct_params, max_effort_n, duration_s
+        The direct planner's ``DirectParams`` (default: the parameters file's), force bound
+        (N) and min_effort duration (s); None takes the planner's defaults.
 
     """
     wall0 = time.perf_counter()
@@ -262,6 +311,16 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
     q1d, q2d = (float(v) for v in target)
     if not (np.all(np.isfinite(x)) and math.isfinite(q1d) and math.isfinite(q2d)):
         raise ValueError(f'x0 and target must be finite, got {list(x0)}, {list(target)}')
+    if objective not in OBJECTIVES:
+        raise ValueError(f'objective must be one of {OBJECTIVES}, got {objective!r}')
+    direct = objective != 'paper_k'
+    if direct and mode != 'paper':
+        raise ValueError("the corrected mode re-plans the paper's sech reference; the direct "
+                         "objectives run in the 'paper' mode only")
+    if direct:
+        from pr_robot_planner.direct_planner import load_direct_params, plan_direct
+        plan_fn = plan_fn or plan_direct
+        direct_params = direct_params if direct_params is not None else load_direct_params()
     plan_fn = plan_fn or default_planner()
     if noise_std > 0.0 and control_period is None:
         raise ValueError('noise_std needs a control_period (noise is drawn per control tick)')
@@ -276,7 +335,10 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
                           period=0.0 if control_period is None else control_period)
     noise_rng = np.random.default_rng(noise_seed)
     ctl = TwoStageController(robot, gains, hold_s)
-    ctl.start(q1d, q2d, 0.0)
+    if direct:
+        ctl.start_direct(q1d, q2d, 0.0)
+    else:
+        ctl.start(q1d, q2d, 0.0)
 
     ts: list[float] = []
     xs: list[FloatArray] = []
@@ -297,8 +359,15 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
         stage = ctl.update(t, x_meas)
         if ctl.wants_plan():
             req = ctl.plan_request(lead_s=plan_latency_s if predict else 0.0)
-            plan = plan_fn(np.array(req.x_start), q1d, q2d, robot, planner_params,
-                           p2=req.p2, d2=req.d2, seed=seed)
+            if direct:
+                plan = plan_fn(np.array(req.x_start), q1d, q2d, objective=objective,
+                               robot=robot, params=direct_params, max_effort_n=max_effort_n,
+                               duration_s=duration_s,
+                               control_period_s=0.0 if control_period is None
+                               else control_period, seed=seed or 0, p2=req.p2, d2=req.d2)
+            else:
+                plan = plan_fn(np.array(req.x_start), q1d, q2d, robot, planner_params,
+                               p2=req.p2, d2=req.d2, seed=seed)
             ctl.accept_plan(plan, t + plan_latency_s)
             stage = ctl.stage
         elif stage is Stage.STAGE1 and t > STAGE1_TIMEOUT_S:
@@ -354,4 +423,4 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
         stage=np.array(stages, dtype=int), plan=plan, stage_times=ctl.stage_times,
         final_stage=ctl.stage, reason=ctl.reason, q2_goal=ctl.q2_goal, hold_s=ctl.hold_s,
         control_period=control_period, dt=dt, wall_s=time.perf_counter() - wall0, mode=mode,
-        trajectory=ctl.trajectory, replans=list(corrector.history))
+        trajectory=ctl.trajectory, replans=list(corrector.history), objective=objective)

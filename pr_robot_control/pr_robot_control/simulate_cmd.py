@@ -7,6 +7,15 @@ Examples::
     pr-robot simulate --x0 1 -0.785 0 0 --target 0 0.785 --seed 3 --plot move.png
     pr-robot simulate --case case2 --control-period 0.001 --json
     pr-robot simulate --case case3 --plan-latency 0.2 --json
+    pr-robot simulate --case case3 --objective min_time --control-period 0.001 --json
+    pr-robot simulate --case case2 --objective min_effort --control-period 0.001 --json
+
+``--objective`` (issue 7): ``paper_k`` (default) is the paper's two-stage method; ``min_time``
+(shortest move under |tau1| <= --max-effort, default direct.max_effort_n = 2 N) and
+``min_effort`` (least integral of tau1^2 at --duration; default with --case: the paper's total
+maneuver time of that case, paper.final_s, else direct.duration_s) run the direct planner from
+the start state (no stage 1; docs/direct.md). The summary's ``objective``, ``duration_s``
+(start to tf), ``effort_n2s`` and ``peak_force_n`` describe the executed move.
 
 Units: x0 = [q1, q2, q1_dot, q2_dot] in m, rad, m/s, rad/s; target = [q1d, q2d] in m, rad;
 times in s. With ``--json`` exactly one JSON object (the summary of
@@ -68,6 +77,15 @@ def register(subparsers: Any) -> None:
                         help='sigma (m, rad) of Gaussian noise on the measured q1, q2 '
                              '(needs --control-period)')
     parser.add_argument('--noise-seed', type=int, default=0, help='noise RNG seed (default 0)')
+    parser.add_argument('--objective', choices=('paper_k', 'min_time', 'min_effort'),
+                        default='paper_k',
+                        help="paper_k: the paper's two-stage method (default); min_time / "
+                             'min_effort: the direct planner (issue 7)')
+    parser.add_argument('--max-effort', type=float, metavar='N', default=None,
+                        help='direct objectives: bound on |tau1| (default direct.max_effort_n)')
+    parser.add_argument('--duration', type=float, metavar='S', default=None,
+                        help="min_effort: the move's duration (default: the case's "
+                             'paper.final_s, else direct.duration_s)')
     parser.add_argument('--dt', type=float, metavar='S', default=1e-3,
                         help='integration step (default 0.001 s)')
     parser.add_argument('--params', metavar='FILE',
@@ -114,6 +132,8 @@ def _resolve_move(args: argparse.Namespace) -> tuple[str, list[float], list[floa
             raise ValueError(f'unknown case {args.case!r} (known: {", ".join(sorted(cases))})')
         case = cases[args.case]
         target = list(args.target) if args.target is not None else case['target']
+        if args.duration is None and args.objective == 'min_effort':
+            args.duration = case['paper'].get('final_s')
         return args.case, case['x0'], target
     if args.x0 is None or args.target is None:
         raise ValueError('give --case NAME, or both --x0 Q1 Q2 DQ1 DQ2 and --target Q1D Q2D')
@@ -127,10 +147,15 @@ def _human(summary: dict[str, Any], reason: str) -> str:
     s1, plan, s2 = summary['stage1'], summary['plan'], summary['stage2']
     lines = [f"{summary['case']}: x0={fmt(summary['x0'])} target={fmt(summary['target'])} "
              f"-> {'DONE' if summary['success'] else 'FAILED: ' + reason}"]
-    if s1['end_s'] is not None:
+    if s1['end_s'] is not None and s1['max_abs_force'] is not None:
         lines.append(f"  stage 1 ends {s1['end_s']:.3f} s at {fmt(s1['state'])}, "
                      f"max |tau1| {s1['max_abs_force']:.3f} N")
-    if plan['tf'] is not None:
+    if summary.get('objective', 'paper_k') != 'paper_k':
+        if plan['tf'] is not None:
+            lines.append(f"  {summary['objective']} plan: {plan.get('family')} tf={plan['tf']:.4f} s"
+                         f" k={plan['cost']:.2e} q2_goal={plan['q2_goal']:.5f} "
+                         f"({plan['evaluations']} evaluations, {plan['wall_s']:.3f} s)")
+    elif plan['tf'] is not None:
         lines.append(f"  plan b1={plan['b1']:+.5f} b2={plan['b2']:+.5f} tm={plan['tm']:.4f} "
                      f"tf={plan['tf']:.4f} k={plan['cost']:.2e} q2_goal={plan['q2_goal']:.5f} "
                      f"({plan['evaluations']} evaluations, {plan['wall_s']:.3f} s)")
@@ -139,6 +164,10 @@ def _human(summary: dict[str, Any], reason: str) -> str:
         lines.append(f"  stage 2 ends {s2['end_s']:.3f} s, max |tau1| {s2['max_abs_force']:.3f} N;"
                      f" errors at tf q1 {err['q1']:+.2e} m, q2 {err['q2']:+.2e} rad, "
                      f"dq1 {err['dq1']:+.2e} m/s, dq2 {err['dq2']:+.2e} rad/s")
+    if summary.get('effort_n2s') is not None:
+        lines.append(f"  move {summary['duration_s']:.3f} s, integral tau1^2 "
+                     f"{summary['effort_n2s']:.4g} N^2 s, peak |tau1| "
+                     f"{summary['peak_force_n']:.3f} N")
     if summary['hold']['state'] is not None:
         lines.append(f"  after {summary['hold']['duration_s']:.2f} s hold: "
                      f"{fmt(summary['hold']['state'])}")
@@ -156,7 +185,7 @@ def run(args: argparse.Namespace) -> int:
     numbers = list(x0) + list(target)
     if not all(math.isfinite(v) for v in numbers):
         parser.error(f'x0 and target must be finite numbers, got {numbers}')
-    for name in ('control_period', 'hold', 'dt', 'plan_latency'):
+    for name in ('control_period', 'hold', 'dt', 'plan_latency', 'max_effort', 'duration'):
         value = getattr(args, name)
         if value is not None and not (math.isfinite(value) and value >= 0.0
                                       and (value > 0.0 or name in ('hold', 'plan_latency'))):
@@ -172,6 +201,10 @@ def run(args: argparse.Namespace) -> int:
         gains = load_gains(args.params)
         planner_params = load_planner_params(args.params)
         correction = load_correction(args.params)
+        direct_params = None
+        if args.objective != 'paper_k':
+            from pr_robot_planner.direct_planner import load_direct_params
+            direct_params = load_direct_params(args.params)
     except (ValueError, FileNotFoundError) as exc:
         parser.error(f'bad parameters file: {exc}')
     try:
@@ -182,12 +215,19 @@ def run(args: argparse.Namespace) -> int:
             args.noise > 0.0 and args.control_period is None):
         parser.error('--noise must be >= 0 and needs --control-period')
     mode = args.mode or correction.mode
+    if args.objective != 'paper_k':
+        if args.mode == 'corrected':
+            parser.error('--mode corrected re-plans the sech reference: use it with '
+                         '--objective paper_k')
+        mode = 'paper'
 
     result = simulate(x0, target, robot, gains, planner_params, args.seed, dt=args.dt,
                       control_period=args.control_period, hold_s=args.hold, case=case,
                       plan_latency_s=args.plan_latency, predict=not args.no_predict,
                       mode=mode, correction=correction, plant=plant, noise_std=args.noise,
-                      noise_seed=args.noise_seed)
+                      noise_seed=args.noise_seed, objective=args.objective,
+                      direct_params=direct_params, max_effort_n=args.max_effort,
+                      duration_s=args.duration)
     summary = result.summary()
     if result.success:
         LOG.info('%s: done in %.3f s wall time', case, result.wall_s)

@@ -16,6 +16,17 @@ Stages (values are the ``ControllerStatus`` constants)::
     any active stage ──go_safe()──▶ SAFE (zero force);   ──cancel()──▶ FAILED (hold q1)
     STAGE1 ──no eq. 19 within stage1_timeout_s──▶ FAILED (reason: the measured miss; hold q1d)
 
+    direct path (issue 7):  IDLE ──start_direct()──▶ AWAIT_PLAN ──accept_plan()──▶ STAGE2 …
+
+The direct path has no stage 1: :meth:`TwoStageController.start_direct` enters AWAIT_PLAN at
+once, the first :meth:`~TwoStageController.update` records the measured state as the plan
+request's start (so :meth:`~TwoStageController.wants_plan` is True from that update on), and
+the stage-1 law of eq. (13) holds q1 at that *start* position until the plan is tracked.
+The plan (``pr_robot_planner.direct_planner.DirectPlan``, or any reference with
+``sample(t)``, ``tf`` and ``q1d``) starts at the measured q1 and ends at q1d at rest; stage 2
+tracks it with eq. (21) as in the paper's path, then HOLD (at q1d) and DONE. The paper's path
+is unchanged.
+
 The forces per stage:
 
 * STAGE1 — eq. (13), PD on q1 towards q1d with (P1, D1);
@@ -184,8 +195,10 @@ class TwoStageController:
         self._q2d = math.nan
         self._hold_target = math.nan
         self._switch: Optional[PlanRequest] = None
-        self._trajectory: Optional[SechTrajectory] = None
+        self._trajectory: Optional[Any] = None
         self._q2_goal = math.nan
+        self._direct = False
+        self._t_start = math.nan
         self._t0 = math.nan
         self._last_t = math.nan
         self._last_x: Optional[tuple[float, ...]] = None
@@ -226,9 +239,14 @@ class TwoStageController:
         return self._hold_target
 
     @property
-    def trajectory(self) -> Optional[SechTrajectory]:
-        """The accepted stage-2 reference (eq. 4), or None."""
+    def trajectory(self) -> Optional[Any]:
+        """The accepted stage-2 reference (eq. 4, or a direct plan's reference), or None."""
         return self._trajectory
+
+    @property
+    def direct(self) -> bool:
+        """True for a move begun with :meth:`start_direct` (no stage 1)."""
+        return self._direct
 
     @property
     def plan_t0(self) -> float:
@@ -249,6 +267,8 @@ class TwoStageController:
     def _enter(self, stage: Stage, t: float) -> None:
         self._stage = stage
         self._stage_times[stage] = t
+        if stage is Stage.STAGE2 and self._direct:
+            self._hold_target = self._q1d   # direct path: held at the start until now
 
     # ----------------------------------------------------------------------------- events
     def start(self, q1d: float, q2d: float, t: float) -> None:
@@ -263,7 +283,35 @@ class TwoStageController:
         self._q1d = float(q1d)
         self._q2d = float(q2d)
         self._hold_target = float(q1d)
+        self._t_start = float(t)
         self._enter(Stage.STAGE1, float(t))
+
+    def start_direct(self, q1d: float, q2d: float, t: float,
+                     x: Optional[FloatArray] = None) -> None:
+        """
+        Begin a direct move to (q1d, q2d) (m, rad) at time ``t`` (s): enter AWAIT_PLAN at once.
+
+        No stage 1 (issue 7): the plan is made from the state measured at the next
+        :meth:`update` (or from ``x`` when given, measured at ``t``), and q1 is held where it
+        is meanwhile. Any move under way is dropped.
+        """
+        if not all(math.isfinite(v) for v in (q1d, q2d, t)):
+            raise ValueError(f'start_direct needs finite q1d, q2d, t; got {(q1d, q2d, t)}')
+        self.reset()
+        self._direct = True
+        self._q1d = float(q1d)
+        self._q2d = float(q2d)
+        self._t_start = float(t)
+        self._enter(Stage.AWAIT_PLAN, float(t))
+        if x is not None:
+            self.update(t, x)
+
+    def _record_direct_start(self, t: float) -> None:
+        """Direct path: the first finite sample is the plan's start; hold q1 there."""
+        x = self._last_x
+        self._hold_target = x[Q1]
+        self._switch = PlanRequest(x_start=x, t_s=float(t), q1d=self._q1d, q2d=self._q2d,
+                                   p2=self.gains.p2, d2=self.gains.d2)
 
     def update(self, t: float, x: FloatArray) -> Stage:
         """
@@ -295,6 +343,8 @@ class TwoStageController:
                     f'{abs(x[DQ1]):.3g} m/s (eq. 19 needs <= {self.gains.e1:g} m, '
                     f'{self.gains.e2:g} m/s)')
                 self._enter(Stage.FAILED, float(t))
+        elif self._stage is Stage.AWAIT_PLAN and self._switch is None and self._direct:
+            self._record_direct_start(t)
         elif self._stage is Stage.AWAIT_PLAN and self._trajectory is not None:
             if t >= self._t0 - TIME_EPS_S:  # a pending plan's start time has come
                 self._enter(Stage.STAGE2, self._t0)
@@ -306,8 +356,14 @@ class TwoStageController:
         return self._stage
 
     def wants_plan(self) -> bool:
-        """Return True while stage 1 has ended and no plan has been accepted or rejected."""
-        return self._stage is Stage.AWAIT_PLAN and self._trajectory is None
+        """
+        Return True while a plan request exists and no plan has been accepted or rejected.
+
+        Paper path: from the end of stage 1; direct path: from the first update after
+        :meth:`start_direct`.
+        """
+        return (self._stage is Stage.AWAIT_PLAN and self._trajectory is None
+                and self._switch is not None)
 
     def plan_request(self, lead_s: float = 0.0) -> PlanRequest:
         """
@@ -317,16 +373,19 @@ class TwoStageController:
         switch: ``x_start`` is then the state predicted at ``t_s`` = switch + lead_s under the
         stage-1 law that holds q1 at q1d meanwhile (:func:`predict_held_state`), so the link's
         drift while the planner runs is part of the plan. Pass ``t0 = request.t_s`` to
-        :meth:`accept_plan`. RuntimeError before stage 1 has ended.
+        :meth:`accept_plan`. RuntimeError before stage 1 has ended. Direct path: the state
+        measured at the first update after :meth:`start_direct`, predicted under the law
+        holding q1 at that start position.
         """
         if self._switch is None:
-            raise RuntimeError('no plan request: stage 1 has not ended')
+            raise RuntimeError('no plan request: stage 1 has not ended' if not self._direct
+                               else 'no plan request: no state measured since start_direct')
         if not (math.isfinite(lead_s) and lead_s >= 0.0):
             raise ValueError(f'lead_s must be finite and >= 0, got {lead_s!r}')
         if lead_s == 0.0:
             return self._switch
-        x = predict_held_state(np.array(self._switch.x_start), self._q1d, lead_s, self.gains,
-                               self.robot)
+        x = predict_held_state(np.array(self._switch.x_start), self._hold_target, lead_s,
+                               self.gains, self.robot)
         return replace(self._switch, x_start=tuple(float(v) for v in x),
                        t_s=self._switch.t_s + lead_s)
 
@@ -340,20 +399,29 @@ class TwoStageController:
         Start stage 2 with a planner result whose trajectory clock starts at ``t0`` (s).
 
         ``result`` is a ``pr_robot_planner.de_planner.PlanResult`` (or anything with
-        ``success``, ``reason``, ``q2_goal`` and ``trajectory(q1d)``). An unsuccessful result is
-        passed on to :meth:`reject_plan`. Returns True when stage 2 started; False when the
-        result was rejected or arrived when no plan was wanted (e.g. after a cancel).
+        ``success``, ``reason``, ``q2_goal`` and ``trajectory(q1d)``), or a
+        ``pr_robot_planner.direct_planner.DirectPlan`` (its ``reference`` is tracked). An
+        unsuccessful result is passed on to :meth:`reject_plan`. Returns True when stage 2
+        started; False when the result was rejected or arrived when no plan was wanted (e.g.
+        after a cancel).
         """
         if not self.wants_plan():
             return False
         if not getattr(result, 'success', False):
             self.reject_plan(getattr(result, 'reason', '') or 'planner failed')
             return False
-        return self.accept_trajectory(result.trajectory(self._q1d), result.q2_goal, t0)
+        reference = getattr(result, 'reference', None)
+        if reference is None:
+            reference = result.trajectory(self._q1d)
+        return self.accept_trajectory(reference, result.q2_goal, t0)
 
-    def accept_trajectory(self, trajectory: SechTrajectory, q2_goal: float, t0: float) -> bool:
+    def accept_trajectory(self, trajectory: Any, q2_goal: float, t0: float) -> bool:
         """
         Start stage 2 tracking ``trajectory`` from time ``t0`` (s), aiming q2 at ``q2_goal``.
+
+        ``trajectory`` is a :class:`SechTrajectory` or any reference with ``sample(t)`` →
+        (pos m, vel m/s, acc m/s²) on its own clock, ``tf`` (s) and ``q1d`` (m), e.g. the
+        direct planner's ``SplineTrajectory``.
 
         The primitive behind :meth:`accept_plan`, for shells that receive the trajectory's
         parameters rather than a result object. If ``t0`` lies after the last :meth:`update`,
@@ -439,9 +507,9 @@ class TwoStageController:
         if stage is Stage.STAGE2:
             return stage2_force(x, self._trajectory.sample(t - self._t0), self.gains,
                                 self.robot)
-        if stage in HOLDING_STAGES:
+        if stage in HOLDING_STAGES and math.isfinite(self._hold_target):
             return stage1_force(x, self._hold_target, self.gains, self.robot)
-        return 0.0
+        return 0.0   # IDLE, SAFE, or a direct start before its first measured state
 
     def errors(self, x: FloatArray, t: Optional[float] = None) -> tuple[float, float, float,
                                                                           float]:
@@ -458,7 +526,7 @@ class TwoStageController:
 
     def progress(self, t: float) -> Progress:
         """Return the :class:`Progress` of the move at time ``t`` (s)."""
-        start = self._stage_times.get(Stage.STAGE1, math.nan)
+        start = self._t_start
         stage_start = self._stage_times.get(self._stage, math.nan)
         elapsed = t - start if math.isfinite(start) else 0.0
         stage_elapsed = t - stage_start if math.isfinite(stage_start) else 0.0
