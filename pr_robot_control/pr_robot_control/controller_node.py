@@ -51,6 +51,7 @@ import numpy as np
 from pr_robot_msgs.action import MoveTo
 from pr_robot_msgs.msg import ControllerStatus, PlanOptions
 from pr_robot_msgs.srv import PlanMove
+from pr_robot_planner.ros_io import DIRECT_OBJECTIVES, OBJECTIVE_CODES, OBJECTIVE_NAMES
 from pr_robot_sim.params import RobotParams
 from pr_robot_sim.ros_io import (
     declare_schema,
@@ -80,6 +81,8 @@ from pr_robot_control.laws import ControlGains
 from pr_robot_control.stages import ACTIVE_STAGES, Stage, TwoStageController
 
 MODES = ('lockstep', 'realtime')
+#: controller.objective values: the paper's two-stage method, or a direct move (issue 7).
+OBJECTIVES = tuple(OBJECTIVE_CODES)   # ('paper_k', 'min_time', 'min_effort')
 #: Stages after which a goal is finished.
 TERMINAL_STAGES = frozenset({Stage.DONE, Stage.FAILED, Stage.SAFE})
 
@@ -128,6 +131,24 @@ class ControllerNodeParams:
         'range': (0.0, 3600.0)})
 
 
+@dataclass(frozen=True)
+class ObjectiveParams:
+    """
+    Which method a move runs; YAML key ``controller.objective`` (per run, see below).
+
+    Not part of :class:`~pr_robot_control.laws.ControlGains` (the gains of eq. 13/21, which
+    ``pr-robot simulate`` also reads), so it is declared by the node beside them and is not
+    written into config/pr_robot.yaml's ``controller`` block.
+    """
+
+    objective: str = field(default='paper_k', metadata={
+        'doc': "'paper_k': the paper's two-stage method (stage 1 PD, then the sech plan "
+               "minimising k); 'min_time' / 'min_effort': a direct move planned from the "
+               "start state (plan_move with that objective), tracked by the stage-2 law; "
+               'a MoveTo goal may choose its own with options.objective',
+        'choices': OBJECTIVES})
+
+
 #: Keys given per run (command line or launcher), deliberately not in config/pr_robot.yaml:
 #: a node section of a params file beats a plain ``-p`` (docs/nodes.md).
 PER_RUN_KEYS = ('start_on_launch', 'q1_target', 'q2_target', 'plan_seed', 'plan_time_budget_s')
@@ -140,6 +161,7 @@ class ControllerNode(Node):
         super().__init__('pr_controller', **node_kwargs)
         self.robot = declare_schema(self, RobotParams, 'robot')
         self.gains = declare_schema(self, ControlGains, 'controller')
+        self.objective = declare_schema(self, ObjectiveParams, 'controller').objective
         self.params = p = declare_schema(self, ControllerNodeParams, 'node')
         # Stage-2 correction (issue 7): the same Corrector as `pr-robot simulate --mode corrected`.
         self.correction = declare_schema(self, CorrectionParams, 'correction')
@@ -163,6 +185,7 @@ class ControllerNode(Node):
         self._held: Optional[tuple[float, np.ndarray]] = None  # lockstep: answer withheld
         self._start: Optional[tuple[float, float, PlanOptions]] = None  # move to begin
         self._options = PlanOptions()
+        self._direct = False                    # the move under way is a direct one
         self._t_start = math.nan
         self._plan_future = None                # the latest send of the current request
         self._plan_futures: list = []           # every send of it: the first answer counts
@@ -195,9 +218,8 @@ class ControllerNode(Node):
         if p.start_on_launch:
             if not all(math.isfinite(v) for v in (p.q1_target, p.q2_target)):
                 raise ValueError('start_on_launch needs finite node.q1_target, node.q2_target')
-            self._start = (p.q1_target, p.q2_target, ros_io.options_from_goal(
-                MoveTo.Goal(), p.plan_seed, p.plan_time_budget_s))
-        self.get_logger().info(f'{p.mode} controller ready'
+            self._start = (p.q1_target, p.q2_target, self._goal_options(MoveTo.Goal()))
+        self.get_logger().info(f'{p.mode} controller ready ({self.objective})'
                                + (f' (move to {p.q1_target}, {p.q2_target} on the first '
                                   'sample)' if p.start_on_launch else ''))
 
@@ -243,7 +265,12 @@ class ControllerNode(Node):
         if self._start is not None:
             q1d, q2d, self._options = self._start
             self._start = None
-            core.start(q1d, q2d, t)
+            self._direct = self._options.objective in DIRECT_OBJECTIVES
+            if self._direct:
+                # no stage 1: planned from this very sample, straight to the target at rest
+                core.start_direct(q1d, q2d, t)
+            else:
+                core.start(q1d, q2d, t)
             self._t_start = t
             self._forget_plan()
             self._plan_msg = ros_io.plan_msg_from(PlanMove.Request(), None)
@@ -259,7 +286,8 @@ class ControllerNode(Node):
                 self._held = (t, x)
                 self._report(t, x, before)
                 return
-        self._corrector.step(core, t, x)   # no-op in the paper mode
+        if not self._direct:
+            self._corrector.step(core, t, x)   # no-op in the paper mode
         self._answer(t, x, before)
 
     def _answer(self, t: float, x: np.ndarray, before: Stage) -> None:
@@ -357,7 +385,8 @@ class ControllerNode(Node):
         if self._held is not None:
             t, x = self._held
             self._held = None
-            self._corrector.step(self.core, t, x)   # the first re-plan is at the switch sample
+            if not self._direct:   # the first re-plan is at the switch sample
+                self._corrector.step(self.core, t, x)
             self._answer(t, x, Stage.AWAIT_PLAN)
 
     # ----------------------------------------------------------------------------- watchdog
@@ -400,11 +429,20 @@ class ControllerNode(Node):
             return GoalResponse.REJECT
         # set here, before the acceptance is sent (execute runs later): a client that resumes
         # a paused simulator on acceptance must see the move begin at the very next sample
-        opts = ros_io.options_from_goal(goal, self.params.plan_seed,
-                                        self.params.plan_time_budget_s)
-        self._start = (float(goal.q1_target), float(goal.q2_target), opts)
+        if goal.options.objective not in (0, *OBJECTIVE_NAMES):
+            self.get_logger().warning(f'move_to goal rejected: unknown options.objective '
+                                      f'{goal.options.objective}')
+            return GoalResponse.REJECT
+        self._start = (float(goal.q1_target), float(goal.q2_target),
+                       self._goal_options(goal))
         self._held = None
         return GoalResponse.ACCEPT
+
+    def _goal_options(self, goal: MoveTo.Goal) -> PlanOptions:
+        """The goal's PlanOptions with the node's seed, budget and objective where it has none."""
+        return ros_io.options_from_goal(goal, self.params.plan_seed,
+                                        self.params.plan_time_budget_s,
+                                        OBJECTIVE_CODES[self.objective])
 
     def _on_cancel(self, goal_handle) -> CancelResponse:
         """Cancel → the core's cancel (the stage-1 law holds q1 where it is), then report."""

@@ -8,6 +8,8 @@ Examples::
     pr-robot launch --x0 1 -0.785 0 0 --target 0 0.785 --mode realtime --no-record
     pr-robot launch --case case2 --robots 3
     pr-robot plan --state -0.3 0.11 0 0.017 --target -0.3 0.3 --seed 1 --json
+    pr-robot launch --case case1 --objective min_time --json --no-record
+    pr-robot plan --state 0 0.5 0 0 --target 0.3 1.2 --objective min_effort --duration 20
 
 ``launch`` starts ``pr_sim``, ``pr_planner``, ``pr_controller`` (and ``pr_record`` unless
 ``--no-record``) as separate processes on the user's ``ROS_DOMAIN_ID`` with ``use_sim_time``,
@@ -43,6 +45,8 @@ NODES = {'sim': ('pr_robot_sim', 'pr_sim'), 'planner': ('pr_robot_planner', 'pr_
          'controller': ('pr_robot_control', 'pr_controller'),
          'record': ('pr_robot_control', 'pr_record')}
 MODES = ('lockstep', 'realtime')
+#: --objective choices: the paper's two-stage method or a direct move (issue 7).
+OBJECTIVES = ('paper_k', 'min_time', 'min_effort')
 
 
 def register(subparsers: Any) -> None:
@@ -75,6 +79,18 @@ def register(subparsers: Any) -> None:
                         help='N namespaced sim+controller pairs /r1../rN, one planner')
     launch.add_argument('--hold', type=float, metavar='S', default=None,
                         help='hold q1 at q1d for S seconds after tf (default: controller.hold_s)')
+    launch.add_argument('--objective', choices=OBJECTIVES, default=None,
+                        help="paper_k: the paper's two-stage method (default); min_time / "
+                             'min_effort: a direct move from x0 (controller.objective)')
+    launch.add_argument('--duration', type=float, metavar='S', default=None,
+                        help='direct moves: duration of a min_effort move (default: the '
+                             "case's paper.final_s, as pr-robot simulate; else direct."
+                             'duration_s), the longest allowed for min_time (default: none)')
+    launch.add_argument('--max-effort', type=float, metavar='N', default=None,
+                        help='direct moves: bound on |tau1| (default direct.max_effort_n)')
+    launch.add_argument('--correction', choices=('paper', 'corrected'), default=None,
+                        help="stage-2 correction of the paper's method (correction.mode; "
+                             "default: the params file's)")
     rec = launch.add_mutually_exclusive_group()
     rec.add_argument('--record', metavar='PATH', help='record the run to this .mcap file')
     rec.add_argument('--no-record', action='store_true', help='do not record')
@@ -95,6 +111,12 @@ def register(subparsers: Any) -> None:
                       metavar=('Q1', 'Q2', 'DQ1', 'DQ2'), help='measured state')
     plan.add_argument('--target', nargs=2, type=float, required=True, metavar=('Q1D', 'Q2D'))
     plan.add_argument('--seed', type=int, default=-1, help="DE seed (default: the planner's)")
+    plan.add_argument('--objective', choices=OBJECTIVES, default=None,
+                      help="objective (default: the planner's node.objective, paper_k)")
+    plan.add_argument('--duration', type=float, metavar='S', default=0.0,
+                      help='direct objectives: PlanOptions.duration_s (0: configured)')
+    plan.add_argument('--max-effort', type=float, metavar='N', default=0.0,
+                      help='direct objectives: bound on |tau1| (0: configured)')
     plan.add_argument('--service', default='/plan_move', help='service name (/plan_move)')
     plan.add_argument('--wait', type=float, default=10.0, metavar='S',
                       help='seconds to wait for the service and the answer (default 10)')
@@ -159,6 +181,11 @@ def run_plan(args: argparse.Namespace) -> int:
         req.state = values[:4]
         req.q1_target, req.q2_target = values[4], values[5]
         req.options.seed = args.seed
+        if args.objective is not None:
+            from pr_robot_planner.ros_io import OBJECTIVE_CODES
+            req.options.objective = OBJECTIVE_CODES[args.objective]
+        req.options.duration_s = float(args.duration)
+        req.options.max_effort_n = float(args.max_effort)
         future = client.call_async(req)
         executor.spin_until_future_complete(future, timeout_sec=args.wait)
         if not future.done() or future.result() is None:
@@ -318,6 +345,16 @@ def run_launch(args: argparse.Namespace) -> int:
         parser.error('--robots must be 1..16')
     if args.hold is not None and not (math.isfinite(args.hold) and args.hold >= 0.0):
         parser.error('--hold must be >= 0')
+    for name, value in (('--duration', args.duration), ('--max-effort', args.max_effort)):
+        if value is not None and not (math.isfinite(value) and value > 0.0):
+            parser.error(f'{name} must be > 0')
+        if value is not None and args.objective in (None, 'paper_k'):
+            parser.error(f'{name} needs --objective min_time or min_effort')
+    if args.correction == 'corrected' and args.objective not in (None, 'paper_k'):
+        parser.error("--correction corrected applies to the paper's method (paper_k) only")
+    if args.correction == 'corrected' and args.mode == 'realtime':
+        parser.error('--correction corrected needs --mode lockstep')
+    args.duration_s = _move_duration(args, case)
     wall0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix='pr_robot_launch_') as tmp:
         log_dir = Path(args.log_dir) if args.log_dir else Path(tmp)
@@ -374,6 +411,10 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
     }
     if args.hold is not None:
         run_values['pr_controller']['controller.hold_s'] = float(args.hold)
+    if args.objective is not None:
+        run_values['pr_controller']['controller.objective'] = args.objective
+    if args.correction is not None:
+        run_values['pr_controller']['correction.mode'] = args.correction
     if args.executor is not None:
         run_values['pr_sim']['sim.executor'] = args.executor
         run_values['pr_controller']['node.executor'] = args.executor
@@ -456,6 +497,13 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
         for r in robots:
             goal = MoveTo.Goal(q1_target=float(r.target[0]), q2_target=float(r.target[1]))
             goal.options.seed = int(args.seed)
+            if args.objective is not None:
+                from pr_robot_planner.ros_io import OBJECTIVE_CODES
+                goal.options.objective = OBJECTIVE_CODES[args.objective]
+            if args.duration_s is not None:
+                goal.options.duration_s = float(args.duration_s)
+            if args.max_effort is not None:
+                goal.options.max_effort_n = float(args.max_effort)
             r.goal_future = r.action.send_goal_async(goal)
         _wait(executor, lambda: all(r.goal_future.done() for r in robots), 30.0, graph,
               'the move_to goals to be accepted')
@@ -495,7 +543,7 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
     for r in robots:
         states = [deserialize_message(b, JointState) for b in r.states]
         s = summary_from_graph(case, r.x0, r.target, args.seed, states, r.status, r.result,
-                               robot, hold_s)
+                               robot, hold_s, objective=args.objective)
         s['move_wall_s'] = move_wall  # wall time from the simulators' resume to the results
         if r.ns:
             s['robot'] = r.ns
@@ -506,6 +554,24 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
     return code, summaries
 
 
+def _move_duration(args, case: str) -> Optional[float]:
+    """
+    Return the PlanOptions.duration_s of the move (s), or None for the planner's default.
+
+    ``--duration`` if given; for ``min_effort`` on a case, the case's ``paper.final_s`` (the
+    paper's total maneuver time), which is what ``pr-robot simulate --objective min_effort``
+    uses, so both commands plan the same move.
+    """
+    if args.duration is not None:
+        return float(args.duration)
+    if args.objective != 'min_effort' or args.x0 is not None:
+        return None
+    from pr_robot_sim.params import load_cases
+    paper = (load_cases(args.cases).get(case) or {}).get('paper') or {}
+    final = paper.get('final_s')
+    return float(final) if final is not None else None
+
+
 def _default_record_path(case: str) -> str:
     stamp = time.strftime('%Y%m%d_%H%M%S', time.gmtime())
     return f'runs/{stamp}_{case}.mcap'
@@ -513,7 +579,8 @@ def _default_record_path(case: str) -> str:
 
 # ================================================================================= summary
 def summary_from_graph(case: str, x0, target, seed: int, states: list, status: list,
-                       result: Any, robot: Any, hold_s: float) -> dict[str, Any]:
+                       result: Any, robot: Any, hold_s: float,
+                       objective: Optional[str] = None) -> dict[str, Any]:
     """
     Return the ``pr-robot simulate`` summary of a move, built from the graph's messages.
 
@@ -529,7 +596,13 @@ def summary_from_graph(case: str, x0, target, seed: int, states: list, status: l
     the last sample before tf advanced by the core's ``rk4_step`` over the remaining
     tf - t_k (< dt) with the force the controller held over that step.
     ``final.source`` says whether that was needed ('substep') or a sample fell on tf.
+
+    ``objective`` ('paper_k', 'min_time', 'min_effort'; default: the one the tracked plan
+    names, else 'paper_k') goes into the summary with ``duration_s``, ``effort_n2s`` and
+    ``peak_force_n`` of the executed move, as ``pr-robot simulate --objective`` reports them
+    (:meth:`~pr_robot_control.offline.SimResult.maneuver`).
     """
+    from pr_robot_planner.ros_io import OBJECTIVE_NAMES
     import numpy as np
     from pr_robot_sim.dynamics import rk4_step
     from pr_robot_sim.ros_io import stamp_ns, state_from_joint_state
@@ -573,6 +646,9 @@ def summary_from_graph(case: str, x0, target, seed: int, states: list, status: l
         t = t - t_move
         stage_times = {st: ts - t_move for st, ts in stage_times.items()}
     plan = result.plan if result is not None else None
+    if objective is None:
+        objective = OBJECTIVE_NAMES.get(int(plan.objective), 'paper_k') if plan is not None \
+            else 'paper_k'
     source = None
     if plan is not None and plan.success and Stage.STAGE2 in stage_times:
         tf_abs = stage_times[Stage.STAGE2] + float(plan.tf)
@@ -592,7 +668,7 @@ def summary_from_graph(case: str, x0, target, seed: int, states: list, status: l
         else None, stage_times=stage_times, final_stage=final_stage,
         reason=result.reason if result is not None else 'no result',
         q2_goal=float(result.q2_goal) if result is not None else math.nan, hold_s=hold_s,
-        control_period=dt, dt=dt)
+        control_period=dt, dt=dt, objective=objective)
     summary = run.summary()
     summary['final']['source'] = source
     summary['reason'] = run.reason

@@ -1,5 +1,5 @@
-"""The corrected mode (issue 7) through the ROS graph: ``pr-robot launch`` with
-``correction.mode: corrected`` must land where ``pr-robot simulate --mode corrected
+"""The corrected mode (issue 7) through the ROS graph: ``pr-robot launch --correction
+corrected`` (``correction.mode: corrected``) must land where ``pr-robot simulate --mode corrected
 --control-period 0.001`` lands (same Corrector, same arithmetic), and within 1e-3 of the goal,
 where the paper mode at 1 ms held force misses case 2 by ~2e-2 rad.
 """
@@ -33,8 +33,8 @@ def _run(argv, env, timeout_s):
 
 
 def test_launched_corrected_move_equals_offline_and_reaches_the_goal(ros_env, tmp_path):
-    params = _corrected_params(tmp_path)
-    launch = _run(['launch', *MOVE, '--json', '--no-record', '--params', str(params),
+    # --correction writes correction.mode into the run's parameters (no params file needed)
+    launch = _run(['launch', *MOVE, '--json', '--no-record', '--correction', 'corrected',
                    '--log-dir', str(tmp_path / 'logs')], ros_env, 300)
     assert launch.returncode == 0, launch.stderr[-3000:]
     graph = json.loads(launch.stdout)

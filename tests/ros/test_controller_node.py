@@ -240,3 +240,42 @@ def test_a_lost_plan_request_is_sent_again_and_the_move_succeeds(graph, spin_unt
     assert graph.planner.attempts[:2] == [0, 1], graph.planner.attempts
     # the re-send carried the same question: same stamp and state as the plan tracked
     assert wrapped.result.plan.success and len(graph.plans) == 1
+
+
+@pytest.mark.parametrize('graph', [{'controller_extra': {'controller.objective': 'min_time'}}],
+                         indirect=True)
+def test_direct_objective_moves_without_stage_1_and_a_goal_may_choose_the_paper(
+        graph, spin_until):
+    from action_msgs.msg import GoalStatus
+    from pr_robot_msgs.action import MoveTo
+    from pr_robot_msgs.msg import ControllerStatus as S, PlanOptions
+
+    assert graph.action.wait_for_server(timeout_sec=WAIT_S)
+
+    def move(options):
+        goal = MoveTo.Goal(q1_target=TARGET[0], q2_target=TARGET[1], options=options)
+        sent = graph.action.send_goal_async(goal)
+        assert spin_until(graph.executor, sent.done, WAIT_S) and sent.result().accepted
+        result = sent.result().get_result_async()
+        assert spin_until(graph.executor, result.done, WAIT_S)
+        return result.result()
+
+    # the node's controller.objective (min_time); the plan polished for this sim's 10 ms tick
+    n = len(graph.status)
+    wrapped = move(PlanOptions(control_period_s=DT))
+    res = wrapped.result
+    assert wrapped.status == GoalStatus.STATUS_SUCCEEDED, res.reason
+    stages = [m.stage for m in graph.status[n:]]
+    assert S.STAGE_1 not in stages and S.STAGE_AWAIT_PLAN in stages and S.STAGE_2 in stages
+    assert res.stage1_end_s == 0.0
+    plan = res.plan
+    assert plan.objective == PlanOptions.OBJECTIVE_MIN_TIME and plan.family != 'sech2'
+    assert list(plan.start_state) == X0 and 0.0 < plan.peak_force_n <= 2.0 + 1e-9
+    assert res.stage2_end_s == pytest.approx(plan.duration_s, abs=1e-9)
+    assert abs(res.final_error[0]) < 1e-3 and abs(res.final_error[1]) < 1e-3
+    # a goal asking for the paper's method gets stage 1 and a sech plan
+    graph.status.clear()
+    wrapped = move(PlanOptions(objective=PlanOptions.OBJECTIVE_PAPER_K))
+    assert wrapped.status == GoalStatus.STATUS_SUCCEEDED, wrapped.result.reason
+    assert S.STAGE_1 in [m.stage for m in graph.status]
+    assert wrapped.result.plan.family == 'sech2'

@@ -1,0 +1,80 @@
+"""``pr-robot launch --objective min_time`` through the ROS graph equals ``pr-robot simulate``.
+
+The direct move of issue 7 (no stage 1: one plan from x0 straight to the target at rest,
+tracked by the stage-2 law) as console-script processes over real DDS, lockstep at 1 kHz: the
+JSON summary must be the offline one of ``pr-robot simulate --objective min_time
+--control-period 0.001`` within 1e-6 (same core, same arithmetic, only carried over DDS),
+including the new ``objective``, ``duration_s``, ``effort_n2s``, ``peak_force_n`` keys.
+Both commands get the same parameters file with a generous ``direct.time_budget_s``: the
+direct planner stops taking new starts when its wall budget is spent, so on a loaded machine
+a tight budget could give the two processes different plans.
+"""
+
+import json
+from pathlib import Path
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = [pytest.mark.e2e, pytest.mark.ros, pytest.mark.timeout(400)]
+
+PR_ROBOT = str(Path(sys.executable).parent / 'pr-robot')
+MOVE = ['--case', 'case1', '--objective', 'min_time', '--hold', '1.0']
+
+
+def _run(argv, env, timeout_s):
+    return subprocess.run([PR_ROBOT, *argv], env=env, capture_output=True, text=True,
+                          timeout=timeout_s, stdin=subprocess.DEVNULL)
+
+
+def _numbers(a, b, path=''):
+    """Yield (path, a, b) for every number present in both JSON trees."""
+    if isinstance(a, dict):
+        for key in a:
+            if key in b:
+                yield from _numbers(a[key], b[key], f'{path}.{key}')
+    elif isinstance(a, list):
+        for i, (x, y) in enumerate(zip(a, b)):
+            yield from _numbers(x, y, f'{path}[{i}]')
+    elif isinstance(a, (int, float)) and not isinstance(a, bool) and b is not None:
+        yield path, float(a), float(b)
+
+
+def _params(tmp_path):
+    from pr_robot_sim.params import config_dir
+    import yaml
+
+    doc = yaml.safe_load((Path(config_dir()) / 'pr_robot.yaml').read_text(encoding='utf-8'))
+    doc['pr_planner']['ros__parameters']['direct']['time_budget_s'] = 60.0
+    path = tmp_path / 'params.yaml'
+    path.write_text(yaml.safe_dump(doc), encoding='utf-8')
+    return ['--params', str(path)]
+
+
+def test_launched_min_time_move_equals_the_offline_simulation(ros_env, tmp_path):
+    params = _params(tmp_path)
+    launch = _run(['launch', *MOVE, *params, '--json', '--no-record', '--log-dir',
+                   str(tmp_path / 'logs')], ros_env, 300)
+    assert launch.returncode == 0, launch.stderr[-3000:]
+    graph = json.loads(launch.stdout)
+    sim = _run(['simulate', *MOVE, *params, '--json', '--control-period', '0.001'], ros_env,
+               200)
+    assert sim.returncode == 0, sim.stderr[-3000:]
+    offline = json.loads(sim.stdout)
+    assert graph['success'] and offline['success'], (graph.get('reason'), offline)
+    assert graph['objective'] == offline['objective'] == 'min_time'
+    assert graph['trace']['complete'] and graph['trace']['dt_s'] == pytest.approx(1e-3)
+    for key in ('duration_s', 'effort_n2s', 'peak_force_n'):
+        assert graph[key] is not None and graph[key] > 0.0, key
+    assert graph['peak_force_n'] <= 2.0 + 1e-9   # direct.max_effort_n
+    compared = set()
+    for path, a, b in _numbers(graph, offline):
+        if path in ('.plan.wall_s', '.wall_s') or path.startswith('.hold.'):
+            continue  # wall clock; the hold starts at the first 1 ms sample after tf
+        assert a == pytest.approx(b, rel=0.0, abs=1e-6), path
+        compared.add(path)
+    assert {'.duration_s', '.effort_n2s', '.peak_force_n', '.final.error.q2'} <= compared
+    assert len(compared) >= 25, sorted(compared)
+    err = graph['final']['error']
+    assert abs(err['q1']) <= 1e-3 and abs(err['q2']) <= 1e-3 and abs(err['dq2']) <= 1e-3
