@@ -78,3 +78,23 @@ def test_launched_min_time_move_equals_the_offline_simulation(ros_env, tmp_path)
     assert len(compared) >= 25, sorted(compared)
     err = graph['final']['error']
     assert abs(err['q1']) <= 1e-3 and abs(err['q2']) <= 1e-3 and abs(err['dq2']) <= 1e-3
+
+
+def test_plan_cli_with_an_objective(ros_env, processes, tmp_path):
+    planner = processes.start([str(Path(sys.executable).parent / 'pr_planner'), '--ros-args',
+                               '--params-file', _params(tmp_path)[1]])
+    assert planner.wait_for_output('plan_move ready', 120.0), planner.output()
+    ok = _run(['plan', '--state', '0.2', '-0.1', '0', '0', '--target', '-0.3', '0.3',
+               '--objective', 'min_time', '--max-effort', '1.5', '--json', '--wait', '90'],
+              ros_env, 120)
+    assert ok.returncode == 0, ok.stderr
+    resp = json.loads(ok.stdout)
+    assert resp['success'] and resp['objective'] == 2 and resp['family'] != 'sech2'
+    assert 0.0 < resp['peak_force_n'] <= 1.5 + 1e-9 and resp['duration_s'] == resp['tf']
+    assert resp['b1'] is None and len(resp['parameters']) > 5
+    bad = _run(['plan', '--state', '0.2', '-0.1', '0', '0', '--target', '-0.3', '0.3',
+                '--objective', 'min_effort', '--duration', '0.05', '--json', '--wait', '90'],
+               ros_env, 120)
+    assert bad.returncode == 1, bad.stderr
+    out = json.loads(bad.stdout)
+    assert not out['success'] and 'duration_s' in out['reason'], out['reason']
