@@ -491,8 +491,9 @@ class ControllerNode(Node):
         self._cancelling = False
         plan_msg = self._plan_msg
         traj = self.core.trajectory
-        if self._corrector.history and traj is not None:
-            # corrected mode: the result carries the trajectory tracked at the end (re-planned)
+        if self._corrector.history and traj is not None and not self._direct:
+            # corrected mode: the result carries the trajectory tracked at the end (re-planned;
+            # the history may be a previous paper move's when this one was direct)
             plan_msg = copy.copy(plan_msg)
             plan_msg.b1, plan_msg.b2, plan_msg.tm, plan_msg.tf = (
                 traj.b1, traj.b2, traj.tm, traj.tf)
