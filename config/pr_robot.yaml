@@ -88,8 +88,12 @@ pr_planner:
     direct:
       spans: 16               # B-spline spans (15 free control points)
       grid_steps: 240         # RK4 steps over [0, tf] of the search model
-      starts: 4               # local solves per goal q2d + 2 pi n
-      pool: 200               # random low-frequency shapes scored for the starts
+      starts: 4               # stop after this many locally optimal shapes (or best found twice)
+      restarts: 12            # DE runs at most (fresh populations, widening amplitudes)
+      modes: 4                # sine modes of the DE search
+      de_generations: 150     # generations per DE run at most
+      de_stop: 0.01           # rad: a DE run stops once its terminal miss is below this
+      de_accept: 0.05         # rad: DE results below this are polished locally
       goal_turns: 1           # goals: nearest to the start angle +- this many turns
       max_effort_n: 2.0       # N, default |tau1| bound (a request may give its own)
       duration_s: 23.0        # s, default min_effort duration (paper, case 1)
@@ -98,7 +102,7 @@ pr_planner:
       force_margin: 0.99      # search model keeps |tau1| <= this x the bound
       tol: 1.0e-06            # rad, rad/s: terminal residual of the sampled loop after polish
       accept_cost: 0.001      # rad + rad/s: larger k of the sampled loop -> failure
-      init_amplitude_m: 1.5   # m, largest sine-mode amplitude of the pool shapes
+      init_amplitude_m: 0.8   # m, DE bound on each sine-mode amplitude
       max_iter: 200           # iterations per local solve
       polish_iter: 8          # Gauss-Newton iterations on the sampled loop
       time_budget_s: 10.0     # s, wall-time budget of one plan

@@ -73,6 +73,7 @@ from scipy.optimize import minimize
 
 from pr_robot_planner.spline_trajectory import (
     CLAMPED, FAMILY, MAX_SPANS, span_basis, span_coefficients, SplineTrajectory)
+from pr_robot_planner.de_planner import differential_evolution
 from pr_robot_sim.params import from_section, load_section, RobotParams
 
 try:  # numba is optional, as in .cost (same results, much slower without)
@@ -103,9 +104,21 @@ class DirectParams:
         'doc': 'RK4 steps over [0, tf] of the search model (force checked at the nodes)',
         'range': (8, 100000)})
     starts: int = field(default=4, metadata={
-        'doc': 'local solves per goal q2d + 2πn (from the best of the pool)', 'range': (1, 1000)})
-    pool: int = field(default=200, metadata={
-        'doc': 'random low-frequency shapes scored for the starts', 'range': (1, 100000)})
+        'doc': 'stop after this many locally optimal shapes (or the best one found twice)',
+        'range': (1, 1000)})
+    restarts: int = field(default=12, metadata={
+        'doc': 'DE runs at most (each a fresh population, amplitudes widening)',
+        'range': (1, 10000)})
+    modes: int = field(default=4, metadata={
+        'doc': 'sine modes of the DE search (amplitudes added to the straight line)',
+        'range': (1, 20)})
+    de_generations: int = field(default=150, metadata={
+        'doc': 'generations per DE run at most', 'range': (1, 100000)})
+    de_stop: float = field(default=1e-2, metadata={
+        'doc': 'rad: a DE run stops once its terminal miss k is below this', 'range': (0.0, 10.0)})
+    de_accept: float = field(default=5e-2, metadata={
+        'doc': 'rad: a DE result is polished locally when its k is below this',
+        'range': (0.0, 100.0)})
     goal_turns: int = field(default=1, metadata={
         'doc': 'goals q2d + 2πn tried: the nearest to the start angle ± this many',
         'range': (0, 20)})
@@ -127,8 +140,8 @@ class DirectParams:
     accept_cost: float = field(default=1e-3, metadata={
         'doc': 'rad + rad/s: a plan whose sampled-loop k = |Δq2| + |q̇2| exceeds this fails',
         'range': (1e-12, 10.0)})
-    init_amplitude_m: float = field(default=1.5, metadata={
-        'doc': 'm, largest amplitude of each sine mode of the pool shapes',
+    init_amplitude_m: float = field(default=0.8, metadata={
+        'doc': 'm, DE bound on each sine-mode amplitude (widened by half every 2 runs)',
         'range': (0.0, 100.0)})
     max_iter: int = field(default=200, metadata={
         'doc': 'SLSQP iterations per solve', 'range': (1, 100000)})
@@ -442,13 +455,28 @@ class _Problem:
         self.evaluations = 0
         self.free_moving = True  # False: at rest with sin q2 = 0 (r is constant)
         self.basis = np.ascontiguousarray(span_basis(spans)[CLAMPED:CLAMPED + self.m])
+        self.basis2d = self.basis.reshape(self.m, -1)
         self.fixed = span_coefficients(self.q1s, self.q1d, np.zeros(self.m))
 
     def coefficients(self, c: FloatArray) -> FloatArray:
         """Return the (S, 6) span coefficients for free controls c."""
         if self.m == 0:
             return self.fixed.copy()
-        return self.fixed + np.tensordot(c, self.basis, axes=1)
+        return self.fixed + (c @ self.basis2d).reshape(self.fixed.shape)
+
+    def end_states(self, tf: float, controls: FloatArray) -> FloatArray:
+        """Return the end states (P, 4) of P control vectors (P, m) at duration tf."""
+        count = controls.shape[0]
+        coefs = np.ascontiguousarray(
+            self.fixed[None] + (controls @ self.basis2d).reshape((count,) + self.fixed.shape))
+        ends = np.zeros((count, 4))
+        forces = np.zeros((count, self.n + 1))
+        efforts = np.zeros(count)
+        rb = self.robot
+        _batch(coefs, np.full(count, tf), self.q1s, self.q1d, self.x0, self.p2, self.d2,
+               rb.m1, rb.m2, rb.l2, rb.J2, self.n, self.held, ends, forces, efforts)
+        self.evaluations += count
+        return ends
 
     def run(self, tf: float, c: FloatArray, jac: bool = False, jac_t: bool = False) -> _Eval:
         """Integrate at (tf, c); with ``jac`` (``jac_t``) also the Jacobian over c (tf)."""
@@ -474,7 +502,9 @@ class _Problem:
         _batch(coefs, tfs, self.q1s, self.q1d, self.x0, self.p2, self.d2, rb.m1, rb.m2, rb.l2,
                rb.J2, self.n, self.held, ends, forces, efforts)
         self.evaluations += count
-        res = np.stack([ends[:, 1] - self.goal, ends[:, 3]], axis=1)   # (count, 2)
+        res = np.empty((count, 2))
+        res[:, 0] = ends[:, 1] - self.goal
+        res[:, 1] = ends[:, 3]
         out = _Eval(res[0], forces[0], float(efforts[0]), ends[0])
         if jac and self.m:
             sl = slice(1, 1 + self.m)
@@ -498,89 +528,112 @@ def _node_weights(n: int) -> FloatArray:
     return w
 
 
-def _shape_sqp(problem: _Problem, c0: FloatArray, tf: float, power: int, max_iter: int,
-               tol: float, deadline: float) -> tuple[FloatArray, bool, _Eval]:
+def _restore(problem: _Problem, tf: float, c: FloatArray, tol: float, max_iter: int,
+             ev: Optional[_Eval] = None, radius: float = 1.0):
     """
-    Minimise Σ w_k (τ_k / s)^p subject to r = 0 over c at fixed tf (Gauss-Newton SQP).
+    Drive r(c) = 0 by Gauss-Newton with minimum-norm steps (at most ``radius`` m per control
+    point, halved on failure). Returns (c, evaluation with Jacobian, success).
+    """
+    if ev is None or ev.jr is None:
+        ev = problem.run(tf, c, jac=True)
+    if not problem.free_moving:
+        return c, ev, True
+    for _ in range(max_iter):
+        r = ev.r
+        norm = float(np.max(np.abs(r)))
+        if not math.isfinite(norm):
+            return c, ev, False
+        if norm <= tol:
+            return c, ev, True
+        step = -np.linalg.lstsq(ev.jr, r, rcond=None)[0]
+        size = float(np.max(np.abs(step)))
+        if size > radius:
+            step *= radius / size
+        accepted = False
+        for _half in range(6):
+            trial = problem.run(tf, c + step)
+            if np.all(np.isfinite(trial.r)) and np.sum(np.abs(trial.r)) < np.sum(np.abs(r)):
+                accepted = True
+                break
+            step *= 0.5
+        if not accepted:
+            return c, ev, False
+        c = c + step
+        ev = problem.run(tf, c, jac=True)
+    return c, ev, float(np.max(np.abs(ev.r))) <= tol
+
+
+def _shape_sqp(problem: _Problem, c0: FloatArray, tf: float, power: int, max_iter: int,
+               tol: float, deadline: float, rtol: float = 1e-7
+               ) -> tuple[FloatArray, bool, _Eval]:
+    """
+    Minimise Σ w_k (τ_k / s)^p subject to r = 0 over c at fixed tf (feasible Gauss-Newton SQP).
 
     p = 2 is the effort ∫τ1² dt (up to the factor tf s²); a large even p approaches the
-    minimax of |τ1|, i.e. (time scaling) the minimum duration. Each iteration solves the KKT
-    system of the Gauss-Newton model (Hessian p(p−1) Σ w τ^(p−2) ∇τ∇τᵀ plus a Levenberg term)
-    with the linearised r = 0, then a backtracking line search on the ℓ1 merit function.
-    Returns (c, converged, evaluation at c).
+    minimax of |τ1|, i.e. (time scaling) the minimum duration. The start is first made
+    feasible (:func:`_restore`). Each iteration solves the KKT system of the Gauss-Newton
+    model (Hessian p(p−1) Σ w τ^(p−2) ∇τ∇τᵀ) with the linearised r = 0, limits the step to a
+    trust radius on max |Δc| (m), and restores r = 0 from the trial point by a few
+    Gauss-Newton steps; the trial is taken when it is feasible and lowers the objective
+    (radius doubled), else the radius shrinks. The shooting map c → r is strongly nonlinear,
+    so an ℓ1 merit function alone lets the iterates drift off r = 0; restoring every step
+    keeps them on it. Stops when an accepted step lowers the objective by less than ``rtol``
+    (relative) or the radius collapses. Returns (c, feasible, evaluation at c).
     """
     w = _node_weights(problem.n)
-    c = np.array(c0, dtype=float)
-    ev = problem.run(tf, c, jac=True)
+    c, ev, ok = _restore(problem, tf, np.array(c0, dtype=float), tol, 12)
+    if not ok:
+        return c, False, ev
     scale = max(float(np.max(np.abs(ev.forces))), 1e-9)
     m = c.size
-    lev = 1e-8
-    rho = 1.0
+    radius = 0.1
+    moving = problem.free_moving
 
     def obj(forces):
         return float(np.sum(w * (forces / scale) ** power))
 
     f_val = obj(ev.forces)
-    converged = False
     for _ in range(max_iter):
-        if time.perf_counter() > deadline:
+        if time.perf_counter() > deadline or m == 0:
             break
         y = ev.forces / scale
         jf = ev.jf / scale
         g = power * jf.T @ (w * y ** (power - 1))
         hw = power * (power - 1) * w * y ** (power - 2)
         hess = jf.T @ (hw[:, None] * jf)
-        diag = max(float(np.trace(hess)) / max(m, 1), 1e-12)
-        r = ev.r if problem.free_moving else np.zeros(2)
-        jr = ev.jr if problem.free_moving else np.zeros((2, m))
+        hess += 1e-10 * max(float(np.trace(hess)) / m, 1e-12) * np.eye(m)
+        jr = ev.jr if moving else np.zeros((2, m))
         kkt = np.zeros((m + 2, m + 2))
-        kkt[:m, :m] = hess + lev * diag * np.eye(m)
+        kkt[:m, :m] = hess
         kkt[:m, m:] = jr.T
         kkt[m:, :m] = jr
-        rhs = np.concatenate([-g, -r])
+        rhs = np.concatenate([-g, -(ev.r if moving else np.zeros(2))])
         try:
-            sol = np.linalg.lstsq(kkt, rhs, rcond=1e-13)[0]
+            step = np.linalg.lstsq(kkt, rhs, rcond=1e-14)[0][:m]
         except np.linalg.LinAlgError:
             break
-        step, nu = sol[:m], sol[m:]
-        big = float(np.max(np.abs(step))) if m else 0.0
-        if big > 1.0:   # m: no step moves a control point by more than 1 m
-            step = step / big
-        rho = max(rho, 2.0 * float(np.max(np.abs(nu))) if nu.size else 0.0)
-        merit = f_val + rho * float(np.sum(np.abs(r)))
-        alpha, accepted = 1.0, False
-        while alpha > 1e-4:
-            trial = problem.run(tf, c + alpha * step)
-            tr = trial.r if problem.free_moving else np.zeros(2)
-            f_new = obj(trial.forces)
-            if np.all(np.isfinite(trial.forces)) and np.all(np.isfinite(tr)):
-                m_new = f_new + rho * float(np.sum(np.abs(tr)))
-                if m_new < merit - 1e-12 * max(1.0, abs(merit)) or (
-                        m_new <= merit and alpha * big < 1e-12):
-                    accepted = True
-                    break
-            alpha *= 0.5
-        if not accepted:
-            if float(np.max(np.abs(r))) <= tol and big * alpha < 1e-7:
-                converged = True
-                break
-            lev *= 100.0
-            if lev > 1e6:
-                break
-            continue
-        lev = max(lev * 0.1, 1e-10)
-        c = c + alpha * step
-        done_step = alpha * big < 1e-8 * (1.0 + float(np.max(np.abs(c))))
-        rel = abs(f_val - f_new) <= 1e-12 * max(abs(f_val), 1e-30)
-        f_val = f_new
-        ev = problem.run(tf, c, jac=True)
-        if float(np.max(np.abs(ev.r if problem.free_moving else np.zeros(2)))) <= tol and (
-                done_step or rel):
-            converged = True
+        size = float(np.max(np.abs(step)))
+        if not math.isfinite(size) or size < 1e-12:
             break
-    ok = bool(np.all(np.isfinite(c))) and (
-        not problem.free_moving or float(np.max(np.abs(ev.r))) <= tol)
-    return c, ok and (converged or ok), ev
+        full = size <= radius
+        if not full:
+            step *= radius / size
+        c_new, ev_new, ok = _restore(problem, tf, c + step, tol, 4, radius=radius)
+        f_new = obj(ev_new.forces) if ok else math.inf
+        if ok and f_new < f_val:
+            rel = (f_val - f_new) <= rtol * max(abs(f_val), 1e-30)
+            c, ev, f_val = c_new, ev_new, f_new
+            if full:
+                radius = min(2.0 * max(radius, size), 2.0)
+            else:
+                radius = min(2.0 * radius, 2.0)
+            if rel:
+                break
+        else:
+            radius = 0.25 * min(radius, size)
+            if radius < 1e-7:
+                break
+    return c, True, ev
 
 
 def _min_time_slsqp(problem: _Problem, tf0: float, c0: FloatArray, bound: float,
@@ -776,51 +829,82 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
     margin_bound = params.force_margin * bound
     power = 2 if objective == 'min_effort' else 16
 
-    # Phase 1: shapes of least Σ τ^p (force bound off) at tf_shape, every goal and start.
-    # Starts: the best-scoring members of a pool of low-frequency shapes (line + three sine
-    # modes): a rest-to-rest motion that stays where cos q2 keeps one sign and sin q2 ≠ 0 cannot
-    # exist (d/dt(q̇2 / sin q2 − c q̇1) = −cos q2 q̇2² / sin² q2), so local steps from small
-    # motions stall; the pool supplies swings large enough to cross those lines.
+    # Phase 1: shapes of least effort (force bound off) at tf_shape.
+    # Global: DE over the amplitudes of a few sine modes added to the straight line, on the
+    # terminal miss k = |q2(tf) − goal| + (tf/π)|q̇2(tf)| (nearest goal). Local: the feasible
+    # Gauss-Newton SQP on all S − 1 control points from each DE result. A rest-to-rest motion
+    # that stays where cos q2 keeps one sign and sin q2 ≠ 0 cannot exist
+    # (d/dt(q̇2 / sin q2 − c q̇1) = −cos q2 q̇2² / sin² q2 vanishes at neither end), so local
+    # steps from small motions stall; DE supplies swings large enough to cross those lines.
     u = np.arange(1, m + 1) / (m + 1)
-    modes = np.array([np.sin(j * math.pi * u) for j in (1, 2, 3)])
-    pool = line + rng.uniform(-1.0, 1.0, (params.pool, 3)) * params.init_amplitude_m @ modes
-    starts: list[tuple[float, float, FloatArray]] = []
-    for goal in goals:
-        search.goal = goal
-        scores = []
-        for shape in pool:
-            res = search.run(tf_shape, shape).r
-            scores.append(abs(res[0]) + tf_shape / math.pi * abs(res[1]))
-        scores = np.nan_to_num(np.array(scores), nan=np.inf)
-        for i in np.argsort(scores)[:params.starts]:
-            starts.append((float(scores[i]), goal, pool[i]))
-    starts.sort(key=lambda s: s[0])
+    modes = np.array([np.sin(j * math.pi * u) for j in range(1, params.modes + 1)])
+    goal_arr = np.array(goals)
+    t_weight = tf_shape / math.pi
+
+    def miss(amplitudes):
+        ends = search.end_states(tf_shape, line + amplitudes @ modes)
+        k = np.min(np.abs(ends[:, 1:2] - goal_arr[None, :]), axis=1) + t_weight * np.abs(
+            ends[:, 3])
+        return np.nan_to_num(k, nan=1e9, posinf=1e9)
+
     shapes: list[tuple[float, float, FloatArray, FloatArray]] = []   # (value, goal, c, forces)
     best = math.inf
-    for index, (_, goal, c0) in enumerate(starts, start=1):
+    tried = 0
+    for index in range(1, params.restarts + 1):
         if index > 1 and time.perf_counter() > deadline:
             break
-        search.goal = goal
+        tried = index
+        amp = params.init_amplitude_m * (1.0 + (index - 1) // 2 * 0.5)
+        lo, hi = -amp * np.ones(params.modes), amp * np.ones(params.modes)
+        stall = {'best': math.inf, 'since': 0}
+
+        def on_generation(gen, _x, best_k, stall=stall):
+            if best_k < stall['best'] * 0.7:
+                stall['best'], stall['since'] = best_k, gen
+            return (best_k <= params.de_stop or gen - stall['since'] > 25
+                    or time.perf_counter() > deadline + budget)
+
+        amplitudes, k_best, _ = differential_evolution(
+            miss, lo, hi, 0.5, 0.7, 10 * params.modes, params.de_generations, rng,
+            on_generation)
+        if k_best > params.de_accept:
+            if progress is not None:
+                progress(index, best)
+            continue
+        c0 = line + amplitudes @ modes
+        end = search.end_states(tf_shape, c0[None])[0]
+        search.goal = float(goal_arr[np.argmin(np.abs(goal_arr - end[1]))])
         c, ok, ev = _shape_sqp(search, c0, tf_shape, 2, params.max_iter, search_tol,
                                deadline + budget)
-        if ok and power != 2:
-            for p in (4, 8, power):
-                c2, ok2, ev2 = _shape_sqp(search, c, tf_shape, p, params.max_iter,
-                                          search_tol, deadline + budget)
-                if not ok2:
-                    break
-                c, ev = c2, ev2
         if ok:
             peak = float(np.max(np.abs(ev.forces)))
             value = ev.effort if objective == 'min_effort' else tf_shape * math.sqrt(
                 peak / margin_bound)
-            shapes.append((value, goal, c, ev.forces))
+            shapes.append((value, search.goal, c, ev.forces))
             best = min(best, value)
         if progress is not None:
             progress(index, best)
+        # enough: the best value found twice (same basin) among >= 3 solutions
+        if len(shapes) >= params.starts or (len(shapes) >= 2 and sum(
+                abs(v[0] - best) <= 1e-4 * best for v in shapes) >= 2):
+            break
+    if shapes and power != 2:   # min_time: from least effort towards the minimax of |τ1|
+        shapes.sort(key=lambda s: s[0])
+        refined = []
+        for value, goal, c, forces in shapes[:3]:
+            search.goal = goal
+            for p in (4, 8, power):
+                c2, ok2, ev2 = _shape_sqp(search, c, tf_shape, p, params.max_iter,
+                                          search_tol, deadline + budget, rtol=1e-5)
+                if not ok2:
+                    break
+                c, forces = c2, ev2.forces
+                value = tf_shape * math.sqrt(float(np.max(np.abs(forces))) / margin_bound)
+            refined.append((value, goal, c, forces))
+        shapes = refined
     if not shapes:
-        return _fail(f'no motion to q2 = {q2d:.6g} rad (mod 2 pi) found from {len(starts)} '
-                     'starts',
+        return _fail(f'no motion to q2 = {q2d:.6g} rad (mod 2 pi) found from {tried} '
+                     'global searches',
                      objective, seed, t_wall, search.evaluations)
     shapes.sort(key=lambda s: s[0])
 
