@@ -12,10 +12,10 @@ Examples::
     pr-robot plan --state 0 0.5 0 0 --target 0.3 1.2 --objective min_effort --duration 20
 
 ``launch`` starts ``pr_sim``, ``pr_planner``, ``pr_controller`` (and ``pr_record`` unless
-``--no-record``) as separate processes on the user's ``ROS_DOMAIN_ID`` with ``use_sim_time``,
-waits until the graph shows every node's endpoints, sends the ``move_to`` goal (the simulator
-starts paused and is resumed once the goal is accepted, so the move starts at t = 0 from x0,
-like ``pr-robot simulate``), waits for the result and ends the processes (SIGINT, then SIGKILL
+``--no-record``) as separate processes on the user's ``ROS_DOMAIN_ID`` with ``use_sim_time``
+(except the planner, which reads no clock), waits until the graph shows every node's endpoints,
+sends the ``move_to`` goal (the simulator starts paused and is resumed once the goal is
+accepted, so the move starts at t = 0 from x0, like ``pr-robot simulate``), waits for the result and ends the processes (SIGINT, then SIGKILL
 by PID). Its ``--json`` summary is the one of ``pr-robot simulate``, built from the messages the
 graph carried (joint_states, controller/status, the plan in the action result), plus
 ``"wall_s"`` and ``"mode"``. ``--robots N`` runs N simulator+controller pairs in namespaces
@@ -421,7 +421,10 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
     params = log_dir / 'params.yaml'
     write_params(params, args.params, run_values)
     common = ['--params-file', str(params), '-p', 'use_sim_time:=true']
-    graph.start('planner', *NODES['planner'], common)
+    # the planner never reads a clock (plans are stamped from the request); on sim time its
+    # SingleThreadedExecutor woke for every /clock: ~75 us of CPU per lockstep step (measured)
+    graph.start('planner', *NODES['planner'],
+                ['--params-file', str(params), '-p', 'use_sim_time:=false'])
     for r in robots:
         ns = ['-r', f'__ns:={r.ns}'] if r.ns else []
         # many robots: each pair keeps its own sim clock (/rN/clock) and shares one planner
