@@ -359,7 +359,8 @@ class ControllerNode(Node):
             self._plan_request.attempt += 1
             self.get_logger().warning(
                 f'no plan yet: request sent again (attempt {self._plan_request.attempt}, '
-                + ('plan_move re-appeared' if back else f'{retry} s without an answer') + ')')
+                + ('plan_move re-appeared' if back else f'{retry} s without an answer') + ')',
+                throttle_duration_sec=5.0)   # a long (direct) plan is re-asked every retry_s
             self._send_plan_request()
 
     def _on_plan(self, future) -> None:
