@@ -85,7 +85,8 @@ def register(subparsers: Any) -> None:
     launch.add_argument('--duration', type=float, metavar='S', default=None,
                         help='direct moves: duration of a min_effort move (default: the '
                              "case's paper.final_s, as pr-robot simulate; else direct."
-                             'duration_s), the longest allowed for min_time (default: none)')
+                             'duration_s), the longest allowed for min_time (default: '
+                             'direct.max_duration_s)')
     launch.add_argument('--max-effort', type=float, metavar='N', default=None,
                         help='direct moves: bound on |tau1| (default direct.max_effort_n)')
     launch.add_argument('--correction', choices=('paper', 'corrected'), default=None,
@@ -118,8 +119,9 @@ def register(subparsers: Any) -> None:
     plan.add_argument('--max-effort', type=float, metavar='N', default=0.0,
                       help='direct objectives: bound on |tau1| (0: configured)')
     plan.add_argument('--service', default='/plan_move', help='service name (/plan_move)')
-    plan.add_argument('--wait', type=float, default=10.0, metavar='S',
-                      help='seconds to wait for the service and the answer (default 10)')
+    plan.add_argument('--wait', type=float, default=30.0, metavar='S',
+                      help='seconds to wait for the service and the answer (default 30; a '
+                           'direct plan may use its whole direct.time_budget_s, 10 s)')
     plan.add_argument('--json', action='store_true', help='print the response as JSON')
     plan.set_defaults(func=run_plan, parser=plan)
 
