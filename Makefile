@@ -6,7 +6,7 @@ SHELL := /bin/bash
 VENV := .venv
 PYTEST_ARGS ?=
 
-.PHONY: setup demo test clean
+.PHONY: setup demo test clean bench-setup
 
 setup:
 	@bash tools/setup_venv.sh
@@ -27,6 +27,11 @@ test: setup
 	@rc=0; $(VENV)/bin/python -m pytest tests $(PYTEST_ARGS) || rc=$$?; \
 	if [[ $$rc == 5 ]]; then echo 'make test: FAILED: pytest collected no tests' >&2; exit 1; fi; \
 	exit $$rc
+
+# Benchmark-only dependencies (CasADi + IPOPT for bench/collocation_bench.py); the product
+# set-up (`make setup`) does not need them.
+bench-setup: setup
+	$(VENV)/bin/pip install -r bench/requirements.txt -c constraints.txt
 
 clean:
 	rm -rf $(VENV) build install log
