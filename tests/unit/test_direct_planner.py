@@ -139,3 +139,60 @@ def test_min_effort_plan_lands_in_the_executed_loop():
     assert math.remainder(plan.q2_goal - 0.3, 2 * math.pi) == pytest.approx(0.0, abs=1e-12)
     assert np.max(np.abs(forces)) == pytest.approx(plan.peak_force_n, rel=1e-9)
     assert np.sum(forces ** 2) * 1e-3 == pytest.approx(plan.effort_n2s, rel=1e-9)
+
+
+def test_min_time_respects_the_bound_and_beats_the_effort_duration():
+    x0 = [0.2, -0.1, 0.0, 0.0]
+    calls = []
+    plan = plan_direct(x0, -0.3, 0.3, objective='min_time', robot=ROBOT, params=PARAMS,
+                       max_effort_n=2.0, progress=lambda i, best: calls.append((i, best)))
+    assert plan.success, plan.reason
+    assert calls and all(isinstance(i, int) for i, _ in calls)
+    # the paper needs 23 s for this move; the bound 2 N allows far less (collocation: 3.3 s)
+    assert plan.duration_s < 0.5 * 23.0
+    x, forces = executed(plan, x0)
+    assert np.max(np.abs(forces)) <= 2.0
+    assert np.max(np.abs(forces)) > 0.9 * 2.0      # a shortest move uses the force it has
+    assert abs(x[1] - plan.q2_goal) <= 1e-3 and abs(x[3]) <= 1e-3
+    assert abs(x[0] + 0.3) <= 1e-3 and abs(x[2]) <= 1e-3
+    # a lower bound makes the shortest move longer (time scaling: about sqrt(2) for half)
+    slow = plan_direct(x0, -0.3, 0.3, objective='min_time', robot=ROBOT, params=PARAMS,
+                       max_effort_n=1.0)
+    assert slow.success, slow.reason
+    assert slow.duration_s > 1.2 * plan.duration_s
+    assert slow.peak_force_n <= 1.0
+
+
+def test_min_effort_is_lower_at_longer_durations_and_q2_counts_modulo_two_pi():
+    x0 = [1.0, -math.pi / 4, 0.0, 0.0]
+    short = plan_direct(x0, 0.0, math.pi / 4, objective='min_effort', robot=ROBOT,
+                        params=PARAMS, duration_s=8.0)
+    turned = plan_direct(x0, 0.0, math.pi / 4 + 4 * math.pi, objective='min_effort',
+                         robot=ROBOT, params=PARAMS, duration_s=16.0)
+    assert short.success and turned.success, (short.reason, turned.reason)
+    # the same goal modulo 2 pi is aimed at; effort falls about as 1/T^3 (time scaling)
+    assert turned.q2_goal == pytest.approx(short.q2_goal, abs=1e-12)
+    assert turned.effort_n2s < 0.5 * short.effort_n2s
+    x, _ = executed(turned, x0)
+    assert abs(x[1] - turned.q2_goal) <= 1e-3 and abs(x[3]) <= 1e-3
+
+
+def test_continuous_law_plan_when_the_period_is_zero():
+    x0 = [0.2, -0.1, 0.0, 0.0]
+    plan = plan_direct(x0, -0.3, 0.3, objective='min_effort', robot=ROBOT, params=PARAMS,
+                       duration_s=10.0, control_period_s=0.0)
+    assert plan.success, plan.reason
+    ref = plan.reference
+    x = np.asarray(x0, float)
+    for k in range(10000):
+        x = rk4_step(x, k * 1e-3, 1e-3,
+                     lambda t, s: stage2_force(s, ref.sample(t), GAINS, ROBOT), ROBOT)
+    assert abs(x[1] - plan.q2_goal) <= 1e-4 and abs(x[3]) <= 1e-4
+
+
+def test_time_budget_is_kept_roughly():
+    plan = plan_direct([1.0, -math.pi / 4, 0.0, 0.0], 0.1, 7 * math.pi / 6, robot=ROBOT,
+                       params=PARAMS, time_budget_s=0.05)
+    # a tiny budget still finishes the first global search and its local solve
+    assert plan.wall_s < 30.0
+    assert plan.success or plan.reason
