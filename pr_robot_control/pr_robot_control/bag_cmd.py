@@ -259,17 +259,30 @@ def run_arrays(path: str | os.PathLike) -> dict[str, Any]:
     events = _merge_close_events(events, 0.01 * (float(t[-1]) if len(t) else 0.0))
     reference = None
     for st, lg, p in reversed(plan_msgs):
-        if bool(p.success) and float(p.tf) > float(p.tm) > 0.0:
+        family = str(getattr(p, 'family', '') or '')   # absent in bags of older versions
+        if bool(p.success) and family not in ('', 'sech2'):
+            # a direct plan (issue 7): its reference is rebuilt from (family, parameters)
+            from pr_robot_planner.direct_planner import reference_from_parameters
+            try:
+                ref = reference_from_parameters(family, list(p.parameters))
+            except ValueError:
+                continue
+            tau = np.linspace(0.0, float(ref.tf), 400)
+            pos = np.array([ref.sample(float(v))[0] for v in tau])
+            reference = (when(st, lg) + tau, pos)
+        elif bool(p.success) and float(p.tf) > float(p.tm) > 0.0:
             from pr_robot_planner.sech_trajectory import sech_reference
 
             tau = np.linspace(0.0, float(p.tf), 400)
             pos, _, _ = sech_reference(tau, float(p.q1_target), float(p.b1), float(p.b2),
                                        float(p.tm), float(p.tf))
             reference = (when(st, lg) + tau, np.asarray(pos))
-            q1d = float(p.q1_target) if q1d is None else q1d
-            q2d = float(p.q2_target) if q2d is None else q2d
-            q2_goal = float(p.q2_goal) if q2_goal is None else q2_goal
-            break
+        else:
+            continue
+        q1d = float(p.q1_target) if q1d is None else q1d
+        q2d = float(p.q2_target) if q2d is None else q2d
+        q2_goal = float(p.q2_goal) if q2_goal is None else q2_goal
+        break
     return {'t': t, 'x': x, 'tau1': tau1, 'events': events, 'reference': reference,
             'q1d': q1d, 'q2d': q2d, 'q2_goal': q2_goal, 'unknown': unknown, 't0_ns': t0,
             'time_base': 'header.stamp' if use_stamps else 'log_time',

@@ -10,7 +10,10 @@ crashes on two-argument (message-info) callbacks (shared/notes/ros_toolchain.md 
 
 ``log_time`` is ``node.get_clock().now()``: sim time when the node has ``use_sim_time`` set.
 As ``ros2 bag record --use-sim-time`` does, nothing is written before the first ``/clock``
-(messages arriving while the sim clock reads 0 are counted in ``dropped_before_clock``).
+(messages arriving while no ``/clock`` has been received are counted in
+``dropped_before_clock``). Once a ``/clock`` has arrived, messages at sim time 0 are written
+(log time 0): a move starts at t = 0, and a plan asked for at its first sample (a direct move,
+or a stage 1 that ends at once) is published while the clock still reads 0.
 
 Topics are found by polling the graph every ``poll_period_s`` (default 0.5 s): a topic that
 appears later in the run is attached when it is first seen, with the QoS adapted to its
@@ -141,6 +144,11 @@ class Recorder:
         self._sim_time = bool(node.get_parameter('use_sim_time').value) \
             if node.has_parameter('use_sim_time') else False
         self.dropped_before_clock = 0
+        self._clock_seen = False
+        if self._sim_time:   # the clock reads 0 both before the first /clock and at t = 0
+            from rosgraph_msgs.msg import Clock as ClockMsg
+            self._clock_sub = node.create_subscription(
+                ClockMsg, '/clock', self._on_clock, QoSProfile(depth=1), raw=True)
         self.received = 0  # callbacks run (written + dropped before the first /clock)
         self._closed = False
         # Topics named with a known type are subscribed now (reliable, volatile), so DDS matches
@@ -244,7 +252,7 @@ class Recorder:
                 return
             self.received += 1
             t = clock_handle.get_now().nanoseconds
-            if sim and t == 0:
+            if sim and t == 0 and not self._clock_seen:
                 self.dropped_before_clock += 1
                 return
             if topic not in writer.topics:
@@ -252,6 +260,9 @@ class Recorder:
             writer.write(topic, data, t, t)
 
         return on_message
+
+    def _on_clock(self, _data: bytes) -> None:
+        self._clock_seen = True
 
     def _on_timer(self) -> None:
         if self._closed:
@@ -290,6 +301,8 @@ class Recorder:
                 self._node.destroy_timer(self._timer)
                 for sub in self._subs.values():
                     self._node.destroy_subscription(sub)
+                if self._sim_time:
+                    self._node.destroy_subscription(self._clock_sub)
             except Exception:  # node or context already gone: the file still gets finished
                 pass
         finally:
