@@ -16,9 +16,12 @@ from __future__ import annotations
 from array import array
 from dataclasses import MISSING, fields
 import math
+import os
 import signal
 import struct
-from typing import Any, Optional
+import sys
+import time
+from typing import Any, Callable, Optional
 
 from builtin_interfaces.msg import Time
 import numpy as np
@@ -219,14 +222,22 @@ def _on_stop_signal(signum, frame) -> None:
         _STOP_SIGNAL[0] = signal.Signals(signum).name
 
 
+def stop_signal() -> str:
+    """Return the name of the first SIGINT/SIGTERM since :func:`init_ros` ('' if none)."""
+    return _STOP_SIGNAL[0]
+
+
 def init_ros(args=None) -> None:
     """
     ``rclpy.init`` for the suite's nodes, with SIGINT/SIGTERM handlers that only set a flag.
 
     rclpy's own handlers raise KeyboardInterrupt wherever Python happens to be; inside a
     subscription callback the EventsExecutor then logs a FATAL exception and the process exits
-    non-zero (seen when ``pr-robot launch`` stopped a lockstep controller mid-callback). With the
-    flag, :func:`spin_until_shutdown` returns at its next ``spin_once`` boundary instead.
+    non-zero (seen when ``pr-robot launch`` stopped a lockstep controller mid-callback), and in
+    the recorder a second quick signal could land in the code that finishes the file. With the
+    flag (:func:`stop_signal`), :func:`spin_until_shutdown` returns at its next ``spin_once``
+    boundary instead. The handlers are installed before ``rclpy.init``, so a signal during
+    start-up is not lost either.
     """
     import rclpy
     from rclpy.signals import SignalHandlerOptions
@@ -241,7 +252,8 @@ def spin_until_shutdown(executor, context=None, period_s: float = 0.25) -> None:
 
     A loop of bounded ``spin_once`` calls rather than ``executor.spin()``: in rclpy 7.1.6 the
     EventsExecutor's ``spin()`` (an infinite wait) busy-loops without running timers and
-    ignores shutdown, while ``spin_once(timeout_sec=...)`` behaves (measured).
+    ignores shutdown, while ``spin_once(timeout_sec=...)`` behaves (measured). A signal ends
+    the loop at most ``period_s`` after it arrived.
     """
     import rclpy
     context = context if context is not None else rclpy.get_default_context()
@@ -252,6 +264,202 @@ def spin_until_shutdown(executor, context=None, period_s: float = 0.25) -> None:
             if context.ok():
                 raise
             break  # entities torn down by the shutdown while spin_once ran (EventsExecutor)
+
+
+def run_node(name: str, make_node: Callable[[], Any], executor_kind: Optional[str] = None,
+             spin: Optional[Callable[[Any, Any], None]] = None, args=None) -> None:
+    """
+    The console-script ``main()`` of a node of the suite: init, build, spin, tear down.
+
+    :func:`init_ros` (SIGINT/SIGTERM only set a flag), ``node = make_node()``, an executor of
+    ``executor_kind`` (default: the node's ``params.executor``) with the node added, then
+    ``spin(node, executor)`` (default :func:`spin_until_shutdown`) until a signal or shutdown;
+    the node is destroyed and rclpy shut down in any case. A ``ValueError`` from building the
+    node (a bad parameter) is printed as ``<name>: <message>`` and the process exits with 2.
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    init_ros(args)
+    node = None
+    try:
+        node = make_node()
+        kind = executor_kind if executor_kind is not None else node.params.executor
+        executor = make_executor(kind, context=node.context)
+        executor.add_node(node)
+        if spin is None:
+            spin_until_shutdown(executor, node.context)
+        else:
+            spin(node, executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as exc:
+        print(f'{name}: {exc}', file=sys.stderr)
+        sys.exit(2)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+# --------------------------------------------------------------------------------- real time
+_MCL_CURRENT, _MCL_FUTURE = 1, 2
+
+
+def apply_realtime(priority: int = 0, cpu: int = -1,
+                   lock_memory: bool = False) -> tuple[list[str], list[str]]:
+    """
+    Real-time settings for the calling thread: ``(applied, failed)`` descriptions, never raises.
+
+    What ros2_control's ``ros2_control_node`` does for its control loop (``realtime_tools``'
+    ``configure_sched_fifo`` / ``lock_memory`` / ``set_thread_affinity``): ``cpu`` >= 0 pins the
+    thread to that CPU (``sched_setaffinity``), ``lock_memory`` locks all current and future
+    pages (``mlockall``: no page fault inside the loop), ``priority`` 1-99 switches the thread
+    to ``SCHED_FIFO`` at that priority (it then preempts every normal task at once; the
+    kernel's RT throttling still leaves others 5 % of each CPU). Threads created later (e.g.
+    by DDS) inherit the policy, so call it after the node exists. Needs root or
+    CAP_SYS_NICE / CAP_IPC_LOCK (or rtprio / memlock limits); a refusal is reported in
+    ``failed``, and the node runs on unchanged.
+    """
+    applied, failed = [], []
+    if cpu >= 0:
+        try:
+            os.sched_setaffinity(0, {int(cpu)})
+            applied.append(f'CPU {cpu}')
+        except (OSError, ValueError) as exc:
+            failed.append(f'CPU affinity {cpu}: {exc}')
+    if lock_memory:
+        import ctypes
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.mlockall(_MCL_CURRENT | _MCL_FUTURE) == 0:
+            applied.append('mlockall')
+        else:
+            failed.append(f'mlockall: {os.strerror(ctypes.get_errno())}')
+    if priority > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
+            applied.append(f'SCHED_FIFO {priority}')
+        except (OSError, ValueError) as exc:
+            failed.append(f'SCHED_FIFO {priority}: {exc}')
+    return applied, failed
+
+
+class LoopStats:
+    """
+    Tick start times of :func:`spin_periodic` (monotonic ns) and their lateness.
+
+    Keeps the first ``capacity`` ticks (10 min at 1 kHz by default); :meth:`summary` gives the
+    period and lateness percentiles in ms, the ticks skipped because the loop was more than a
+    period late, and the count.
+    """
+
+    def __init__(self, capacity: int = 600_000) -> None:
+        self.capacity = capacity
+        self.starts = array('q')
+        self.late = array('q')
+        self.skipped = 0
+
+    def add(self, start_ns: int, deadline_ns: int) -> None:
+        if len(self.starts) < self.capacity:
+            self.starts.append(start_ns)
+            self.late.append(start_ns - deadline_ns)
+
+    def summary(self) -> dict:
+        """Return ``{n, skipped, period_ms: {p50, p99, max}, late_ms: {p50, p99, max}}``."""
+        out: dict = {'n': len(self.starts), 'skipped': self.skipped}
+        if len(self.starts) < 2:
+            return out
+        starts = np.frombuffer(self.starts, dtype=np.int64)
+        for key, values in (('period_ms', np.diff(starts)),
+                            ('late_ms', np.frombuffer(self.late, dtype=np.int64))):
+            v = values.astype(float) * 1e-6
+            out[key] = {'p50': float(np.percentile(v, 50)), 'p99': float(np.percentile(v, 99)),
+                        'max': float(v.max())}
+        return out
+
+
+def spin_periodic(executor, period_s: float, tick: Callable[[], None], context=None,
+                  busy_wait_s: float = 1e-4, stats: Optional[LoopStats] = None) -> None:
+    """
+    Call ``tick()`` every ``period_s`` (absolute deadlines) and run the executor in between.
+
+    The loop of ros2_control's ``ros2_control_node`` in one thread: deadline k is
+    ``t0 + k * period_s`` on the monotonic clock (no drift: a late tick does not shift the
+    next one); until ``busy_wait_s`` before it the executor's events are handled
+    (``spin_once`` with the time left as timeout), the rest is a busy wait, then ``tick()``
+    runs. After an overrun the loop runs one late tick for the latest deadline passed and
+    skips the older ones (counted in ``stats.skipped``) instead of a burst. Ends like
+    :func:`spin_until_shutdown` (signal flag or context shutdown).
+
+    Measured here (EventsExecutor, load ~6): ``spin_once(timeout)`` returned 30-40 us late at
+    the median and 60-90 us at p99 under SCHED_FIFO, 0.1 ms / 3 ms without it; hence the
+    default 0.1 ms busy wait, and a real-time priority (:func:`apply_realtime`) for jitter.
+    """
+    import rclpy
+    context = context if context is not None else rclpy.get_default_context()
+    period_ns = max(1, round(period_s * 1e9))
+    busy_ns = max(0, round(busy_wait_s * 1e9))
+    clock = time.monotonic_ns
+    deadline = clock() + period_ns
+    while context.ok() and not _STOP_SIGNAL[0]:
+        left = deadline - clock()
+        if left > busy_ns:
+            try:
+                executor.spin_once(timeout_sec=(left - busy_ns) * 1e-9)
+            except Exception:
+                if context.ok():
+                    raise
+                break
+            continue
+        while clock() < deadline:
+            pass
+        start = clock()
+        tick()
+        if stats is not None:
+            stats.add(start, deadline)
+        deadline += period_ns
+        behind = clock() - deadline
+        if behind >= period_ns:  # deadlines wholly missed: one late tick for the latest only
+            missed = behind // period_ns
+            deadline += missed * period_ns
+            if stats is not None:
+                stats.skipped += missed
+
+
+def spin_node(node, executor, settings, period_s: Optional[float] = None,
+              tick: Optional[Callable[[], None]] = None) -> Optional[dict]:
+    """
+    Spin a node of the suite with its real-time settings; return the loop statistics or None.
+
+    ``settings`` has the fields ``rt_priority``, ``cpu``, ``lock_memory``, ``busy_wait_s`` (a
+    node's parameter dataclass): they are applied to this thread first
+    (:func:`apply_realtime`; what was applied is logged, a refusal is a warning). With a
+    ``tick``, :func:`spin_periodic` calls it every ``period_s`` and the period statistics
+    (:class:`LoopStats`) are printed and returned at the end; without, the node just spins
+    (:func:`spin_until_shutdown`).
+    """
+    if settings.rt_priority or settings.cpu >= 0 or settings.lock_memory:
+        applied, failed = apply_realtime(settings.rt_priority, settings.cpu,
+                                         settings.lock_memory)
+        if applied:
+            node.get_logger().info('real-time settings: ' + ', '.join(applied))
+        for why in failed:
+            node.get_logger().warning(f'real-time setting refused: {why}')
+    if tick is None:
+        spin_until_shutdown(executor, node.context)
+        return None
+    stats = LoopStats()
+    try:
+        spin_periodic(executor, period_s, tick, node.context, busy_wait_s=settings.busy_wait_s,
+                      stats=stats)
+    finally:
+        summary = stats.summary()
+        if 'period_ms' in summary:
+            per, late = summary['period_ms'], summary['late_ms']
+            print(f"[{node.get_name()}] loop: {summary['n']} ticks, period p50 "
+                  f"{per['p50']:.3f} / p99 {per['p99']:.3f} / max {per['max']:.3f} ms, late "
+                  f"p50 {late['p50']:.3f} / p99 {late['p99']:.3f} ms, {summary['skipped']} "
+                  'skipped', flush=True)
+    return summary
 
 
 # --------------------------------------------------------------------------------- raw CDR

@@ -19,8 +19,11 @@ Interfaces (relative names, so ``-r __ns:=/r1`` namespaces a robot; only ``/cloc
 
 Modes (``sim.mode``)
 
-* ``realtime`` — a steady-clock wall timer steps every ``dt_s / real_time_factor`` s with the
-  last good command; a command older than ``command_timeout_s`` (sim time) is replaced by zero.
+* ``realtime`` — a step every ``dt_s / real_time_factor`` wall seconds with the last good
+  command; a command older than ``command_timeout_s`` (sim time) is replaced by zero. The
+  console script steps on absolute deadlines (``sim.loop: deadline``, :func:`spin`), optionally
+  with SCHED_FIFO, a pinned CPU and locked memory; a node spun by someone else (tests) uses a
+  steady-clock executor timer.
 * ``lockstep`` — the state of step k is published and time stands still until the controller's
   answer (the next command) arrives; then the step is integrated with it and step k+1 is
   published. A run is deterministic and as fast as the two processes can exchange messages.
@@ -35,14 +38,11 @@ one argument, as it requires.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-import sys
 
 import numpy as np
 from pr_robot_msgs.msg import SimStatus
 from pr_robot_msgs.srv import ResetState
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
@@ -99,6 +99,22 @@ class SimNodeParams:
     status_period_s: float = field(default=0.5, metadata={
         'doc': 's (wall), period of sim/status (also sent on every change)',
         'range': (1e-3, 60.0)})
+    loop: str = field(default='deadline', metadata={
+        'doc': "realtime mode, console script: 'deadline' (a loop on absolute deadlines, "
+               "events handled in between, ros_io.spin_periodic) or 'timer' (an executor "
+               "wall timer; always used when the node is spun by someone else)",
+        'choices': ('deadline', 'timer')})
+    busy_wait_s: float = field(default=1e-4, metadata={
+        'doc': "s, 'deadline' loop: busy-wait this long before each deadline",
+        'range': (0.0, 0.01)})
+    rt_priority: int = field(default=0, metadata={
+        'doc': 'SCHED_FIFO priority (1-99) of the node\'s thread, set after start-up; 0 = '
+               'normal scheduling (ros_io.apply_realtime; needs root or CAP_SYS_NICE)',
+        'range': (0, 99)})
+    cpu: int = field(default=-1, metadata={
+        'doc': "pin the node's thread to this CPU; -1 = no pinning", 'range': (-1, 1023)})
+    lock_memory: bool = field(default=False, metadata={
+        'doc': 'mlockall the process after start-up (no page faults in the loop)'})
 
 
 class SimNode(Node):
@@ -140,16 +156,23 @@ class SimNode(Node):
         self.create_service(ResetState, '~/reset', self._on_reset)
         self.create_service(SetBool, '~/pause', self._on_pause)
         wall = Clock(clock_type=ClockType.STEADY_TIME)  # never the sim clock we drive
+        self._tick_timer = None
         if self.lockstep:
             self.create_timer(p.resend_period_s, self._on_resend, clock=wall)
         else:
-            self.create_timer(p.dt_s / p.real_time_factor, self._on_tick, clock=wall)
+            # replaced by the deadline loop when the console script spins (spin_realtime)
+            self._tick_timer = self.create_timer(self.tick_period_s, self._on_tick, clock=wall)
         self.create_timer(p.status_period_s, self._publish_status, clock=wall)
         self.get_logger().info(
             f'{p.mode} at dt={p.dt_s} s from x0={list(map(float, x0))}'
             + (' (paused)' if self._paused else ''))
 
     # ----------------------------------------------------------------------------- helpers
+    @property
+    def tick_period_s(self) -> float:
+        """Wall seconds between two steps in realtime mode."""
+        return self.params.dt_s / self.params.real_time_factor
+
     @property
     def now_ns(self) -> int:
         """Simulated time of the current state, ns."""
@@ -262,24 +285,24 @@ class SimNode(Node):
         return response
 
 
+def spin(node: SimNode, executor) -> None:
+    """
+    Spin the simulator with its real-time settings (``sim.rt_priority``, ``sim.cpu``,
+    ``sim.lock_memory``: :func:`pr_robot_sim.ros_io.spin_node`). In realtime mode with
+    ``sim.loop: deadline`` the wall timer is replaced by a loop on absolute deadlines
+    (:func:`pr_robot_sim.ros_io.spin_periodic`, as ros2_control_node runs its update loop),
+    whose period statistics are printed at the end.
+    """
+    if node.lockstep or node.params.loop == 'timer':
+        ros_io.spin_node(node, executor, node.params)
+        return
+    node.destroy_timer(node._tick_timer)
+    ros_io.spin_node(node, executor, node.params, node.tick_period_s, node._on_tick)
+
+
 def main(args=None) -> None:
     """Console script ``pr_sim``: ``pr_sim --ros-args --params-file config/pr_robot.yaml``."""
-    ros_io.init_ros(args)   # SIGINT/SIGTERM set a flag (ros_io.init_ros)
-    node = None
-    try:
-        node = SimNode()
-        executor = ros_io.make_executor(node.params.executor)
-        executor.add_node(node)
-        ros_io.spin_until_shutdown(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
-        print(f'pr_sim: {exc}', file=sys.stderr)
-        sys.exit(2)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    ros_io.run_node('pr_sim', SimNode, spin=spin, args=args)
 
 
 if __name__ == '__main__':
