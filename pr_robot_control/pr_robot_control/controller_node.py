@@ -26,8 +26,11 @@ Timing (``node.mode``)
   (:mod:`pr_robot_control.offline`) models it. A sample whose stamp was already answered (the
   sim re-sends unanswered states) is ignored. Here the sample's arrival is the tick: the house
   rule "callbacks store, a timer computes" would add a timer period of latency per step.
-* ``realtime`` — callbacks store the latest sample; a steady-clock timer at ``node.rate_hz``
-  computes the force from it (the time passed to the core is the sample's stamp).
+* ``realtime`` — callbacks store the latest sample; a tick at ``node.rate_hz`` computes the
+  force from it (the time passed to the core is the sample's stamp). The console script
+  ticks on absolute deadlines (``node.loop: deadline``, :func:`spin`; optional SCHED_FIFO,
+  CPU pinning, locked memory: ``node.rt_priority``, ``node.cpu``, ``node.lock_memory``); a
+  node spun by someone else (tests) uses a steady-clock executor timer.
 
 Safety: during a move, no joint_states for ``node.joint_state_timeout_s`` (wall) → SAFE stage,
 zero force published, reported on status and as the goal's result (realtime: detected at the
@@ -43,7 +46,6 @@ from __future__ import annotations
 import copy
 from dataclasses import dataclass, field
 import math
-import sys
 import time
 from typing import Optional
 
@@ -57,17 +59,14 @@ from pr_robot_sim.ros_io import (
     declare_schema,
     effort_command_cdr,
     effort_command_msg,
-    init_ros,
     joint_state_from_cdr,
-    make_executor,
-    spin_until_shutdown,
+    run_node,
+    spin_node,
     stamp_ns,
     state_from_joint_state,
 )
-import rclpy
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -117,6 +116,21 @@ class ControllerNodeParams:
     executor: str = field(default='events', metadata={
         'doc': "'events' (EventsExecutor) or 'single' (SingleThreadedExecutor)",
         'choices': ('events', 'single')})
+    loop: str = field(default='deadline', metadata={
+        'doc': "realtime mode, console script: 'deadline' (ticks on absolute deadlines, "
+               "events in between: pr_robot_sim.ros_io.spin_periodic) or 'timer' (an "
+               "executor wall timer; always used when the node is spun by someone else)",
+        'choices': ('deadline', 'timer')})
+    busy_wait_s: float = field(default=1e-4, metadata={
+        'doc': "s, 'deadline' loop: busy-wait this long before each deadline",
+        'range': (0.0, 0.01)})
+    rt_priority: int = field(default=0, metadata={
+        'doc': "SCHED_FIFO priority (1-99) of the node's thread after start-up; 0 = normal "
+               'scheduling (pr_robot_sim.ros_io.apply_realtime)', 'range': (0, 99)})
+    cpu: int = field(default=-1, metadata={
+        'doc': "pin the node's thread to this CPU; -1 = no pinning", 'range': (-1, 1023)})
+    lock_memory: bool = field(default=False, metadata={
+        'doc': 'mlockall the process after start-up (no page faults in the loop)'})
     start_on_launch: bool = field(default=False, metadata={
         'doc': 'start a move to (q1_target, q2_target) at the first state sample'})
     q1_target: float = field(default=0.0, metadata={
@@ -212,7 +226,9 @@ class ControllerNode(Node):
             goal_callback=self._on_goal, handle_accepted_callback=self._on_accepted,
             cancel_callback=self._on_cancel)
         if not self.lockstep:
-            self.create_timer(1.0 / p.rate_hz, self._on_tick, clock=self._wall)
+            # replaced by the deadline loop when the console script spins (spin below)
+            self._tick_timer = self.create_timer(1.0 / p.rate_hz, self._on_tick,
+                                                 clock=self._wall)
         self.create_timer(min(0.1, p.joint_state_timeout_s / 4.0), self._on_watchdog,
                           clock=self._wall)
         if p.start_on_launch:
@@ -374,6 +390,11 @@ class ControllerNode(Node):
         self._plan_msg = ros_io.plan_msg_from(self._plan_request, resp)
         traj, q2_goal, why = ros_io.trajectory_from_response(resp, self.core.q1d)
         t0 = self.core.plan_request().t_s   # the plan's clock starts at the switch sample
+        if self._direct and not self.lockstep and math.isfinite(self._t):
+            # realtime: time ran on while the direct planner worked (seconds, not the paper's
+            # ~20 ms); the slider was held at the start and a link at rest stays at rest, so
+            # the plan starts at the latest sample instead of replaying its past
+            t0 = max(t0, self._t)
         if traj is None:
             self.get_logger().error(f'plan rejected: {why}')
             self.core.reject_plan(why)
@@ -519,24 +540,22 @@ class ControllerNode(Node):
         return result
 
 
+def spin(node: ControllerNode, executor) -> None:
+    """
+    Spin the controller with its real-time settings (``node.rt_priority``, ``node.cpu``,
+    ``node.lock_memory``); in realtime mode with ``node.loop: deadline`` the control ticks run
+    on absolute deadlines (:func:`pr_robot_sim.ros_io.spin_node`) instead of the wall timer.
+    """
+    if node.lockstep or node.params.loop == 'timer':
+        spin_node(node, executor, node.params)
+        return
+    node.destroy_timer(node._tick_timer)
+    spin_node(node, executor, node.params, 1.0 / node.params.rate_hz, node._on_tick)
+
+
 def main(args=None) -> None:
     """Console script ``pr_controller``: ``pr_controller --ros-args --params-file ...``."""
-    init_ros(args)   # SIGINT/SIGTERM set a flag (ros_io.init_ros)
-    node = None
-    try:
-        node = ControllerNode()
-        executor = make_executor(node.params.executor)
-        executor.add_node(node)
-        spin_until_shutdown(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
-        print(f'pr_controller: {exc}', file=sys.stderr)
-        sys.exit(2)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node('pr_controller', ControllerNode, spin=spin, args=args)
 
 
 if __name__ == '__main__':
