@@ -87,7 +87,7 @@ pr_planner:
     # motion to (q1d, q2d), objectives min_time / min_effort. Schema: DirectParams.
     direct:
       spans: 16               # B-spline spans (15 free control points)
-      grid_steps: 240         # RK4 steps over [0, tf] of the search model
+      grid_steps: 120         # RK4 steps over [0, tf] of the search model
       starts: 4               # stop after this many locally optimal shapes (or best found twice)
       restarts: 12            # DE runs at most (fresh populations, widening amplitudes)
       modes: 4                # sine modes of the DE search

@@ -27,15 +27,20 @@ g = (m1 + m2) q1'' − m2 l2 sin(q2) q2'' − m2 l2 cos(q2) q2'² (derivatives i
 terminal conditions do not depend on tf, the minimum-time tf for a shape is
 √(max|g| / max_effort_n), and the minimum-effort shape is the same at every duration
 (E = ∫g² du / tf³) until the force bound binds. The planner uses this to find shapes once
-(minimum ∫g² with r = 0, multistart SLSQP) and then solves the real problem with tf as a
-variable from the scaled shape (minimum tf, SLSQP with the force bound at the grid points).
-It does not rely on it: the search model is the full closed loop (any start velocity).
+at one duration and then solves the real problem with tf as a variable from the scaled shape
+(minimum tf, SLSQP with the force bound at the grid points). It does not rely on it: the
+search model is the full closed loop (any start velocity).
 *Spline.* The boundary conditions cost no constraints and every parameter vector is
 admissible; the force is continuous (T̈r is C²); the coefficients are linear in c.
-*SLSQP, not DE.* With the boundary conditions built in, the problem is smooth with 2
-equality constraints and 15 unknowns (S = 16); a gradient method from a few random shapes
-(and the three nearest goals) finds the basins that DE needs thousands of evaluations for.
-Forward-difference Jacobians of the numba shooting kernel cost ~1 ms.
+*Global then local.* d/dt(q̇2 / sin q2 − c q̇1) = −cos q2 q̇2² / sin² q2, so a rest-to-rest
+motion must take q2 across ±π/2 or through 0/π: motions near the straight line sit on the
+edge of the reachable set and local steps from them stall. A short DE (the paper planner's
+DE/best/1/bin) over the amplitudes of a few sine modes finds a near-feasible swing (k ≤ 1e-2,
+~0.1 s); a *feasible* Gauss-Newton SQP on all 15 control points (restore r = 0 after every
+trust-region step) then minimises the effort, or, for min_time, Σ τ^p with p → 16 (towards
+the minimax of |τ1|) before the SLSQP over (tf, c). SLSQP and an ℓ1-merit SQP from the same
+starts drift off r = 0 (c → r is strongly nonlinear) and were dropped (``docs/direct.md``).
+Forward-difference Jacobians of the numba shooting kernel cost well under 1 ms.
 
 Two models
 ----------
@@ -100,7 +105,7 @@ class DirectParams:
 
     spans: int = field(default=16, metadata={
         'doc': 'B-spline spans S (S − 1 free control points)', 'range': (1, MAX_SPANS)})
-    grid_steps: int = field(default=240, metadata={
+    grid_steps: int = field(default=120, metadata={
         'doc': 'RK4 steps over [0, tf] of the search model (force checked at the nodes)',
         'range': (8, 100000)})
     starts: int = field(default=4, metadata={
