@@ -46,6 +46,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
+from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -151,6 +152,13 @@ class SimNode(Node):
         self._js_pub = self.create_publisher(JointState, 'joint_states',
                                               QoSProfile(depth=JOINT_STATES_DEPTH))
         self._status_pub = self.create_publisher(SimStatus, 'sim/status', qos)
+        self._own_clock = None
+        if self._clock_pub is not None and self._time_source.ros_time_is_active:
+            # use_sim_time and the sim drives the clock: its node clock follows what it
+            # publishes directly instead of through a subscription to its own /clock (one DDS
+            # reader and one Python callback less per /clock)
+            self._time_source.detach_node()
+            self._own_clock = self.get_clock()
         self.create_subscription(Float64MultiArray, 'effort_controller/commands',
                                  self._on_command, qos, raw=True)
         self.create_service(ResetState, '~/reset', self._on_reset)
@@ -189,6 +197,8 @@ class SimNode(Node):
             # serialized directly (ros_io.JointStateCdr: ~5 us instead of ~75 us per sample)
             if self._clock_pub is not None and self._k % self._clock_every == 0:
                 self._clock_pub.publish(ros_io.clock_cdr(now))
+                if self._own_clock is not None:
+                    self._own_clock.set_ros_time_override(Time(nanoseconds=now))
             self._js_pub.publish(self._js_cdr(self._x, self._tau_applied, now))
         except Exception:
             if self.context.ok():

@@ -64,7 +64,12 @@ def graph(ros_context, request):
     from pr_robot_sim.sim_node import SimNode
     from rclpy.executors import SingleThreadedExecutor
 
-    sim = SimNode(context=ros_context, parameter_overrides=_overrides(**request.param))
+    from rclpy.parameter import Parameter
+
+    params = dict(request.param)
+    sim_time = [Parameter('use_sim_time', value=params.pop('use_sim_time'))] \
+        if 'use_sim_time' in params else []
+    sim = SimNode(context=ros_context, parameter_overrides=_overrides(**params) + sim_time)
     executor = SingleThreadedExecutor(context=ros_context)
     probe = Probe(ros_context, sim, executor)
     try:
@@ -246,3 +251,18 @@ def test_raw_cdr_writers_equal_the_rclpy_messages():
             ros_io.effort_command_msg(tau)
     assert deserialize_message(ros_io.clock_cdr(3_000_000_001), Clock) == \
         ros_io.clock_msg(3_000_000_001)
+
+
+
+@pytest.mark.parametrize('graph', [{'mode': 'lockstep', 'use_sim_time': True}], indirect=True)
+def test_on_sim_time_the_sim_clock_follows_its_own_clock_without_subscribing(graph,
+                                                                               spin_until):
+    """With use_sim_time the sim's node clock reads the /clock it publishes, no self-reader."""
+    probe = graph
+    assert spin_until(probe.executor, lambda: probe.states and probe.clocks, WAIT_S)
+    assert probe.node.count_subscribers('/clock') == 1  # the probe's, not the sim's
+    for k in range(1, 4):
+        probe.send(0.0)
+        assert spin_until(probe.executor, lambda k=k: _ns(probe.states[-1]) == k * 10 ** 6,
+                          WAIT_S)
+        assert probe.sim.get_clock().now().nanoseconds == k * 10 ** 6
