@@ -17,16 +17,15 @@ suite's ``config/pr_robot.yaml``) as ``<section>.<key>`` (``/**`` keys unprefixe
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
-import signal
 import sys
 import time
 from typing import Any
 
+from pr_robot_sim.ros_io import init_ros, spin_until_shutdown, stop_signal
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 
 from pr_robot_control import mcap_io
 from pr_robot_control.recorder import DEFAULT_QOS_DEPTH, Recorder
@@ -138,13 +137,11 @@ def default_output(case: str = '') -> str:
 
 def main(args: list[str] | None = None) -> int:
     """Run ``pr_record`` until SIGINT/SIGTERM; the file is finished in ``finally``."""
-    # Our own signal handlers only set a flag, so a signal never raises inside the code that
-    # finishes the file (rclpy's handlers would raise KeyboardInterrupt wherever the second of
-    # two quick signals lands).
-    stop = StopFlag()
-    stop.install()  # before rclpy.init: a signal during start-up still ends in a finished file
-    rclpy.init(args=args if args is not None else sys.argv,
-               signal_handler_options=SignalHandlerOptions.NO)
+    # Our own signal handlers only set a flag (ros_io.init_ros, installed before rclpy.init:
+    # a signal during start-up still ends in a finished file), so a signal never raises inside
+    # the code that finishes the file (rclpy's handlers would raise KeyboardInterrupt wherever
+    # the second of two quick signals lands).
+    init_ros(args if args is not None else sys.argv)
     node = Node('pr_record')
     recorder = None
     code = 0
@@ -162,7 +159,7 @@ def main(args: list[str] | None = None) -> int:
             f'all {p.all}; chunk {p.chunk_size} B / {p.flush_period_s} s)')
         executor = _executor(node)
         executor.add_node(node)
-        spin_until(executor, node.context, stop)
+        spin_until_shutdown(executor, node.context, period_s=0.1)
         drain(executor, node.context, recorder, p.drain_s)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -176,44 +173,11 @@ def main(args: list[str] | None = None) -> int:
                   f'{len(recorder.recorded_topics)} topics'
                   + (f', {recorder.dropped_before_clock} before the first /clock'
                      if recorder.dropped_before_clock else '')
-                  + (f' (stopped by {stop.signal_name})' if stop.signal_name else ''),
+                  + (f' (stopped by {stop_signal()})' if stop_signal() else ''),
                   flush=True)
         node.destroy_node()
         rclpy.try_shutdown()
     return code
-
-
-class StopFlag:
-    """SIGINT/SIGTERM handler that only records the request (idempotent, never raises)."""
-
-    def __init__(self) -> None:
-        self.signal_name = ''
-
-    def __bool__(self) -> bool:
-        return bool(self.signal_name)
-
-    def install(self) -> None:
-        """Handle SIGINT and SIGTERM with :meth:`handle`."""
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self.handle)
-
-    def handle(self, signum: int, frame: Any) -> None:
-        """Signal handler: remember the first signal."""
-        if not self.signal_name:
-            self.signal_name = signal.Signals(signum).name
-
-
-def spin_until(executor: Any, context: Any, stop: StopFlag, step_s: float = 0.1) -> None:
-    """
-    Spin until ``stop`` is set (SIGINT/SIGTERM) or the context shuts down.
-
-    A ``spin_once`` loop, not ``spin()``: ``EventsExecutor.spin()`` (rclpy 7.1.6) does not
-    return when a signal shuts the context down (measured: SIGINT and SIGTERM both left it
-    spinning), and Python signal handlers run between the ``spin_once`` calls (≤ ``step_s``
-    after the signal). The loop keeps 1 kHz timers at 998 Hz.
-    """
-    while not stop and context.ok():
-        executor.spin_once(timeout_sec=step_s)
 
 
 def drain(executor: Any, context: Any, recorder: Recorder, max_s: float,
