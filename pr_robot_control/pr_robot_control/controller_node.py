@@ -400,7 +400,10 @@ class ControllerNode(Node):
             self.core.reject_plan(why)
         else:
             self.core.accept_trajectory(traj, q2_goal, t0)
-        self._release_held()
+        if self._held is not None:
+            self._release_held()
+        elif self._x is not None:   # realtime: report the change now, not at the next tick
+            self._report(self._t, self._x, Stage.AWAIT_PLAN)
 
     def _release_held(self) -> None:
         """Lockstep: answer the sample withheld while the planner ran."""

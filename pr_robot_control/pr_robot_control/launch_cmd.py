@@ -370,6 +370,9 @@ def run_launch(args: argparse.Namespace) -> int:
             print(f'pr-robot launch: {exc}\n{graph.tail()}', file=sys.stderr)
             graph.stop_all()
             return 1
+        except BaseException:
+            graph.stop_all()   # the nodes run in their own sessions: never leave them behind
+            raise
         codes = graph.stop_all()
         bad = {k: v for k, v in codes.items() if v not in (0, -signal.SIGINT)}
         if bad:
@@ -646,7 +649,8 @@ def summary_from_graph(case: str, x0, target, seed: int, states: list, status: l
         stage[i] = int(current)
     final_stage = changes[-1][2] if changes else Stage.IDLE
     # times from the start of the move (stage 1), as pr-robot simulate counts them
-    t_move = stage_times.get(Stage.STAGE1, 0.0)
+    # (a direct move has no stage 1: it starts with AWAIT_PLAN)
+    t_move = stage_times.get(Stage.STAGE1, stage_times.get(Stage.AWAIT_PLAN, 0.0))
     if t_move != 0.0:
         t = t - t_move
         stage_times = {st: ts - t_move for st, ts in stage_times.items()}
