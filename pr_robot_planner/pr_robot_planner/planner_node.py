@@ -29,7 +29,6 @@ import concurrent.futures as cf
 from dataclasses import dataclass, field
 import itertools
 import math
-import sys
 import threading
 import time
 from typing import Optional
@@ -37,10 +36,8 @@ from typing import Optional
 from pr_robot_msgs.msg import Plan
 from pr_robot_msgs.srv import PlanMove
 from pr_robot_sim.params import RobotParams
-from pr_robot_sim.ros_io import declare_schema, init_ros, make_executor, spin_until_shutdown
-import rclpy
+from pr_robot_sim.ros_io import declare_schema, run_node
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.task import Future
@@ -279,22 +276,7 @@ class PlannerNode(Node):
 
 def main(args=None) -> None:
     """Console script ``pr_planner``: ``pr_planner --ros-args --params-file config/...``."""
-    init_ros(args)   # SIGINT/SIGTERM set a flag (ros_io.init_ros)
-    node = None
-    try:
-        node = PlannerNode()
-        executor = make_executor('single')
-        executor.add_node(node)
-        spin_until_shutdown(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
-        print(f'pr_planner: {exc}', file=sys.stderr)
-        sys.exit(2)
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node('pr_planner', PlannerNode, executor_kind='single', args=args)
 
 
 if __name__ == '__main__':
