@@ -274,10 +274,12 @@ def run_node(name: str, make_node: Callable[[], Any], executor_kind: Optional[st
     :func:`init_ros` (SIGINT/SIGTERM only set a flag), ``node = make_node()``, an executor of
     ``executor_kind`` (default: the node's ``params.executor``) with the node added, then
     ``spin(node, executor)`` (default :func:`spin_until_shutdown`) until a signal or shutdown;
-    the node is destroyed and rclpy shut down in any case. A ``ValueError`` from building the
-    node (a bad parameter) is printed as ``<name>: <message>`` and the process exits with 2.
+    the node is destroyed and rclpy shut down in any case. A bad parameter (``ValueError`` from
+    the schema, rclpy's out-of-range ``InvalidParameterValueException``) is printed as
+    ``<name>: <message>`` and the process exits with 2.
     """
     import rclpy
+    from rclpy.exceptions import InvalidParameterValueException
     from rclpy.executors import ExternalShutdownException
     init_ros(args)
     node = None
@@ -292,7 +294,7 @@ def run_node(name: str, make_node: Callable[[], Any], executor_kind: Optional[st
             spin(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as exc:
+    except (ValueError, InvalidParameterValueException) as exc:
         print(f'{name}: {exc}', file=sys.stderr)
         sys.exit(2)
     finally:
