@@ -5,10 +5,14 @@ Benchmark of the ROS graph (pr_sim, pr_planner, pr_controller as separate proces
    reported as a real-time factor = simulated move time (stage 1 + stage 2 + hold) / wall time
    from the simulator's resume to the result (start-up excluded, reported separately); plus
    the largest difference of the final state to ``pr-robot simulate --control-period 0.001``.
-2. **realtime**: the same graph in real-time mode (1 kHz wall timers) for ``--seconds`` s of
-   case 1; a probe node records the arrival time of every ``joint_states`` sample (the
-   simulator's step period) and every effort command (the controller's control period) and
-   reports the period p50 / p99 / max in ms.
+2. **realtime**: the same graph in real-time mode (1 kHz) for ``--seconds`` s of case 1; a
+   probe node records the arrival time of every ``joint_states`` sample (the simulator's step
+   period) and every effort command (the controller's control period) and reports the period
+   p50 / p99 / max in ms, next to the nodes' own tick statistics (printed at their exit).
+   ``--loops deadline timer`` compares the deadline loop with an executor timer,
+   ``--rt-priority 0 80`` normal scheduling with SCHED_FIFO (nodes and probe), ``--pin`` and
+   ``--lock-memory`` add CPU pinning and mlockall. Load average and the CPUs' idle / niced /
+   steal shares over the window are recorded with every figure.
 
 Both run once per executor (``--executors events single``) so the choice can be seen.
 Own ROS domain (``--domain``, default derived from the PID), discovery on localhost only; every
@@ -23,10 +27,13 @@ import argparse
 import json
 import os
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
+import tempfile
 import time
+from typing import Optional
 
 BIN = Path(sys.executable).parent
 CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'pr_robot.yaml'
@@ -43,13 +50,41 @@ def _load() -> float:
     return float(Path('/proc/loadavg').read_text().split()[0])
 
 
+def _cpu_times() -> list[int]:
+    """The aggregate 'cpu' line of /proc/stat (user nice system idle iowait irq softirq steal)."""
+    return [int(v) for v in Path('/proc/stat').read_text().splitlines()[0].split()[1:9]]
+
+
+def _shares(before: list[int], after: list[int]) -> dict:
+    """Shares of all CPUs' time between two :func:`_cpu_times`: idle, niced work, steal."""
+    d = [b - a for a, b in zip(before, after)]
+    total = max(sum(d), 1)
+    return {'idle': d[3] / total, 'nice': d[1] / total, 'steal': d[7] / total}
+
+
+_LOOP_LINE = re.compile(r'\[(\w+)\] loop: (\d+) ticks, period p50 ([\d.]+) / p99 ([\d.]+) / max '
+                        r'([\d.]+) ms, late p50 ([\d.]+) / p99 ([\d.]+) ms, (\d+) skipped')
+
+
+def _loop_stats(text: str) -> Optional[dict]:
+    """The loop statistics a node prints at exit (pr_robot_sim.ros_io.spin_node), or None."""
+    m = _LOOP_LINE.search(text)
+    if m is None:
+        return None
+    return {'ticks': int(m[2]), 'period_p50_ms': float(m[3]), 'period_p99_ms': float(m[4]),
+            'period_max_ms': float(m[5]), 'late_p50_ms': float(m[6]),
+            'late_p99_ms': float(m[7]), 'skipped': int(m[8])}
+
+
 def lockstep_case(case: str, seed: int, executor: str, env: dict) -> dict:
     """One launched lockstep move; return its RTF, wall times and the offline difference."""
     t0 = time.perf_counter()
+    cpu0 = _cpu_times()
     run = subprocess.run([str(BIN / 'pr-robot'), 'launch', '--case', case, '--seed', str(seed),
                           '--json', '--no-record', '--executor', executor], env=env,
                          capture_output=True, text=True, timeout=900)
     total = time.perf_counter() - t0
+    shares = _shares(cpu0, _cpu_times())
     if run.returncode != 0:
         return {'case': case, 'executor': executor, 'error': run.stderr[-800:]}
     g = json.loads(run.stdout)
@@ -63,7 +98,8 @@ def lockstep_case(case: str, seed: int, executor: str, env: dict) -> dict:
             'sim_s': sim_s, 'move_wall_s': g['move_wall_s'],
             'rtf': sim_s / g['move_wall_s'], 'steps_per_s': sim_s / 1e-3 / g['move_wall_s'],
             'launch_wall_s': total, 'final_diff_to_offline': diff,
-            'final_error': g['final']['error'], 'load_before': None}
+            'final_error': g['final']['error'], 'load_before': None, 'load_after': _load(),
+            'cpu_shares': shares}
 
 
 def _percentiles(periods_ns: list[int]) -> dict:
@@ -74,8 +110,17 @@ def _percentiles(periods_ns: list[int]) -> dict:
             'mean_rate_hz': float(1e3 / p.mean())}
 
 
-def realtime_jitter(seconds: float, executor: str, env: dict, domain: int) -> dict:
-    """Run sim + controller in realtime mode and measure the periods seen by a probe."""
+def realtime_jitter(seconds: float, executor: str, env: dict, domain: int, loop: str = 'deadline',
+                    rt_priority: int = 0, pin: bool = False, lock_memory: bool = False) -> dict:
+    """
+    Run sim + controller in realtime mode and measure their periods, seen by a probe and by
+    the nodes' own loops.
+
+    ``loop`` is the nodes' realtime loop (``deadline``: pr_robot_sim.ros_io.spin_periodic;
+    ``timer``: an EventsExecutor wall timer); ``rt_priority`` > 0 gives both nodes' threads and
+    the whole probe process SCHED_FIFO at that priority, ``pin`` puts pr_sim on CPU 1 and
+    pr_controller on CPU 0, ``lock_memory`` mlockalls both nodes.
+    """
     os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     from pr_robot_sim.ros_io import make_executor
     import rclpy
@@ -84,30 +129,44 @@ def realtime_jitter(seconds: float, executor: str, env: dict, domain: int) -> di
     from std_msgs.msg import Float64MultiArray
 
     common = ['--ros-args', '--params-file', str(CONFIG), '-p', 'use_sim_time:=true']
+
+    def rt(prefix: str, cpu: int) -> list[str]:
+        args = ['-p', f'{prefix}.loop:={loop}', '-p', f'{prefix}.rt_priority:={rt_priority}',
+                '-p', f'{prefix}.lock_memory:={"true" if lock_memory else "false"}']
+        return args + (['-p', f'{prefix}.cpu:={cpu}'] if pin else [])
+
+    logs = tempfile.TemporaryDirectory(prefix='graph_bench_')
+    out = {name: open(Path(logs.name) / f'{name}.log', 'w+') for name in ('sim', 'controller')}
     procs = [
-        subprocess.Popen([str(BIN / 'pr_planner'), *common], env=env, start_new_session=True,
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
+        subprocess.Popen([str(BIN / 'pr_planner'), *common[:-2], '-p', 'use_sim_time:=false'],
+                         env=env, start_new_session=True, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL),
         subprocess.Popen([str(BIN / 'pr_controller'), *common,
                           '-p', 'pr_controller:node.mode:=realtime',
                           '-p', f'pr_controller:node.executor:={executor}',
                           '-p', 'pr_controller:node.start_on_launch:=true',
                           '-p', 'pr_controller:node.q1_target:=-0.3',
-                          '-p', 'pr_controller:node.q2_target:=0.3'], env=env,
-                         start_new_session=True, stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL),
+                          '-p', 'pr_controller:node.q2_target:=0.3',
+                          *rt('pr_controller:node', 0)], env=env,
+                         start_new_session=True, stdout=out['controller'],
+                         stderr=subprocess.STDOUT),
         subprocess.Popen([str(BIN / 'pr_sim'), *common, '-p', 'pr_sim:sim.mode:=realtime',
                           '-p', f'pr_sim:sim.executor:={executor}',
-                          '-p', 'pr_sim:sim.x0:=[0.2, -0.1, 0.0, 0.0]'], env=env,
-                         start_new_session=True, stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL),
+                          '-p', 'pr_sim:sim.x0:=[0.2, -0.1, 0.0, 0.0]', *rt('pr_sim:sim', 1)],
+                         env=env, start_new_session=True, stdout=out['sim'],
+                         stderr=subprocess.STDOUT),
     ]
+    if rt_priority > 0:  # the probe's own threads (DDS ones too) must not add their latency
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
     rclpy.init(args=[])
     node = rclpy.create_node(f'jitter_probe_{os.getpid()}')
     js, cmd = [], []
     node.create_subscription(JointState, 'joint_states',
-                             lambda m: js.append(time.perf_counter_ns()), QoSProfile(depth=100))
+                             lambda m: js.append(time.perf_counter_ns()), QoSProfile(depth=100),
+                             raw=True)
     node.create_subscription(Float64MultiArray, 'effort_controller/commands',
-                             lambda m: cmd.append(time.perf_counter_ns()), QoSProfile(depth=100))
+                             lambda m: cmd.append(time.perf_counter_ns()), QoSProfile(depth=100),
+                             raw=True)
     ex = make_executor('events')
     ex.add_node(node)
     try:
@@ -117,14 +176,18 @@ def realtime_jitter(seconds: float, executor: str, env: dict, domain: int) -> di
         js.clear()
         cmd.clear()
         load0 = _load()
+        cpu0 = _cpu_times()
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.05)
         js_ns, cmd_ns = list(js), list(cmd)
+        shares = _shares(cpu0, _cpu_times())
     finally:
         ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+        if rt_priority > 0:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
         for p in procs:
             p.send_signal(signal.SIGINT)
         for p in procs:
@@ -133,10 +196,19 @@ def realtime_jitter(seconds: float, executor: str, env: dict, domain: int) -> di
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+    loops = {}
+    for name, f in out.items():
+        f.seek(0)
+        loops[name] = _loop_stats(f.read())
+        f.close()
+    logs.cleanup()
     import numpy as np
-    return {'executor': executor, 'seconds': seconds, 'load_avg_1min': load0,
+    return {'executor': executor, 'loop': loop, 'rt_priority': rt_priority, 'pin': pin,
+            'lock_memory': lock_memory, 'seconds': seconds, 'load_avg_1min': load0,
+            'cpu_shares': shares,
             'sim_step_period': _percentiles(np.diff(js_ns).tolist()),
-            'control_period': _percentiles(np.diff(cmd_ns).tolist())}
+            'control_period': _percentiles(np.diff(cmd_ns).tolist()),
+            'sim_loop': loops['sim'], 'controller_loop': loops['controller']}
 
 
 def _cpu_s(pid: int) -> float:
@@ -229,6 +301,14 @@ def main() -> int:
     parser.add_argument('--executors', nargs='+', default=['events', 'single'])
     parser.add_argument('--seconds', type=float, default=10.0, help='realtime window (s)')
     parser.add_argument('--skip', choices=('lockstep', 'realtime', 'cpu'), nargs='*', default=[])
+    parser.add_argument('--loops', nargs='+', choices=('deadline', 'timer'), default=['deadline'],
+                        help='realtime part: the nodes\' loop(s) to measure')
+    parser.add_argument('--rt-priority', type=int, nargs='+', default=[0], metavar='P',
+                        help='realtime part: SCHED_FIFO priorities to measure (0 = normal)')
+    parser.add_argument('--pin', action='store_true',
+                        help='realtime part: pr_sim on CPU 1, pr_controller on CPU 0')
+    parser.add_argument('--lock-memory', action='store_true',
+                        help='realtime part: mlockall the nodes')
     parser.add_argument('--domain', type=int, default=110 + os.getpid() % 100)
     parser.add_argument('--json', action='store_true')
     args = parser.parse_args()
@@ -250,9 +330,13 @@ def main() -> int:
             print(json.dumps(row), file=sys.stderr, flush=True)
     if 'realtime' not in args.skip:
         for executor in args.executors:
-            row = realtime_jitter(args.seconds, executor, env, args.domain)
-            out['realtime'].append(row)
-            print(json.dumps(row), file=sys.stderr, flush=True)
+            for loop in args.loops:
+                for prio in args.rt_priority:
+                    row = realtime_jitter(args.seconds, executor, env, args.domain, loop=loop,
+                                          rt_priority=prio, pin=args.pin,
+                                          lock_memory=args.lock_memory)
+                    out['realtime'].append(row)
+                    print(json.dumps(row), file=sys.stderr, flush=True)
     if args.json:
         print(json.dumps(out))
     else:
@@ -263,17 +347,28 @@ def main() -> int:
             print(f"{r['case']} {r['executor']}: {r['sim_s']:.2f} s simulated in "
                   f"{r['move_wall_s']:.2f} s (RTF {r['rtf']:.2f}, {r['steps_per_s']:.0f} "
                   f"steps/s), |final - offline| {r['final_diff_to_offline']:.1e}, "
-                  f"load {r['load_before']:.1f}")
+                  f"load {r['load_before']:.1f}, CPUs idle {100 * r['cpu_shares']['idle']:.0f} % "
+                  f"/ niced {100 * r['cpu_shares']['nice']:.0f} % / steal "
+                  f"{100 * r['cpu_shares']['steal']:.0f} %")
         for r in out['cpu']:
             print(f"lockstep CPU {r['executor']}: sim {r['sim_cpu_us_per_step']:.0f} us/step, "
                   f"controller {r['controller_cpu_us_per_step']:.0f} us/step, "
                   f"{r['steps_per_s']:.0f} steps/s (load {r['load_avg_1min']:.1f})")
         for r in out['realtime']:
+            tag = (f"{r['executor']} {r['loop']} FIFO {r['rt_priority']}"
+                   + (' pinned' if r['pin'] else ''))
             for key in ('sim_step_period', 'control_period'):
                 s = r[key]
-                print(f"realtime {r['executor']} {key}: p50 {s['p50_ms']:.3f} ms, p99 "
+                print(f"realtime {tag} {key} (probe): p50 {s['p50_ms']:.3f} ms, p99 "
                       f"{s['p99_ms']:.3f} ms, max {s['max_ms']:.2f} ms, "
-                      f"{s['mean_rate_hz']:.1f} Hz (n={s['n']}, load {r['load_avg_1min']:.1f})")
+                      f"{s['mean_rate_hz']:.1f} Hz (n={s['n']}, load {r['load_avg_1min']:.1f}, "
+                      f"steal {100 * r['cpu_shares']['steal']:.0f} %)")
+            for key in ('sim_loop', 'controller_loop'):
+                s = r[key]
+                if s:
+                    print(f"realtime {tag} {key} (own ticks): period p50 "
+                          f"{s['period_p50_ms']:.3f} / p99 {s['period_p99_ms']:.3f} / max "
+                          f"{s['period_max_ms']:.2f} ms, {s['skipped']} skipped")
     return 0
 
 
