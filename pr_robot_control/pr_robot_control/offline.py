@@ -171,6 +171,7 @@ class SimResult:
         if tf_s is None:
             return {'duration_s': None, 'effort_n2s': None, 'peak_force_n': None}
         upto = int(np.searchsorted(self.t, tf_s - 1e-9))   # samples before tf
+        upto = min(upto, len(self.t) - 1)   # a trace that ends before tf (a move cut short)
         tau = self.tau1[:upto]
         widths = np.diff(self.t[:upto + 1])
         if self.control_period is None:   # the law at each sample: trapezoid rule
