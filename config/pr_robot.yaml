@@ -40,8 +40,6 @@ pr_controller:
       identify_inertia: true     # also fit m1+m2, m2*l2 to the rail momentum (whole plant)
       max_effort: 0.0            # N, re-plans' bound on peak |tau1| (0: controller.max_effort)
       latency_s: 0.0             # s, run-ahead: a re-plan from x(t) takes effect at t + this
-      final_period_s: 0.0        # s, re-plans after the stop_fraction point (0: none)
-      final_margin_s: 0.5        # s, ... but none later than this before tf
     # Node-only keys of pr_controller (controller_node.py, docs/nodes.md). Schema:
     # ControllerNodeParams. The per-run keys (start_on_launch, q1_target, q2_target, plan_seed,
     # plan_time_budget_s) are not set here: a node section beats a plain -p on the command line.

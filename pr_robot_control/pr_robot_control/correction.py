@@ -122,11 +122,6 @@ class CorrectionParams:
     latency_s: float = field(default=0.0, metadata={
         'doc': 's, run-ahead: a re-plan from the state at t takes effect at t + this '
                '(rounded up to control periods; 0: at once)', 'range': (0.0, 10.0)})
-    final_period_s: float = field(default=0.0, metadata={
-        'doc': 's, re-plan period after tm + stop_fraction (tf − tm) until tf − '
-               'final_margin_s (0: no re-plans there)', 'range': (0.0, 100.0)})
-    final_margin_s: float = field(default=0.5, metadata={
-        'doc': 's, no re-plan later than this before tf', 'range': (0.0, 100.0)})
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -329,9 +324,7 @@ class Corrector:
         traj = ctl.trajectory
         p = self.params
         late = traj.tm + p.stop_fraction * (traj.tf - traj.tm)
-        if tt < self._next - 1e-9:
-            return None
-        if tt > late and (p.final_period_s <= 0.0 or tt > traj.tf - p.final_margin_s):
+        if tt < self._next - 1e-9 or tt > late:
             return None
         first = not self.history
         free = ('b1', 'b2', 'tm', 'tf') if first else ('b2', 'tf')
@@ -351,6 +344,5 @@ class Corrector:
         elif res.improved:
             ctl.replace_trajectory(res.trajectory)
         self.history.append((tt, res))
-        period = p.replan_period_s if tt <= late else p.final_period_s
-        self._next = tt + max(period, self.latency)
+        self._next = tt + max(p.replan_period_s, self.latency)
         return res
