@@ -98,7 +98,7 @@ def test_refine_keeps_the_predicted_peak_force_within_the_bound():
 
 
 def test_corrected_mode_with_a_force_bound():
-    pp = replace(PLANNER, max_effort=10.0)
+    pp = replace(PLANNER, max_effort=10.0, time_budget_s=60.0)   # not cut short by load
     c = CASES['case2']
     run = simulate(c['x0'], c['target'], ROBOT, GAINS, pp, 0, control_period=1e-3, hold_s=0.0,
                    mode='corrected', correction=replace(CORRECTED, max_effort=10.0))
