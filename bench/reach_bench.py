@@ -108,7 +108,7 @@ def main(argv=None) -> int:
                   f"T={_fmt(row['duration_s'], '.3f')} s E={_fmt(row['effort_n2s'], '.4g')} "
                   f"peak={_fmt(row['peak_force_n'], '.3f')} N plan={_fmt(row['plan_wall_s'], '.2f')}"
                   f" s err q1={_fmt(err['q1'])} q2={_fmt(err['q2'])} dq2={_fmt(err['dq2'])}"
-                  + (f" reason={row['reason']!r}" if not row['solved'] else ''),
+                  + (f" reason={row['reason']!r}" if not row['done'] else ''),
                   file=sys.stderr, flush=True)
     print(f'seed {args.seed}: {len(pairs)} pairs, {excluded} excluded as unreachable '
           '(|sin q2| < 1e-6 at rest)')

@@ -102,6 +102,7 @@ pr_planner:
       accept_cost: 0.001      # rad + rad/s: larger k of the sampled loop -> failure
       init_amplitude_m: 0.8   # m, DE bound on each sine-mode amplitude
       max_iter: 200           # iterations per local solve
+      rtol: 1.0e-06           # local solve stops below this relative objective decrease
       polish_iter: 8          # Gauss-Newton iterations on the sampled loop
       time_budget_s: 10.0     # s, wall-time budget of one plan
       seed: 0                 # default RNG seed

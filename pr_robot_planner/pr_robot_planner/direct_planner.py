@@ -149,7 +149,10 @@ class DirectParams:
         'doc': 'm, DE bound on each sine-mode amplitude (widened by half every 2 runs)',
         'range': (0.0, 100.0)})
     max_iter: int = field(default=200, metadata={
-        'doc': 'SLSQP iterations per solve', 'range': (1, 100000)})
+        'doc': 'iterations per local solve (SQP, SLSQP)', 'range': (1, 100000)})
+    rtol: float = field(default=1e-6, metadata={
+        'doc': 'a local solve stops when a step lowers its objective by less than this '
+               '(relative)', 'range': (1e-15, 1.0)})
     polish_iter: int = field(default=8, metadata={
         'doc': 'Gauss-Newton iterations on the sampled loop', 'range': (0, 1000)})
     time_budget_s: float = field(default=10.0, metadata={
@@ -880,7 +883,7 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
         end = search.end_states(tf_shape, c0[None])[0]
         search.goal = float(goal_arr[np.argmin(np.abs(goal_arr - end[1]))])
         c, ok, ev = _shape_sqp(search, c0, tf_shape, 2, params.max_iter, search_tol,
-                               deadline + budget)
+                               deadline + budget, rtol=params.rtol)
         if ok:
             peak = float(np.max(np.abs(ev.forces)))
             value = ev.effort if objective == 'min_effort' else tf_shape * math.sqrt(
@@ -900,7 +903,8 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
             search.goal = goal
             for p in (4, 8, power):
                 c2, ok2, ev2 = _shape_sqp(search, c, tf_shape, p, params.max_iter,
-                                          search_tol, deadline + budget, rtol=1e-5)
+                                          search_tol, deadline + budget,
+                                          rtol=max(params.rtol, 1e-5))
                 if not ok2:
                     break
                 c, forces = c2, ev2.forces
