@@ -20,6 +20,7 @@ import os
 import signal
 import struct
 import sys
+import threading
 import time
 from typing import Any, Callable, Optional
 
@@ -307,8 +308,8 @@ def run_node(name: str, make_node: Callable[[], Any], executor_kind: Optional[st
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
 
 
-def apply_realtime(priority: int = 0, cpu: int = -1,
-                   lock_memory: bool = False) -> tuple[list[str], list[str]]:
+def apply_realtime(priority: int = 0, cpu: int = -1, lock_memory: bool = False,
+                   all_threads: bool = True) -> tuple[list[str], list[str]]:
     """
     Real-time settings for the calling thread: ``(applied, failed)`` descriptions, never raises.
 
@@ -317,8 +318,11 @@ def apply_realtime(priority: int = 0, cpu: int = -1,
     thread to that CPU (``sched_setaffinity``), ``lock_memory`` locks all current and future
     pages (``mlockall``: no page fault inside the loop), ``priority`` 1-99 switches the thread
     to ``SCHED_FIFO`` at that priority (it then preempts every normal task at once; the
-    kernel's RT throttling still leaves others 5 % of each CPU). Threads created later (e.g.
-    by DDS) inherit the policy, so call it after the node exists. Needs root or
+    kernel's RT throttling still leaves others 5 % of each CPU). With ``all_threads`` the
+    process's other threads get it too: the DDS receive and event threads are on the path of
+    every message (ros2_control sets only its loop thread; here a message handled by a
+    normal-priority DDS thread waited behind other load). Threads created later inherit the
+    policy of their creator. Needs root or
     CAP_SYS_NICE / CAP_IPC_LOCK (or rtprio / memlock limits); a refusal is reported in
     ``failed``, and the node runs on unchanged.
     """
@@ -337,9 +341,18 @@ def apply_realtime(priority: int = 0, cpu: int = -1,
         else:
             failed.append(f'mlockall: {os.strerror(ctypes.get_errno())}')
     if priority > 0:
+        param = os.sched_param(int(priority))
         try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
-            applied.append(f'SCHED_FIFO {priority}')
+            os.sched_setscheduler(0, os.SCHED_FIFO, param)
+            threads = 1
+            if all_threads:
+                for tid in os.listdir('/proc/self/task'):
+                    try:
+                        os.sched_setscheduler(int(tid), os.SCHED_FIFO, param)
+                        threads += int(tid) != threading.get_native_id()
+                    except OSError:
+                        pass  # a thread that ended meanwhile
+            applied.append(f'SCHED_FIFO {priority} ({threads} threads)')
         except (OSError, ValueError) as exc:
             failed.append(f'SCHED_FIFO {priority}: {exc}')
     return applied, failed
