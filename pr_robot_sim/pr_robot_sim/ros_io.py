@@ -258,7 +258,14 @@ def spin_until_shutdown(executor, context=None, period_s: float = 0.25) -> None:
     """
     import rclpy
     context = context if context is not None else rclpy.get_default_context()
-    while context.ok() and not _STOP_SIGNAL[0]:
+    next_check = 0.0
+    while not _STOP_SIGNAL[0]:
+        # Context.ok() takes a lock (a few % of a lockstep step): asked every 50 ms, not per event
+        now = time.monotonic()
+        if now >= next_check:
+            if not context.ok():
+                break
+            next_check = now + 0.05
         try:
             executor.spin_once(timeout_sec=period_s)
         except Exception:
@@ -415,7 +422,12 @@ def spin_periodic(executor, period_s: float, tick: Callable[[], None], context=N
     busy_ns = max(0, round(busy_wait_s * 1e9))
     clock = time.monotonic_ns
     deadline = clock() + period_ns
-    while context.ok() and not _STOP_SIGNAL[0]:
+    next_check = 0
+    while not _STOP_SIGNAL[0]:
+        if deadline >= next_check:  # Context.ok() takes a lock: asked every ~50 ms
+            if not context.ok():
+                break
+            next_check = deadline + 50_000_000
         left = deadline - clock()
         if left > busy_ns:
             try:

@@ -1,7 +1,7 @@
 """The real-time loop helpers of pr_robot_sim.ros_io: absolute deadlines, skips, settings.
 
 A stand-in executor (``spin_once`` sleeps for the timeout it is given) and context (``ok()``
-until enough ticks ran) drive :func:`spin_periodic`; no DDS involved. The assertions are on
+until enough ticks ran; the loop asks it every ~50 ms) drive :func:`spin_periodic`; no DDS. The assertions are on
 the deadline grid (exact integers), so a loaded machine that wakes the loop late makes ticks
 late or skipped, never a failure.
 """
@@ -50,11 +50,12 @@ def test_ticks_land_on_absolute_deadlines_without_drift():
     k = _grid(stats)
     assert np.all(np.array(stats.late) >= 0), 'a tick ran before its deadline'
     assert np.all(np.diff(k) >= 1)
-    # every deadline either got its tick or was counted as skipped
-    assert k[-1] == len(ticks) - 1 + stats.skipped
+    # every deadline either got its tick or was counted as skipped (the count may also hold
+    # deadlines skipped after the last tick)
+    assert np.sum(np.diff(k) - 1) <= stats.skipped
     assert ex.calls >= len(ticks) // 2  # events were handled between the ticks
     s = stats.summary()
-    assert s['n'] == 200 and s['period_ms']['p50'] >= PERIOD_S * 1e3 * 0.9
+    assert s['n'] == len(ticks) >= 200 and s['period_ms']['p50'] >= PERIOD_S * 1e3 * 0.9
 
 
 def test_a_late_tick_skips_the_missed_deadlines_instead_of_a_burst():
@@ -71,7 +72,7 @@ def test_a_late_tick_skips_the_missed_deadlines_instead_of_a_burst():
                          stats=stats)
     k = _grid(stats)
     assert stats.skipped >= 2 and k[5] - k[4] >= 3
-    assert k[-1] == len(ticks) - 1 + stats.skipped
+    assert np.sum(np.diff(k) - 1) <= stats.skipped
     # no burst: one late tick, for the latest deadline that passed during the overrun
     deadline_after = stats.starts[5] - stats.late[5]
     assert ends[4] - PERIOD_NS < deadline_after <= ends[4] + PERIOD_NS // 20
