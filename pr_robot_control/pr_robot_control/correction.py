@@ -46,7 +46,10 @@ measured at t for parameters that take effect at t + L (the shooting tracks the 
 until then, :func:`~pr_robot_planner.replan.refine_trajectory` ``t_apply``) and the Corrector
 swaps the reference only at the first tick at or after t + L. A real-time shell computes it in
 another thread and must have it by t + L; offline the latency is exactly L whatever the
-machine's speed. L is rounded up to whole control periods.
+machine's speed. L is rounded up to whole control periods. A real-time shell passes an
+``executor`` (e.g. a one-thread ``ThreadPoolExecutor``; the shooting kernel releases the GIL):
+the re-plan then runs there while the control loop goes on, and a re-plan not finished by
+t + L is dropped (counted in ``Corrector.late``), the old reference kept.
 
 Force limit (``max_effort`` > 0, N; 0 takes ``controller.max_effort``): a re-plan only accepts parameters whose predicted peak
 |τ1| over the rest of stage 2 (at the control instants, sampled loop) is within the bound; if
@@ -62,10 +65,11 @@ Units SI; no ROS import. Keys ``correction.<field>`` of the ``pr_controller`` se
 
 from __future__ import annotations
 
+from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field, replace
 import math
 import os
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 import numpy.typing as npt
@@ -150,8 +154,12 @@ class Corrector:
     """
 
     def __init__(self, robot: RobotParams, gains: ControlGains, params: CorrectionParams,
-                 period: Optional[float] = None) -> None:
+                 period: Optional[float] = None, executor: Optional[Executor] = None) -> None:
         self.robot = robot
+        #: run-ahead re-plans are submitted here (a real-time shell's worker thread) instead
+        #: of being computed inside :meth:`step`; one not done by its t_apply is dropped
+        self.executor = executor
+
         self.gains = gains
         self.params = params
         self.period = float(params.control_period_s if period is None else period)
@@ -176,7 +184,11 @@ class Corrector:
         self._t0 = math.nan
         self._next = math.nan
         self._est: Optional[FloatArray] = None
-        self._pending: Optional[tuple[float, RefineResult]] = None
+        self._pending: Optional[tuple[float, Any]] = None   # (t_apply, result or Future)
+        self._pending_from = math.nan
+        self._submitted = 0
+        #: re-plans of this move dropped: not done by their t_apply (executor only)
+        self.late = 0
         self._forget_motion()
 
     def _forget_motion(self) -> None:
@@ -289,7 +301,11 @@ class Corrector:
         from a later tick (the plan then also predicts the state meanwhile) and the
         reference is swapped at once; with ``params.latency_s`` > 0 (and no ``t_apply``)
         the Corrector itself holds the result and swaps the reference at the first call
-        with t ≥ t + latency. Returns the re-plan's result, None when none was computed.
+        with t ≥ t + latency. With an ``executor`` (and a latency) the re-plan is submitted
+        there and this returns at once; at t + latency a finished result is applied (and
+        recorded in ``history``), an unfinished one is dropped (``late`` += 1) and the old
+        reference kept. Returns the re-plan's result when it was computed in this call, None
+        otherwise.
         """
         if not self.enabled:
             return None
@@ -314,11 +330,21 @@ class Corrector:
             self._t0 = ctl.plan_t0
             self._next = 0.0
             self._pending = None
+            self._submitted = 0
         tt = t - self._t0
         if self._pending is not None and tt >= self._pending[0] - 1e-9:
-            if self._pending[1].improved:
-                ctl.replace_trajectory(self._pending[1].trajectory)
+            due = self._pending[1]
             self._pending = None
+            if isinstance(due, Future):   # computed in the executor
+                if not due.done():
+                    due.cancel()
+                    self.late += 1
+                    due = None
+                else:
+                    due = due.result()
+                    self.history.append((self._pending_from, due))
+            if due is not None and due.improved:
+                ctl.replace_trajectory(due.trajectory)
         if self._pending is not None:   # one re-plan in flight at a time
             return None
         traj = ctl.trajectory
@@ -326,7 +352,8 @@ class Corrector:
         late = traj.tm + p.stop_fraction * (traj.tf - traj.tm)
         if tt < self._next - 1e-9 or tt > late:
             return None
-        first = not self.history
+        first = self._submitted == 0
+        self._submitted += 1
         free = ('b1', 'b2', 'tm', 'tf') if first else ('b2', 'tf')
         if t_apply is not None:
             ta, hold = t_apply - self._t0, False
@@ -334,15 +361,19 @@ class Corrector:
             ta, hold = tt + self.latency, True
         else:
             ta, hold = None, False
-        res = refine_trajectory(traj, est, tt, ctl.q2_goal, self.robot, self.gains.p2,
-                                self.gains.d2, free=free, max_effort=self.gains.max_effort,
-                                period=self.period, dt=p.dt_s, t_apply=ta,
-                                tol=p.tol, max_iter=p.max_iter,
-                                plant=self.plant_model(), effort_limit=self.effort_limit)
+        args = (traj, est.copy(), tt, ctl.q2_goal, self.robot, self.gains.p2, self.gains.d2)
+        kwargs = dict(free=free, max_effort=self.gains.max_effort, period=self.period,
+                      dt=p.dt_s, t_apply=ta, tol=p.tol, max_iter=p.max_iter,
+                      plant=self.plant_model(), effort_limit=self.effort_limit)
+        self._next = tt + max(p.replan_period_s, self.latency)
+        if hold and self.executor is not None:
+            self._pending = (ta, self.executor.submit(refine_trajectory, *args, **kwargs))
+            self._pending_from = tt
+            return None
+        res = refine_trajectory(*args, **kwargs)
         if hold:
             self._pending = (ta, res)
         elif res.improved:
             ctl.replace_trajectory(res.trajectory)
         self.history.append((tt, res))
-        self._next = tt + max(p.replan_period_s, self.latency)
         return res

@@ -1,5 +1,6 @@
 """Tests of the corrected mode's plant identification, force bound and run-ahead (issue 7)."""
 
+from concurrent.futures import Executor, Future, ThreadPoolExecutor, wait
 from dataclasses import replace
 
 import numpy as np
@@ -135,3 +136,48 @@ def test_run_ahead_in_the_closed_loop_keeps_the_nominal_accuracy():
     assert run.success and abs(err['q2']) <= 1e-3 and abs(err['dq2']) <= 1e-3
     times = [tt for tt, _ in run.replans]
     assert len(times) > 3 and min(np.diff(times)) >= 0.5 - 1e-9
+
+
+def _stage2_controller():
+    ctl = TwoStageController(ROBOT, GAINS)
+    x = np.array([0.0, 0.6, 0.0, 0.05])
+    old = SechTrajectory(q1d=0.0, b1=0.3, b2=-0.4, tm=5.0, tf=11.0)
+    end = closed_loop_end_states(x, 0.0, [[0.0, 0.3, -0.4, 5.0, 11.0]], ROBOT, GAINS.p2,
+                                 GAINS.d2)
+    ctl.start(0.0, float(end[0, 1]) + 0.02, 0.0)
+    ctl.update(0.0, x)
+    assert ctl.accept_trajectory(old, ctl.q2d, 0.0)
+    return ctl, x, old
+
+
+def test_run_ahead_in_a_worker_thread_applies_the_same_replan_at_t_apply():
+    params = replace(CORRECTED, latency_s=0.25)
+    ctl_sync, x, old = _stage2_controller()
+    sync = Corrector(ROBOT, GAINS, params, period=1e-3).step(ctl_sync, 0.0, x)
+    ctl, _, _ = _stage2_controller()
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        corr = Corrector(ROBOT, GAINS, params, period=1e-3, executor=pool)
+        assert corr.step(ctl, 0.0, x) is None          # submitted, not computed here
+        future = corr._pending[1]
+        done, _ = wait([future], timeout=120.0)
+        assert future in done
+        for k in range(1, 250):
+            corr.step(ctl, k * 1e-3, x)
+            assert ctl.trajectory == old
+        corr.step(ctl, 0.25, x)
+    assert ctl.trajectory == sync.trajectory != old
+    assert corr.late == 0 and len(corr.history) == 1
+
+
+class _NeverDone(Executor):
+    def submit(self, fn, *args, **kwargs):
+        return Future()
+
+
+def test_a_replan_not_done_by_t_apply_is_dropped():
+    ctl, x, old = _stage2_controller()
+    corr = Corrector(ROBOT, GAINS, replace(CORRECTED, latency_s=0.25), period=1e-3,
+                     executor=_NeverDone())
+    corr.step(ctl, 0.0, x)
+    corr.step(ctl, 0.25, x)
+    assert corr.late == 1 and ctl.trajectory == old and corr.history == []
