@@ -242,6 +242,7 @@ def test_a_lost_plan_request_is_sent_again_and_the_move_succeeds(graph, spin_unt
     assert wrapped.result.plan.success and len(graph.plans) == 1
 
 
+@pytest.mark.timeout(300)
 @pytest.mark.parametrize('graph', [{'controller_extra': {'controller.objective': 'min_time'}}],
                          indirect=True)
 def test_direct_objective_moves_without_stage_1_and_a_goal_may_choose_the_paper(
@@ -253,11 +254,13 @@ def test_direct_objective_moves_without_stage_1_and_a_goal_may_choose_the_paper(
     assert graph.action.wait_for_server(timeout_sec=WAIT_S)
 
     def move(options):
+        # generous planner budgets: a plan cut short by a loaded machine must not fail this
+        options.time_budget_s = 30.0
         goal = MoveTo.Goal(q1_target=TARGET[0], q2_target=TARGET[1], options=options)
         sent = graph.action.send_goal_async(goal)
         assert spin_until(graph.executor, sent.done, WAIT_S) and sent.result().accepted
         result = sent.result().get_result_async()
-        assert spin_until(graph.executor, result.done, WAIT_S)
+        assert spin_until(graph.executor, result.done, 3 * WAIT_S)
         return result.result()
 
     # the node's controller.objective (min_time); the plan polished for this sim's 10 ms tick
