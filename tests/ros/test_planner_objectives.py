@@ -19,6 +19,9 @@ WAIT_S = 60.0
 START = [0.2, -0.1, 0.0, 0.0]     # case 1, at rest
 TARGET = (-0.3, 0.3)
 BOUND_N = 2.0
+# generous: the direct planner stops taking new starts when its wall budget is spent, so a
+# loaded machine could otherwise give the node and the in-test core call different plans
+BUDGET_S = 60.0
 
 
 def _overrides():
@@ -79,14 +82,16 @@ def test_min_time_plan_honours_the_force_bound_and_is_the_core_plan(planner, spi
 
     node, client, executor, plans = planner
     [resp] = _call(client, executor, spin_until, [
-        _request(START, TARGET, O.OBJECTIVE_MIN_TIME, seed=0, max_effort_n=BOUND_N)])
+        _request(START, TARGET, O.OBJECTIVE_MIN_TIME, seed=0, max_effort_n=BOUND_N,
+                 time_budget_s=BUDGET_S)])
     assert resp.success, resp.reason
     assert resp.objective == O.OBJECTIVE_MIN_TIME and resp.reason == ''
     assert 0.0 < resp.peak_force_n <= BOUND_N + 1e-9, resp.peak_force_n
     assert resp.effort_n2s > 0.0 and resp.duration_s == resp.tf > 0.0
     assert math.isnan(resp.b1) and math.isnan(resp.tm) and resp.cost <= 1e-3
     core = plan_direct(START, *TARGET, objective='min_time', robot=load_robot(),
-                       params=load_direct_params(), max_effort_n=BOUND_N, seed=0)
+                       params=load_direct_params(), max_effort_n=BOUND_N, seed=0,
+                       time_budget_s=BUDGET_S)
     assert core.success
     assert list(resp.parameters) == list(core.parameters) and resp.family == core.family
     for name in ('duration_s', 'effort_n2s', 'peak_force_n', 'q2_goal', 'cost'):
