@@ -76,17 +76,19 @@ def _loop_stats(text: str) -> Optional[dict]:
             'late_p99_ms': float(m[7]), 'skipped': int(m[8])}
 
 
-def lockstep_case(case: str, seed: int, executor: str, env: dict) -> dict:
+def lockstep_case(case: str, seed: int, executor: str, env: dict, rt_priority: int = 0) -> dict:
     """One launched lockstep move; return its RTF, wall times and the offline difference."""
     t0 = time.perf_counter()
     cpu0 = _cpu_times()
+    rt = ['--rt-priority', str(rt_priority)] if rt_priority > 0 else []
     run = subprocess.run([str(BIN / 'pr-robot'), 'launch', '--case', case, '--seed', str(seed),
-                          '--json', '--no-record', '--executor', executor], env=env,
+                          '--json', '--no-record', '--executor', executor, *rt], env=env,
                          capture_output=True, text=True, timeout=900)
     total = time.perf_counter() - t0
     shares = _shares(cpu0, _cpu_times())
     if run.returncode != 0:
-        return {'case': case, 'executor': executor, 'error': run.stderr[-800:]}
+        return {'case': case, 'executor': executor, 'rt_priority': rt_priority,
+                'error': run.stderr[-800:]}
     g = json.loads(run.stdout)
     off = json.loads(subprocess.run(
         [str(BIN / 'pr-robot'), 'simulate', '--case', case, '--seed', str(seed), '--json',
@@ -94,7 +96,8 @@ def lockstep_case(case: str, seed: int, executor: str, env: dict) -> dict:
         timeout=300).stdout)
     sim_s = g['final']['t_s'] + g['hold']['duration_s']
     diff = max(abs(a - b) for a, b in zip(g['final']['state'], off['final']['state']))
-    return {'case': case, 'executor': executor, 'success': g['success'],
+    return {'case': case, 'executor': executor, 'rt_priority': rt_priority,
+            'success': g['success'],
             'sim_s': sim_s, 'move_wall_s': g['move_wall_s'],
             'rtf': sim_s / g['move_wall_s'], 'steps_per_s': sim_s / 1e-3 / g['move_wall_s'],
             'launch_wall_s': total, 'final_diff_to_offline': diff,
@@ -102,12 +105,17 @@ def lockstep_case(case: str, seed: int, executor: str, env: dict) -> dict:
             'cpu_shares': shares}
 
 
-def _percentiles(periods_ns: list[int]) -> dict:
+def _percentiles(periods_ns: list[int], nominal_ms: float = 1.0) -> dict:
+    """Period percentiles (ms) and the jitter |period - nominal| percentiles (ms)."""
     import numpy as np
     p = np.asarray(periods_ns, dtype=float) * 1e-6
+    jitter = np.abs(p - nominal_ms)
     return {'n': int(p.size), 'p50_ms': float(np.percentile(p, 50)),
             'p99_ms': float(np.percentile(p, 99)), 'max_ms': float(p.max()),
-            'mean_rate_hz': float(1e3 / p.mean())}
+            'p1_ms': float(np.percentile(p, 1)), 'min_ms': float(p.min()),
+            'jitter_p50_ms': float(np.percentile(jitter, 50)),
+            'jitter_p99_ms': float(np.percentile(jitter, 99)),
+            'jitter_max_ms': float(jitter.max()), 'mean_rate_hz': float(1e3 / p.mean())}
 
 
 def realtime_jitter(seconds: float, executor: str, env: dict, domain: int, loop: str = 'deadline',
@@ -304,7 +312,8 @@ def main() -> int:
     parser.add_argument('--loops', nargs='+', choices=('deadline', 'timer'), default=['deadline'],
                         help='realtime part: the nodes\' loop(s) to measure')
     parser.add_argument('--rt-priority', type=int, nargs='+', default=[0], metavar='P',
-                        help='realtime part: SCHED_FIFO priorities to measure (0 = normal)')
+                        help='lockstep and realtime parts: SCHED_FIFO priorities of the nodes '
+                             'to measure (0 = normal scheduling)')
     parser.add_argument('--pin', action='store_true',
                         help='realtime part: pr_sim on CPU 1, pr_controller on CPU 0')
     parser.add_argument('--lock-memory', action='store_true',
@@ -317,12 +326,13 @@ def main() -> int:
            'realtime': [], 'cpu': []}
     if 'lockstep' not in args.skip:
         for executor in args.executors:
-            for case in args.cases:
-                load = _load()
-                row = lockstep_case(case, args.seed, executor, env)
-                row['load_before'] = load
-                out['lockstep'].append(row)
-                print(json.dumps(row), file=sys.stderr, flush=True)
+            for prio in args.rt_priority:
+                for case in args.cases:
+                    load = _load()
+                    row = lockstep_case(case, args.seed, executor, env, rt_priority=prio)
+                    row['load_before'] = load
+                    out['lockstep'].append(row)
+                    print(json.dumps(row), file=sys.stderr, flush=True)
     if 'cpu' not in args.skip:
         for executor in args.executors:
             row = lockstep_cpu(executor, env, args.domain)
@@ -342,9 +352,10 @@ def main() -> int:
     else:
         for r in out['lockstep']:
             if 'error' in r:
-                print(f"{r['case']} {r['executor']}: ERROR {r['error']}")
+                print(f"{r['case']} {r['executor']} FIFO {r['rt_priority']}: ERROR {r['error']}")
                 continue
-            print(f"{r['case']} {r['executor']}: {r['sim_s']:.2f} s simulated in "
+            print(f"{r['case']} {r['executor']} FIFO {r['rt_priority']}: {r['sim_s']:.2f} s "
+                  f"simulated in "
                   f"{r['move_wall_s']:.2f} s (RTF {r['rtf']:.2f}, {r['steps_per_s']:.0f} "
                   f"steps/s), |final - offline| {r['final_diff_to_offline']:.1e}, "
                   f"load {r['load_before']:.1f}, CPUs idle {100 * r['cpu_shares']['idle']:.0f} % "
@@ -360,7 +371,8 @@ def main() -> int:
             for key in ('sim_step_period', 'control_period'):
                 s = r[key]
                 print(f"realtime {tag} {key} (probe): p50 {s['p50_ms']:.3f} ms, p99 "
-                      f"{s['p99_ms']:.3f} ms, max {s['max_ms']:.2f} ms, "
+                      f"{s['p99_ms']:.3f} ms, max {s['max_ms']:.2f} ms, jitter |T - 1 ms| p99 "
+                      f"{s['jitter_p99_ms']:.3f} ms, "
                       f"{s['mean_rate_hz']:.1f} Hz (n={s['n']}, load {r['load_avg_1min']:.1f}, "
                       f"steal {100 * r['cpu_shares']['steal']:.0f} %)")
             for key in ('sim_loop', 'controller_loop'):
