@@ -35,6 +35,8 @@ SUMMARY_KEYS = {
     'stage2': {'end_s', 'max_abs_force'},
     'final': {'t_s', 'state', 'error'},
     'hold': {'duration_s', 'state'},
+    # issue 7: the executed move's objective and figures (start to tf), for both methods
+    'objective': None, 'duration_s': None, 'effort_n2s': None, 'peak_force_n': None,
 }
 
 
