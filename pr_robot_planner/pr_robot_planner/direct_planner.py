@@ -814,7 +814,12 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
         tf_req = float(tf_req)
     else:
         tf_req = None
-    deadline = t_wall + budget
+    deadline = t_wall + budget          # no new global search after this
+    hard = t_wall + 1.5 * budget        # every local solve stops by this
+
+    def solve_by() -> float:
+        """Deadline of one local solve: a quarter of the budget, and the hard deadline."""
+        return min(hard, time.perf_counter() + 0.25 * budget)
 
     goals = _goals(x0[1], q2d, params.goal_turns)
     at_rest_fixed = abs(math.sin(x0[1])) < 1e-9 and abs(x0[3]) < 1e-12
@@ -870,7 +875,7 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
             if best_k < stall['best'] * 0.7:
                 stall['best'], stall['since'] = best_k, gen
             return (best_k <= params.de_stop or gen - stall['since'] > 25
-                    or time.perf_counter() > deadline + budget)
+                    or time.perf_counter() > hard)
 
         amplitudes, k_best, _ = differential_evolution(
             miss, lo, hi, 0.5, 0.7, 10 * params.modes, params.de_generations, rng,
@@ -883,7 +888,7 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
         end = search.end_states(tf_shape, c0[None])[0]
         search.goal = float(goal_arr[np.argmin(np.abs(goal_arr - end[1]))])
         c, ok, ev = _shape_sqp(search, c0, tf_shape, 2, params.max_iter, search_tol,
-                               deadline + budget, rtol=params.rtol)
+                               solve_by(), rtol=params.rtol)
         if ok:
             peak = float(np.max(np.abs(ev.forces)))
             value = ev.effort if objective == 'min_effort' else tf_shape * math.sqrt(
@@ -899,11 +904,11 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
     if shapes and power != 2:   # min_time: from least effort towards the minimax of |τ1|
         shapes.sort(key=lambda s: s[0])
         refined = []
-        for value, goal, c, forces in shapes[:3]:
+        for value, goal, c, forces in shapes[:2]:
             search.goal = goal
-            for p in (4, 8, power):
+            for p in (6, power):
                 c2, ok2, ev2 = _shape_sqp(search, c, tf_shape, p, params.max_iter,
-                                          search_tol, deadline + budget,
+                                          search_tol, solve_by(),
                                           rtol=max(params.rtol, 1e-5))
                 if not ok2:
                     break
@@ -928,7 +933,7 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
             continue   # the force bound binds: not reachable at this duration with this shape
         tf0 = min(max(value, t_lo), t_hi)
         tf1, c1, ok = _min_time_slsqp(search, tf0, c, margin_bound, params.max_iter, t_lo,
-                                      t_hi, deadline + budget)
+                                      t_hi, solve_by())
         ev = search.run(tf1, c1)
         if ok and np.max(np.abs(ev.r)) <= 1e-7 and np.max(np.abs(ev.forces)) <= margin_bound * (
                 1.0 + 1e-6) and tf1 < tf0:
