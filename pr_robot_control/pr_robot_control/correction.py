@@ -51,9 +51,10 @@ machine's speed. L is rounded up to whole control periods. A real-time shell pas
 the re-plan then runs there while the control loop goes on, and a re-plan not finished by
 t + L is dropped (counted in ``Corrector.late``), the old reference kept.
 
-Force limit (``max_effort`` > 0, N; 0 takes ``controller.max_effort``): a re-plan only accepts parameters whose predicted peak
-|τ1| over the rest of stage 2 (at the control instants, sampled loop) is within the bound; if
-the tracked reference already exceeds it, a re-plan first lowers the predicted peak.
+Force limit (``max_effort`` > 0, N; 0 takes ``controller.max_effort``): a re-plan only accepts
+parameters whose predicted peak |τ1| over the rest of stage 2 (at the control instants, sampled
+loop) is within the bound; if the tracked reference already exceeds it, a re-plan first lowers
+the predicted peak.
 
 Noise: with ``filter_gain`` < 1 the positions used for re-planning come from a fixed-gain
 filter (predict with the measured velocities over the control period, trapezoid rule, then

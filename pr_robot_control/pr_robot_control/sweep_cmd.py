@@ -12,8 +12,9 @@ seeds.
 
 ``--max-effort N`` bounds the stage-2 force the plans may ask for: the DE planner's
 ``max_effort`` and the re-plan bound (``correction.max_effort``), in the corrected mode only
-(the paper mode stays as published, unbounded); the law itself is not saturated. ``--latency S``: the corrected mode's run-ahead
-(``correction.latency_s``: a re-plan from the state at t takes effect at t + S).
+(the paper mode stays as published, unbounded); the law itself is not saturated.
+``--latency S``: the corrected mode's run-ahead (``correction.latency_s``: a re-plan from the
+state at t takes effect at t + S).
 
 Example::
 

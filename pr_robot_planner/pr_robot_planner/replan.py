@@ -245,10 +245,10 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
 
     ``effort_limit`` > 0 (N) bounds the predicted peak |τ1| of the new parameters (control
     instants from ``t_apply`` to tf): trials are ranked by their excess over the bound first,
-    then by |r|₁ (a reference that already exceeds it is first brought down), and when a Gauss-Newton step
-    would cross the bound, the step also solves the linearised peak = 0.98 × bound (a
-    weighted extra row). ``peak`` of the result is that prediction for the returned
-    trajectory (N).
+    then by |r|₁ (a reference that already exceeds it is first brought down), and when a
+    Gauss-Newton step would cross the bound, the step also solves the linearised
+    peak = 0.98 × bound (a weighted extra row). ``peak`` of the result is that prediction
+    for the returned trajectory (N).
     """
     t0, cpu0 = time.perf_counter(), time.thread_time()
     idx = np.array([PARAM_NAMES.index(n) for n in free], dtype=int)
