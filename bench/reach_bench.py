@@ -106,8 +106,8 @@ def main(argv=None) -> int:
             print(f"pair {i:2d} {method:10s} x0=({x0[0]:+.3f}, {x0[1]:+.3f}) "
                   f"target=({target[0]:+.3f}, {target[1]:+.3f}) solved={row['solved']} "
                   f"T={_fmt(row['duration_s'], '.3f')} s E={_fmt(row['effort_n2s'], '.4g')} "
-                  f"peak={_fmt(row['peak_force_n'], '.3f')} N plan={_fmt(row['plan_wall_s'], '.2f')}"
-                  f" s err q1={_fmt(err['q1'])} q2={_fmt(err['q2'])} dq2={_fmt(err['dq2'])}"
+                  f"peak={_fmt(row['peak_force_n'], '.3f')} N "
+                  f"plan={_fmt(row['plan_wall_s'], '.2f')} s err q1={_fmt(err['q1'])} q2={_fmt(err['q2'])} dq2={_fmt(err['dq2'])}"
                   + (f" reason={row['reason']!r}" if not row['done'] else ''),
                   file=sys.stderr, flush=True)
     print(f'seed {args.seed}: {len(pairs)} pairs, {excluded} excluded as unreachable '

@@ -152,8 +152,8 @@ def _human(summary: dict[str, Any], reason: str) -> str:
                      f"max |tau1| {s1['max_abs_force']:.3f} N")
     if summary.get('objective', 'paper_k') != 'paper_k':
         if plan['tf'] is not None:
-            lines.append(f"  {summary['objective']} plan: {plan.get('family')} tf={plan['tf']:.4f} s"
-                         f" k={plan['cost']:.2e} q2_goal={plan['q2_goal']:.5f} "
+            lines.append(f"  {summary['objective']} plan: {plan.get('family')} "
+                         f"tf={plan['tf']:.4f} s k={plan['cost']:.2e} q2_goal={plan['q2_goal']:.5f} "
                          f"({plan['evaluations']} evaluations, {plan['wall_s']:.3f} s)")
     elif plan['tf'] is not None:
         lines.append(f"  plan b1={plan['b1']:+.5f} b2={plan['b2']:+.5f} tm={plan['tm']:.4f} "

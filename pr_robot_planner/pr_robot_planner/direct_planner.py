@@ -265,7 +265,8 @@ def _py_loop(coef, tf, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, forces):
                                           j2)
         forces[k] = tau
         a0, a1, a2, a3 = x2, x3, f1 + g11 * tau, f2 + g21 * tau
-        y0, y1, y2, y3 = x0_ + 0.5 * h * a0, x1 + 0.5 * h * a1, x2 + 0.5 * h * a2, x3 + 0.5 * h * a3
+        y0, y1 = x0_ + 0.5 * h * a0, x1 + 0.5 * h * a1
+        y2, y3 = x2 + 0.5 * h * a2, x3 + 0.5 * h * a3
         if held == 0:
             pos, vel, acc = _py_reference(coef, tf, q1s, q1d, t + 0.5 * h)
             tau, f1, f2, g11, g21 = _py_force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
@@ -274,7 +275,8 @@ def _py_loop(coef, tf, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, forces):
             _, f1, f2, g11, g21 = _py_force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2, l2,
                                             j2)
         b0, b1, b2, b3 = y2, y3, f1 + g11 * tau, f2 + g21 * tau
-        y0, y1, y2, y3 = x0_ + 0.5 * h * b0, x1 + 0.5 * h * b1, x2 + 0.5 * h * b2, x3 + 0.5 * h * b3
+        y0, y1 = x0_ + 0.5 * h * b0, x1 + 0.5 * h * b1
+        y2, y3 = x2 + 0.5 * h * b2, x3 + 0.5 * h * b3
         if held == 0:
             tau, f1, f2, g11, g21 = _py_force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
                                               l2, j2)

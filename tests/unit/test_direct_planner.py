@@ -87,6 +87,13 @@ def test_kernel_matches_the_suite_integrator_and_law():
         xc = rk4_step(xc, k * 1e-3, 1e-3,
                       lambda t, s: stage2_force(s, ref.sample(t), GAINS, ROBOT), ROBOT)
     assert np.max(np.abs(cont.end - xc)) < 1e-10
+    # the pure-Python fallback (no numba) is the same arithmetic
+    forces = np.zeros(301)
+    out = dp._py_loop(ref.coefficients, ref.tf, ref.q1s, ref.q1d, x0, GAINS.p2, GAINS.d2,
+                      ROBOT.m1, ROBOT.m2, ROBOT.l2, ROBOT.J2, 300, 1, forces)
+    fast = dp.run_loop(ref, x0, ROBOT, GAINS.p2, GAINS.d2, 300, held=True)
+    assert np.max(np.abs(np.array(out[:4]) - fast.end)) < 1e-12
+    assert np.max(np.abs(forces - fast.forces)) < 1e-12
 
 
 @pytest.mark.parametrize('state, target, objective, fragment', [
