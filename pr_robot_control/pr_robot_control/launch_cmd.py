@@ -78,6 +78,9 @@ def register(subparsers: Any) -> None:
     launch.add_argument('--rt-priority', type=int, default=None, metavar='P',
                         help='SCHED_FIFO priority 1-99 of pr_sim and pr_controller (all their '
                              "threads; needs root or CAP_SYS_NICE; default: the config's, 0)")
+    launch.add_argument('--cpu', type=int, default=None, metavar='N',
+                        help='pin pr_sim and pr_controller (all their threads) to CPU N '
+                             "(default: the config's, -1 = no pinning)")
     launch.add_argument('--robots', type=int, default=1, metavar='N',
                         help='N namespaced sim+controller pairs /r1../rN, one planner')
     launch.add_argument('--hold', type=float, metavar='S', default=None,
@@ -350,6 +353,8 @@ def run_launch(args: argparse.Namespace) -> int:
         parser.error('--robots must be 1..16')
     if args.rt_priority is not None and not 0 <= args.rt_priority <= 99:
         parser.error('--rt-priority must be 0..99')
+    if args.cpu is not None and not -1 <= args.cpu < (os.cpu_count() or 1):
+        parser.error(f'--cpu must be -1..{(os.cpu_count() or 1) - 1}')
     if args.hold is not None and not (math.isfinite(args.hold) and args.hold >= 0.0):
         parser.error('--hold must be >= 0')
     for name, value in (('--duration', args.duration), ('--max-effort', args.max_effort)):
@@ -431,6 +436,9 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
     if args.rt_priority is not None:
         run_values['pr_sim']['sim.rt_priority'] = int(args.rt_priority)
         run_values['pr_controller']['node.rt_priority'] = int(args.rt_priority)
+    if args.cpu is not None:
+        run_values['pr_sim']['sim.cpu'] = int(args.cpu)
+        run_values['pr_controller']['node.cpu'] = int(args.cpu)
     params = log_dir / 'params.yaml'
     write_params(params, args.params, run_values)
     common = ['--params-file', str(params), '-p', 'use_sim_time:=true']

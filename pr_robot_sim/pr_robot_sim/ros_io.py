@@ -326,17 +326,24 @@ def apply_realtime(priority: int = 0, cpu: int = -1, lock_memory: bool = False,
     pages (``mlockall``: no page fault inside the loop), ``priority`` 1-99 switches the thread
     to ``SCHED_FIFO`` at that priority (it then preempts every normal task at once; the
     kernel's RT throttling still leaves others 5 % of each CPU). With ``all_threads`` the
-    process's other threads get it too: the DDS receive and event threads are on the path of
-    every message (ros2_control sets only its loop thread; here a message handled by a
-    normal-priority DDS thread waited behind other load). Threads created later inherit the
-    policy of their creator. Needs root or
+    process's other threads get the priority and the CPU too: the DDS receive and event
+    threads are on the path of every message (ros2_control sets only its loop thread; here a
+    message handled by a normal-priority DDS thread waited behind other load, and a lockstep
+    pair on one CPU avoids waking an idle vCPU for every message). Threads created later
+    inherit the settings of their creator. Needs root or
     CAP_SYS_NICE / CAP_IPC_LOCK (or rtprio / memlock limits); a refusal is reported in
     ``failed``, and the node runs on unchanged.
     """
     applied, failed = [], []
+    tids = [int(t) for t in os.listdir('/proc/self/task')] if all_threads else []
     if cpu >= 0:
         try:
             os.sched_setaffinity(0, {int(cpu)})
+            for tid in tids:
+                try:
+                    os.sched_setaffinity(tid, {int(cpu)})
+                except OSError:
+                    pass  # a thread that ended meanwhile
             applied.append(f'CPU {cpu}')
         except (OSError, ValueError) as exc:
             failed.append(f'CPU affinity {cpu}: {exc}')
@@ -352,13 +359,12 @@ def apply_realtime(priority: int = 0, cpu: int = -1, lock_memory: bool = False,
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, param)
             threads = 1
-            if all_threads:
-                for tid in os.listdir('/proc/self/task'):
-                    try:
-                        os.sched_setscheduler(int(tid), os.SCHED_FIFO, param)
-                        threads += int(tid) != threading.get_native_id()
-                    except OSError:
-                        pass  # a thread that ended meanwhile
+            for tid in tids:
+                try:
+                    os.sched_setscheduler(tid, os.SCHED_FIFO, param)
+                    threads += tid != threading.get_native_id()
+                except OSError:
+                    pass  # a thread that ended meanwhile
             applied.append(f'SCHED_FIFO {priority} ({threads} threads)')
         except (OSError, ValueError) as exc:
             failed.append(f'SCHED_FIFO {priority}: {exc}')
