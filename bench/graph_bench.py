@@ -119,7 +119,8 @@ def _percentiles(periods_ns: list[int], nominal_ms: float = 1.0) -> dict:
 
 
 def realtime_jitter(seconds: float, executor: str, env: dict, domain: int, loop: str = 'deadline',
-                    rt_priority: int = 0, pin: bool = False, lock_memory: bool = False) -> dict:
+                    rt_priority: int = 0, pin: bool = False, lock_memory: bool = False,
+                    busy_wait_s: Optional[float] = None) -> dict:
     """
     Run sim + controller in realtime mode and measure their periods, seen by a probe and by
     the nodes' own loops.
@@ -127,7 +128,8 @@ def realtime_jitter(seconds: float, executor: str, env: dict, domain: int, loop:
     ``loop`` is the nodes' realtime loop (``deadline``: pr_robot_sim.ros_io.spin_periodic;
     ``timer``: an EventsExecutor wall timer); ``rt_priority`` > 0 gives both nodes' threads and
     the whole probe process SCHED_FIFO at that priority, ``pin`` puts pr_sim on CPU 1 and
-    pr_controller on CPU 0, ``lock_memory`` mlockalls both nodes.
+    pr_controller on CPU 0, ``lock_memory`` mlockalls both nodes, ``busy_wait_s`` sets the
+    deadline loop's busy wait (default: the config's 0.1 ms).
     """
     os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     from pr_robot_sim.ros_io import make_executor
@@ -141,6 +143,8 @@ def realtime_jitter(seconds: float, executor: str, env: dict, domain: int, loop:
     def rt(prefix: str, cpu: int) -> list[str]:
         args = ['-p', f'{prefix}.loop:={loop}', '-p', f'{prefix}.rt_priority:={rt_priority}',
                 '-p', f'{prefix}.lock_memory:={"true" if lock_memory else "false"}']
+        if busy_wait_s is not None:
+            args += ['-p', f'{prefix}.busy_wait_s:={busy_wait_s}']
         return args + (['-p', f'{prefix}.cpu:={cpu}'] if pin else [])
 
     logs = tempfile.TemporaryDirectory(prefix='graph_bench_')
@@ -212,8 +216,8 @@ def realtime_jitter(seconds: float, executor: str, env: dict, domain: int, loop:
     logs.cleanup()
     import numpy as np
     return {'executor': executor, 'loop': loop, 'rt_priority': rt_priority, 'pin': pin,
-            'lock_memory': lock_memory, 'seconds': seconds, 'load_avg_1min': load0,
-            'cpu_shares': shares,
+            'lock_memory': lock_memory, 'busy_wait_s': busy_wait_s, 'seconds': seconds,
+            'load_avg_1min': load0, 'cpu_shares': shares,
             'sim_step_period': _percentiles(np.diff(js_ns).tolist()),
             'control_period': _percentiles(np.diff(cmd_ns).tolist()),
             'sim_loop': loops['sim'], 'controller_loop': loops['controller']}
@@ -318,6 +322,8 @@ def main() -> int:
                         help='realtime part: pr_sim on CPU 1, pr_controller on CPU 0')
     parser.add_argument('--lock-memory', action='store_true',
                         help='realtime part: mlockall the nodes')
+    parser.add_argument('--busy-wait', type=float, default=None, metavar='S',
+                        help="realtime part: the deadline loop's busy wait (default: config)")
     parser.add_argument('--domain', type=int, default=110 + os.getpid() % 100)
     parser.add_argument('--json', action='store_true')
     args = parser.parse_args()
@@ -344,7 +350,8 @@ def main() -> int:
                 for prio in args.rt_priority:
                     row = realtime_jitter(args.seconds, executor, env, args.domain, loop=loop,
                                           rt_priority=prio, pin=args.pin,
-                                          lock_memory=args.lock_memory)
+                                          lock_memory=args.lock_memory,
+                                          busy_wait_s=args.busy_wait)
                     out['realtime'].append(row)
                     print(json.dumps(row), file=sys.stderr, flush=True)
     if args.json:
