@@ -30,7 +30,11 @@ Timing (``node.mode``)
   force from it (the time passed to the core is the sample's stamp). The console script
   ticks on absolute deadlines (``node.loop: deadline``, :func:`spin`; optional SCHED_FIFO,
   CPU pinning, locked memory: ``node.rt_priority``, ``node.cpu``, ``node.lock_memory``); a
-  node spun by someone else (tests) uses a steady-clock executor timer.
+  node spun by someone else (tests) uses a steady-clock executor timer. The corrected mode
+  (``correction.mode: corrected``) runs its re-plans ahead here: computed in a one-thread
+  executor (normal scheduling) from the state at t, applied at the first tick at or after
+  t + ``correction.latency_s`` (must be > 0), dropped if not done by then; the counts are
+  logged at the end of the move and appended to the result's reason.
 
 Safety: during a move, no joint_states for ``node.joint_state_timeout_s`` (wall) → SAFE stage,
 zero force published, reported on status and as the goal's result (realtime: detected at the
@@ -44,8 +48,10 @@ Executor: the EventsExecutor (1-argument callbacks only), which also runs the ac
 from __future__ import annotations
 
 import copy
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 import math
+import os
 import time
 from typing import Optional
 
@@ -179,13 +185,23 @@ class ControllerNode(Node):
         self.params = p = declare_schema(self, ControllerNodeParams, 'node')
         # Stage-2 correction (issue 7): the same Corrector as `pr-robot simulate --mode corrected`.
         self.correction = declare_schema(self, CorrectionParams, 'correction')
+        self._replan_pool: Optional[ThreadPoolExecutor] = None
         if self.correction.mode == 'corrected' and p.mode != 'lockstep':
-            # a re-plan takes 40-300 ms of CPU (bench/replan_bench.py): in lockstep the sim waits
-            # for it; a realtime loop would need the run-ahead path (t_apply), not wired yet
-            raise ValueError('correction.mode corrected needs node.mode lockstep (re-plans '
-                             'take 40-300 ms; the realtime run-ahead path is not wired)')
+            # a re-plan takes 25-200 ms of CPU (bench/replan_bench.py), not a 1 ms tick: it runs
+            # ahead (correction.latency_s) in a worker thread and is applied at t + latency_s
+            if self.correction.latency_s <= 0.0:
+                raise ValueError('correction.mode corrected in node.mode realtime needs '
+                                 'correction.latency_s > 0 (run-ahead, e.g. 0.5 s: a re-plan '
+                                 'takes 25-200 ms of CPU, more than a control tick), got '
+                                 f'{self.correction.latency_s}')
+            self._replan_pool = ThreadPoolExecutor(1, thread_name_prefix='pr_replan',
+                                                   initializer=_normal_scheduling)
         self.gains = corrected_gains(self.gains, self.correction)
-        self._corrector = Corrector(self.robot, self.gains, self.correction)
+        # lockstep: no executor, the synchronous path (the sim waits for each re-plan)
+        self._corrector = Corrector(self.robot, self.gains, self.correction,
+                                    executor=self._replan_pool)
+        self._corrector_t = -math.inf   # realtime: time of the last sample given to it
+        self._late0 = 0                 # Corrector.late at the start of the move
         self.core = TwoStageController(self.robot, self.gains,
                                        stage1_timeout_s=p.stage1_timeout_s or None)
         self.lockstep = p.mode == 'lockstep'
@@ -288,6 +304,7 @@ class ControllerNode(Node):
             else:
                 core.start(q1d, q2d, t)
             self._t_start = t
+            self._late0 = self._corrector.late
             self._forget_plan()
             self._plan_msg = ros_io.plan_msg_from(PlanMove.Request(), None)
             self._next_status = self._next_feedback = -math.inf
@@ -302,8 +319,12 @@ class ControllerNode(Node):
                 self._held = (t, x)
                 self._report(t, x, before)
                 return
-        if not self._direct:
-            self._corrector.step(core, t, x)   # no-op in the paper mode
+        if not self._direct and t > self._corrector_t:
+            # no-op in the paper mode; realtime: once per new sample (a tick that finds the
+            # same sample again would feed the filter and the identification a repeat)
+            if not self.lockstep:
+                self._corrector_t = t
+            self._corrector.step(core, t, x)
         self._answer(t, x, before)
 
     def _answer(self, t: float, x: np.ndarray, before: Stage) -> None:
@@ -324,8 +345,23 @@ class ControllerNode(Node):
         if changed:
             self.get_logger().info(f'{ros_io.STAGE_NAMES[core.stage]} at t={t:.3f} s'
                                    + (f': {core.reason}' if core.reason else ''))
+            if core.stage in TERMINAL_STAGES and self._replan_pool is not None:
+                self.get_logger().info(f'move ended: {self._runahead_summary()}')
         if core.stage in TERMINAL_STAGES and self._goal is not None:
             self._finish_goal(x)
+
+    def _runahead_summary(self) -> str:
+        """Realtime corrected mode: run-ahead re-plans of this move done in time / dropped."""
+        late = self._corrector.late - self._late0
+        return (f'run-ahead re-plans: {len(self._corrector.history)} in time, {late} late '
+                f'(latency {self._corrector.latency:.3f} s)')
+
+    def destroy_node(self) -> None:
+        """Stop the re-plan worker (a re-plan in flight is abandoned), then destroy the node."""
+        if self._replan_pool is not None:
+            self._replan_pool.shutdown(wait=False, cancel_futures=True)
+            self._replan_pool = None
+        super().destroy_node()
 
     # ----------------------------------------------------------------------------- planner
     def _forget_plan(self) -> None:
@@ -525,6 +561,8 @@ class ControllerNode(Node):
         result = ros_io.result_msg(self.core, self._last_state(), plan_msg, self._t_start)
         if outcome == 'preempted':
             result.success, result.reason = False, 'preempted by a new goal'
+        if self._replan_pool is not None and not self._direct:
+            result.reason = '; '.join(filter(None, (result.reason, self._runahead_summary())))
         self._results[id(handle)] = (outcome, result)
         self._action.notify_execute(handle, self._result_of)
 
@@ -541,6 +579,21 @@ class ControllerNode(Node):
         else:
             goal_handle.abort()
         return result
+
+
+def _normal_scheduling() -> None:
+    """
+    Re-plan worker start-up: normal scheduling for this thread.
+
+    The worker is created by the first submit, from the control thread, and would inherit its
+    SCHED_FIFO (``node.rt_priority``): a 25-200 ms re-plan at that priority on the loop's CPU
+    would stall the 1 kHz ticks. On Linux the calls with pid 0 apply to the calling thread.
+    """
+    try:
+        if os.sched_getscheduler(0) != os.SCHED_OTHER:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    except (AttributeError, OSError):
+        pass
 
 
 def spin(node: ControllerNode, executor) -> None:

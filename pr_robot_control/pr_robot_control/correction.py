@@ -57,9 +57,9 @@ loop) is within the bound; if the tracked reference already exceeds it, a re-pla
 the predicted peak.
 
 Noise: with ``filter_gain`` < 1 the positions used for re-planning come from a fixed-gain
-filter (predict with the measured velocities over the control period, trapezoid rule, then
-blend in the measured positions by ``filter_gain``); the law itself uses the raw measurement
-(the shell's).
+filter (predict with the measured velocities over the whole control periods since the previous
+call, trapezoid rule, then blend in the measured positions by ``filter_gain``); the law itself
+uses the raw measurement (the shell's).
 
 Units SI; no ROS import. Keys ``correction.<field>`` of the ``pr_controller`` section.
 """
@@ -185,6 +185,7 @@ class Corrector:
         self._t0 = math.nan
         self._next = math.nan
         self._est: Optional[FloatArray] = None
+        self._est_t = math.nan   # time of the sample last blended into _est
         self._pending: Optional[tuple[float, Any]] = None   # (t_apply, result or Future)
         self._pending_from = math.nan
         self._submitted = 0
@@ -275,16 +276,24 @@ class Corrector:
         self._nn += np.outer(phi, phi)
         self._ny += phi * self._impulse
 
-    def _estimate(self, x: FloatArray) -> FloatArray:
+    def _estimate(self, x: FloatArray, t: float) -> FloatArray:
         x = np.asarray(x, dtype=float).reshape(4)
         g = self.params.filter_gain
+        prev_t, self._est_t = self._est_t, float(t)
         if g >= 1.0 or self._est is None:
             self._est = x.copy()
             return self._est
+        # whole control periods since the previous call: 1 when every tick is seen (offline,
+        # lockstep); more where a real-time shell missed samples (a fixed 1 made the
+        # estimate lag by (missed motion) / filter_gain)
+        n = 1
+        if self.period > 0.0 and math.isfinite(prev_t):
+            n = max(1, round((float(t) - prev_t) / self.period))
+        h = self.period * n
         pred = self._est.copy()
-        # predict the positions with the measured velocities (trapezoid over the period)
-        pred[0] += 0.5 * self.period * (pred[2] + x[2])
-        pred[1] += 0.5 * self.period * (pred[3] + x[3])
+        # predict the positions with the measured velocities (trapezoid over the time since)
+        pred[0] += 0.5 * h * (pred[2] + x[2])
+        pred[1] += 0.5 * h * (pred[3] + x[3])
         pred[2:] = x[2:]
         pred[:2] += g * (x[:2] - pred[:2])
         self._est = pred
@@ -311,7 +320,7 @@ class Corrector:
         if not self.enabled:
             return None
         xa = np.asarray(x, dtype=float).reshape(4)
-        est = self._estimate(xa)
+        est = self._estimate(xa, t)
         if ctl.stage in ACTIVE_STAGES:
             self._identify(t, xa)
         else:

@@ -45,6 +45,9 @@ NODES = {'sim': ('pr_robot_sim', 'pr_sim'), 'planner': ('pr_robot_planner', 'pr_
          'controller': ('pr_robot_control', 'pr_controller'),
          'record': ('pr_robot_control', 'pr_record')}
 MODES = ('lockstep', 'realtime')
+#: s, --correction corrected --mode realtime: default run-ahead of the re-plans (above every
+#: re-plan's wall time measured in bench/README.md, 318 ms; docs/robustness.md)
+REALTIME_LATENCY_S = 0.5
 #: --objective choices: the paper's two-stage method or a direct move (issue 7).
 OBJECTIVES = ('paper_k', 'min_time', 'min_effort')
 
@@ -98,6 +101,10 @@ def register(subparsers: Any) -> None:
     launch.add_argument('--correction', choices=('paper', 'corrected'), default=None,
                         help="stage-2 correction of the paper's method (correction.mode; "
                              "default: the params file's)")
+    launch.add_argument('--latency', type=float, metavar='S', default=None,
+                        help='corrected mode: run-ahead correction.latency_s, a re-plan from '
+                             'the state at t applied at t + S (default: the params file\'s; '
+                             f'with --mode realtime, which needs S > 0, {REALTIME_LATENCY_S} s)')
     rec = launch.add_mutually_exclusive_group()
     rec.add_argument('--record', metavar='PATH', help='record the run to this .mcap file')
     rec.add_argument('--no-record', action='store_true', help='do not record')
@@ -364,8 +371,16 @@ def run_launch(args: argparse.Namespace) -> int:
             parser.error(f'{name} needs --objective min_time or min_effort')
     if args.correction == 'corrected' and args.objective not in (None, 'paper_k'):
         parser.error("--correction corrected applies to the paper's method (paper_k) only")
+    if args.latency is not None and not (math.isfinite(args.latency)
+                                         and 0.0 <= args.latency <= 10.0):
+        parser.error('--latency must be 0..10 s')
+    if args.latency is not None and args.correction != 'corrected':
+        parser.error('--latency needs --correction corrected')
     if args.correction == 'corrected' and args.mode == 'realtime':
-        parser.error('--correction corrected needs --mode lockstep')
+        if args.latency is None:
+            args.latency = REALTIME_LATENCY_S   # re-plans run ahead in the controller's worker
+        elif args.latency <= 0.0:
+            parser.error('--correction corrected with --mode realtime needs --latency > 0')
     args.duration_s = _move_duration(args, case)
     wall0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix='pr_robot_launch_') as tmp:
@@ -430,6 +445,8 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
         run_values['pr_controller']['controller.objective'] = args.objective
     if args.correction is not None:
         run_values['pr_controller']['correction.mode'] = args.correction
+    if args.latency is not None:
+        run_values['pr_controller']['correction.latency_s'] = float(args.latency)
     if args.executor is not None:
         run_values['pr_sim']['sim.executor'] = args.executor
         run_values['pr_controller']['node.executor'] = args.executor

@@ -53,11 +53,13 @@ def test_launched_corrected_move_equals_offline_and_reaches_the_goal(ros_env, tm
     assert abs(err['q1']) <= 1e-3 and abs(err['dq1']) <= 1e-3, err
 
 
-def test_corrected_mode_in_realtime_is_refused_at_start(ros_env, tmp_path):
+def test_corrected_mode_in_realtime_without_run_ahead_is_refused_at_start(ros_env, tmp_path):
+    # config/pr_robot.yaml has correction.latency_s: 0 (re-plans applied at once): a realtime
+    # loop cannot wait 25-200 ms for one, so it needs the run-ahead latency
     params = _corrected_params(tmp_path)
     proc = subprocess.run([str(BIN / 'pr_controller'), '--ros-args', '--params-file', str(params),
                            '-p', 'pr_controller:node.mode:=realtime'],
                           env=ros_env, capture_output=True, text=True, timeout=60,
                           stdin=subprocess.DEVNULL)
     assert proc.returncode == 2, (proc.returncode, proc.stderr[-2000:])
-    assert 'needs node.mode lockstep' in proc.stderr
+    assert 'needs correction.latency_s > 0' in proc.stderr, proc.stderr[-2000:]
