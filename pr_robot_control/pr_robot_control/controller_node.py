@@ -205,6 +205,8 @@ class ControllerNode(Node):
         self.core = TwoStageController(self.robot, self.gains,
                                        stage1_timeout_s=p.stage1_timeout_s or None)
         self.lockstep = p.mode == 'lockstep'
+        if not self.lockstep:
+            _warm_up_direct_reference()
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
 
         self._x: Optional[np.ndarray] = None   # latest sample and its time (s, its stamp)
@@ -429,8 +431,9 @@ class ControllerNode(Node):
         if self._direct and not self.lockstep and math.isfinite(self._t):
             # realtime: time ran on while the direct planner worked (seconds, not the paper's
             # ~20 ms); the slider was held at the start and a link at rest stays at rest, so
-            # the plan starts at the latest sample instead of replaying its past
-            t0 = max(t0, self._t)
+            # the plan starts now instead of replaying its past: at the latest sample plus
+            # the wall time since it arrived (this callback may run late: the sim went on)
+            t0 = max(t0, self._t + max(0.0, time.monotonic() - self._last_rx))
         if traj is None:
             self.get_logger().error(f'plan rejected: {why}')
             self.core.reject_plan(why)
@@ -579,6 +582,19 @@ class ControllerNode(Node):
         else:
             goal_handle.abort()
         return result
+
+
+def _warm_up_direct_reference() -> None:
+    """
+    Import and run the direct planner's reference once at start-up (realtime mode).
+
+    Done lazily at the first direct plan, the import (~0.4 s) and first build stalled the
+    1 kHz loop inside the plan callback while the sim went on with zero force: the move then
+    started ~0.7 s behind its reference (case 1 min_time ended 0.15 m off q1d).
+    """
+    from pr_robot_planner.direct_planner import FAMILY, reference_from_parameters
+    ref = reference_from_parameters(FAMILY, [0.0, 0.1, 1.0, 0.05])
+    ref.sample(0.5)
 
 
 def _normal_scheduling() -> None:
