@@ -1,0 +1,37 @@
+"""The corrected mode (issue 7) on the realtime graph: ``pr-robot launch --mode realtime
+--correction corrected`` runs the re-plans ahead (``correction.latency_s``, 0.5 s by the
+launcher) in the controller's worker thread, applies each at t + 0.5 s, and must still land
+within 1e-3 rad of the q2 goal. The result's reason says how many re-plans were in time.
+"""
+
+import json
+from pathlib import Path
+import re
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = [pytest.mark.e2e, pytest.mark.ros, pytest.mark.timeout(300)]
+
+BIN = Path(sys.executable).parent
+
+
+def test_realtime_launched_corrected_move_reaches_the_goal(ros_env, tmp_path):
+    # the realtime move itself takes ~30 s wall (plus start-up); --timeout bounds the graph
+    argv = [str(BIN / 'pr-robot'), 'launch', '--case', 'case1', '--seed', '0', '--mode',
+            'realtime', '--correction', 'corrected', '--json', '--no-record', '--timeout',
+            '200', '--log-dir', str(tmp_path / 'logs')]
+    proc = subprocess.run(argv, env=ros_env, capture_output=True, text=True, timeout=240,
+                          stdin=subprocess.DEVNULL)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = json.loads(proc.stdout)
+    assert out['success'] and out['mode'] == 'realtime', out
+    match = re.search(r'run-ahead re-plans: (\d+) in time, (\d+) late \(latency 0\.500 s\)',
+                      out['reason'])
+    assert match, out['reason']
+    # case 1: one re-plan every 0.5 s until tm + 0.7 (tf - tm), ~9.4 s into stage 2 (~19;
+    # a late one is dropped, the old reference kept)
+    assert int(match[1]) >= 10, out['reason']
+    err = out['final']['error']
+    assert abs(err['q2']) <= 1e-3, err
