@@ -160,3 +160,10 @@ pr_sim:
       resend_period_s: 0.2       # s (wall), lockstep: re-send an unanswered state this often
       status_period_s: 0.5       # s (wall), period of sim/status (also sent on each change)
       executor: events           # events (EventsExecutor) or single (SingleThreadedExecutor)
+      # Real-time loop and scheduling (docs/nodes.md "Real-time loops"; bench/README.md):
+      loop: deadline             # realtime: steps on absolute deadlines (or: timer)
+      busy_wait_s: 0.0001        # s, deadline loop busy-waits this long (0.0004: p99 jitter
+                                 # 0.26 ms here with the three below, at 40 % of a core)
+      rt_priority: 0             # SCHED_FIFO 1-99 for every thread; 0 = normal scheduling
+      cpu: -1                    # pin every thread to this CPU; -1 = no pinning
+      lock_memory: false         # mlockall after start-up
