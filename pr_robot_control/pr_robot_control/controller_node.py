@@ -216,6 +216,7 @@ class ControllerNode(Node):
         self._tau = 0.0
         self._held: Optional[tuple[float, np.ndarray]] = None  # lockstep: answer withheld
         self._start: Optional[tuple[float, float, PlanOptions]] = None  # move to begin
+        self._start_wall = -math.inf  # realtime: a move begins on a sample received after this
         self._options = PlanOptions()
         self._direct = False                    # the move under way is a direct one
         self._t_start = math.nan
@@ -289,6 +290,8 @@ class ControllerNode(Node):
                 and time.monotonic() - self._last_rx > self.params.joint_state_timeout_s):
             self._on_watchdog()  # stale input: SAFE at this tick, not at the next watchdog
             return
+        if self._start is not None and self._last_rx < self._start_wall:
+            return  # a new goal begins on a fresh sample, not on one from before it (e.g. paused)
         if self._x is not None:
             self._control(self._t, self._x)
 
@@ -499,6 +502,7 @@ class ControllerNode(Node):
             return GoalResponse.REJECT
         self._start = (float(goal.q1_target), float(goal.q2_target),
                        self._goal_options(goal))
+        self._start_wall = time.monotonic()
         self._held = None
         return GoalResponse.ACCEPT
 

@@ -230,9 +230,11 @@ def test_realtime_lost_joint_states_safe_within_two_periods_then_a_new_goal_work
     assert JS_TIMEOUT_S <= silent <= JS_TIMEOUT_S + 2.0 / rate_hz + TIMER_LATENESS_S, res.reason
     assert client.spin_until(lambda: client.status and client.status[-1].stage == S.STAGE_SAFE
                              and client.commands and client.commands[-1].data[0] == 0.0, 5.0)
-    # joint_states come back: a new goal works
-    client.pause_sim(False)
+    # a new goal sent while the simulator is still paused begins on the first fresh sample, not
+    # on the one from before the pause (that one is older than the timeout: it went SAFE at once)
     result = client.send_goal()
+    time.sleep(0.2)   # the goal is accepted and waits; nothing to poll for while paused
+    client.pause_sim(False)
     assert client.spin_until(result.done, WAIT_S), 'goal after the return never ended'
     res = result.result().result
     assert res.success, res.reason
