@@ -247,6 +247,11 @@ def _py_force(q1, q2, dq1, dq2, pos, vel, acc, p2, d2, m1, m2, l2, j2):
     return (u - f1) / g11, f1, f2, g11, g21
 
 
+# The loop calls these two names; with numba they are rebound to the compiled kernels below,
+# so the one loop body is both the pure-Python fallback and (compiled) the numba kernel.
+_reference, _force = _py_reference, _py_force
+
+
 def _py_loop(coef, tf, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, forces):
     """
     Integrate the stage-2 loop over [0, tf] in n RK4 steps; return (q1, q2, q̇1, q̇2, effort).
@@ -260,37 +265,37 @@ def _py_loop(coef, tf, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, forces):
     effort = 0.0
     for k in range(n):
         t = k * h
-        pos, vel, acc = _py_reference(coef, tf, q1s, q1d, t)
-        tau, f1, f2, g11, g21 = _py_force(x0_, x1, x2, x3, pos, vel, acc, p2, d2, m1, m2, l2,
+        pos, vel, acc = _reference(coef, tf, q1s, q1d, t)
+        tau, f1, f2, g11, g21 = _force(x0_, x1, x2, x3, pos, vel, acc, p2, d2, m1, m2, l2,
                                           j2)
         forces[k] = tau
         a0, a1, a2, a3 = x2, x3, f1 + g11 * tau, f2 + g21 * tau
         y0, y1 = x0_ + 0.5 * h * a0, x1 + 0.5 * h * a1
         y2, y3 = x2 + 0.5 * h * a2, x3 + 0.5 * h * a3
         if held == 0:
-            pos, vel, acc = _py_reference(coef, tf, q1s, q1d, t + 0.5 * h)
-            tau, f1, f2, g11, g21 = _py_force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
+            pos, vel, acc = _reference(coef, tf, q1s, q1d, t + 0.5 * h)
+            tau, f1, f2, g11, g21 = _force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
                                               l2, j2)
         else:
-            _, f1, f2, g11, g21 = _py_force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2, l2,
+            _, f1, f2, g11, g21 = _force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2, l2,
                                             j2)
         b0, b1, b2, b3 = y2, y3, f1 + g11 * tau, f2 + g21 * tau
         y0, y1 = x0_ + 0.5 * h * b0, x1 + 0.5 * h * b1
         y2, y3 = x2 + 0.5 * h * b2, x3 + 0.5 * h * b3
         if held == 0:
-            tau, f1, f2, g11, g21 = _py_force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
+            tau, f1, f2, g11, g21 = _force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
                                               l2, j2)
         else:
-            _, f1, f2, g11, g21 = _py_force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2, l2,
+            _, f1, f2, g11, g21 = _force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2, l2,
                                             j2)
         c0, c1, c2, c3 = y2, y3, f1 + g11 * tau, f2 + g21 * tau
         y0, y1, y2, y3 = x0_ + h * c0, x1 + h * c1, x2 + h * c2, x3 + h * c3
         if held == 0:
-            pos, vel, acc = _py_reference(coef, tf, q1s, q1d, t + h)
-            tau, f1, f2, g11, g21 = _py_force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
+            pos, vel, acc = _reference(coef, tf, q1s, q1d, t + h)
+            tau, f1, f2, g11, g21 = _force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
                                               l2, j2)
         else:
-            _, f1, f2, g11, g21 = _py_force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2, l2,
+            _, f1, f2, g11, g21 = _force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2, l2,
                                             j2)
         d0, d1, d2_, d3 = y2, y3, f1 + g11 * tau, f2 + g21 * tau
         w = h / 6.0
@@ -301,8 +306,8 @@ def _py_loop(coef, tf, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, forces):
         if held == 1:
             effort += forces[k] * forces[k] * h
     if held == 0:
-        pos, vel, acc = _py_reference(coef, tf, q1s, q1d, tf)
-        forces[n] = _py_force(x0_, x1, x2, x3, pos, vel, acc, p2, d2, m1, m2, l2, j2)[0]
+        pos, vel, acc = _reference(coef, tf, q1s, q1d, tf)
+        forces[n] = _force(x0_, x1, x2, x3, pos, vel, acc, p2, d2, m1, m2, l2, j2)[0]
         for k in range(n + 1):
             wk = 0.5 * h if (k == 0 or k == n) else h
             effort += wk * forces[k] * forces[k]
@@ -315,62 +320,8 @@ if HAVE_NUMBA:
     _reference = numba.njit(cache=True, nogil=True)(_py_reference)
     _force = numba.njit(cache=True, nogil=True)(_py_force)
 
-    @numba.njit(cache=True, nogil=True)
-    def _loop(coef, tf, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, forces):
-        h = tf / n
-        x0_, x1, x2, x3 = x0[0], x0[1], x0[2], x0[3]
-        effort = 0.0
-        for k in range(n):
-            t = k * h
-            pos, vel, acc = _reference(coef, tf, q1s, q1d, t)
-            tau, f1, f2, g11, g21 = _force(x0_, x1, x2, x3, pos, vel, acc, p2, d2, m1, m2, l2,
-                                           j2)
-            forces[k] = tau
-            a0, a1, a2, a3 = x2, x3, f1 + g11 * tau, f2 + g21 * tau
-            y0, y1 = x0_ + 0.5 * h * a0, x1 + 0.5 * h * a1
-            y2, y3 = x2 + 0.5 * h * a2, x3 + 0.5 * h * a3
-            if held == 0:
-                pos, vel, acc = _reference(coef, tf, q1s, q1d, t + 0.5 * h)
-                tau, f1, f2, g11, g21 = _force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
-                                               l2, j2)
-            else:
-                _, f1, f2, g11, g21 = _force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2,
-                                             l2, j2)
-            b0, b1, b2, b3 = y2, y3, f1 + g11 * tau, f2 + g21 * tau
-            y0, y1 = x0_ + 0.5 * h * b0, x1 + 0.5 * h * b1
-            y2, y3 = x2 + 0.5 * h * b2, x3 + 0.5 * h * b3
-            if held == 0:
-                tau, f1, f2, g11, g21 = _force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
-                                               l2, j2)
-            else:
-                _, f1, f2, g11, g21 = _force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2,
-                                             l2, j2)
-            c0, c1, c2, c3 = y2, y3, f1 + g11 * tau, f2 + g21 * tau
-            y0, y1, y2, y3 = x0_ + h * c0, x1 + h * c1, x2 + h * c2, x3 + h * c3
-            if held == 0:
-                pos, vel, acc = _reference(coef, tf, q1s, q1d, t + h)
-                tau, f1, f2, g11, g21 = _force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
-                                               l2, j2)
-            else:
-                _, f1, f2, g11, g21 = _force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2,
-                                             l2, j2)
-            d0, d1, dd2, d3 = y2, y3, f1 + g11 * tau, f2 + g21 * tau
-            w = h / 6.0
-            x0_ = x0_ + w * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
-            x1 = x1 + w * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
-            x2 = x2 + w * (a2 + 2.0 * b2 + 2.0 * c2 + dd2)
-            x3 = x3 + w * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
-            if held == 1:
-                effort += forces[k] * forces[k] * h
-        if held == 0:
-            pos, vel, acc = _reference(coef, tf, q1s, q1d, tf)
-            forces[n] = _force(x0_, x1, x2, x3, pos, vel, acc, p2, d2, m1, m2, l2, j2)[0]
-            for k in range(n + 1):
-                wk = 0.5 * h if (k == 0 or k == n) else h
-                effort += wk * forces[k] * forces[k]
-        else:
-            forces[n] = 0.0
-        return x0_, x1, x2, x3, effort
+    _loop = numba.njit(cache=True, nogil=True)(_py_loop)
+
     @numba.njit(cache=True, nogil=True)
     def _batch(coefs, tfs, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, ends, forces,
                efforts):
