@@ -103,6 +103,7 @@ def _py_loop(x_start, t_start, t_apply, old, new, model, plant, gains, period, d
         tick = 0
         t = t_start
         peak = 0.0
+        effort = 0.0
         while t < tf - 1e-12:
             using_old = t < t_apply - 1e-12
             tr = old if using_old else new[i]
@@ -111,8 +112,9 @@ def _py_loop(x_start, t_start, t_apply, old, new, model, plant, gains, period, d
             if period > 0.0 and using_old:
                 t_next = min(t_next, max(t_apply, t + 1e-12))
             tau = _force(x0, x1, x2, x3, t, tr, m1, m2, l2, j2, p2, d2, max_effort)
-            if not using_old:   # the peak of the new parameters only (the past is fixed)
+            if not using_old:   # peak and effort of the new parameters only (the past is fixed)
                 peak = max(peak, abs(tau))
+                effort += tau * tau * (t_next - t)
             while t < t_next - 1e-12:
                 h = min(dt, t_next - t)
                 if period > 0.0:
@@ -152,6 +154,7 @@ def _py_loop(x_start, t_start, t_apply, old, new, model, plant, gains, period, d
             t = t_next
             tick += 1
         out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4] = x0, x1, x2, x3, peak
+        out[i, 5] = effort
 
 
 if HAVE_NUMBA:
@@ -168,7 +171,8 @@ def closed_loop_end_states(x_start, t_start: float, trajectories, robot: RobotPa
                            period: float = 1e-3, dt: float = 1e-3,
                            t_apply: Optional[float] = None,
                            current: Optional[Sequence[float]] = None,
-                           plant: Optional[RobotParams] = None, with_peak: bool = False):
+                           plant: Optional[RobotParams] = None, with_peak: bool = False,
+                           with_effort: bool = False):
     """
     Return the states x(tf) (shape (P, 4)) of the closed stage-2 loop for P trajectories.
 
@@ -179,7 +183,8 @@ def closed_loop_end_states(x_start, t_start: float, trajectories, robot: RobotPa
     (same layout) is tracked instead. ``max_effort`` > 0 saturates τ1 (N). The law uses
     ``robot``; the simulated plant is ``plant`` (default ``robot``), e.g. an identified model.
     With ``with_peak`` returns (states, peak |τ1| (N) at the control instants from
-    ``t_apply`` on, i.e. of the new parameters).
+    ``t_apply`` on, i.e. of the new parameters); with ``with_effort`` as well, (states, peak,
+    effort Σ τ1² Δt (N² s) over the same ticks, held force; the continuous law: per RK4 step).
     """
     new = np.ascontiguousarray(np.atleast_2d(np.asarray(trajectories, dtype=float)))
     xs = np.ascontiguousarray(np.asarray(x_start, dtype=float).reshape(4))
@@ -191,9 +196,11 @@ def closed_loop_end_states(x_start, t_start: float, trajectories, robot: RobotPa
     plant = robot if plant is None else plant
     plant_a = np.array([plant.m1, plant.m2, plant.l2, plant.J2], dtype=float)
     gains = np.array([p2, d2, max_effort], dtype=float)
-    out = np.empty((new.shape[0], 5))
+    out = np.empty((new.shape[0], 6))
     _loop(xs, float(t_start), float(t_apply), old, new, model, plant_a, gains, float(period),
           float(dt), out)
+    if with_effort:
+        return out[:, :4], out[:, 4], out[:, 5]
     if with_peak:
         return out[:, :4], out[:, 4]
     return out[:, :4]
