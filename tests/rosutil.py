@@ -214,3 +214,25 @@ class ProcessGroup:
             tail = '\n    '.join(proc.output().splitlines()[-15:])
             parts.append(f'{proc!r}:\n    {tail}')
         return '\n'.join(parts)
+
+
+PR_ROBOT = str(Path(sys.executable).parent / 'pr-robot')
+
+
+def run_pr_robot(argv: Sequence[str], env: Mapping[str, str], timeout_s: float):
+    """Run ``pr-robot ARGV`` of this venv with ``env``; return the CompletedProcess (text)."""
+    return subprocess.run([PR_ROBOT, *argv], env=env, capture_output=True, text=True,
+                          timeout=timeout_s, stdin=subprocess.DEVNULL)
+
+
+def json_numbers(a: Any, b: Any, path: str = ''):
+    """Yield (path, a, b) for every number present in both JSON trees ``a`` and ``b``."""
+    if isinstance(a, dict):
+        for key in a:
+            if key in b:
+                yield from json_numbers(a[key], b[key], f'{path}.{key}')
+    elif isinstance(a, list):
+        for i, (x, y) in enumerate(zip(a, b)):
+            yield from json_numbers(x, y, f'{path}[{i}]')
+    elif isinstance(a, (int, float)) and not isinstance(a, bool) and b is not None:
+        yield path, float(a), float(b)

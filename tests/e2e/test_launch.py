@@ -9,49 +9,30 @@ with q1 at its target so it is short (stage 1 ends at once, then stage 2 and a 1
 import json
 import math
 from pathlib import Path
-import subprocess
 import sys
 
 import pytest
+from rosutil import json_numbers, PR_ROBOT, run_pr_robot
 
 pytestmark = [pytest.mark.e2e, pytest.mark.ros, pytest.mark.timeout(400)]
 
-PR_ROBOT = str(Path(sys.executable).parent / 'pr-robot')
 MOVE = ['--x0', '0.1', '0.6', '0.0', '0.0', '--target', '0.1', '1.0', '--seed', '4',
         '--hold', '1.0']
 
 
-def _run(argv, env, timeout_s):
-    return subprocess.run([PR_ROBOT, *argv], env=env, capture_output=True, text=True,
-                          timeout=timeout_s, stdin=subprocess.DEVNULL)
-
-
-def _numbers(a, b, path=''):
-    """Yield (path, a, b) for every number present in both JSON trees."""
-    if isinstance(a, dict):
-        for key in a:
-            if key in b:
-                yield from _numbers(a[key], b[key], f'{path}.{key}')
-    elif isinstance(a, list):
-        for i, (x, y) in enumerate(zip(a, b)):
-            yield from _numbers(x, y, f'{path}[{i}]')
-    elif isinstance(a, (int, float)) and not isinstance(a, bool) and b is not None:
-        yield path, float(a), float(b)
-
-
 def test_launched_move_equals_the_offline_simulation(ros_env, tmp_path):
     bag = tmp_path / 'move.mcap'
-    launch = _run(['launch', *MOVE, '--json', '--record', str(bag),
+    launch = run_pr_robot(['launch', *MOVE, '--json', '--record', str(bag),
                    '--log-dir', str(tmp_path / 'logs')], ros_env, 300)
     assert launch.returncode == 0, launch.stderr[-3000:]
     graph = json.loads(launch.stdout)
-    offline = json.loads(_run(['simulate', *MOVE, '--json', '--control-period', '0.001'],
+    offline = json.loads(run_pr_robot(['simulate', *MOVE, '--json', '--control-period', '0.001'],
                               ros_env, 120).stdout)
     assert graph['success'] and offline['success']
     assert graph['mode'] == 'lockstep' and graph['wall_s'] > 0.0
     assert graph['trace']['complete'] and graph['trace']['dt_s'] == pytest.approx(1e-3)
     compared = 0
-    for path, a, b in _numbers(graph, offline):
+    for path, a, b in json_numbers(graph, offline):
         if path in ('.plan.wall_s', '.wall_s') or path.startswith('.hold.'):
             continue  # wall clock; the hold starts at the first 1 ms sample after tf
         assert a == pytest.approx(b, rel=0.0, abs=1e-6), path
@@ -65,28 +46,28 @@ def test_launched_move_equals_the_offline_simulation(ros_env, tmp_path):
 def test_plan_cli_exit_codes(ros_env, processes, tmp_path):
     from pr_robot_sim.params import config_dir
 
-    missing = _run(['plan', '--state', '0', '0.5', '0', '0', '--target', '0', '1',
+    missing = run_pr_robot(['plan', '--state', '0', '0.5', '0', '0', '--target', '0', '1',
                     '--wait', '1'], ros_env, 60)
     assert missing.returncode == 2, missing.stderr
     params = str(Path(config_dir()) / 'pr_robot.yaml')
     planner = processes.start([str(Path(sys.executable).parent / 'pr_planner'), '--ros-args',
                                '--params-file', params])
     assert planner.wait_for_output('plan_move ready', 60.0), planner.output()
-    ok = _run(['plan', '--state', '-0.3', '0.11', '0.0', '0.017', '--target', '-0.3', '0.3',
+    ok = run_pr_robot(['plan', '--state', '-0.3', '0.11', '0.0', '0.017', '--target', '-0.3', '0.3',
                '--seed', '1', '--json', '--wait', '30'], ros_env, 60)
     assert ok.returncode == 0, ok.stderr
     resp = json.loads(ok.stdout)
     assert resp['success'] and resp['seed'] == 1 and 0.0 < resp['tm'] < resp['tf']
     assert set(resp) >= {'reason', 'b1', 'b2', 'cost', 'evaluations', 'generations',
                          'wall_s', 'q2_goal'}
-    bad = _run(['plan', '--state', 'nan', '0', '0', '0', '--target', '0', '1', '--json',
+    bad = run_pr_robot(['plan', '--state', 'nan', '0', '0', '0', '--target', '0', '1', '--json',
                 '--wait', '30'], ros_env, 60)
     assert bad.returncode == 1 and not json.loads(bad.stdout)['success']
     assert math.isfinite(resp['cost'])
 
 
 def test_run_starts_a_node_with_ros_args_and_it_ends_cleanly(ros_env, processes):
-    bad = _run(['run', 'pr_robot_sim', 'no_such_node'], ros_env, 30)
+    bad = run_pr_robot(['run', 'pr_robot_sim', 'no_such_node'], ros_env, 30)
     assert bad.returncode == 2 and 'no executable' in bad.stderr
     node = processes.start([PR_ROBOT, 'run', 'pr_robot_sim', 'pr_sim', '--ros-args',
                             '-r', '__ns:=/run_test', '-p', 'sim.mode:=realtime'])
@@ -98,7 +79,7 @@ def test_run_starts_a_node_with_ros_args_and_it_ends_cleanly(ros_env, processes)
 def test_launch_exits_non_zero_when_the_move_fails(ros_env, tmp_path):
     # q2 = 0 at rest never moves (the coupling is sin q2): the planner must fail, the
     # controller ends FAILED, the launch says so and exits 1 with the planner's reason
-    run = _run(['launch', '--x0', '0.1', '0.0', '0.0', '0.0', '--target', '0.1', '1.0',
+    run = run_pr_robot(['launch', '--x0', '0.1', '0.0', '0.0', '0.0', '--target', '0.1', '1.0',
                 '--json', '--no-record', '--hold', '0.5', '--log-dir', str(tmp_path)],
                ros_env, 300)
     assert run.returncode == 1, run.stderr[-3000:]
@@ -111,7 +92,7 @@ def test_two_namespaced_robots_share_one_planner_and_are_recorded(ros_env, tmp_p
     from mcap.reader import make_reader
 
     bag = tmp_path / 'two.mcap'
-    run = _run(['launch', *MOVE, '--robots', '2', '--json', '--record', str(bag),
+    run = run_pr_robot(['launch', *MOVE, '--robots', '2', '--json', '--record', str(bag),
                 '--log-dir', str(tmp_path / 'logs')], ros_env, 300)
     assert run.returncode == 0, run.stderr[-3000:]
     out = json.loads(run.stdout)

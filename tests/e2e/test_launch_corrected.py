@@ -10,6 +10,7 @@ import subprocess
 import sys
 
 import pytest
+from rosutil import run_pr_robot
 
 pytestmark = [pytest.mark.e2e, pytest.mark.ros, pytest.mark.timeout(400)]
 
@@ -27,18 +28,13 @@ def _corrected_params(tmp_path: Path) -> Path:
     return path
 
 
-def _run(argv, env, timeout_s):
-    return subprocess.run([str(BIN / 'pr-robot'), *argv], env=env, capture_output=True,
-                          text=True, timeout=timeout_s, stdin=subprocess.DEVNULL)
-
-
 def test_launched_corrected_move_equals_offline_and_reaches_the_goal(ros_env, tmp_path):
     # --correction writes correction.mode into the run's parameters (no params file needed)
-    launch = _run(['launch', *MOVE, '--json', '--no-record', '--correction', 'corrected',
+    launch = run_pr_robot(['launch', *MOVE, '--json', '--no-record', '--correction', 'corrected',
                    '--log-dir', str(tmp_path / 'logs')], ros_env, 300)
     assert launch.returncode == 0, launch.stderr[-3000:]
     graph = json.loads(launch.stdout)
-    offline = _run(['simulate', *MOVE, '--json', '--control-period', '0.001',
+    offline = run_pr_robot(['simulate', *MOVE, '--json', '--control-period', '0.001',
                     '--mode', 'corrected'], ros_env, 200)
     assert offline.returncode == 0, offline.stderr[-3000:]
     offline = json.loads(offline.stdout)

@@ -12,33 +12,14 @@ a tight budget could give the two processes different plans.
 
 import json
 from pathlib import Path
-import subprocess
 import sys
 
 import pytest
+from rosutil import json_numbers, run_pr_robot
 
 pytestmark = [pytest.mark.e2e, pytest.mark.ros, pytest.mark.timeout(400)]
 
-PR_ROBOT = str(Path(sys.executable).parent / 'pr-robot')
 MOVE = ['--case', 'case1', '--objective', 'min_time', '--hold', '1.0']
-
-
-def _run(argv, env, timeout_s):
-    return subprocess.run([PR_ROBOT, *argv], env=env, capture_output=True, text=True,
-                          timeout=timeout_s, stdin=subprocess.DEVNULL)
-
-
-def _numbers(a, b, path=''):
-    """Yield (path, a, b) for every number present in both JSON trees."""
-    if isinstance(a, dict):
-        for key in a:
-            if key in b:
-                yield from _numbers(a[key], b[key], f'{path}.{key}')
-    elif isinstance(a, list):
-        for i, (x, y) in enumerate(zip(a, b)):
-            yield from _numbers(x, y, f'{path}[{i}]')
-    elif isinstance(a, (int, float)) and not isinstance(a, bool) and b is not None:
-        yield path, float(a), float(b)
 
 
 def _params(tmp_path):
@@ -54,11 +35,11 @@ def _params(tmp_path):
 
 def test_launched_min_time_move_equals_the_offline_simulation(ros_env, tmp_path):
     params = _params(tmp_path)
-    launch = _run(['launch', *MOVE, *params, '--json', '--no-record', '--log-dir',
+    launch = run_pr_robot(['launch', *MOVE, *params, '--json', '--no-record', '--log-dir',
                    str(tmp_path / 'logs')], ros_env, 300)
     assert launch.returncode == 0, launch.stderr[-3000:]
     graph = json.loads(launch.stdout)
-    sim = _run(['simulate', *MOVE, *params, '--json', '--control-period', '0.001'], ros_env,
+    sim = run_pr_robot(['simulate', *MOVE, *params, '--json', '--control-period', '0.001'], ros_env,
                200)
     assert sim.returncode == 0, sim.stderr[-3000:]
     offline = json.loads(sim.stdout)
@@ -69,7 +50,7 @@ def test_launched_min_time_move_equals_the_offline_simulation(ros_env, tmp_path)
         assert graph[key] is not None and graph[key] > 0.0, key
     assert graph['peak_force_n'] <= 2.0 + 1e-9   # direct.max_effort_n
     compared = set()
-    for path, a, b in _numbers(graph, offline):
+    for path, a, b in json_numbers(graph, offline):
         if path in ('.plan.wall_s', '.wall_s') or path.startswith('.hold.'):
             continue  # wall clock; the hold starts at the first 1 ms sample after tf
         assert a == pytest.approx(b, rel=0.0, abs=1e-6), path
@@ -84,7 +65,7 @@ def test_plan_cli_with_an_objective(ros_env, processes, tmp_path):
     planner = processes.start([str(Path(sys.executable).parent / 'pr_planner'), '--ros-args',
                                '--params-file', _params(tmp_path)[1]])
     assert planner.wait_for_output('plan_move ready', 120.0), planner.output()
-    ok = _run(['plan', '--state', '0.2', '-0.1', '0', '0', '--target', '-0.3', '0.3',
+    ok = run_pr_robot(['plan', '--state', '0.2', '-0.1', '0', '0', '--target', '-0.3', '0.3',
                '--objective', 'min_time', '--max-effort', '1.5', '--json', '--wait', '90'],
               ros_env, 120)
     assert ok.returncode == 0, ok.stderr
@@ -92,7 +73,7 @@ def test_plan_cli_with_an_objective(ros_env, processes, tmp_path):
     assert resp['success'] and resp['objective'] == 2 and resp['family'] != 'sech2'
     assert 0.0 < resp['peak_force_n'] <= 1.5 + 1e-9 and resp['duration_s'] == resp['tf']
     assert resp['b1'] is None and len(resp['parameters']) > 5
-    bad = _run(['plan', '--state', '0.2', '-0.1', '0', '0', '--target', '-0.3', '0.3',
+    bad = run_pr_robot(['plan', '--state', '0.2', '-0.1', '0', '0', '--target', '-0.3', '0.3',
                 '--objective', 'min_effort', '--duration', '0.05', '--json', '--wait', '90'],
                ros_env, 120)
     assert bad.returncode == 1, bad.stderr
