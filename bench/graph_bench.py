@@ -39,6 +39,18 @@ BIN = Path(sys.executable).parent
 CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'pr_robot.yaml'
 
 
+
+def _stop(procs) -> None:
+    """SIGINT every process (the nodes' clean exit), then SIGKILL what has not ended in 10 s."""
+    for p in procs:
+        p.send_signal(signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
 def _env(domain: int) -> dict:
     env = dict(os.environ)
     env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
@@ -200,14 +212,7 @@ def realtime_jitter(seconds: float, executor: str, env: dict, domain: int, loop:
         rclpy.try_shutdown()
         if rt_priority > 0:
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-        for p in procs:
-            p.send_signal(signal.SIGINT)
-        for p in procs:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        _stop(procs)
     loops = {}
     for name, f in out.items():
         f.seek(0)
@@ -290,14 +295,7 @@ def lockstep_cpu(executor: str, env: dict, domain: int, sim_seconds: float = 10.
         ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
-        for p in procs:
-            p.send_signal(signal.SIGINT)
-        for p in procs:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        _stop(procs)
     steps = (clock[-1] if clock else 0) / 1e6
     return {'executor': executor, 'steps': steps, 'wall_s': wall, 'steps_per_s': steps / wall,
             'sim_cpu_us_per_step': (c1[sim.pid] - c0[sim.pid]) / steps * 1e6,
