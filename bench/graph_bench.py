@@ -248,9 +248,11 @@ def lockstep_cpu(executor: str, env: dict, domain: int, sim_seconds: float = 10.
     from rosgraph_msgs.msg import Clock
 
     common = ['--ros-args', '--params-file', str(CONFIG), '-p', 'use_sim_time:=true']
-    planner = subprocess.Popen([str(BIN / 'pr_planner'), *common], env=env,
-                               start_new_session=True, stdout=subprocess.DEVNULL,
-                               stderr=subprocess.DEVNULL)
+    # the planner reads no clock (as pr-robot launch starts it): on sim time it would wake
+    # for every /clock and take CPU from the pair being measured
+    planner = subprocess.Popen([str(BIN / 'pr_planner'), *common[:-2],
+                                '-p', 'use_sim_time:=false'], env=env, start_new_session=True,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     ctl = subprocess.Popen([str(BIN / 'pr_controller'), *common,
                             '-p', f'pr_controller:node.executor:={executor}',
                             '-p', 'pr_controller:node.start_on_launch:=true',
