@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 from pathlib import Path
 import re
@@ -115,6 +116,24 @@ def lockstep_case(case: str, seed: int, executor: str, env: dict, rt_priority: i
             'launch_wall_s': total, 'final_diff_to_offline': diff,
             'final_error': g['final']['error'], 'load_before': None, 'load_after': _load(),
             'cpu_shares': shares}
+
+
+def _rtf_summary(rows: list[dict]) -> list[dict]:
+    """Per (case, executor, priority): median / min / max RTF of the runs, and how many reached
+    the target of 3 (a run that failed counts as a miss)."""
+    import statistics
+    groups: dict = {}
+    for r in rows:
+        groups.setdefault((r['case'], r['executor'], r['rt_priority']), []).append(r)
+    out = []
+    for (case, executor, prio), runs in groups.items():
+        rtf = [r['rtf'] for r in runs if r.get('success')]
+        out.append({'case': case, 'executor': executor, 'rt_priority': prio, 'runs': len(runs),
+                    'failed': len(runs) - len(rtf),
+                    'rtf_median': statistics.median(rtf) if rtf else math.nan,
+                    'rtf_min': min(rtf, default=math.nan), 'rtf_max': max(rtf, default=math.nan),
+                    'runs_at_least_3': sum(v >= 3.0 for v in rtf)})
+    return out
 
 
 def _percentiles(periods_ns: list[int], nominal_ms: float = 1.0) -> dict:
@@ -324,6 +343,9 @@ def main() -> int:
                         help='realtime part: mlockall the nodes')
     parser.add_argument('--busy-wait', type=float, default=None, metavar='S',
                         help="realtime part: the deadline loop's busy wait (default: config)")
+    parser.add_argument('--repeat', type=int, default=1, metavar='N',
+                        help='lockstep and realtime parts: run each configuration N times '
+                             '(interleaved: all cases once, then again), with a summary')
     parser.add_argument('--domain', type=int, default=110 + os.getpid() % 100)
     parser.add_argument('--json', action='store_true')
     args = parser.parse_args()
@@ -331,29 +353,32 @@ def main() -> int:
     out = {'load_avg_1min_start': _load(), 'cpus': os.cpu_count(), 'lockstep': [],
            'realtime': [], 'cpu': []}
     if 'lockstep' not in args.skip:
-        for executor in args.executors:
-            for prio in args.rt_priority:
-                for case in args.cases:
-                    load = _load()
-                    row = lockstep_case(case, args.seed, executor, env, rt_priority=prio)
-                    row['load_before'] = load
-                    out['lockstep'].append(row)
-                    print(json.dumps(row), file=sys.stderr, flush=True)
+        for _ in range(args.repeat):
+            for executor in args.executors:
+                for prio in args.rt_priority:
+                    for case in args.cases:
+                        load = _load()
+                        row = lockstep_case(case, args.seed, executor, env, rt_priority=prio)
+                        row['load_before'] = load
+                        out['lockstep'].append(row)
+                        print(json.dumps(row), file=sys.stderr, flush=True)
+        out['lockstep_summary'] = _rtf_summary(out['lockstep'])
     if 'cpu' not in args.skip:
         for executor in args.executors:
             row = lockstep_cpu(executor, env, args.domain)
             out['cpu'].append(row)
             print(json.dumps(row), file=sys.stderr, flush=True)
     if 'realtime' not in args.skip:
-        for executor in args.executors:
-            for loop in args.loops:
-                for prio in args.rt_priority:
-                    row = realtime_jitter(args.seconds, executor, env, args.domain, loop=loop,
-                                          rt_priority=prio, pin=args.pin,
-                                          lock_memory=args.lock_memory,
-                                          busy_wait_s=args.busy_wait)
-                    out['realtime'].append(row)
-                    print(json.dumps(row), file=sys.stderr, flush=True)
+        for _ in range(args.repeat):
+            for executor in args.executors:
+                for loop in args.loops:
+                    for prio in args.rt_priority:
+                        row = realtime_jitter(args.seconds, executor, env, args.domain,
+                                              loop=loop, rt_priority=prio, pin=args.pin,
+                                              lock_memory=args.lock_memory,
+                                              busy_wait_s=args.busy_wait)
+                        out['realtime'].append(row)
+                        print(json.dumps(row), file=sys.stderr, flush=True)
     if args.json:
         print(json.dumps(out))
     else:
@@ -368,6 +393,11 @@ def main() -> int:
                   f"load {r['load_before']:.1f}, CPUs idle {100 * r['cpu_shares']['idle']:.0f} % "
                   f"/ niced {100 * r['cpu_shares']['nice']:.0f} % / steal "
                   f"{100 * r['cpu_shares']['steal']:.0f} %")
+        for r in out.get('lockstep_summary', []):
+            print(f"{r['case']} {r['executor']} FIFO {r['rt_priority']}: RTF median "
+                  f"{r['rtf_median']:.2f}, min {r['rtf_min']:.2f}, max {r['rtf_max']:.2f} over "
+                  f"{r['runs']} runs, {r['runs_at_least_3']} of them >= 3, "
+                  f"{r['failed']} failed")
         for r in out['cpu']:
             print(f"lockstep CPU {r['executor']}: sim {r['sim_cpu_us_per_step']:.0f} us/step, "
                   f"controller {r['controller_cpu_us_per_step']:.0f} us/step, "

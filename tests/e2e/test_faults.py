@@ -62,6 +62,7 @@ class Client:
         from rclpy.action import ActionClient
         from rclpy.executors import SingleThreadedExecutor
         from std_msgs.msg import Float64MultiArray
+        from std_srvs.srv import SetBool
 
         from pr_robot_msgs.action import MoveTo
         from pr_robot_msgs.msg import ControllerStatus
@@ -75,6 +76,11 @@ class Client:
                                       self.status.append, 1000)
         self.action = ActionClient(self.node, MoveTo, 'move_to')
         self.reset = self.node.create_client(ResetState, '/pr_sim/reset')
+        # one pause client for the whole test, made before the simulator runs: the simulator's
+        # first reply to a new participant can block its loop for 333 ms (Fast DDS's
+        # shared-memory port check, docs/nodes.md "First contact"), which after a resume would
+        # read as lost joint_states; here that first contact happens while it is paused
+        self.pause = self.node.create_client(SetBool, '/pr_sim/pause')
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
 
@@ -102,9 +108,8 @@ class Client:
     def pause_sim(self, paused):
         from std_srvs.srv import SetBool
 
-        client = self.node.create_client(SetBool, '/pr_sim/pause')
-        assert client.wait_for_service(timeout_sec=WAIT_S)
-        future = client.call_async(SetBool.Request(data=paused))
+        assert self.pause.wait_for_service(timeout_sec=WAIT_S)
+        future = self.pause.call_async(SetBool.Request(data=paused))
         assert self.spin_until(future.done, WAIT_S) and future.result().success
 
     def reset_sim(self, x):
