@@ -151,7 +151,7 @@ def _percentiles(periods_ns: list[int], nominal_ms: float = 1.0) -> dict:
 
 def realtime_jitter(seconds: float, executor: str, env: dict, domain: int, loop: str = 'deadline',
                     rt_priority: int = 0, pin: bool = False, lock_memory: bool = False,
-                    busy_wait_s: Optional[float] = None) -> dict:
+                    busy_wait_s: Optional[float] = None, idle_poll: bool = False) -> dict:
     """
     Run sim + controller in realtime mode and measure their periods, seen by a probe and by
     the nodes' own loops.
@@ -160,7 +160,8 @@ def realtime_jitter(seconds: float, executor: str, env: dict, domain: int, loop:
     ``timer``: an EventsExecutor wall timer); ``rt_priority`` > 0 gives both nodes' threads and
     the whole probe process SCHED_FIFO at that priority, ``pin`` puts pr_sim on CPU 1 and
     pr_controller on CPU 0, ``lock_memory`` mlockalls both nodes, ``busy_wait_s`` sets the
-    deadline loop's busy wait (default: the config's 0.1 ms).
+    deadline loop's busy wait (default: the config's 0.1 ms), ``idle_poll`` keeps the two pinned
+    CPUs from halting (``sim.idle_poll`` / ``node.idle_poll``).
     """
     os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     from pr_robot_sim.ros_io import make_executor
@@ -176,6 +177,8 @@ def realtime_jitter(seconds: float, executor: str, env: dict, domain: int, loop:
                 '-p', f'{prefix}.lock_memory:={"true" if lock_memory else "false"}']
         if busy_wait_s is not None:
             args += ['-p', f'{prefix}.busy_wait_s:={busy_wait_s}']
+        if idle_poll:
+            args += ['-p', f'{prefix}.idle_poll:=true']
         return args + (['-p', f'{prefix}.cpu:={cpu}'] if pin else [])
 
     logs = tempfile.TemporaryDirectory(prefix='graph_bench_')
@@ -240,7 +243,8 @@ def realtime_jitter(seconds: float, executor: str, env: dict, domain: int, loop:
     logs.cleanup()
     import numpy as np
     return {'executor': executor, 'loop': loop, 'rt_priority': rt_priority, 'pin': pin,
-            'lock_memory': lock_memory, 'busy_wait_s': busy_wait_s, 'seconds': seconds,
+            'lock_memory': lock_memory, 'busy_wait_s': busy_wait_s, 'idle_poll': idle_poll,
+            'seconds': seconds,
             'load_avg_1min': load0, 'cpu_shares': shares,
             'sim_step_period': _percentiles(np.diff(js_ns).tolist()),
             'control_period': _percentiles(np.diff(cmd_ns).tolist()),
@@ -341,6 +345,9 @@ def main() -> int:
                         help='realtime part: pr_sim on CPU 1, pr_controller on CPU 0')
     parser.add_argument('--lock-memory', action='store_true',
                         help='realtime part: mlockall the nodes')
+    parser.add_argument('--idle-poll', action='store_true',
+                        help='realtime part: the nodes keep their pinned CPUs from halting '
+                             '(sim.idle_poll / node.idle_poll; with --pin)')
     parser.add_argument('--busy-wait', type=float, default=None, metavar='S',
                         help="realtime part: the deadline loop's busy wait (default: config)")
     parser.add_argument('--repeat', type=int, default=1, metavar='N',
@@ -376,7 +383,8 @@ def main() -> int:
                         row = realtime_jitter(args.seconds, executor, env, args.domain,
                                               loop=loop, rt_priority=prio, pin=args.pin,
                                               lock_memory=args.lock_memory,
-                                              busy_wait_s=args.busy_wait)
+                                              busy_wait_s=args.busy_wait,
+                                              idle_poll=args.idle_poll)
                         out['realtime'].append(row)
                         print(json.dumps(row), file=sys.stderr, flush=True)
     if args.json:
@@ -404,7 +412,7 @@ def main() -> int:
                   f"{r['steps_per_s']:.0f} steps/s (load {r['load_avg_1min']:.1f})")
         for r in out['realtime']:
             tag = (f"{r['executor']} {r['loop']} FIFO {r['rt_priority']}"
-                   + (' pinned' if r['pin'] else ''))
+                   + (' pinned' if r['pin'] else '') + (' idle-poll' if r['idle_poll'] else ''))
             for key in ('sim_step_period', 'control_period'):
                 s = r[key]
                 print(f"realtime {tag} {key} (probe): p50 {s['p50_ms']:.3f} ms, p99 "

@@ -167,3 +167,5 @@ pr_sim:
       rt_priority: 0             # SCHED_FIFO 1-99 for every thread; 0 = normal scheduling
       cpu: -1                    # pin every thread to this CPU; -1 = no pinning
       lock_memory: false         # mlockall after start-up
+      idle_poll: false           # a SCHED_IDLE spinner keeps the pinned CPU from halting
+                                 # (needs cpu >= 0; in a VM p99 jitter 0.1-0.2 ms with it)

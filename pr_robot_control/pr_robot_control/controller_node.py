@@ -137,6 +137,11 @@ class ControllerNodeParams:
         'doc': "pin the node's thread to this CPU; -1 = no pinning", 'range': (-1, 1023)})
     lock_memory: bool = field(default=False, metadata={
         'doc': 'mlockall the process after start-up (no page faults in the loop)'})
+    idle_poll: bool = field(default=False, metadata={
+        'doc': "realtime deadline loop: keep the pinned CPU from halting when idle (a "
+               "SCHED_IDLE process spins on it, like the kernel's idle=poll; needs cpu >= 0): "
+               'in a VM, waking a halted CPU is most of the jitter '
+               '(pr_robot_sim.ros_io.start_idle_poll)'})
     start_on_launch: bool = field(default=False, metadata={
         'doc': 'start a move to (q1_target, q2_target) at the first state sample'})
     q1_target: float = field(default=0.0, metadata={

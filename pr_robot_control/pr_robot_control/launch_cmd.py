@@ -81,9 +81,18 @@ def register(subparsers: Any) -> None:
     launch.add_argument('--rt-priority', type=int, default=None, metavar='P',
                         help='SCHED_FIFO priority 1-99 of pr_sim and pr_controller (all their '
                              "threads; needs root or CAP_SYS_NICE; default: the config's, 0)")
-    launch.add_argument('--cpu', type=int, default=None, metavar='N',
-                        help='pin pr_sim and pr_controller (all their threads) to CPU N '
+    launch.add_argument('--cpu', type=int, nargs='+', default=None, metavar='N',
+                        help='pin pr_sim and pr_controller (all their threads) to CPU N; '
+                             'two numbers: pr_sim on the first, pr_controller on the second '
                              "(default: the config's, -1 = no pinning)")
+    launch.add_argument('--lock-memory', action='store_true',
+                        help='mlockall pr_sim and pr_controller (sim.lock_memory, '
+                             'node.lock_memory)')
+    launch.add_argument('--idle-poll', action='store_true',
+                        help='realtime: keep the pinned CPUs from halting (a SCHED_IDLE '
+                             'spinner on each, sim.idle_poll / node.idle_poll; needs --cpu). '
+                             'The real-time set-up measured here: --mode realtime '
+                             '--rt-priority 80 --cpu 1 0 --lock-memory --idle-poll')
     launch.add_argument('--robots', type=int, default=1, metavar='N',
                         help='N namespaced sim+controller pairs /r1../rN, one planner')
     launch.add_argument('--hold', type=float, metavar='S', default=None,
@@ -360,8 +369,11 @@ def run_launch(args: argparse.Namespace) -> int:
         parser.error('--robots must be 1..16')
     if args.rt_priority is not None and not 0 <= args.rt_priority <= 99:
         parser.error('--rt-priority must be 0..99')
-    if args.cpu is not None and not -1 <= args.cpu < (os.cpu_count() or 1):
-        parser.error(f'--cpu must be -1..{(os.cpu_count() or 1) - 1}')
+    if args.cpu is not None and (len(args.cpu) > 2 or not all(
+            -1 <= c < (os.cpu_count() or 1) for c in args.cpu)):
+        parser.error(f'--cpu takes one or two CPUs, each -1..{(os.cpu_count() or 1) - 1}')
+    if args.idle_poll and (args.mode != 'realtime' or args.cpu is None or min(args.cpu) < 0):
+        parser.error('--idle-poll needs --mode realtime and --cpu (the CPUs to keep awake)')
     if args.hold is not None and not (math.isfinite(args.hold) and args.hold >= 0.0):
         parser.error('--hold must be >= 0')
     for name, value in (('--duration', args.duration), ('--max-effort', args.max_effort)):
@@ -454,8 +466,14 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
         run_values['pr_sim']['sim.rt_priority'] = int(args.rt_priority)
         run_values['pr_controller']['node.rt_priority'] = int(args.rt_priority)
     if args.cpu is not None:
-        run_values['pr_sim']['sim.cpu'] = int(args.cpu)
-        run_values['pr_controller']['node.cpu'] = int(args.cpu)
+        run_values['pr_sim']['sim.cpu'] = int(args.cpu[0])
+        run_values['pr_controller']['node.cpu'] = int(args.cpu[-1])
+    if args.lock_memory:
+        run_values['pr_sim']['sim.lock_memory'] = True
+        run_values['pr_controller']['node.lock_memory'] = True
+    if args.idle_poll:
+        run_values['pr_sim']['sim.idle_poll'] = True
+        run_values['pr_controller']['node.idle_poll'] = True
     params = log_dir / 'params.yaml'
     write_params(params, args.params, run_values)
     common = ['--params-file', str(params), '-p', 'use_sim_time:=true']

@@ -371,6 +371,51 @@ def apply_realtime(priority: int = 0, cpu: int = -1, lock_memory: bool = False,
     return applied, failed
 
 
+#: The poller's program: pin to the CPU, drop to SCHED_IDLE, spin. ``-S`` (no site, so no .pth
+#: re-exec of the ROS wheels) starts it in ~20 ms.
+_IDLE_POLL_CODE = (
+    'import ctypes, os, signal, sys\n'
+    'ctypes.CDLL(None).prctl(1, signal.SIGKILL, 0, 0, 0)\n'   # PR_SET_PDEATHSIG
+    'if os.getppid() != int(sys.argv[2]):\n'                   # the parent died before that
+    '    sys.exit(0)\n'
+    'os.sched_setaffinity(0, {int(sys.argv[1])})\n'
+    'os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))\n'
+    'while True:\n'
+    '    pass\n')
+
+
+def start_idle_poll(cpu: int):
+    """
+    Keep CPU ``cpu`` from halting: start a SCHED_IDLE process that spins on it; return its Popen.
+
+    What the kernel's ``idle=poll`` (or the guest ``haltpoll`` cpuidle driver) does: an idle CPU
+    polls instead of halting, so waking the loop thread is a context switch, not a wake-up of a
+    halted CPU. In this KVM guest (no cpuidle driver, idle = HLT, a VM exit) that wake-up is the
+    largest part of the loop's jitter: 1 kHz control period p99 jitter 0.1-0.2 ms with it against
+    0.8-1.9 ms without (SCHED_FIFO 80, pinned, mlockall; bench/README.md). SCHED_IDLE: every
+    other task preempts the poller at once, so it only takes time nothing else wants; the CPU
+    shows 100 % busy. A separate process, not a thread: a Python thread spinning would hold the
+    GIL the loop thread needs. It is SIGKILLed when the thread that started it ends
+    (``PR_SET_PDEATHSIG``, set by the poller itself); :func:`spin_node` also ends it on the way
+    out. Start it before :func:`apply_realtime`: a child inherits SCHED_FIFO until it drops it.
+    """
+    import subprocess
+    if cpu < 0:
+        raise ValueError('idle_poll needs a CPU to poll on (cpu >= 0)')
+    if cpu not in os.sched_getaffinity(0):
+        raise ValueError(f'idle_poll: CPU {cpu} is not available to this process')
+    return subprocess.Popen(
+        [sys.executable, '-S', '-c', _IDLE_POLL_CODE, str(int(cpu)), str(os.getpid())],
+        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        close_fds=True)
+
+
+def _stop_process(proc) -> None:
+    if proc is not None and proc.poll() is None:
+        proc.kill()
+        proc.wait()
+
+
 class LoopStats:
     """
     Tick start times of :func:`spin_periodic` (monotonic ns) and their lateness.
@@ -463,13 +508,27 @@ def spin_node(node, executor, settings, period_s: Optional[float] = None,
     """
     Spin a node of the suite with its real-time settings; return the loop statistics or None.
 
-    ``settings`` has the fields ``rt_priority``, ``cpu``, ``lock_memory``, ``busy_wait_s`` (a
-    node's parameter dataclass): they are applied to this thread first
-    (:func:`apply_realtime`; what was applied is logged, a refusal is a warning). With a
+    ``settings`` has the fields ``rt_priority``, ``cpu``, ``lock_memory``, ``busy_wait_s``,
+    ``idle_poll`` (a node's parameter dataclass): they are applied to this thread first
+    (:func:`apply_realtime`, :func:`start_idle_poll` on ``cpu``; what was applied is logged, a
+    refusal is a warning). With a
     ``tick``, :func:`spin_periodic` calls it every ``period_s`` and the period statistics
     (:class:`LoopStats`) are printed and returned at the end; without, the node just spins
     (:func:`spin_until_shutdown`).
     """
+    poller = None
+    if getattr(settings, 'idle_poll', False) and tick is None:
+        # measured: SCHED_IDLE pollers slowed a lockstep pair (RTF 3.5-3.9 -> 2.3-2.8) — the
+        # normal-priority processes around it (launcher, recorder) lose more than the pair wins
+        node.get_logger().warning('idle_poll applies to the realtime deadline loop only; '
+                                  'ignored')
+    elif getattr(settings, 'idle_poll', False):
+        try:
+            poller = start_idle_poll(settings.cpu)
+            node.get_logger().info(f'idle_poll: CPU {settings.cpu} polls instead of halting '
+                                   f'(SCHED_IDLE process {poller.pid})')
+        except (OSError, ValueError) as exc:
+            node.get_logger().warning(f'real-time setting refused: {exc}')
     if settings.rt_priority or settings.cpu >= 0 or settings.lock_memory:
         applied, failed = apply_realtime(settings.rt_priority, settings.cpu,
                                          settings.lock_memory)
@@ -478,13 +537,17 @@ def spin_node(node, executor, settings, period_s: Optional[float] = None,
         for why in failed:
             node.get_logger().warning(f'real-time setting refused: {why}')
     if tick is None:
-        spin_until_shutdown(executor, node.context)
+        try:
+            spin_until_shutdown(executor, node.context)
+        finally:
+            _stop_process(poller)
         return None
     stats = LoopStats()
     try:
         spin_periodic(executor, period_s, tick, node.context, busy_wait_s=settings.busy_wait_s,
                       stats=stats)
     finally:
+        _stop_process(poller)
         summary = stats.summary()
         if 'period_ms' in summary:
             per, late = summary['period_ms'], summary['late_ms']

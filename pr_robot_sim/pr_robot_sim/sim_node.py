@@ -116,6 +116,11 @@ class SimNodeParams:
         'doc': "pin the node's thread to this CPU; -1 = no pinning", 'range': (-1, 1023)})
     lock_memory: bool = field(default=False, metadata={
         'doc': 'mlockall the process after start-up (no page faults in the loop)'})
+    idle_poll: bool = field(default=False, metadata={
+        'doc': "realtime deadline loop: keep the pinned CPU from halting when idle (a "
+               "SCHED_IDLE process spins on it, like the kernel's idle=poll; needs cpu >= 0): "
+               'in a VM, waking a halted CPU is most of the jitter '
+               '(pr_robot_sim.ros_io.start_idle_poll)'})
 
 
 class SimNode(Node):

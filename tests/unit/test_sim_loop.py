@@ -81,3 +81,73 @@ def test_a_late_tick_skips_the_missed_deadlines_instead_of_a_burst():
 def test_refused_realtime_settings_are_reported_not_raised():
     applied, failed = ros_io.apply_realtime(priority=0, cpu=10 ** 6, lock_memory=False)
     assert applied == [] and len(failed) == 1 and 'CPU' in failed[0]
+
+
+def _proc_state(pid):
+    """'R', 'S', 'Z', ... from /proc/<pid>/stat, or None once the process is gone."""
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            return f.read().rsplit(')', 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return None
+
+
+def _wait(predicate, timeout_s=10.0):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.01)
+    return predicate()
+
+
+def test_idle_poll_spins_at_sched_idle_on_its_cpu_and_is_ended():
+    import os
+
+    cpu = min(os.sched_getaffinity(0))
+    proc = ros_io.start_idle_poll(cpu)
+    try:
+        # the poller drops to SCHED_IDLE and pins itself once it runs
+        assert _wait(lambda: os.sched_getscheduler(proc.pid) == os.SCHED_IDLE), \
+            f'policy {os.sched_getscheduler(proc.pid)}'
+        assert os.sched_getaffinity(proc.pid) == {cpu}
+        assert proc.poll() is None, 'the poller must keep spinning'
+    finally:
+        ros_io._stop_process(proc)
+    assert proc.poll() is not None
+
+
+def test_idle_poll_dies_with_the_process_that_started_it():
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    cpu = min(os.sched_getaffinity(0))
+    parent = subprocess.Popen(
+        [sys.executable, '-c', 'import sys, time\n'
+         'from pr_robot_sim import ros_io\n'
+         f'p = ros_io.start_idle_poll({cpu})\n'
+         'print(p.pid, flush=True)\n'
+         'time.sleep(60)\n'], stdout=subprocess.PIPE, text=True)
+    try:
+        poller = int(parent.stdout.readline())
+        assert _wait(lambda: os.sched_getscheduler(poller) == os.SCHED_IDLE)
+        os.kill(parent.pid, signal.SIGKILL)   # no clean-up code of the parent runs
+        parent.wait(timeout=10)
+        assert _wait(lambda: _proc_state(poller) in (None, 'Z')), \
+            f'poller {poller} outlived its parent: state {_proc_state(poller)}'
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+
+
+def test_idle_poll_needs_a_cpu_it_may_run_on():
+    import os
+
+    import pytest
+
+    with pytest.raises(ValueError, match='cpu >= 0'):
+        ros_io.start_idle_poll(-1)
+    with pytest.raises(ValueError, match='not available'):
+        ros_io.start_idle_poll(max(os.sched_getaffinity(0)) + 1)

@@ -1,0 +1,68 @@
+"""The real-time set-up of ``pr-robot launch --mode realtime``: SCHED_FIFO, one CPU per node,
+locked memory and idle polling (``--rt-priority 80 --cpu S C --lock-memory --idle-poll``, the
+configuration of bench/README.md's jitter figures) must run a whole move to DONE, each node must
+say what it applied, and the idle pollers must be gone when the launch returns.
+"""
+
+import json
+import os
+from pathlib import Path
+import re
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = [pytest.mark.e2e, pytest.mark.ros, pytest.mark.timeout(300)]
+
+BIN = Path(sys.executable).parent
+# q1 at its target: stage 1 ends at once, then stage 2 and a 1 s hold (as tests/e2e/test_launch)
+MOVE = ['--x0', '0.1', '0.6', '0.0', '0.0', '--target', '0.1', '1.0', '--seed', '4',
+        '--hold', '1.0']
+
+
+def _launch(args, env, timeout_s=240):
+    return subprocess.run([str(BIN / 'pr-robot'), 'launch', *args], env=env,
+                          capture_output=True, text=True, timeout=timeout_s,
+                          stdin=subprocess.DEVNULL)
+
+
+def _gone(pid: int) -> bool:
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            return f.read().rsplit(')', 1)[1].split()[0] == 'Z'
+    except FileNotFoundError:
+        return True
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--idle-poll', '--cpu', '0'], '--idle-poll needs --mode realtime'),
+    (['--mode', 'realtime', '--idle-poll'], '--idle-poll needs --mode realtime and --cpu'),
+    (['--cpu', '0', '0', '0'], '--cpu takes one or two CPUs'),
+])
+def test_realtime_setup_flags_are_checked_before_anything_starts(ros_env, args, message):
+    run = _launch(['--case', 'case1', '--no-record', *args], ros_env, 60)
+    assert run.returncode == 2 and message in run.stderr, run.stderr[-2000:]
+
+
+def test_realtime_move_with_fifo_pinning_locked_memory_and_idle_poll(ros_env, tmp_path):
+    cpus = sorted(os.sched_getaffinity(0))
+    sim_cpu, ctl_cpu = cpus[-1], cpus[0]
+    logs = tmp_path / 'logs'
+    run = _launch([*MOVE, '--mode', 'realtime', '--rt-priority', '80', '--cpu', str(sim_cpu),
+                   str(ctl_cpu), '--lock-memory', '--idle-poll', '--json', '--no-record',
+                   '--timeout', '200', '--log-dir', str(logs)], ros_env)
+    assert run.returncode == 0, run.stderr[-3000:]
+    out = json.loads(run.stdout)
+    assert out['success'] and out['mode'] == 'realtime', out
+    assert abs(out['final']['error']['q1']) <= 1e-3, out['final']
+    pollers = []
+    for name, cpu in (('sim', sim_cpu), ('controller', ctl_cpu)):
+        text = (logs / f'{name}.log').read_text(errors='replace')
+        assert re.search(rf'real-time settings: CPU {cpu}, mlockall, SCHED_FIFO 80', text), text
+        found = re.search(rf'idle_poll: CPU {cpu} polls instead of halting \(SCHED_IDLE '
+                          r'process (\d+)\)', text)
+        assert found, text
+        pollers.append(int(found[1]))
+    # each node ended its poller (and the kernel would have: PR_SET_PDEATHSIG)
+    assert all(_gone(pid) for pid in pollers), pollers
