@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 from pathlib import Path
 import re
@@ -130,8 +129,8 @@ def _rtf_summary(rows: list[dict]) -> list[dict]:
         rtf = [r['rtf'] for r in runs if r.get('success')]
         out.append({'case': case, 'executor': executor, 'rt_priority': prio, 'runs': len(runs),
                     'failed': len(runs) - len(rtf),
-                    'rtf_median': statistics.median(rtf) if rtf else math.nan,
-                    'rtf_min': min(rtf, default=math.nan), 'rtf_max': max(rtf, default=math.nan),
+                    'rtf_median': statistics.median(rtf) if rtf else None,
+                    'rtf_min': min(rtf, default=None), 'rtf_max': max(rtf, default=None),
                     'runs_at_least_3': sum(v >= 3.0 for v in rtf)})
     return out
 
@@ -356,6 +355,10 @@ def main() -> int:
     parser.add_argument('--domain', type=int, default=110 + os.getpid() % 100)
     parser.add_argument('--json', action='store_true')
     args = parser.parse_args()
+    if args.repeat < 1:
+        parser.error('--repeat must be >= 1')
+    if args.idle_poll and not args.pin:
+        parser.error('--idle-poll needs --pin (the pollers spin on the pinned CPUs)')
     env = _env(args.domain)
     out = {'load_avg_1min_start': _load(), 'cpus': os.cpu_count(), 'lockstep': [],
            'realtime': [], 'cpu': []}
@@ -402,6 +405,9 @@ def main() -> int:
                   f"/ niced {100 * r['cpu_shares']['nice']:.0f} % / steal "
                   f"{100 * r['cpu_shares']['steal']:.0f} %")
         for r in out.get('lockstep_summary', []):
+            if r['rtf_median'] is None:
+                print(f"{r['case']} {r['executor']} FIFO {r['rt_priority']}: every run failed")
+                continue
             print(f"{r['case']} {r['executor']} FIFO {r['rt_priority']}: RTF median "
                   f"{r['rtf_median']:.2f}, min {r['rtf_min']:.2f}, max {r['rtf_max']:.2f} over "
                   f"{r['runs']} runs, {r['runs_at_least_3']} of them >= 3, "

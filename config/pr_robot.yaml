@@ -163,9 +163,9 @@ pr_sim:
       # Real-time loop and scheduling (docs/nodes.md "Real-time loops"; bench/README.md):
       loop: deadline             # realtime: steps on absolute deadlines (or: timer)
       busy_wait_s: 0.0001        # s, deadline loop busy-waits this long (0.0004: p99 jitter
-                                 # 0.26 ms here with the three below, at 40 % of a core)
+                                 # 0.26 ms once with the next three, at 40 % of a core)
       rt_priority: 0             # SCHED_FIFO 1-99 for every thread; 0 = normal scheduling
       cpu: -1                    # pin every thread to this CPU; -1 = no pinning
       lock_memory: false         # mlockall after start-up
       idle_poll: false           # a SCHED_IDLE spinner keeps the pinned CPU from halting
-                                 # (needs cpu >= 0; in a VM p99 jitter 0.1-0.2 ms with it)
+                                 # (needs cpu >= 0; here p99 jitter 0.1-0.3 ms with it)

@@ -81,9 +81,9 @@ def register(subparsers: Any) -> None:
     launch.add_argument('--rt-priority', type=int, default=None, metavar='P',
                         help='SCHED_FIFO priority 1-99 of pr_sim and pr_controller (all their '
                              "threads; needs root or CAP_SYS_NICE; default: the config's, 0)")
-    launch.add_argument('--cpu', type=int, nargs='+', default=None, metavar='N',
-                        help='pin pr_sim and pr_controller (all their threads) to CPU N; '
-                             'two numbers: pr_sim on the first, pr_controller on the second '
+    launch.add_argument('--cpu', type=int, nargs='+', default=None, metavar=('S', 'C'),
+                        help='pin pr_sim and pr_controller (all their threads) to CPU S; '
+                             'with C too: pr_sim on S, pr_controller on C '
                              "(default: the config's, -1 = no pinning)")
     launch.add_argument('--lock-memory', action='store_true',
                         help='mlockall pr_sim and pr_controller (sim.lock_memory, '

@@ -391,8 +391,8 @@ def start_idle_poll(cpu: int):
     What the kernel's ``idle=poll`` (or the guest ``haltpoll`` cpuidle driver) does: an idle CPU
     polls instead of halting, so waking the loop thread is a context switch, not a wake-up of a
     halted CPU. In this KVM guest (no cpuidle driver, idle = HLT, a VM exit) that wake-up is the
-    largest part of the loop's jitter: 1 kHz control period p99 jitter 0.1-0.2 ms with it against
-    0.8-1.9 ms without (SCHED_FIFO 80, pinned, mlockall; bench/README.md). SCHED_IDLE: every
+    largest part of the loop's jitter: 1 kHz control period p99 jitter 0.1-0.3 ms with it against
+    0.8-2 ms without (SCHED_FIFO 80, pinned, mlockall, host without steal; bench/README.md). SCHED_IDLE: every
     other task preempts the poller at once, so it only takes time nothing else wants; the CPU
     shows 100 % busy. A separate process, not a thread: a Python thread spinning would hold the
     GIL the loop thread needs. It is SIGKILLed when the thread that started it ends
@@ -529,21 +529,18 @@ def spin_node(node, executor, settings, period_s: Optional[float] = None,
                                    f'(SCHED_IDLE process {poller.pid})')
         except (OSError, ValueError) as exc:
             node.get_logger().warning(f'real-time setting refused: {exc}')
-    if settings.rt_priority or settings.cpu >= 0 or settings.lock_memory:
-        applied, failed = apply_realtime(settings.rt_priority, settings.cpu,
-                                         settings.lock_memory)
-        if applied:
-            node.get_logger().info('real-time settings: ' + ', '.join(applied))
-        for why in failed:
-            node.get_logger().warning(f'real-time setting refused: {why}')
-    if tick is None:
-        try:
-            spin_until_shutdown(executor, node.context)
-        finally:
-            _stop_process(poller)
-        return None
     stats = LoopStats()
     try:
+        if settings.rt_priority or settings.cpu >= 0 or settings.lock_memory:
+            applied, failed = apply_realtime(settings.rt_priority, settings.cpu,
+                                             settings.lock_memory)
+            if applied:
+                node.get_logger().info('real-time settings: ' + ', '.join(applied))
+            for why in failed:
+                node.get_logger().warning(f'real-time setting refused: {why}')
+        if tick is None:
+            spin_until_shutdown(executor, node.context)
+            return None
         spin_periodic(executor, period_s, tick, node.context, busy_wait_s=settings.busy_wait_s,
                       stats=stats)
     finally:

@@ -1,7 +1,9 @@
 """The real-time set-up of ``pr-robot launch --mode realtime``: SCHED_FIFO, one CPU per node,
 locked memory and idle polling (``--rt-priority 80 --cpu S C --lock-memory --idle-poll``, the
 configuration of bench/README.md's jitter figures) must run a whole move to DONE, each node must
-say what it applied, and the idle pollers must be gone when the launch returns.
+say what it applied, and the idle pollers must be gone when the launch returns. Needs what the
+project's machines have (root: SCHED_FIFO and mlockall allowed); elsewhere the nodes only warn
+and the checks of what they applied fail.
 """
 
 import json
@@ -10,6 +12,7 @@ from pathlib import Path
 import re
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -64,5 +67,9 @@ def test_realtime_move_with_fifo_pinning_locked_memory_and_idle_poll(ros_env, tm
                           r'process (\d+)\)', text)
         assert found, text
         pollers.append(int(found[1]))
-    # each node ended its poller (and the kernel would have: PR_SET_PDEATHSIG)
+    # each node ends its poller, and the kernel does when a node is killed (PR_SET_PDEATHSIG;
+    # then asynchronously: wait for it)
+    deadline = time.monotonic() + 10.0
+    while not all(_gone(pid) for pid in pollers) and time.monotonic() < deadline:
+        time.sleep(0.05)
     assert all(_gone(pid) for pid in pollers), pollers

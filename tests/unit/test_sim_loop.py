@@ -114,7 +114,7 @@ def test_idle_poll_spins_at_sched_idle_on_its_cpu_and_is_ended():
         assert proc.poll() is None, 'the poller must keep spinning'
     finally:
         ros_io._stop_process(proc)
-    assert proc.poll() is not None
+    assert _proc_state(proc.pid) is None, 'the poller must be gone (and reaped) after the stop'
 
 
 def test_idle_poll_dies_with_the_process_that_started_it():
