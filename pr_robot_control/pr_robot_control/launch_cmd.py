@@ -15,8 +15,8 @@ Examples::
 ``--no-record``) as separate processes on the user's ``ROS_DOMAIN_ID`` with ``use_sim_time``
 (except the planner, which reads no clock), waits until the graph shows every node's endpoints,
 sends the ``move_to`` goal (the simulator starts paused and is resumed once the goal is
-accepted, so the move starts at t = 0 from x0, like ``pr-robot simulate``), waits for the result and ends the processes (SIGINT, then SIGKILL
-by PID). Its ``--json`` summary is the one of ``pr-robot simulate``, built from the messages the
+accepted, so the move starts at t = 0 from x0, like ``pr-robot simulate``), waits for the
+result and ends the processes (SIGINT, then SIGKILL by PID). Its ``--json`` summary is the one of ``pr-robot simulate``, built from the messages the
 graph carried (joint_states, controller/status, the plan in the action result), plus
 ``"wall_s"`` and ``"mode"``. ``--robots N`` runs N simulator+controller pairs in namespaces
 ``/r1`` … ``/rN`` against one planner.

@@ -1,8 +1,8 @@
 """The real-time loop helpers of pr_robot_sim.ros_io: absolute deadlines, skips, settings.
 
 A stand-in executor (``spin_once`` sleeps for the timeout it is given) and context (``ok()``
-until enough ticks ran; the loop asks it every ~50 ms) drive :func:`spin_periodic`; no DDS. The assertions are on
-the deadline grid (exact integers), so a loaded machine that wakes the loop late makes ticks
+until enough ticks ran; the loop asks it every ~50 ms) drive :func:`spin_periodic`; no DDS.
+The assertions are on the deadline grid (exact integers), so a loaded machine that wakes the loop late makes ticks
 late or skipped, never a failure.
 """
 
