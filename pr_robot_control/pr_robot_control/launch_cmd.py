@@ -6,6 +6,7 @@ Examples::
     pr-robot run pr_robot_sim pr_sim --ros-args --params-file config/pr_robot.yaml
     pr-robot launch --case case1 --seed 0 --json
     pr-robot launch --x0 1 -0.785 0 0 --target 0 0.785 --mode realtime --no-record
+    pr-robot launch --mode realtime --rt-priority 80 --cpu 1 0 --lock-memory --idle-poll
     pr-robot launch --case case2 --robots 3
     pr-robot plan --state -0.3 0.11 0 0.017 --target -0.3 0.3 --seed 1 --json
     pr-robot launch --case case1 --objective min_time --json --no-record
@@ -14,12 +15,12 @@ Examples::
 ``launch`` starts ``pr_sim``, ``pr_planner``, ``pr_controller`` (and ``pr_record`` unless
 ``--no-record``) as separate processes on the user's ``ROS_DOMAIN_ID`` with ``use_sim_time``
 (except the planner, which reads no clock), waits until the graph shows every node's endpoints,
-sends the ``move_to`` goal (the simulator starts paused and is resumed once the goal is
-accepted, so the move starts at t = 0 from x0, like ``pr-robot simulate``), waits for the
-result and ends the processes (SIGINT, then SIGKILL by PID). Its ``--json`` summary is the one of ``pr-robot simulate``, built from the messages the
-graph carried (joint_states, controller/status, the plan in the action result), plus
-``"wall_s"`` and ``"mode"``. ``--robots N`` runs N simulator+controller pairs in namespaces
-``/r1`` … ``/rN`` against one planner.
+sends the ``move_to`` goal (the simulator starts paused and is resumed once the goal is accepted,
+so the move starts at t = 0 from x0, like ``pr-robot simulate``), waits for the result and ends
+the processes (SIGINT, then SIGKILL by PID). Its ``--json`` summary is the one of ``pr-robot
+simulate``, built from the messages the graph carried (joint_states, controller/status, the plan
+in the action result), plus ``"wall_s"`` and ``"mode"``. ``--robots N`` runs N
+simulator+controller pairs in namespaces ``/r1`` … ``/rN`` against one planner.
 
 Exit codes: 0 every move reached DONE; 1 a move failed (planner failure, fault, timeout) or a
 process died; 2 bad usage; for ``plan``: 0 success, 1 failure response, 2 no planner answered.
