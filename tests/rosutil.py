@@ -90,6 +90,15 @@ def wait_until(predicate: Callable[[], Any], timeout_s: float, poll_s: float = 0
         time.sleep(poll_s)
 
 
+def process_state(pid: int) -> Optional[str]:
+    """'R', 'S', 'Z', ... from ``/proc/<pid>/stat``, or None once the process is gone (reaped)."""
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            return f.read().rsplit(')', 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return None
+
+
 def spin_until(executor: Any, predicate: Callable[[], Any], timeout_s: float,
                step_s: float = 0.05) -> bool:
     """Spin ``executor`` (an rclpy executor) until ``predicate()`` holds or ``timeout_s`` passes.

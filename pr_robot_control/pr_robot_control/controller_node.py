@@ -68,6 +68,7 @@ from pr_robot_sim.ros_io import (
     joint_state_from_cdr,
     run_node,
     spin_node,
+    SpinSettings,
     stamp_ns,
     state_from_joint_state,
 )
@@ -93,8 +94,9 @@ TERMINAL_STAGES = frozenset({Stage.DONE, Stage.FAILED, Stage.SAFE})
 
 
 @dataclass(frozen=True)
-class ControllerNodeParams:
-    """Node-only settings of ``pr_controller``; YAML keys ``node.<field>``."""
+class ControllerNodeParams(SpinSettings):
+    """Node-only settings of ``pr_controller``; YAML keys ``node.<field>`` (with the executor and
+    real-time ones of :class:`pr_robot_sim.ros_io.SpinSettings`)."""
 
     mode: str = field(default='lockstep', metadata={
         'doc': "'lockstep': one step per joint_states sample; 'realtime': a timer at rate_hz",
@@ -119,29 +121,6 @@ class ControllerNodeParams:
     feedback_period_s: float = field(default=0.1, metadata={
         'doc': 's (sim time), move_to feedback period (also sent on every stage change)',
         'range': (1e-4, 3600.0)})
-    executor: str = field(default='events', metadata={
-        'doc': "'events' (EventsExecutor) or 'single' (SingleThreadedExecutor)",
-        'choices': ('events', 'single')})
-    loop: str = field(default='deadline', metadata={
-        'doc': "realtime mode, console script: 'deadline' (ticks on absolute deadlines, "
-               "events in between: pr_robot_sim.ros_io.spin_periodic) or 'timer' (an "
-               "executor wall timer; always used when the node is spun by someone else)",
-        'choices': ('deadline', 'timer')})
-    busy_wait_s: float = field(default=1e-4, metadata={
-        'doc': "s, 'deadline' loop: busy-wait this long before each deadline",
-        'range': (0.0, 0.01)})
-    rt_priority: int = field(default=0, metadata={
-        'doc': "SCHED_FIFO priority (1-99) of the node's thread after start-up; 0 = normal "
-               'scheduling (pr_robot_sim.ros_io.apply_realtime)', 'range': (0, 99)})
-    cpu: int = field(default=-1, metadata={
-        'doc': "pin the node's thread to this CPU; -1 = no pinning", 'range': (-1, 1023)})
-    lock_memory: bool = field(default=False, metadata={
-        'doc': 'mlockall the process after start-up (no page faults in the loop)'})
-    idle_poll: bool = field(default=False, metadata={
-        'doc': "realtime deadline loop: keep the pinned CPU from halting when idle (a "
-               "SCHED_IDLE process spins on it, like the kernel's idle=poll; needs cpu >= 0): "
-               'in a VM, waking a halted CPU is most of the jitter '
-               '(pr_robot_sim.ros_io.start_idle_poll)'})
     start_on_launch: bool = field(default=False, metadata={
         'doc': 'start a move to (q1_target, q2_target) at the first state sample'})
     q1_target: float = field(default=0.0, metadata={

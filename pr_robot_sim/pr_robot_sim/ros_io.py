@@ -14,7 +14,7 @@ nanoseconds at this boundary (``builtin_interfaces/Time``), float seconds in the
 from __future__ import annotations
 
 from array import array
-from dataclasses import MISSING, fields
+from dataclasses import dataclass, field, fields, MISSING
 import math
 import os
 import signal
@@ -371,6 +371,39 @@ def apply_realtime(priority: int = 0, cpu: int = -1, lock_memory: bool = False,
     return applied, failed
 
 
+@dataclass(frozen=True)
+class SpinSettings:
+    """
+    How pr_sim and pr_controller are spun: executor, realtime loop, scheduling (YAML keys
+    ``sim.<field>`` / ``node.<field>``; the nodes' parameter dataclasses extend this one, and
+    :func:`spin_node` reads it).
+    """
+
+    executor: str = field(default='events', metadata={
+        'doc': "'events' (EventsExecutor) or 'single' (SingleThreadedExecutor)",
+        'choices': ('events', 'single')})
+    loop: str = field(default='deadline', metadata={
+        'doc': "realtime mode, console script: 'deadline' (ticks on absolute deadlines, events "
+               "handled in between: spin_periodic) or 'timer' (an executor wall timer; always "
+               'used when the node is spun by someone else)',
+        'choices': ('deadline', 'timer')})
+    busy_wait_s: float = field(default=1e-4, metadata={
+        'doc': "s, 'deadline' loop: busy-wait this long before each deadline",
+        'range': (0.0, 0.01)})
+    rt_priority: int = field(default=0, metadata={
+        'doc': "SCHED_FIFO priority (1-99) of the node's threads, set after start-up; 0 = "
+               'normal scheduling (apply_realtime; needs root or CAP_SYS_NICE)',
+        'range': (0, 99)})
+    cpu: int = field(default=-1, metadata={
+        'doc': "pin the node's threads to this CPU; -1 = no pinning", 'range': (-1, 1023)})
+    lock_memory: bool = field(default=False, metadata={
+        'doc': 'mlockall the process after start-up (no page faults in the loop)'})
+    idle_poll: bool = field(default=False, metadata={
+        'doc': "realtime deadline loop: keep the pinned CPU from halting when idle (a "
+               "SCHED_IDLE process spins on it, like the kernel's idle=poll; needs cpu >= 0): "
+               'in a VM, waking a halted CPU is most of the jitter (start_idle_poll)'})
+
+
 #: The poller's program: pin to the CPU, drop to SCHED_IDLE, spin. ``-S`` (no site, so no .pth
 #: re-exec of the ROS wheels) starts it in ~20 ms.
 _IDLE_POLL_CODE = (
@@ -508,8 +541,7 @@ def spin_node(node, executor, settings, period_s: Optional[float] = None,
     """
     Spin a node of the suite with its real-time settings; return the loop statistics or None.
 
-    ``settings`` has the fields ``rt_priority``, ``cpu``, ``lock_memory``, ``busy_wait_s``,
-    ``idle_poll`` (a node's parameter dataclass): they are applied to this thread first
+    ``settings`` is a :class:`SpinSettings` (a node's parameter dataclass): they are applied to this thread first
     (:func:`apply_realtime`, :func:`start_idle_poll` on ``cpu``; what was applied is logged, a
     refusal is a warning). With a
     ``tick``, :func:`spin_periodic` calls it every ``period_s`` and the period statistics
@@ -517,12 +549,12 @@ def spin_node(node, executor, settings, period_s: Optional[float] = None,
     (:func:`spin_until_shutdown`).
     """
     poller = None
-    if getattr(settings, 'idle_poll', False) and tick is None:
+    if settings.idle_poll and tick is None:
         # measured: SCHED_IDLE pollers slowed a lockstep pair (RTF 3.5-3.9 -> 2.3-2.8) — the
         # normal-priority processes around it (launcher, recorder) lose more than the pair wins
         node.get_logger().warning('idle_poll applies to the realtime deadline loop only; '
                                   'ignored')
-    elif getattr(settings, 'idle_poll', False):
+    elif settings.idle_poll:
         try:
             poller = start_idle_poll(settings.cpu)
             node.get_logger().info(f'idle_poll: CPU {settings.cpu} polls instead of halting '

@@ -67,8 +67,9 @@ JOINT_STATES_DEPTH = 10000
 
 
 @dataclass(frozen=True)
-class SimNodeParams:
-    """Settings of the simulator node; YAML keys ``sim.<field>`` in the ``pr_sim`` section."""
+class SimNodeParams(ros_io.SpinSettings):
+    """Settings of the simulator node; YAML keys ``sim.<field>`` in the ``pr_sim`` section
+    (with the executor and real-time ones of :class:`pr_robot_sim.ros_io.SpinSettings`)."""
 
     mode: str = field(default='lockstep', metadata={
         'doc': "'lockstep': a step per controller answer; 'realtime': a wall timer steps",
@@ -94,33 +95,9 @@ class SimNodeParams:
     resend_period_s: float = field(default=0.2, metadata={
         'doc': 's (wall), lockstep: re-send an unanswered state this often',
         'range': (1e-3, 60.0)})
-    executor: str = field(default='events', metadata={
-        'doc': "'events' (EventsExecutor) or 'single' (SingleThreadedExecutor)",
-        'choices': ('events', 'single')})
     status_period_s: float = field(default=0.5, metadata={
         'doc': 's (wall), period of sim/status (also sent on every change)',
         'range': (1e-3, 60.0)})
-    loop: str = field(default='deadline', metadata={
-        'doc': "realtime mode, console script: 'deadline' (a loop on absolute deadlines, "
-               "events handled in between, ros_io.spin_periodic) or 'timer' (an executor "
-               "wall timer; always used when the node is spun by someone else)",
-        'choices': ('deadline', 'timer')})
-    busy_wait_s: float = field(default=1e-4, metadata={
-        'doc': "s, 'deadline' loop: busy-wait this long before each deadline",
-        'range': (0.0, 0.01)})
-    rt_priority: int = field(default=0, metadata={
-        'doc': 'SCHED_FIFO priority (1-99) of the node\'s thread, set after start-up; 0 = '
-               'normal scheduling (ros_io.apply_realtime; needs root or CAP_SYS_NICE)',
-        'range': (0, 99)})
-    cpu: int = field(default=-1, metadata={
-        'doc': "pin the node's thread to this CPU; -1 = no pinning", 'range': (-1, 1023)})
-    lock_memory: bool = field(default=False, metadata={
-        'doc': 'mlockall the process after start-up (no page faults in the loop)'})
-    idle_poll: bool = field(default=False, metadata={
-        'doc': "realtime deadline loop: keep the pinned CPU from halting when idle (a "
-               "SCHED_IDLE process spins on it, like the kernel's idle=poll; needs cpu >= 0): "
-               'in a VM, waking a halted CPU is most of the jitter '
-               '(pr_robot_sim.ros_io.start_idle_poll)'})
 
 
 class SimNode(Node):

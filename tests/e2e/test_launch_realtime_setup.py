@@ -12,9 +12,9 @@ from pathlib import Path
 import re
 import subprocess
 import sys
-import time
 
 import pytest
+from rosutil import process_state, wait_until
 
 pytestmark = [pytest.mark.e2e, pytest.mark.ros, pytest.mark.timeout(300)]
 
@@ -28,14 +28,6 @@ def _launch(args, env, timeout_s=240):
     return subprocess.run([str(BIN / 'pr-robot'), 'launch', *args], env=env,
                           capture_output=True, text=True, timeout=timeout_s,
                           stdin=subprocess.DEVNULL)
-
-
-def _gone(pid: int) -> bool:
-    try:
-        with open(f'/proc/{pid}/stat') as f:
-            return f.read().rsplit(')', 1)[1].split()[0] == 'Z'
-    except FileNotFoundError:
-        return True
 
 
 @pytest.mark.parametrize('args, message', [
@@ -69,7 +61,5 @@ def test_realtime_move_with_fifo_pinning_locked_memory_and_idle_poll(ros_env, tm
         pollers.append(int(found[1]))
     # each node ends its poller, and the kernel does when a node is killed (PR_SET_PDEATHSIG;
     # then asynchronously: wait for it)
-    deadline = time.monotonic() + 10.0
-    while not all(_gone(pid) for pid in pollers) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert all(_gone(pid) for pid in pollers), pollers
+    assert wait_until(lambda: all(process_state(pid) in (None, 'Z') for pid in pollers), 10.0), \
+        [(pid, process_state(pid)) for pid in pollers]

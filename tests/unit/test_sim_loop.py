@@ -9,6 +9,7 @@ late or skipped, never a failure.
 import time
 
 import numpy as np
+from rosutil import process_state, wait_until
 
 from pr_robot_sim import ros_io
 
@@ -83,24 +84,6 @@ def test_refused_realtime_settings_are_reported_not_raised():
     assert applied == [] and len(failed) == 1 and 'CPU' in failed[0]
 
 
-def _proc_state(pid):
-    """'R', 'S', 'Z', ... from /proc/<pid>/stat, or None once the process is gone."""
-    try:
-        with open(f'/proc/{pid}/stat') as f:
-            return f.read().rsplit(')', 1)[1].split()[0]
-    except (FileNotFoundError, ProcessLookupError):
-        return None
-
-
-def _wait(predicate, timeout_s=10.0):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.01)
-    return predicate()
-
-
 def test_idle_poll_spins_at_sched_idle_on_its_cpu_and_is_ended():
     import os
 
@@ -108,13 +91,13 @@ def test_idle_poll_spins_at_sched_idle_on_its_cpu_and_is_ended():
     proc = ros_io.start_idle_poll(cpu)
     try:
         # the poller drops to SCHED_IDLE and pins itself once it runs
-        assert _wait(lambda: os.sched_getscheduler(proc.pid) == os.SCHED_IDLE), \
+        assert wait_until(lambda: os.sched_getscheduler(proc.pid) == os.SCHED_IDLE, 10.0), \
             f'policy {os.sched_getscheduler(proc.pid)}'
         assert os.sched_getaffinity(proc.pid) == {cpu}
         assert proc.poll() is None, 'the poller must keep spinning'
     finally:
         ros_io._stop_process(proc)
-    assert _proc_state(proc.pid) is None, 'the poller must be gone (and reaped) after the stop'
+    assert process_state(proc.pid) is None, 'the poller must be gone (and reaped) after the stop'
 
 
 def test_idle_poll_dies_with_the_process_that_started_it():
@@ -132,11 +115,11 @@ def test_idle_poll_dies_with_the_process_that_started_it():
          'time.sleep(60)\n'], stdout=subprocess.PIPE, text=True)
     try:
         poller = int(parent.stdout.readline())
-        assert _wait(lambda: os.sched_getscheduler(poller) == os.SCHED_IDLE)
+        assert wait_until(lambda: os.sched_getscheduler(poller) == os.SCHED_IDLE, 10.0)
         os.kill(parent.pid, signal.SIGKILL)   # no clean-up code of the parent runs
         parent.wait(timeout=10)
-        assert _wait(lambda: _proc_state(poller) in (None, 'Z')), \
-            f'poller {poller} outlived its parent: state {_proc_state(poller)}'
+        assert wait_until(lambda: process_state(poller) in (None, 'Z'), 10.0), \
+            f'poller {poller} outlived its parent: state {process_state(poller)}'
     finally:
         if parent.poll() is None:
             parent.kill()
