@@ -38,8 +38,8 @@ from pr_robot_control.offline import simulate
 from pr_robot_planner import direct_planner
 from pr_robot_planner.de_planner import load_planner_params
 from pr_robot_planner.direct_planner import load_direct_params, plan_direct
-from pr_robot_sim.dynamics import rk4_step
-from pr_robot_sim.params import load_cases, load_robot
+from pr_robot_model.dynamics import rk4_step
+from pr_robot_model.params import load_cases, load_robot
 
 BOUND_N = 2.0
 

@@ -79,7 +79,7 @@ _LOOP_LINE = re.compile(r'\[(\w+)\] loop: (\d+) ticks, period p50 ([\d.]+) / p99
 
 
 def _loop_stats(text: str) -> Optional[dict]:
-    """The loop statistics a node prints at exit (pr_robot_sim.ros_io.spin_node), or None."""
+    """The loop statistics a node prints at exit (pr_robot_runtime.ros_io.spin_node), or None."""
     m = _LOOP_LINE.search(text)
     if m is None:
         return None
@@ -155,7 +155,7 @@ def realtime_jitter(seconds: float, executor: str, env: dict, domain: int, loop:
     Run sim + controller in realtime mode and measure their periods, seen by a probe and by
     the nodes' own loops.
 
-    ``loop`` is the nodes' realtime loop (``deadline``: pr_robot_sim.ros_io.spin_periodic;
+    ``loop`` is the nodes' realtime loop (``deadline``: pr_robot_runtime.ros_io.spin_periodic;
     ``timer``: an EventsExecutor wall timer); ``rt_priority`` > 0 gives both nodes' threads and
     the whole probe process SCHED_FIFO at that priority, ``pin`` puts pr_sim on CPU 1 and
     pr_controller on CPU 0, ``lock_memory`` mlockalls both nodes, ``busy_wait_s`` sets the
@@ -163,7 +163,7 @@ def realtime_jitter(seconds: float, executor: str, env: dict, domain: int, loop:
     CPUs from halting (``sim.idle_poll`` / ``node.idle_poll``).
     """
     os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    from pr_robot_sim.ros_io import make_executor
+    from pr_robot_runtime.ros_io import make_executor
     import rclpy
     from rclpy.qos import QoSProfile
     from sensor_msgs.msg import JointState
@@ -264,7 +264,7 @@ def lockstep_cpu(executor: str, env: dict, domain: int, sim_seconds: float = 10.
     by 1 / (CPU per step of the sim + of the controller + the two DDS hops), whatever else runs.
     """
     os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    from pr_robot_sim.ros_io import make_executor, stamp_ns
+    from pr_robot_runtime.ros_io import make_executor, stamp_ns
     import rclpy
     from rclpy.qos import QoSProfile
     from rosgraph_msgs.msg import Clock

@@ -34,7 +34,7 @@ def switch_states():
     from plan_bench import stage1_end
 
     from pr_robot_control.laws import load_gains
-    from pr_robot_sim.params import load_cases, load_robot
+    from pr_robot_model.params import load_cases, load_robot
     robot, gains = load_robot(), load_gains()
     out = []
     for name, case in sorted(load_cases().items()):
@@ -138,7 +138,7 @@ def main(argv=None) -> int:
     import rclpy
     from rclpy.context import Context
 
-    from pr_robot_sim.params import config_dir
+    from pr_robot_model.params import config_dir
     states = switch_states()
     exe = str(Path(sys.executable).parent / 'pr_planner')
     params = str(Path(config_dir()) / 'pr_robot.yaml')

@@ -32,8 +32,8 @@ from scipy.integrate import solve_ivp
 from pr_robot_control.laws import load_gains, stage1_done, stage1_force
 from pr_robot_planner import cost, de_planner
 from pr_robot_planner.de_planner import load_planner_params, plan_move
-from pr_robot_sim.dynamics import rk4_step
-from pr_robot_sim.params import load_cases, load_robot
+from pr_robot_model.dynamics import rk4_step
+from pr_robot_model.params import load_cases, load_robot
 
 
 def stage1_end(x0, q1d, robot, gains, dt=1e-3):
@@ -70,7 +70,7 @@ def jit_times() -> dict:
     """Time the first plan (after the imports) in fresh processes: empty cache, then cached."""
     code = ('import time; '
             'from pr_robot_planner.de_planner import plan_move, PlannerParams; '
-            'from pr_robot_sim.params import RobotParams; '
+            'from pr_robot_model.params import RobotParams; '
             't=time.perf_counter(); '
             'plan_move([0.1, 3.39, 5e-5, 0.39], 0.1, 3.665, RobotParams(), PlannerParams()); '
             't1=time.perf_counter(); '

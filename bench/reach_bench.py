@@ -34,7 +34,7 @@ from pr_robot_control.offline import simulate
 from pr_robot_planner import direct_planner
 from pr_robot_planner.de_planner import load_planner_params
 from pr_robot_planner.direct_planner import load_direct_params
-from pr_robot_sim.params import load_robot
+from pr_robot_model.params import load_robot
 
 SEED = 2026
 TOL = 1e-3

@@ -109,7 +109,7 @@ print('steps', n[0], time.monotonic() - t[0], flush=True)
 
 def run_lockstep(seconds: float, domain: int, tmp: Path, record: bool) -> dict:
     """Lockstep pr_sim + stand-in controller, with or without pr_record."""
-    from pr_robot_control import mcap_io
+    from pr_robot_bag import mcap_io
 
     env = _env(domain)
     repo = Path(__file__).resolve().parents[1]
@@ -185,7 +185,7 @@ def _stop(p: subprocess.Popen) -> int:
 
 def run_pair(rate_hz: float, seconds: float, domain: int, tmp: Path) -> dict:
     """Publish the pair at ``rate_hz`` (0 = as fast as possible) while pr_record records."""
-    from pr_robot_control import mcap_io
+    from pr_robot_bag import mcap_io
 
     env = _env(domain)
     out = tmp / f'bench_{int(rate_hz)}.mcap'
@@ -221,7 +221,7 @@ def make_30s_bag(path: Path) -> None:
     """30 s of JointState + Float64MultiArray at 1 kHz each (60 000 messages)."""
     from mcap_ros2._dynamic import serialize_dynamic
 
-    from pr_robot_control import mcap_io
+    from pr_robot_bag import mcap_io
 
     _, js = mcap_io.message_definition('sensor_msgs/msg/JointState')
     _, fa = mcap_io.message_definition('std_msgs/msg/Float64MultiArray')
@@ -243,7 +243,7 @@ def make_30s_bag(path: Path) -> None:
 
 
 def run_info(tmp: Path) -> dict:
-    from pr_robot_control import mcap_io
+    from pr_robot_bag import mcap_io
 
     path = tmp / 'info_30s_1khz.mcap'
     make_30s_bag(path)

@@ -3,18 +3,18 @@
 <package format="3">
   <name>pr_robot_planner</name>
   <version>0.1.0</version>
-  <description>Sech trajectory (eq. 4-7), cost k (eq. 8) and the differential-evolution planner with its node (pr_planner).</description>
+  <description>Sech trajectory (eq. 4-7), cost k (eq. 8), differential-evolution, re-planning and direct planners, and the planner node pr_planner.</description>
   <maintainer email="pr-robot@example.invalid">pr_robot developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>pr_robot_msgs</exec_depend>
-  <exec_depend>pr_robot_sim</exec_depend>
+  <exec_depend>pr_robot_model</exec_depend>
+  <exec_depend>pr_robot_runtime</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

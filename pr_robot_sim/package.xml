@@ -3,7 +3,7 @@
 <package format="3">
   <name>pr_robot_sim</name>
   <version>0.1.0</version>
-  <description>PR underactuated robot: the model (eq. 1-3, 9-10), its integrator and the simulator node (pr_sim).</description>
+  <description>Simulator node pr_sim: integrates the model, publishes joint_states, real time or lockstep on /clock.</description>
   <maintainer email="pr-robot@example.invalid">pr_robot developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -13,8 +13,9 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>pr_robot_msgs</exec_depend>
+  <exec_depend>pr_robot_model</exec_depend>
+  <exec_depend>pr_robot_runtime</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

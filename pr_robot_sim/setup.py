@@ -10,14 +10,12 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
     ],
-    install_requires=['setuptools', 'numpy', 'pyyaml'],
+    install_requires=['setuptools', 'numpy', 'pr_robot_model', 'pr_robot_runtime'],
     extras_require={'test': ['pytest']},
     zip_safe=True,
     maintainer='pr_robot developers',
     maintainer_email='pr-robot@example.invalid',
     license='Apache-2.0',
-    description='PR underactuated robot: the model (eq. 1-3, 9-10), its integrator and the simulator node.',
-    entry_points={'console_scripts': [
-        'pr_sim = pr_robot_sim.sim_node:main',
-    ]},
+    description='Simulator node pr_sim: integrates the model, publishes joint_states, real time or lockstep on /clock.',
+    entry_points={'console_scripts': ['pr_sim = pr_robot_sim.sim_node:main']},
 )

@@ -16,7 +16,7 @@ from pathlib import Path
 from mcap_ros2._dynamic import serialize_dynamic
 import numpy as np
 
-from pr_robot_control import mcap_io
+from pr_robot_bag import mcap_io
 
 TYPES = {
     '/joint_states': 'sensor_msgs/msg/JointState',
@@ -33,7 +33,7 @@ def offline_run(case: str = 'case1', seed: int = 0):
     from pr_robot_control.laws import load_gains
     from pr_robot_control.offline import simulate
     from pr_robot_planner.de_planner import load_planner_params
-    from pr_robot_sim.params import load_cases, load_robot
+    from pr_robot_model.params import load_cases, load_robot
 
     c = load_cases()[case]
     return simulate(c['x0'], c['target'], load_robot(), load_gains(), load_planner_params(),

@@ -5,7 +5,7 @@
 #               (inputs changed -> the venv is recreated from scratch)
 #   fixup       tools/fix_ros_wheels.py: rewrite the wheels' hard-coded build prefix (fix-up A)
 #   interfaces  cmake configure/build/install of pr_robot_msgs_py (rosidl) into the venv
-#   packages    pr_robot_sim/_planner/_control installed editable in one pip command, pip check
+#   packages    the seven ament_python packages (PKGS) installed editable in one pip command, pip check
 #   smoke       a fresh interpreter with no ROS env vars imports rclpy and pr_robot_msgs
 # The marker .venv/.setup/ok (the overall key) is written last and removed before any step runs,
 # so a failed or interrupted run never leaves a venv that the make targets take as good.
@@ -21,7 +21,7 @@ LOGS=$ROOT/build/setup-logs
 BUILD_MSGS=$ROOT/build/pr_robot_msgs
 PYTHON=${PYTHON:-python3.11}
 JOBS=${SETUP_JOBS:-$(nproc 2>/dev/null || echo 2)}
-PKGS=(pr_robot_sim pr_robot_planner pr_robot_control)
+PKGS=(pr_robot_model pr_robot_runtime pr_robot_sim pr_robot_planner pr_robot_control pr_robot_bag pr_robot_bringup)
 
 hash_files() {  # hash_files FILE...: one sha256 over the names and contents of the files
     local f
@@ -47,7 +47,7 @@ mapfile -t pkg_files < <(for p in "${PKGS[@]}"; do
 RECIPE_VENV=1
 RECIPE_FIXUP=1
 RECIPE_INTERFACES=1
-RECIPE_PACKAGES=2
+RECIPE_PACKAGES=4
 key_venv=$(hash_text "$RECIPE_VENV $py_id $(hash_files constraints.txt requirements*.txt)")
 key_fixup=$(hash_text "$RECIPE_FIXUP $key_venv $(hash_files tools/fix_ros_wheels.py)")
 key_interfaces=$(hash_text "$RECIPE_INTERFACES $key_fixup $(hash_files "${msg_files[@]}")")
@@ -166,6 +166,9 @@ if [[ "$(stored packages)" != "$key_packages" ]]; then
     begin packages
     editable=()
     for p in "${PKGS[@]}"; do editable+=(-e "./$p"); done
+    # Uninstall first: a console script that moved from one package to another (issue 12's
+    # layout: pr_record, pr-robot) would otherwise be deleted by the old package's uninstall.
+    "$VENV/bin/python" -m pip uninstall --no-input -y "${PKGS[@]}" >> "$step_log" 2>&1 || true
     # --use-pep517: PEP 660 editable installs, so the console scripts land in .venv/bin (the
     # legacy `setup.py develop` path would follow setup.cfg's script_dir to .venv/lib/<pkg>).
     "$VENV/bin/python" -m pip install --no-input --progress-bar off --no-build-isolation \
@@ -179,7 +182,7 @@ begin smoke
     -u _ROS_WHEELS_BOOTSTRAP_COMPLETE "$VENV/bin/python" -c '
 import rclpy, std_srvs.srv, sensor_msgs.msg, rosgraph_msgs.msg
 import pr_robot_msgs.msg, pr_robot_msgs.srv, pr_robot_msgs.action
-import pr_robot_sim, pr_robot_planner, pr_robot_control
+import pr_robot_model, pr_robot_runtime, pr_robot_sim, pr_robot_planner, pr_robot_control, pr_robot_bag, pr_robot_bringup
 print("imports ok")') >> "$step_log" 2>&1
 # Every console script the three packages declare is on the venv's PATH (.venv/bin).
 "$VENV/bin/python" - "${PKGS[@]}" >> "$step_log" 2>&1 <<'PY'

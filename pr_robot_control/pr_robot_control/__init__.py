@@ -1,1 +1,1 @@
-"""Two-stage controller (eq. 13, 19, 21), offline simulation, recorder and the pr-robot command."""
+"""Two-stage controller (eq. 13, 19, 21): laws, stage machine, correction, offline loop, pr_controller."""

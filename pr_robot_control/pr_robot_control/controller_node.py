@@ -60,8 +60,8 @@ from pr_robot_msgs.action import MoveTo
 from pr_robot_msgs.msg import ControllerStatus, PlanOptions
 from pr_robot_msgs.srv import PlanMove
 from pr_robot_planner.ros_io import DIRECT_OBJECTIVES, OBJECTIVE_CODES, OBJECTIVE_NAMES
-from pr_robot_sim.params import RobotParams
-from pr_robot_sim.ros_io import (
+from pr_robot_model.params import RobotParams
+from pr_robot_runtime.ros_io import (
     declare_schema,
     effort_command_cdr,
     effort_command_msg,
@@ -96,7 +96,7 @@ TERMINAL_STAGES = frozenset({Stage.DONE, Stage.FAILED, Stage.SAFE})
 @dataclass(frozen=True)
 class ControllerNodeParams(SpinSettings):
     """Node-only settings of ``pr_controller``; YAML keys ``node.<field>`` (with the executor and
-    real-time ones of :class:`pr_robot_sim.ros_io.SpinSettings`)."""
+    real-time ones of :class:`pr_robot_runtime.ros_io.SpinSettings`)."""
 
     mode: str = field(default='lockstep', metadata={
         'doc': "'lockstep': one step per joint_states sample; 'realtime': a timer at rate_hz",
@@ -604,7 +604,7 @@ def spin(node: ControllerNode, executor) -> None:
     """
     Spin the controller with its real-time settings (``node.rt_priority``, ``node.cpu``,
     ``node.lock_memory``); in realtime mode with ``node.loop: deadline`` the control ticks run
-    on absolute deadlines (:func:`pr_robot_sim.ros_io.spin_node`) instead of the wall timer.
+    on absolute deadlines (:func:`pr_robot_runtime.ros_io.spin_node`) instead of the wall timer.
     """
     if node.lockstep or node.params.loop == 'timer':
         spin_node(node, executor, node.params)

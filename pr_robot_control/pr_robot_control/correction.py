@@ -76,7 +76,7 @@ import numpy as np
 import numpy.typing as npt
 from pr_robot_planner.replan import RefineResult, refine_trajectory, warm_up
 from pr_robot_planner.sech_trajectory import SechTrajectory
-from pr_robot_sim.params import RobotParams, from_section, load_section
+from pr_robot_model.params import RobotParams, from_section, load_section
 
 from pr_robot_control.laws import ControlGains, SECTION
 from pr_robot_control.stages import ACTIVE_STAGES, Stage, TwoStageController

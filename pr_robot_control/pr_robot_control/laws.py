@@ -5,7 +5,7 @@ System state / input / parameters
 ---------------------------------
 x = [q1, q2, q1_dot, q2_dot] in m, rad, m/s, rad/s; tau1 in N on the slider. The model's
 ẍ-row of the slider is q̈1 = f1(x) + g11(x)·tau1 (eq. 9-10, from
-:func:`pr_robot_sim.dynamics.drift_and_gain`), and g11 > 0 always, so both laws cancel the
+:func:`pr_robot_model.dynamics.drift_and_gain`), and g11 > 0 always, so both laws cancel the
 drift and impose a chosen q̈1 exactly (partial feedback linearisation of the active joint):
 
     stage 1 (eq. 13):  tau1 = (−P1 (q1 − q1d) − D1 q̇1 − f1) / g11
@@ -29,8 +29,8 @@ import os
 
 import numpy as np
 import numpy.typing as npt
-from pr_robot_sim.dynamics import DQ1, Q1, drift_and_gain
-from pr_robot_sim.params import RobotParams, from_section, load_section
+from pr_robot_model.dynamics import DQ1, Q1, drift_and_gain
+from pr_robot_model.params import RobotParams, from_section, load_section
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -4,13 +4,13 @@ The whole two-stage move without a ROS graph: stage 1 → plan → stage 2 → h
 System state / input / parameters
 ---------------------------------
 x = [q1, q2, q1_dot, q2_dot] in m, rad, m/s, rad/s; tau1 in N; time t in s from the start of
-the run (t = 0 at x0). Model :class:`pr_robot_sim.params.RobotParams`, gains
+the run (t = 0 at x0). Model :class:`pr_robot_model.params.RobotParams`, gains
 :class:`pr_robot_control.laws.ControlGains`, planner settings ``PlannerParams`` of
 :mod:`pr_robot_planner.de_planner`.
 
 The run drives exactly the :class:`pr_robot_control.stages.TwoStageController` that the
 controller node wraps, with the suite's one integrator
-:func:`pr_robot_sim.dynamics.rk4_step`:
+:func:`pr_robot_model.dynamics.rk4_step`:
 
 * default (``control_period=None``): the law is evaluated at every RK4 stage inside each step,
   the continuous controller of the paper's Simulink model;
@@ -40,8 +40,8 @@ from typing import Any, Optional
 import numpy as np
 import numpy.typing as npt
 from pr_robot_planner.sech_trajectory import sech_reference
-from pr_robot_sim.dynamics import rk4_step
-from pr_robot_sim.params import RobotParams
+from pr_robot_model.dynamics import rk4_step
+from pr_robot_model.params import RobotParams
 
 from pr_robot_control.laws import ControlGains
 from pr_robot_control.stages import Stage, TwoStageController

@@ -16,7 +16,7 @@ from pr_robot_msgs.msg import ControllerStatus, Plan, PlanOptions
 from pr_robot_msgs.srv import PlanMove
 from pr_robot_planner.ros_io import RESPONSE_FIELDS, SECH_FAMILY
 from pr_robot_planner.sech_trajectory import SechTrajectory
-from pr_robot_sim.ros_io import NS_PER_S, time_msg
+from pr_robot_runtime.ros_io import NS_PER_S, time_msg
 
 from pr_robot_control.stages import PlanRequest, Stage, TwoStageController
 

@@ -5,7 +5,7 @@ System state / input / parameters
 ---------------------------------
 x = [q1, q2, q1_dot, q2_dot] in m, rad, m/s, rad/s; tau1 in N; time t in float seconds on
 whatever clock the caller uses (sim time in the nodes, run time offline). Gains:
-:class:`pr_robot_control.laws.ControlGains`; model: :class:`pr_robot_sim.params.RobotParams`.
+:class:`pr_robot_control.laws.ControlGains`; model: :class:`pr_robot_model.params.RobotParams`.
 
 Stages (values are the ``ControllerStatus`` constants)::
 
@@ -60,8 +60,8 @@ from typing import Any, Optional
 import numpy as np
 import numpy.typing as npt
 from pr_robot_planner.sech_trajectory import SechTrajectory
-from pr_robot_sim.dynamics import DQ1, DQ2, Q1, Q2, rk4_step
-from pr_robot_sim.params import RobotParams
+from pr_robot_model.dynamics import DQ1, DQ2, Q1, Q2, rk4_step
+from pr_robot_model.params import RobotParams
 
 from pr_robot_control.laws import (
     ControlGains,
@@ -501,7 +501,7 @@ class TwoStageController:
         """
         Return tau1 (N) of the current stage at (t, x); never changes the stage.
 
-        Usable as the law ``u(t, x)`` of :func:`pr_robot_sim.dynamics.rk4_step`.
+        Usable as the law ``u(t, x)`` of :func:`pr_robot_model.dynamics.rk4_step`.
         """
         stage = self._stage
         if stage is Stage.STAGE2:

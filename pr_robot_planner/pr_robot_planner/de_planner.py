@@ -59,7 +59,7 @@ import numpy.typing as npt
 
 from pr_robot_planner.cost import PassiveEndStates, TWO_PI, warm_up
 from pr_robot_planner.sech_trajectory import SechTrajectory, THETA_HALF
-from pr_robot_sim.params import from_section, load_section, RobotParams
+from pr_robot_model.params import from_section, load_section, RobotParams
 
 FloatArray = npt.NDArray[np.float64]
 Progress = Callable[[int, float], None]

@@ -54,9 +54,9 @@ Two models
    The reported duration, effort (Σ τ1² Δt), peak force and cost are of this loop.
    ``control_period_s = 0`` checks the continuous law instead.
 
-The numba kernels repeat the arithmetic of :func:`pr_robot_sim.dynamics.drift_and_gain` and
+The numba kernels repeat the arithmetic of :func:`pr_robot_model.dynamics.drift_and_gain` and
 :func:`pr_robot_control.laws.stage2_force` (numba cannot call them); the unit tests compare them
-with :func:`pr_robot_sim.dynamics.rk4_step` under the stage-2 law.
+with :func:`pr_robot_model.dynamics.rk4_step` under the stage-2 law.
 
 Bad input never raises: :func:`plan_direct` returns ``success=False`` with a specific
 ``reason`` (non-finite state, an unknown objective, a start at rest with sin q2 = 0 from which
@@ -79,7 +79,7 @@ from scipy.optimize import minimize
 from pr_robot_planner.spline_trajectory import (
     CLAMPED, FAMILY, MAX_SPANS, span_basis, span_coefficients, SplineTrajectory)
 from pr_robot_planner.de_planner import differential_evolution
-from pr_robot_sim.params import from_section, load_section, RobotParams
+from pr_robot_model.params import from_section, load_section, RobotParams
 
 try:  # numba is optional, as in .cost (same results, much slower without)
     import numba

@@ -19,7 +19,7 @@ import math
 import time
 
 import numpy as np
-from pr_robot_sim.params import RobotParams
+from pr_robot_model.params import RobotParams
 
 from pr_robot_planner import replan
 

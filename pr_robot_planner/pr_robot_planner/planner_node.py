@@ -35,8 +35,8 @@ from typing import Optional
 
 from pr_robot_msgs.msg import Plan
 from pr_robot_msgs.srv import PlanMove
-from pr_robot_sim.params import RobotParams
-from pr_robot_sim.ros_io import declare_schema, run_node
+from pr_robot_model.params import RobotParams
+from pr_robot_runtime.ros_io import declare_schema, run_node
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile

@@ -32,7 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pr_robot_planner.sech_trajectory import SechTrajectory, THETA_HALF
-from pr_robot_sim.params import RobotParams
+from pr_robot_model.params import RobotParams
 
 try:  # numba is optional, as in .cost
     import numba

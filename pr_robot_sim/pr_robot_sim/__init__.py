@@ -1,1 +1,1 @@
-"""PR underactuated robot: the model (eq. 1-3, 9-10), its integrator and the simulator node."""
+"""Simulator node pr_sim: integrates pr_robot_model.dynamics and publishes joint_states."""

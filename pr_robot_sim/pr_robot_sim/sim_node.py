@@ -2,7 +2,7 @@
 The simulator node ``pr_sim``: the PR robot's model integrated step by step on a ROS graph.
 
 State x = [q1, q2, q1_dot, q2_dot] (m, rad, m/s, rad/s), input tau1 (N) on the slider. Each
-step is :func:`pr_robot_sim.dynamics.rk4_step` with the commanded force held over the step
+step is :func:`pr_robot_model.dynamics.rk4_step` with the commanded force held over the step
 (zero-order hold, the way a sampled controller drives a plant), so the node computes exactly
 what ``pr-robot simulate --control-period <dt>`` computes offline.
 
@@ -52,9 +52,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
-from pr_robot_sim import ros_io
-from pr_robot_sim.dynamics import rk4_step
-from pr_robot_sim.params import RobotParams
+from pr_robot_runtime import ros_io
+from pr_robot_model.dynamics import rk4_step
+from pr_robot_model.params import RobotParams
 
 MODES = ('lockstep', 'realtime')
 #: Keys given per run, deliberately not in config/pr_robot.yaml (a node section of a params
@@ -69,7 +69,7 @@ JOINT_STATES_DEPTH = 10000
 @dataclass(frozen=True)
 class SimNodeParams(ros_io.SpinSettings):
     """Settings of the simulator node; YAML keys ``sim.<field>`` in the ``pr_sim`` section
-    (with the executor and real-time ones of :class:`pr_robot_sim.ros_io.SpinSettings`)."""
+    (with the executor and real-time ones of :class:`pr_robot_runtime.ros_io.SpinSettings`)."""
 
     mode: str = field(default='lockstep', metadata={
         'doc': "'lockstep': a step per controller answer; 'realtime': a wall timer steps",
@@ -280,9 +280,9 @@ class SimNode(Node):
 def spin(node: SimNode, executor) -> None:
     """
     Spin the simulator with its real-time settings (``sim.rt_priority``, ``sim.cpu``,
-    ``sim.lock_memory``: :func:`pr_robot_sim.ros_io.spin_node`). In realtime mode with
+    ``sim.lock_memory``: :func:`pr_robot_runtime.ros_io.spin_node`). In realtime mode with
     ``sim.loop: deadline`` the wall timer is replaced by a loop on absolute deadlines
-    (:func:`pr_robot_sim.ros_io.spin_periodic`, as ros2_control_node runs its update loop),
+    (:func:`pr_robot_runtime.ros_io.spin_periodic`, as ros2_control_node runs its update loop),
     whose period statistics are printed at the end.
     """
     if node.lockstep or node.params.loop == 'timer':

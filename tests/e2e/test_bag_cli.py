@@ -23,7 +23,7 @@ from mcap.reader import make_reader
 import numpy as np
 import pytest
 
-from pr_robot_control import mcap_io
+from pr_robot_bag import mcap_io
 
 pytestmark = pytest.mark.e2e
 
@@ -357,7 +357,7 @@ def test_cli_errors(tmp_path):
 
 def test_plot_arrays_reproduce_the_run(move_bag):
     """bag plot's decoding returns the simulated trace itself (time base: header stamps)."""
-    from pr_robot_control import bag_cmd
+    from pr_robot_bringup import bag_cmd
 
     res = move_bag['result']
     idx = np.asarray(move_bag['samples'])

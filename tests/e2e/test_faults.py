@@ -41,7 +41,7 @@ def _exe(name):
 
 
 def _params(tmp_path, x0, sim=None, controller=None):
-    from pr_robot_control.launch_cmd import write_params
+    from pr_robot_bringup.launch_cmd import write_params
 
     path = tmp_path / 'params.yaml'
     ctl = {'controller.hold_s': 0.5, 'node.plan_seed': 3, 'node.plan_timeout_s': PLAN_TIMEOUT_S,

@@ -44,7 +44,7 @@ def test_launched_move_equals_the_offline_simulation(ros_env, tmp_path):
 
 
 def test_plan_cli_exit_codes(ros_env, processes, tmp_path):
-    from pr_robot_sim.params import config_dir
+    from pr_robot_model.params import config_dir
 
     missing = run_pr_robot(['plan', '--state', '0', '0.5', '0', '0', '--target', '0', '1',
                     '--wait', '1'], ros_env, 60)

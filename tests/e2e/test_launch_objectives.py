@@ -23,7 +23,7 @@ MOVE = ['--case', 'case1', '--objective', 'min_time', '--hold', '1.0']
 
 
 def _params(tmp_path):
-    from pr_robot_sim.params import config_dir
+    from pr_robot_model.params import config_dir
     import yaml
 
     doc = yaml.safe_load((Path(config_dir()) / 'pr_robot.yaml').read_text(encoding='utf-8'))

@@ -2,7 +2,7 @@
 ``pr-robot simulate`` as a process: the JSON contract on stdout and the exit codes 0 / 1 / 2.
 
 Runs the installed console script when it sits next to the interpreter (the project venv),
-otherwise ``python -m pr_robot_control.cli`` (a source checkout on PYTHONPATH).
+otherwise ``python -m pr_robot_bringup.cli`` (a source checkout on PYTHONPATH).
 """
 
 import json
@@ -22,7 +22,7 @@ def pr_robot_command():
     script = Path(sys.executable).with_name('pr-robot')
     if script.is_file():
         return [str(script)]
-    return [sys.executable, '-m', 'pr_robot_control.cli']
+    return [sys.executable, '-m', 'pr_robot_bringup.cli']
 
 
 def run(*args):

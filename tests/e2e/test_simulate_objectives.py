@@ -20,7 +20,7 @@ TIMEOUT_S = 180.0
 
 def pr_robot(*args):
     script = Path(sys.executable).with_name('pr-robot')
-    cmd = [str(script)] if script.is_file() else [sys.executable, '-m', 'pr_robot_control.cli']
+    cmd = [str(script)] if script.is_file() else [sys.executable, '-m', 'pr_robot_bringup.cli']
     return subprocess.run(cmd + list(args), capture_output=True, text=True, timeout=TIMEOUT_S,
                           env=dict(os.environ), check=False)
 

@@ -22,7 +22,7 @@ TARGET = (0.1, 1.0)
 
 
 def _config(node_name, **extra):
-    from pr_robot_sim.params import load_section
+    from pr_robot_model.params import load_section
     from rclpy.parameter import Parameter
     values = dict(load_section(node_name))
     values.update(extra)
@@ -104,7 +104,7 @@ def test_move_to_runs_both_stages_with_feedback_and_plans_from_the_measured_stat
         graph, spin_until):
     from action_msgs.msg import GoalStatus
     from pr_robot_msgs.msg import ControllerStatus as S
-    from pr_robot_sim.ros_io import stamp_ns, state_from_joint_state
+    from pr_robot_runtime.ros_io import stamp_ns, state_from_joint_state
 
     feedback = []
     handle = _send_goal(graph, spin_until, feedback)

@@ -20,7 +20,7 @@ TARGET = (-0.3, 0.3)
 
 def config_overrides(node_name):
     """Return the node's config section as parameter overrides (as --params-file gives)."""
-    from pr_robot_sim.params import load_section
+    from pr_robot_model.params import load_section
     from rclpy.parameter import Parameter
     return [Parameter(k, value=v) for k, v in load_section(node_name).items()]
 
@@ -63,7 +63,7 @@ def _request(state, target, seed=-1, budget=0.0, objective=0):
 def test_plan_move_returns_the_core_plan_and_publishes_it(planner, spin_until):
     from pr_robot_msgs.srv import PlanMove
     from pr_robot_planner.de_planner import load_planner_params, plan_move
-    from pr_robot_sim.params import load_robot
+    from pr_robot_model.params import load_robot
 
     node, probe, executor, plans = planner
     client = probe.create_client(PlanMove, 'plan_move')

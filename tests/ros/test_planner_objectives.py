@@ -25,7 +25,7 @@ BUDGET_S = 60.0
 
 
 def _overrides():
-    from pr_robot_sim.params import load_section
+    from pr_robot_model.params import load_section
     from rclpy.parameter import Parameter
     return [Parameter(k, value=v) for k, v in load_section('pr_planner').items()]
 
@@ -78,7 +78,7 @@ def test_min_time_plan_honours_the_force_bound_and_is_the_core_plan(planner, spi
     from pr_robot_msgs.msg import PlanOptions as O
     from pr_robot_planner.direct_planner import (
         load_direct_params, plan_direct, reference_from_parameters)
-    from pr_robot_sim.params import load_robot
+    from pr_robot_model.params import load_robot
 
     node, client, executor, plans = planner
     [resp] = _call(client, executor, spin_until, [

@@ -45,14 +45,14 @@ def _joint_state(i, stamp):
 
 
 def test_round_trip_standard_and_suite_types(ros_context, tmp_path, spin_until):
-    from pr_robot_control.recorder import Recorder
+    from pr_robot_bag.recorder import Recorder
     from pr_robot_msgs.msg import ControllerStatus, Plan
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rclpy.serialization import deserialize_message, serialize_message
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
-    from pr_robot_control import mcap_io
+    from pr_robot_bag import mcap_io
 
     pub_node, rec_node, ex = _nodes(ros_context)
     qos = QoSProfile(depth=N, reliability=ReliabilityPolicy.RELIABLE)
@@ -148,13 +148,13 @@ def test_round_trip_standard_and_suite_types(ros_context, tmp_path, spin_until):
 
 
 def test_selection_late_topics_and_sim_time(ros_context, tmp_path, spin_until):
-    from pr_robot_control.recorder import Recorder
+    from pr_robot_bag.recorder import Recorder
     from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64MultiArray, String
 
-    from pr_robot_control import mcap_io
+    from pr_robot_bag import mcap_io
 
     pub_node, rec_node, ex = _nodes(
         ros_context, parameter_overrides=[Parameter('use_sim_time', value=True)])
@@ -197,8 +197,8 @@ def test_selection_late_topics_and_sim_time(ros_context, tmp_path, spin_until):
 def test_record_params_schema_matches_config():
     from dataclasses import fields
 
-    from pr_robot_control.recorder_node import RecordParams, run_custom_data
-    from pr_robot_sim.params import load_section
+    from pr_robot_bag.recorder_node import RecordParams, run_custom_data
+    from pr_robot_model.params import load_section
 
     section = {k: v for k, v in load_section('pr_record').items() if not k.startswith('robot.')}
     names = {f.name: f for f in fields(RecordParams)}
@@ -218,11 +218,11 @@ def test_record_params_schema_matches_config():
 
 def test_presubscribed_topic_records_from_the_first_message(ros_context, tmp_path, spin_until):
     """A named topic with a known type is subscribed before its publisher exists."""
-    from pr_robot_control.recorder import Recorder, known_type
+    from pr_robot_bag.recorder import Recorder, known_type
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float64MultiArray
 
-    from pr_robot_control import mcap_io
+    from pr_robot_bag import mcap_io
 
     assert known_type('/r1/joint_states', {'joint_states': 'J', 'states': 'S'}) == 'J'
     assert known_type('/r1/xjoint_states', {'joint_states': 'J'}) is None
@@ -258,12 +258,12 @@ def test_presubscribed_topic_records_from_the_first_message(ros_context, tmp_pat
 
 def test_drain_writes_what_is_queued_at_stop(ros_context, tmp_path, spin_until):
     """Messages queued while the executor did not run are written by the stop-time drain."""
-    from pr_robot_control.recorder import Recorder
-    from pr_robot_control.recorder_node import drain
+    from pr_robot_bag.recorder import Recorder
+    from pr_robot_bag.recorder_node import drain
     from rclpy.qos import QoSProfile
     from std_msgs.msg import Float64MultiArray
 
-    from pr_robot_control import mcap_io
+    from pr_robot_bag import mcap_io
 
     pub_node, rec_node, ex = _nodes(ros_context)
     rec = Recorder(rec_node, tmp_path / 'drain.mcap', topics=['q'],

@@ -28,7 +28,7 @@ def test_bad_commands_rejected_counted_throttled_and_state_stays_finite(
     from std_msgs.msg import Float64MultiArray
 
     from pr_robot_msgs.msg import SimStatus
-    from pr_robot_sim.params import config_dir
+    from pr_robot_model.params import config_dir
 
     sim = processes.start([str(Path(sys.executable).parent / 'pr_sim'), '--ros-args',
                            '--params-file', str(Path(config_dir()) / 'pr_robot.yaml'),

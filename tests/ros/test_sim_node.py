@@ -81,7 +81,7 @@ def graph(ros_context, request):
 
 
 def _state(msg):
-    from pr_robot_sim.ros_io import state_from_joint_state
+    from pr_robot_runtime.ros_io import state_from_joint_state
     return state_from_joint_state(msg)
 
 
@@ -91,8 +91,8 @@ def _ns(msg):
 
 @pytest.mark.parametrize('graph', [{'mode': 'lockstep'}], indirect=True)
 def test_lockstep_steps_once_per_answer_with_the_core_integrator(graph, spin_until):
-    from pr_robot_sim.dynamics import rk4_step
-    from pr_robot_sim.params import RobotParams
+    from pr_robot_model.dynamics import rk4_step
+    from pr_robot_model.params import RobotParams
 
     probe = graph
     assert spin_until(probe.executor, lambda: probe.states, WAIT_S), 'no joint_states'
@@ -197,7 +197,7 @@ def test_raw_cdr_readers_agree_with_rclpy():
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-    from pr_robot_sim import ros_io
+    from pr_robot_runtime import ros_io
 
     checked = 0
     for frame_id in ('', 'a', 'ab', 'abc', 'base_link'):
@@ -239,7 +239,7 @@ def test_raw_cdr_writers_equal_the_rclpy_messages():
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
-    from pr_robot_sim import ros_io
+    from pr_robot_runtime import ros_io
 
     x = np.array([0.1, -0.2, 0.3, math.pi])
     for frame_id in ('', 'a', 'ab', 'abc', 'abcd', 'base_link'):

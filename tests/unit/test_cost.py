@@ -11,8 +11,8 @@ from scipy.integrate import solve_ivp
 
 from pr_robot_planner import cost
 from pr_robot_planner.sech_trajectory import sech_reference
-from pr_robot_sim.dynamics import drift_and_gain, state_derivative
-from pr_robot_sim.params import RobotParams
+from pr_robot_model.dynamics import drift_and_gain, state_derivative
+from pr_robot_model.params import RobotParams
 
 ROBOT = RobotParams()
 P2, D2 = 1.0, 1.8

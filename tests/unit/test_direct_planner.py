@@ -2,7 +2,7 @@
 Tests of the direct planner (issue 7): pr_robot_planner.direct_planner and spline_trajectory.
 
 The executed loop is simulated here with the suite's own integrator
-(pr_robot_sim.dynamics.rk4_step) and stage-2 law (pr_robot_control.laws.stage2_force), not
+(pr_robot_model.dynamics.rk4_step) and stage-2 law (pr_robot_control.laws.stage2_force), not
 with the planner's numba kernel, so a kernel that drifted from the model would fail them.
 """
 
@@ -17,8 +17,8 @@ from pr_robot_planner import direct_planner as dp
 from pr_robot_planner.direct_planner import (DirectParams, OBJECTIVES, plan_direct,
                                              reference_from_parameters)
 from pr_robot_planner.spline_trajectory import full_controls, SplineTrajectory
-from pr_robot_sim.dynamics import rk4_step
-from pr_robot_sim.params import RobotParams
+from pr_robot_model.dynamics import rk4_step
+from pr_robot_model.params import RobotParams
 
 ROBOT = RobotParams()
 GAINS = ControlGains()

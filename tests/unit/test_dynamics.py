@@ -10,10 +10,10 @@ from the link-2 centre-of-mass position and differentiated numerically.
 import math
 
 import numpy as np
-from pr_robot_sim.params import RobotParams
+from pr_robot_model.params import RobotParams
 import pytest
 
-from pr_robot_sim import dynamics
+from pr_robot_model import dynamics
 
 ROBOT = RobotParams()
 OTHER_ROBOT = RobotParams(m1=2.5, m2=0.7, l2=0.35, J2=0.02)

@@ -11,12 +11,12 @@ import math
 import numpy as np
 from pr_robot_control.laws import ControlGains
 from pr_robot_planner.sech_trajectory import SechTrajectory
-from pr_robot_sim.params import RobotParams, config_dir
+from pr_robot_model.params import RobotParams, config_dir
 import pytest
 import yaml
 
 from pr_robot_control import laws
-from pr_robot_sim import dynamics
+from pr_robot_model import dynamics
 
 ROBOT = RobotParams()
 

@@ -1,4 +1,4 @@
-"""Unit tests of pr_robot_control.mcap_io (no rclpy): definitions, writer, readers, recover.
+"""Unit tests of pr_robot_bag.mcap_io (no rclpy): definitions, writer, readers, recover.
 
 Round trips go through independent code where it exists: messages are encoded with
 mcap-ros2-support's dynamic encoder and read back with mcap's own reader + mcap-ros2-support's
@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 import yaml
 
-from pr_robot_control import bag_cmd, mcap_io
+from pr_robot_bag import mcap_io
+from pr_robot_bringup import bag_cmd
 
 DELIM = '=' * 80
 

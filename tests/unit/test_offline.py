@@ -12,10 +12,10 @@ from multiprocessing import get_context
 
 import numpy as np
 from pr_robot_control.laws import ControlGains, load_gains
-from pr_robot_control.simulate_cmd import load_planner_params
+from pr_robot_bringup.simulate_cmd import load_planner_params
 from pr_robot_control.stages import Stage
 from pr_robot_planner.sech_trajectory import SechTrajectory
-from pr_robot_sim.params import RobotParams, load_cases, load_robot
+from pr_robot_model.params import RobotParams, load_cases, load_robot
 import pytest
 
 from pr_robot_control import offline
@@ -242,7 +242,7 @@ def test_arbitrary_moves_succeed_or_fail_clearly():
 def test_plot_run_takes_plain_arrays(tmp_path):
     res = offline.simulate([0.2, -0.1, 0.0, 0.0], [-0.3, 0.3], ROBOT, ControlGains(), None,
                            seed=0, hold_s=0.5, plan_fn=hand_planner([]))
-    from pr_robot_control.plotting import plot_run
+    from pr_robot_bringup.plotting import plot_run
     path = tmp_path / 'run.png'
     out = plot_run(res.t.tolist(), res.x.tolist(), res.tau1.tolist(), res.events(),
                    reference=res.reference(), path=path, title='hand plan', q1d=-0.3,
@@ -256,8 +256,8 @@ def test_core_modules_import_neither_rclpy_nor_matplotlib():
     import sys
     code = ('import sys; sys.modules["rclpy"] = None\n'
             'import pr_robot_control.laws, pr_robot_control.stages\n'
-            'import pr_robot_control.offline, pr_robot_control.plotting\n'
-            'import pr_robot_control.cli, pr_robot_control.simulate_cmd\n'
+            'import pr_robot_control.offline, pr_robot_bringup.plotting\n'
+            'import pr_robot_bringup.cli, pr_robot_bringup.simulate_cmd\n'
             'assert "matplotlib" not in sys.modules, "matplotlib imported at module level"\n')
     proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           timeout=60, check=False)

@@ -16,8 +16,8 @@ from pr_robot_planner import cost
 from pr_robot_planner.de_planner import (END_SPEED_PER_B2_OVER_W2, load_planner_params,
                                          plan_move, PlannerParams, PlanResult)
 from pr_robot_planner.sech_trajectory import sech_reference, SechTrajectory
-from pr_robot_sim.dynamics import drift_and_gain, rk4_step, state_derivative
-from pr_robot_sim.params import load_cases, RobotParams
+from pr_robot_model.dynamics import drift_and_gain, rk4_step, state_derivative
+from pr_robot_model.params import load_cases, RobotParams
 
 ROBOT = RobotParams()
 # the defaults, with a time budget that a loaded CI machine cannot hit (results must not depend

@@ -11,7 +11,7 @@ import pytest
 
 from pr_robot_control.laws import load_gains, stage1_force
 from pr_robot_control.stages import Stage, TwoStageController
-from pr_robot_sim.params import load_robot
+from pr_robot_model.params import load_robot
 
 Q1D, Q2D = 0.2, 0.5
 

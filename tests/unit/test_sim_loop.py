@@ -1,4 +1,4 @@
-"""The real-time loop helpers of pr_robot_sim.ros_io: absolute deadlines, skips, settings.
+"""The real-time loop helpers of pr_robot_runtime.ros_io: absolute deadlines, skips, settings.
 
 A stand-in executor (``spin_once`` sleeps for the timeout it is given) and context (``ok()``
 until enough ticks ran; the loop asks it every ~50 ms) drive :func:`spin_periodic`; no DDS.
@@ -11,7 +11,7 @@ import time
 import numpy as np
 from rosutil import process_state, wait_until
 
-from pr_robot_sim import ros_io
+from pr_robot_runtime import ros_io
 
 PERIOD_S = 0.002
 PERIOD_NS = round(PERIOD_S * 1e9)
@@ -109,7 +109,7 @@ def test_idle_poll_dies_with_the_process_that_started_it():
     cpu = min(os.sched_getaffinity(0))
     parent = subprocess.Popen(
         [sys.executable, '-c', 'import sys, time\n'
-         'from pr_robot_sim import ros_io\n'
+         'from pr_robot_runtime import ros_io\n'
          f'p = ros_io.start_idle_poll({cpu})\n'
          'print(p.pid, flush=True)\n'
          'time.sleep(60)\n'], stdout=subprocess.PIPE, text=True)

@@ -26,8 +26,8 @@ def config_dir() -> Path:
     Return the directory that holds ``pr_robot.yaml`` and ``cases.yaml``.
 
     Looked up in this order: ``$PR_ROBOT_CONFIG_DIR``; the repository's ``config/`` (an
-    editable install or a source checkout); ``<prefix>/share/pr_robot_sim/config`` (a colcon
-    or pip install).
+    editable install or a source checkout); ``<prefix>/share/pr_robot_model/config`` (a colcon
+    install, where this package's setup.py puts it; or a pip install).
     """
     env = os.environ.get(CONFIG_ENV)
     if env:
@@ -38,7 +38,7 @@ def config_dir() -> Path:
         return repo
     for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) + [
             os.sys.prefix]:
-        cand = Path(prefix) / 'share' / 'pr_robot_sim' / 'config'
+        cand = Path(prefix) / 'share' / 'pr_robot_model' / 'config'
         if prefix and (cand / 'pr_robot.yaml').is_file():
             return cand
     raise FileNotFoundError(

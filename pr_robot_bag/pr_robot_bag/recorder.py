@@ -32,7 +32,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from pr_robot_control import mcap_io
+from pr_robot_bag import mcap_io
 
 #: Default history depth of the recorder's subscriptions: a 1 kHz topic survives a 10 s lag of
 #: the recorder's executor (measured: a CPU-starved recorder fell 1.8 s behind a lockstep move

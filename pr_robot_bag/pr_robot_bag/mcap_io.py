@@ -72,7 +72,7 @@ DEFAULT_FLUSH_PERIOD_S = 1.0
 METADATA_VERSION = 9
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 DEFINITION_DELIMITER = '=' * 80
-LIBRARY = 'pr_robot_control.mcap_io'
+LIBRARY = 'pr_robot_bag.mcap_io'
 
 # rosbag2's list (local_message_definition_source.cpp): these are never looked up as files.
 PRIMITIVE_TYPES = frozenset({

@@ -31,7 +31,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from pr_robot_sim.params import from_section
+from pr_robot_model.params import from_section
 
 #: Joint names of the robot, in state order (ros2_control joint_state_broadcaster style).
 JOINT_NAMES = ('prismatic_joint', 'revolute_joint')
@@ -78,7 +78,7 @@ def declare_schema(node, cls, prefix: str, read_only: bool = True):
     ``-p name:=value`` override them; each gets a ``ParameterDescriptor`` with the field's
     ``metadata['doc']`` as description, its ``range`` as floating-point/integer range and its
     ``choices`` as additional constraints. Values are validated by
-    :func:`pr_robot_sim.params.from_section` (ranges) and against ``choices``; a bad value
+    :func:`pr_robot_model.params.from_section` (ranges) and against ``choices``; a bad value
     raises ``ValueError``, so a node with a bad parameters file fails at start, loudly.
 
     Parameters

@@ -97,12 +97,12 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
     """Run one move of the sweep and return its record (plain JSON types)."""
     from dataclasses import replace
 
-    from pr_robot_sim.params import load_cases, load_robot
+    from pr_robot_model.params import load_cases, load_robot
 
     from pr_robot_control.correction import load_correction
     from pr_robot_control.laws import load_gains
     from pr_robot_control.offline import simulate
-    from pr_robot_control.simulate_cmd import load_planner_params
+    from pr_robot_bringup.simulate_cmd import load_planner_params
     path = job.get('params_file')
     robot = load_robot(path)
     case = load_cases()[job['case']]
@@ -202,7 +202,7 @@ def run(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if value is not None and not (math.isfinite(value) and value >= 0.0):
             parser.error(f'--{name.replace("_", "-")} must be >= 0')
-    from pr_robot_sim.params import load_cases
+    from pr_robot_model.params import load_cases
     known = load_cases()
     for case in args.cases:
         if case not in known:

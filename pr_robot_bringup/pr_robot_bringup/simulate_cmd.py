@@ -100,7 +100,7 @@ def load_planner_params(path: Optional[str]) -> Any:
     loader = getattr(de_planner, 'load_planner_params', None)
     if loader is not None:
         return loader(path)
-    from pr_robot_sim.params import from_section, load_section
+    from pr_robot_model.params import from_section, load_section
     return from_section(de_planner.PlannerParams, load_section('pr_planner', path), 'planner')
 
 
@@ -108,7 +108,7 @@ def parse_factors(items) -> dict[str, float]:
     """Return {'m2': 1.1, ...} from ['m2=1.1', ...]; ValueError on a bad item or name."""
     from dataclasses import fields
 
-    from pr_robot_sim.params import RobotParams
+    from pr_robot_model.params import RobotParams
     known = {f.name for f in fields(RobotParams)}
     out = {}
     for item in items:
@@ -126,7 +126,7 @@ def parse_factors(items) -> dict[str, float]:
 def _resolve_move(args: argparse.Namespace) -> tuple[str, list[float], list[float]]:
     """Return (case label, x0, target) from the arguments, or raise ValueError (bad usage)."""
     if args.case is not None:
-        from pr_robot_sim.params import load_cases
+        from pr_robot_model.params import load_cases
         cases = load_cases(args.cases)
         if args.case not in cases:
             raise ValueError(f'unknown case {args.case!r} (known: {", ".join(sorted(cases))})')
@@ -191,7 +191,7 @@ def run(args: argparse.Namespace) -> int:
                                       and (value > 0.0 or name in ('hold', 'plan_latency'))):
             parser.error(f'--{name.replace("_", "-")} must be a positive number, got {value}')
 
-    from pr_robot_sim.params import load_robot
+    from pr_robot_model.params import load_robot
 
     from pr_robot_control.correction import load_correction
     from pr_robot_control.laws import load_gains
@@ -238,7 +238,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         LOG.error('%s: move failed: %s', case, result.reason)
     if args.plot:
-        from pr_robot_control.plotting import plot_run
+        from pr_robot_bringup.plotting import plot_run
         mode = ('continuous law' if args.control_period is None
                 else f'force held {args.control_period:g} s')
         title = (f'{case}: x0 = [{", ".join(f"{v:.4g}" for v in x0)}] → '

@@ -21,14 +21,14 @@ import sys
 import time
 from typing import Any
 
-from pr_robot_sim.ros_io import init_ros, spin_until_shutdown, stop_signal
+from pr_robot_runtime.ros_io import init_ros, spin_until_shutdown, stop_signal
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from pr_robot_control import mcap_io
-from pr_robot_control.recorder import DEFAULT_QOS_DEPTH, Recorder
+from pr_robot_bag import mcap_io
+from pr_robot_bag.recorder import DEFAULT_QOS_DEPTH, Recorder
 
 #: The suite's topics (relative names: ``-r __ns:=/r1`` records robot r1).
 SUITE_TOPICS = ('joint_states', 'effort_controller/commands', 'controller/status',
@@ -102,7 +102,7 @@ def declare_record_params(node: Node) -> RecordParams:
 
 def run_custom_data(params: RecordParams) -> dict[str, str]:
     """Return the ``custom_data`` map of a run (see the module docstring)."""
-    from pr_robot_sim.params import config_dir, load_section
+    from pr_robot_model.params import config_dir, load_section
 
     out: dict[str, str] = {}
     try:

@@ -44,7 +44,7 @@ from typing import Any, Optional
 #: (package, console script, node name) of the graph's processes.
 NODES = {'sim': ('pr_robot_sim', 'pr_sim'), 'planner': ('pr_robot_planner', 'pr_planner'),
          'controller': ('pr_robot_control', 'pr_controller'),
-         'record': ('pr_robot_control', 'pr_record')}
+         'record': ('pr_robot_bag', 'pr_record')}
 MODES = ('lockstep', 'realtime')
 #: s, --correction corrected --mode realtime: default run-ahead of the re-plans (above every
 #: re-plan's wall time measured in bench/README.md, 318 ms; docs/robustness.md)
@@ -268,7 +268,7 @@ def write_params(path: Path, params_file: Optional[str], per_node: dict[str, dic
     which a plain ``pr_sim:`` key does not; the run's values are written into the same
     sections, because a node section beats a plain ``-p`` override.
     """
-    from pr_robot_sim.params import load_section
+    from pr_robot_model.params import load_section
     import yaml
     doc = {}
     for node, values in per_node.items():
@@ -328,7 +328,7 @@ class Graph:
 
 
 def _resolve_move(args) -> tuple[str, list[float], list[float]]:
-    from pr_robot_control.simulate_cmd import _resolve_move as resolve
+    from pr_robot_bringup.simulate_cmd import _resolve_move as resolve
     if args.case is None and args.x0 is None:
         args.case = 'case1'
     return resolve(args)
@@ -426,7 +426,7 @@ def run_launch(args: argparse.Namespace) -> int:
     if args.json:
         sys.stdout.write(json.dumps(out) + '\n')
     else:
-        from pr_robot_control.simulate_cmd import _human
+        from pr_robot_bringup.simulate_cmd import _human
         for s in summaries:
             print((s.get('robot') or '') + ' ' + _human(s, s.get('reason', '')))
         print(f'wall time {wall:.2f} s ({args.mode})')
@@ -438,7 +438,7 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
     from pr_robot_msgs.action import MoveTo
     from pr_robot_msgs.msg import ControllerStatus
     from pr_robot_msgs.srv import PlanMove
-    from pr_robot_sim.ros_io import make_executor
+    from pr_robot_runtime.ros_io import make_executor
     import rclpy
     from rclpy.action import ActionClient
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -491,7 +491,7 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
         graph.start(f'controller{tag}', *NODES['controller'], ns + remap + common)
     record_path = None
     if not args.no_record:
-        from pr_robot_control.recorder_node import SUITE_TOPICS
+        from pr_robot_bag.recorder_node import SUITE_TOPICS
         record_path = args.record or _default_record_path(case)
         topics = [f'{r.ns}/{t}'.lstrip('/') if r.ns else t for r in robots for t in SUITE_TOPICS
                   if t != 'planner/plans'] + ['/planner/plans']
@@ -592,7 +592,7 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
         node.destroy_node()
         rclpy.try_shutdown()
 
-    from pr_robot_sim.params import load_robot
+    from pr_robot_model.params import load_robot
 
     from pr_robot_control.laws import load_gains
     robot = load_robot(args.params)
@@ -626,7 +626,7 @@ def _move_duration(args, case: str) -> Optional[float]:
         return float(args.duration)
     if args.objective != 'min_effort' or args.x0 is not None:
         return None
-    from pr_robot_sim.params import load_cases
+    from pr_robot_model.params import load_cases
     paper = (load_cases(args.cases).get(case) or {}).get('paper') or {}
     final = paper.get('final_s')
     return float(final) if final is not None else None
@@ -664,8 +664,8 @@ def summary_from_graph(case: str, x0, target, seed: int, states: list, status: l
     """
     from pr_robot_planner.ros_io import OBJECTIVE_NAMES
     import numpy as np
-    from pr_robot_sim.dynamics import rk4_step
-    from pr_robot_sim.ros_io import stamp_ns, state_from_joint_state
+    from pr_robot_model.dynamics import rk4_step
+    from pr_robot_runtime.ros_io import stamp_ns, state_from_joint_state
 
     from pr_robot_control.offline import SimResult
     from pr_robot_control.stages import TIME_EPS_S, Stage

@@ -27,7 +27,7 @@ import sys
 import time
 from typing import Any
 
-from pr_robot_control import mcap_io
+from pr_robot_bag import mcap_io
 
 
 def register(subparsers: Any) -> None:
@@ -305,7 +305,7 @@ def rclpy_decoder(type_name: str):
     try:
         from rclpy.serialization import deserialize_message
 
-        from pr_robot_control.recorder import message_class
+        from pr_robot_bag.recorder import message_class
 
         cls = message_class(type_name)
     except (ImportError, ValueError):
@@ -339,7 +339,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
         arr = run_arrays(args.file)
     except ValueError as exc:
         return _fail(str(exc))
-    from pr_robot_control.plotting import plot_run
+    from pr_robot_bringup.plotting import plot_run
 
     info = mcap_io.bag_info(args.file)
     custom = (info['metadata'].get('rosbag2') or {}).get('custom_data') or {}
@@ -401,7 +401,7 @@ def cmd_play(args: argparse.Namespace) -> int:
     from rclpy.executors import ExternalShutdownException
     from rosgraph_msgs.msg import Clock
 
-    from pr_robot_control.recorder import message_class, profile_to_qos
+    from pr_robot_bag.recorder import message_class, profile_to_qos
 
     info = mcap_io.bag_info(args.file)
     rb_topics = {}

@@ -31,7 +31,7 @@ from typing import Union
 import numpy as np
 import numpy.typing as npt
 
-from pr_robot_sim.params import RobotParams
+from pr_robot_model.params import RobotParams
 
 FloatArray = npt.NDArray[np.float64]
 Q1, Q2, DQ1, DQ2 = range(4)

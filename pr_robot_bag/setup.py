@@ -1,0 +1,21 @@
+from setuptools import find_packages, setup
+
+package_name = 'pr_robot_bag'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools', 'mcap', 'mcap-ros2-support', 'pyyaml', 'pr_robot_model', 'pr_robot_runtime'],
+    extras_require={'test': ['pytest']},
+    zip_safe=True,
+    maintainer='pr_robot developers',
+    maintainer_email='pr-robot@example.invalid',
+    license='Apache-2.0',
+    description='Recording: the rosbag2-compatible MCAP writer, readers (info, recover, export) and the recorder node pr_record.',
+    entry_points={'console_scripts': ['pr_record = pr_robot_bag.recorder_node:main']},
+)

@@ -1,0 +1,1 @@
+"""The pr-robot command: its verbs, the launcher process graph, run plots."""
