@@ -9,7 +9,7 @@ Runs (each in its own ROS domain, loopback discovery; every process ended by PID
 2. ``flood``: the same pair published as fast as one Python process can for ``--seconds``
    (reliable, depth 1000); reports the message rate the recorder wrote and its CPU share.
 3. ``info``: ``bag info`` on a 30 s, 1 kHz two-topic file (60 000 messages): in-process
-   ``mcap_io.bag_info`` (median of 5) and the ``pr-robot bag info`` command (wall, incl. start-up).
+   ``bag_info.bag_info`` (median of 5) and the ``pr-robot bag info`` command (wall, incl. start-up).
 4. ``lockstep``: ``pr_sim`` in lockstep mode with a stand-in controller process (answers each
    joint_states with a Float64MultiArray force at once, EventsExecutor, 1-argument callback), for
    ``--seconds`` without and then with ``pr_record`` (use_sim_time, default topics): lockstep
@@ -109,8 +109,7 @@ print('steps', n[0], time.monotonic() - t[0], flush=True)
 
 def run_lockstep(seconds: float, domain: int, tmp: Path, record: bool) -> dict:
     """Lockstep pr_sim + stand-in controller, with or without pr_record."""
-    from pr_robot_bag import mcap_io
-
+    from pr_robot_bag import info as bag_info
     env = _env(domain)
     repo = Path(__file__).resolve().parents[1]
     params = str(repo / 'config' / 'pr_robot.yaml')
@@ -149,7 +148,7 @@ def run_lockstep(seconds: float, domain: int, tmp: Path, record: bool) -> dict:
     res = {'record': record, 'steps': int(steps), 'seconds': float(ctl_s),
            'steps_per_s': int(steps) / float(ctl_s)}
     if record:
-        info = mcap_io.bag_info(out)
+        info = bag_info.bag_info(out)
         res.update(recorded=info['message_count'],
                    topics={t['name']: t['count'] for t in info['topics']},
                    sim_duration_s=info['duration_s'],
@@ -185,8 +184,7 @@ def _stop(p: subprocess.Popen) -> int:
 
 def run_pair(rate_hz: float, seconds: float, domain: int, tmp: Path) -> dict:
     """Publish the pair at ``rate_hz`` (0 = as fast as possible) while pr_record records."""
-    from pr_robot_bag import mcap_io
-
+    from pr_robot_bag import info as bag_info
     env = _env(domain)
     out = tmp / f'bench_{int(rate_hz)}.mcap'
     script = tmp / 'bench_pub.py'
@@ -208,7 +206,7 @@ def run_pair(rate_hz: float, seconds: float, domain: int, tmp: Path) -> dict:
     finally:
         _stop(pub)
         code = _stop(rec)
-    info = mcap_io.bag_info(out)
+    info = bag_info.bag_info(out)
     recorded = info['message_count']
     return {'rate_hz_per_topic': rate_hz, 'seconds': float(pub_s), 'sent': int(sent),
             'recorded': recorded, 'recorded_per_s': recorded / float(pub_s),
@@ -221,17 +219,18 @@ def make_30s_bag(path: Path) -> None:
     """30 s of JointState + Float64MultiArray at 1 kHz each (60 000 messages)."""
     from mcap_ros2._dynamic import serialize_dynamic
 
-    from pr_robot_bag import mcap_io
-
-    _, js = mcap_io.message_definition('sensor_msgs/msg/JointState')
-    _, fa = mcap_io.message_definition('std_msgs/msg/Float64MultiArray')
+    from pr_robot_bag import definitions as bag_definitions
+    from pr_robot_bag import metadata as bag_metadata
+    from pr_robot_bag import writer as bag_writer
+    _, js = bag_definitions.message_definition('sensor_msgs/msg/JointState')
+    _, fa = bag_definitions.message_definition('std_msgs/msg/Float64MultiArray')
     ejs = serialize_dynamic('sensor_msgs/msg/JointState', js)['sensor_msgs/msg/JointState']
     efa = serialize_dynamic('std_msgs/msg/Float64MultiArray', fa)[
         'std_msgs/msg/Float64MultiArray']
-    with mcap_io.BagWriter(path, custom_data={'case': 'bench'}) as w:
-        w.add_topic('/joint_states', 'sensor_msgs/msg/JointState', [mcap_io.qos_profile()])
+    with bag_writer.BagWriter(path, custom_data={'case': 'bench'}) as w:
+        w.add_topic('/joint_states', 'sensor_msgs/msg/JointState', [bag_metadata.qos_profile()])
         w.add_topic('/effort_controller/commands', 'std_msgs/msg/Float64MultiArray',
-                    [mcap_io.qos_profile()])
+                    [bag_metadata.qos_profile()])
         for i in range(30_000):
             t = i * 1_000_000
             w.write('/joint_states', ejs({
@@ -243,14 +242,13 @@ def make_30s_bag(path: Path) -> None:
 
 
 def run_info(tmp: Path) -> dict:
-    from pr_robot_bag import mcap_io
-
+    from pr_robot_bag import info as bag_info
     path = tmp / 'info_30s_1khz.mcap'
     make_30s_bag(path)
     times = []
     for _ in range(5):
         t0 = time.perf_counter()
-        info = mcap_io.bag_info(path)
+        info = bag_info.bag_info(path)
         times.append(time.perf_counter() - t0)
     assert info['message_count'] == 60_000
     cli = []

@@ -24,7 +24,7 @@ import numpy as np
 from pr_robot_control.correction import load_correction
 from pr_robot_control.laws import load_gains
 from pr_robot_control.offline import simulate
-from pr_robot_bringup.simulate_cmd import load_planner_params
+from pr_robot_planner.de_planner import load_planner_params
 from pr_robot_control.stages import Stage
 from pr_robot_planner.replan import closed_loop_end_states, warm_up
 from pr_robot_model.params import load_cases, load_robot

@@ -1,7 +1,7 @@
 """
 Robustness benchmark (issue 7): paper vs corrected mode under plant error and noise.
 
-Runs ``pr-robot sweep`` (:func:`pr_robot_bringup.sweep_cmd.sweep`: cases 1-3 × {nominal,
+Runs ``pr-robot sweep`` (:func:`pr_robot_bringup.verb.sweep.sweep`: cases 1-3 × {nominal,
 +5 %, +10 % on m2, l2, J2} × {no noise, σ = 1e-3 for ``--seeds`` seeds}, both modes) or reads
 the ``--jsonl`` output of one or more sweeps, then writes the table (markdown, stdout) and a
 plot of the final |q2 − q2_goal| per case and condition, the modes side by side (log scale).
@@ -18,7 +18,7 @@ import json
 import math
 
 import numpy as np
-from pr_robot_bringup.sweep_cmd import format_table, sweep, table
+from pr_robot_bringup.verb.sweep import format_table, sweep, table
 
 TARGET = 5e-3
 NOMINAL_TARGET = 1e-3

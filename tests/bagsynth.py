@@ -16,7 +16,9 @@ from pathlib import Path
 from mcap_ros2._dynamic import serialize_dynamic
 import numpy as np
 
-from pr_robot_bag import mcap_io
+from pr_robot_bag import definitions as bag_definitions
+from pr_robot_bag import metadata as bag_metadata
+from pr_robot_bag import writer as bag_writer
 
 TYPES = {
     '/joint_states': 'sensor_msgs/msg/JointState',
@@ -32,8 +34,8 @@ def offline_run(case: str = 'case1', seed: int = 0):
     """Run the offline simulator for ``case`` with the suite's config."""
     from pr_robot_control.laws import load_gains
     from pr_robot_control.offline import simulate
-    from pr_robot_planner.de_planner import load_planner_params
     from pr_robot_model.params import load_cases, load_robot
+    from pr_robot_planner.de_planner import load_planner_params
 
     c = load_cases()[case]
     return simulate(c['x0'], c['target'], load_robot(), load_gains(), load_planner_params(),
@@ -55,14 +57,14 @@ def write_move_bag(path: str | Path, result=None, case: str = 'case1', seed: int
     result = result if result is not None else offline_run(case, seed)
     enc = {}
     for topic, type_name in TYPES.items():
-        _, text = mcap_io.message_definition(type_name)
+        _, text = bag_definitions.message_definition(type_name)
         enc[topic] = serialize_dynamic(type_name, text)[type_name]
     custom = {'case': result.case, 'seed': str(seed), 'source': 'offline simulator'}
     counts = {t: 0 for t in TYPES}
     q1d, q2d = (float(v) for v in result.target)
-    with mcap_io.BagWriter(path, custom_data=custom) as w:
+    with bag_writer.BagWriter(path, custom_data=custom) as w:
         for topic, type_name in TYPES.items():
-            w.add_topic(topic, type_name, [mcap_io.qos_profile()])
+            w.add_topic(topic, type_name, [bag_metadata.qos_profile()])
 
         def put(topic, msg, t_ns):
             w.write(topic, enc[topic](msg), t_ns + log_shift)

@@ -23,7 +23,6 @@ publisher is) and its publishers' offered profiles written to the channel metada
 
 from __future__ import annotations
 
-import importlib
 import os
 import re
 from typing import Any, Iterable
@@ -32,7 +31,9 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from pr_robot_bag import mcap_io
+from pr_robot_bag import metadata as bag_metadata
+from pr_robot_bag import writer as bag_writer
+from pr_robot_bag.typesupport import message_class
 
 #: Default history depth of the recorder's subscriptions: a 1 kHz topic survives a 10 s lag of
 #: the recorder's executor (measured: a CPU-starved recorder fell 1.8 s behind a lockstep move
@@ -40,14 +41,6 @@ from pr_robot_bag import mcap_io
 DEFAULT_QOS_DEPTH = 10000
 
 
-def message_class(type_name: str) -> type:
-    """Import ``pkg/msg/Type`` (the Python typesupport) by name; raises ImportError."""
-    pkg, ns, name = mcap_io.split_type(type_name)
-    try:
-        module = importlib.import_module(f'{pkg}.{ns}')
-        return getattr(module, name)
-    except (ImportError, AttributeError) as exc:
-        raise ImportError(f'no Python typesupport for {type_name}: {exc}') from exc
 
 
 def _policy_name(value: Any) -> str:
@@ -56,8 +49,8 @@ def _policy_name(value: Any) -> str:
 
 
 def qos_to_profile(qos: QoSProfile) -> dict[str, Any]:
-    """Convert an rclpy ``QoSProfile`` (e.g. from endpoint info) to :func:`mcap_io.qos_profile`."""
-    return mcap_io.qos_profile(
+    """Convert an rclpy ``QoSProfile`` (e.g. from endpoint info) to :func:`bag_metadata.qos_profile`."""
+    return bag_metadata.qos_profile(
         history=_policy_name(qos.history), depth=int(qos.depth),
         reliability=_policy_name(qos.reliability), durability=_policy_name(qos.durability),
         deadline_ns=qos.deadline.nanoseconds, lifespan_ns=qos.lifespan.nanoseconds,
@@ -117,7 +110,7 @@ class Recorder:
         subscribed to at once, before any publisher exists (``joint_states`` matches
         ``/r1/joint_states``); the graph poll still adapts the QoS to the publishers.
     writer_kwargs
-        Passed to :class:`mcap_io.BagWriter` (``chunk_size``, ``flush_period_s``, ...).
+        Passed to :class:`bag_writer.BagWriter` (``chunk_size``, ``flush_period_s``, ...).
 
     With none of ``topics``, ``regex``, ``all_topics`` given nothing is recorded.
 
@@ -135,7 +128,7 @@ class Recorder:
         self._all = bool(all_topics)
         self._exclude = re.compile(exclude) if exclude else None
         self._depth = int(qos_depth)
-        self.writer = mcap_io.BagWriter(path, custom_data=custom_data, **writer_kwargs)
+        self.writer = bag_writer.BagWriter(path, custom_data=custom_data, **writer_kwargs)
         self.path = self.writer.path
         self._subs: dict[str, Any] = {}
         self._sub_types: dict[str, str] = {}

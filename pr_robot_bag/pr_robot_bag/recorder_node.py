@@ -27,7 +27,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from pr_robot_bag import mcap_io
+from pr_robot_bag import writer as bag_writer
 from pr_robot_bag.recorder import DEFAULT_QOS_DEPTH, Recorder
 
 #: The suite's topics (relative names: ``-r __ns:=/r1`` records robot r1).
@@ -67,9 +67,9 @@ class RecordParams:
         'doc': 'extra KEY=VALUE strings for custom_data'})
     params_file: str = field(default='', metadata={
         'doc': "parameter file copied into custom_data; '' = the suite's config"})
-    chunk_size: int = field(default=mcap_io.DEFAULT_CHUNK_SIZE, metadata={
+    chunk_size: int = field(default=bag_writer.DEFAULT_CHUNK_SIZE, metadata={
         'doc': 'bytes per MCAP chunk before compression (bounds crash loss)'})
-    flush_period_s: float = field(default=mcap_io.DEFAULT_FLUSH_PERIOD_S, metadata={
+    flush_period_s: float = field(default=bag_writer.DEFAULT_FLUSH_PERIOD_S, metadata={
         'doc': 's wall time after which an open chunk is written anyway'})
     qos_depth: int = field(default=DEFAULT_QOS_DEPTH, metadata={
         'doc': 'history depth of the recording subscriptions'})

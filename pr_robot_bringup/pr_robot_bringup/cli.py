@@ -1,11 +1,10 @@
 """
-The ``pr-robot`` umbrella command: one argparse parser, one subcommand per module.
+The ``pr-robot`` umbrella command: one argparse parser, one verb per module of
+:mod:`pr_robot_bringup.verb`.
 
-Each subcommand lives in its own module of this package and exposes
-``register(subparsers) -> None``, which adds its parser and sets ``func`` (via
-``set_defaults(func=...)``) to a callable ``func(args) -> int`` returning the exit code.
-The modules are a fixed list, :data:`SUBCOMMAND_MODULES`; one that does not exist yet is
-simply not registered (any other import error is a bug and propagates).
+Each verb module exposes ``register(subparsers) -> None``, which adds its parser and sets
+``func`` (via ``set_defaults(func=...)``) to a callable ``func(args) -> int`` returning the exit
+code. The verbs are a fixed list, :data:`VERBS`; an import error is a bug and propagates.
 
 Exit codes: 0 success, 1 the requested operation failed (e.g. a move not reachable within the
 planner's bounds), 2 bad usage (argparse's own convention).
@@ -19,27 +18,20 @@ import importlib
 import sys
 from typing import Optional
 
-#: The subcommand modules of ``pr_robot_control``, in the order ``--help`` lists them.
-SUBCOMMAND_MODULES = ('simulate_cmd', 'bag_cmd', 'launch_cmd', 'sweep_cmd')
+#: The verb modules (``pr_robot_bringup.verb.<name>``), in the order ``--help`` lists them.
+VERBS = ('simulate', 'bag', 'run', 'launch', 'plan', 'sweep')
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """Return the ``pr-robot`` parser with every subcommand module that exists registered."""
+    """Return the ``pr-robot`` parser with every verb registered."""
     parser = argparse.ArgumentParser(
         prog='pr-robot',
         description='Two-stage control of the planar PR underactuated robot '
                     '(Li, Wei, Huang, Actuators 2024): offline simulation and tools.')
     subparsers = parser.add_subparsers(dest='command', metavar='COMMAND')
     subparsers.required = True
-    for name in SUBCOMMAND_MODULES:
-        module_name = f'{__package__}.{name}'
-        try:
-            module = importlib.import_module(module_name)
-        except ModuleNotFoundError as exc:
-            if exc.name == module_name:
-                continue  # that subcommand has not been written yet
-            raise
-        module.register(subparsers)
+    for name in VERBS:
+        importlib.import_module(f'{__package__}.verb.{name}').register(subparsers)
     return parser
 
 

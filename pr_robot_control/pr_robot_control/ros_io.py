@@ -14,8 +14,8 @@ from typing import Any, Optional
 from pr_robot_msgs.action import MoveTo
 from pr_robot_msgs.msg import ControllerStatus, Plan, PlanOptions
 from pr_robot_msgs.srv import PlanMove
-from pr_robot_planner.ros_io import RESPONSE_FIELDS, SECH_FAMILY
-from pr_robot_planner.sech_trajectory import SechTrajectory
+from pr_robot_planner.plan_reference import reference_from_plan
+from pr_robot_planner.ros_io import RESPONSE_FIELDS
 from pr_robot_runtime.ros_io import NS_PER_S, time_msg
 
 from pr_robot_control.stages import PlanRequest, Stage, TwoStageController
@@ -51,33 +51,8 @@ def plan_request_msg(req: PlanRequest, options: Optional[PlanOptions] = None
 
 def trajectory_from_response(resp: PlanMove.Response, q1d: float
                              ) -> tuple[Optional[Any], float, str]:
-    """
-    Return ``(reference, q2_goal, '')`` for a usable plan, ``(None, nan, reason)`` otherwise.
-
-    The paper's plans (``family`` 'sech2', or empty from a planner older than the field)
-    become a :class:`SechTrajectory` from (B1, B2, tm, tf); any other family is rebuilt with
-    :func:`pr_robot_planner.direct_planner.reference_from_parameters` from ``parameters``
-    (it must end at ``q1d``). A response claiming success with parameters that do not make a
-    trajectory (non-finite, tm ≥ tf, an unknown family, another end point) is treated as a
-    failure too: the controller never tracks a broken plan.
-    """
-    if not resp.success:
-        return None, math.nan, resp.reason or 'planner failed'
-    family = str(resp.family)
-    try:
-        if family in ('', SECH_FAMILY):
-            traj = SechTrajectory(q1d=q1d, b1=resp.b1, b2=resp.b2, tm=resp.tm, tf=resp.tf)
-        else:
-            from pr_robot_planner.direct_planner import reference_from_parameters
-            traj = reference_from_parameters(family, list(resp.parameters))
-            if not (math.isfinite(traj.tf) and abs(float(traj.q1d) - q1d) <= 1e-9):
-                raise ValueError(f'the reference ends at q1 = {traj.q1d}, not at the target '
-                                 f'{q1d} m')
-    except ValueError as exc:
-        return None, math.nan, f'planner returned an unusable plan: {exc}'
-    if not math.isfinite(resp.q2_goal):
-        return None, math.nan, 'planner returned a non-finite q2_goal'
-    return traj, float(resp.q2_goal), ''
+    """A PlanMove response's reference: ``plan_reference.reference_from_plan``."""
+    return reference_from_plan(resp, q1d)
 
 
 def plan_msg_from(request: PlanMove.Request, resp: Optional[PlanMove.Response]) -> Plan:

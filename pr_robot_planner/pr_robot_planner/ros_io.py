@@ -16,6 +16,7 @@ from pr_robot_msgs.msg import Plan, PlanOptions
 from pr_robot_msgs.srv import PlanMove
 
 from pr_robot_planner.de_planner import PlannerParams, PlanResult
+from pr_robot_planner.plan_reference import SECH_FAMILY
 
 #: PlanOptions.objective values this planner implements.
 SUPPORTED_OBJECTIVES = (PlanOptions.OBJECTIVE_DEFAULT, PlanOptions.OBJECTIVE_PAPER_K,
@@ -28,7 +29,6 @@ OBJECTIVE_CODES = {name: code for code, name in OBJECTIVE_NAMES.items()}
 #: The objectives planned by :func:`pr_robot_planner.direct_planner.plan_direct`.
 DIRECT_OBJECTIVES = (PlanOptions.OBJECTIVE_MIN_TIME, PlanOptions.OBJECTIVE_MIN_EFFORT)
 #: Trajectory family of the paper's plans: parameters [q1d m, B1 m, B2 m, tm s, tf s].
-SECH_FAMILY = 'sech2'
 
 
 @dataclass(frozen=True)

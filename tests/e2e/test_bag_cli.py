@@ -23,7 +23,11 @@ from mcap.reader import make_reader
 import numpy as np
 import pytest
 
-from pr_robot_bag import mcap_io
+from pr_robot_bag import definitions as bag_definitions
+from pr_robot_bag import info as bag_info
+from pr_robot_bag import metadata as bag_metadata
+from pr_robot_bag import reader as bag_reader
+from pr_robot_bag import writer as bag_writer
 
 pytestmark = pytest.mark.e2e
 
@@ -96,7 +100,7 @@ def _start_pair(processes, tmp_path, out, *extra):
 
 def _scanned_count(path: Path) -> int:
     try:
-        return mcap_io.bag_info(path)['message_count']
+        return bag_info.bag_info(path)['message_count']
     except (OSError, ValueError):
         return 0
 
@@ -117,13 +121,13 @@ def test_sigint_gives_finished_file_without_gaps(processes, tmp_path):
         assert reader.get_header().profile == 'ros2'
     seqs, _ = _seqs(out)
     assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))  # every message, in order
-    info = mcap_io.bag_info(out)
+    info = bag_info.bag_info(out)
     assert info['indexed']
     assert info['metadata']['rosbag2']['custom_data']['case'] == 'e2e'
     assert info['metadata']['rosbag2']['custom_data']['seed'] == '11'
     assert info['metadata']['rosbag2']['custom_data']['robot.m1'] == '1.0'
     rates = {t['name']: t['rate_hz'] for t in info['topics']}
-    times = [m.log_time_ns for m in mcap_io.read_messages(out, ['/joint_states'])]
+    times = [m.log_time_ns for m in bag_reader.read_messages(out, ['/joint_states'])]
     assert rates['/joint_states'] == pytest.approx(
         (len(times) - 1) / ((times[-1] - times[0]) * 1e-9), rel=1e-9)
     assert 500.0 < rates['/joint_states'] < 1100.0  # a 1 kHz timer, slower on a loaded machine
@@ -141,7 +145,7 @@ def test_sigterm_or_repeated_signals_give_finished_file(processes, tmp_path, sig
         os.kill(rec.pid, sig)
     assert rec.popen.wait(timeout=15) == 0, rec.output()
     processes.stop(pub)
-    info = mcap_io.bag_info(out)
+    info = bag_info.bag_info(out)
     assert info['indexed'] and info['message_count'] > 1000
 
 
@@ -161,7 +165,7 @@ def test_sigkill_then_recover_loses_at_most_the_open_chunk(processes, tmp_path):
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stderr
     fixed = out.with_name('killed.recovered.mcap')
-    info = mcap_io.bag_info(fixed)
+    info = bag_info.bag_info(fixed)
     assert info['indexed'] and info['message_count'] > 6000
     seqs, stamps = _seqs(fixed)
     assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
@@ -181,8 +185,8 @@ def test_sigkill_then_recover_loses_at_most_the_open_chunk(processes, tmp_path):
     print(f"SIGKILL loss: {lost_s * 1e3:.0f} ms of the recorder's intake "
           f'(~{lost_bytes / 1024:.0f} KiB of records, ~{lost_s * 2000:.0f} messages); '
           f'{lost_pub_s * 1e3:.0f} ms behind the publisher')
-    assert 0.0 <= lost_s <= mcap_io.DEFAULT_FLUSH_PERIOD_S + 0.1  # + kill latency
-    assert lost_bytes <= 1.25 * mcap_io.DEFAULT_CHUNK_SIZE  # one open chunk (rate estimate)
+    assert 0.0 <= lost_s <= bag_writer.DEFAULT_FLUSH_PERIOD_S + 0.1  # + kill latency
+    assert lost_bytes <= 1.25 * bag_writer.DEFAULT_CHUNK_SIZE  # one open chunk (rate estimate)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -197,11 +201,11 @@ PLAY_T0_NS = 5_000_000_000  # the bag's clock starts at 5 s (a sim-time recordin
 def _play_bag(path: Path, n: int = PLAY_N, dt_ns: int = PLAY_DT_NS) -> list[tuple[int, bytes]]:
     from mcap_ros2._dynamic import serialize_dynamic
 
-    _, text = mcap_io.message_definition('sensor_msgs/msg/JointState')
+    _, text = bag_definitions.message_definition('sensor_msgs/msg/JointState')
     enc = serialize_dynamic('sensor_msgs/msg/JointState', text)['sensor_msgs/msg/JointState']
     out = []
-    with mcap_io.BagWriter(path) as w:
-        w.add_topic('/joint_states', 'sensor_msgs/msg/JointState', [mcap_io.qos_profile()])
+    with bag_writer.BagWriter(path) as w:
+        w.add_topic('/joint_states', 'sensor_msgs/msg/JointState', [bag_metadata.qos_profile()])
         for i in range(n):
             t = PLAY_T0_NS + i * dt_ns
             data = enc({'header': {'stamp': {'sec': t // 10**9, 'nanosec': t % 10**9},
@@ -341,7 +345,7 @@ def test_info_export_plot_recover_cli(move_bag, tmp_path):
     cut.write_bytes(data[:len(data) // 2])
     res = _cli('recover', str(cut), '-o', str(tmp_path / 'fixed.mcap'))
     assert res.returncode == 0, res.stderr
-    fixed = mcap_io.bag_info(tmp_path / 'fixed.mcap')
+    fixed = bag_info.bag_info(tmp_path / 'fixed.mcap')
     assert fixed['indexed'] and 0.3 * info['message_count'] < fixed['message_count'] < \
         0.7 * info['message_count']
 
@@ -357,11 +361,11 @@ def test_cli_errors(tmp_path):
 
 def test_plot_arrays_reproduce_the_run(move_bag):
     """bag plot's decoding returns the simulated trace itself (time base: header stamps)."""
-    from pr_robot_bringup import bag_cmd
+    from pr_robot_bringup.verb.bag import plot as bag_plot
 
     res = move_bag['result']
     idx = np.asarray(move_bag['samples'])
-    arr = bag_cmd.run_arrays(move_bag['path'])
+    arr = bag_plot.run_arrays(move_bag['path'])
     assert arr['time_base'] == 'header.stamp'
     assert arr['t'] == pytest.approx(np.asarray(res.t)[idx], abs=1e-9)
     assert np.array_equal(arr['x'], np.asarray(res.x)[idx])

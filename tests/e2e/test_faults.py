@@ -41,7 +41,7 @@ def _exe(name):
 
 
 def _params(tmp_path, x0, sim=None, controller=None):
-    from pr_robot_bringup.launch_cmd import write_params
+    from pr_robot_bringup.graph import write_params
 
     path = tmp_path / 'params.yaml'
     ctl = {'controller.hold_s': 0.5, 'node.plan_seed': 3, 'node.plan_timeout_s': PLAN_TIMEOUT_S,
@@ -58,15 +58,14 @@ class Client:
     """The test's node: move_to client, sim reset client, command and status recorder."""
 
     def __init__(self, context):
+        from pr_robot_msgs.action import MoveTo
+        from pr_robot_msgs.msg import ControllerStatus
+        from pr_robot_msgs.srv import ResetState
         import rclpy
         from rclpy.action import ActionClient
         from rclpy.executors import SingleThreadedExecutor
         from std_msgs.msg import Float64MultiArray
         from std_srvs.srv import SetBool
-
-        from pr_robot_msgs.action import MoveTo
-        from pr_robot_msgs.msg import ControllerStatus
-        from pr_robot_msgs.srv import ResetState
 
         self.node = rclpy.create_node('fault_probe', context=context)
         self.commands, self.status = [], []
@@ -248,7 +247,8 @@ def test_realtime_lost_joint_states_safe_within_two_periods_then_a_new_goal_work
 def test_planner_refusal_and_stage1_timeout_fail_the_goal_with_the_reason(
         processes, client, tmp_path):
     from pr_robot_msgs.action import MoveTo
-    from pr_robot_msgs.msg import ControllerStatus as S, PlanOptions
+    from pr_robot_msgs.msg import ControllerStatus as S
+    from pr_robot_msgs.msg import PlanOptions
 
     args = _params(tmp_path, MOVE_X0, controller={'node.stage1_timeout_s': 2.0})
     _start(processes, args, 'pr_planner', 'pr_sim', 'pr_controller')

@@ -12,7 +12,7 @@ from pathlib import Path
 import sys
 
 import pytest
-from rosutil import json_numbers, PR_ROBOT, run_pr_robot
+from rosutil import PR_ROBOT, json_numbers, run_pr_robot
 
 pytestmark = [pytest.mark.e2e, pytest.mark.ros, pytest.mark.timeout(400)]
 

@@ -249,7 +249,8 @@ def test_direct_objective_moves_without_stage_1_and_a_goal_may_choose_the_paper(
         graph, spin_until):
     from action_msgs.msg import GoalStatus
     from pr_robot_msgs.action import MoveTo
-    from pr_robot_msgs.msg import ControllerStatus as S, PlanOptions
+    from pr_robot_msgs.msg import ControllerStatus as S
+    from pr_robot_msgs.msg import PlanOptions
 
     assert graph.action.wait_for_server(timeout_sec=WAIT_S)
 

@@ -85,10 +85,9 @@ def test_plan_move_round_trip(server, client_node, spin_until, processes):
 
 def test_move_to_goal_feedback_and_result(server, client_node, spin_until, processes):
     from action_msgs.msg import GoalStatus
-    from rclpy.action import ActionClient
-
     from pr_robot_msgs.action import MoveTo
     from pr_robot_msgs.msg import ControllerStatus
+    from rclpy.action import ActionClient
 
     node, executor = client_node
     client = ActionClient(node, MoveTo, 'move_to')

@@ -61,9 +61,9 @@ def _request(state, target, seed=-1, budget=0.0, objective=0):
 
 
 def test_plan_move_returns_the_core_plan_and_publishes_it(planner, spin_until):
+    from pr_robot_model.params import load_robot
     from pr_robot_msgs.srv import PlanMove
     from pr_robot_planner.de_planner import load_planner_params, plan_move
-    from pr_robot_model.params import load_robot
 
     node, probe, executor, plans = planner
     client = probe.create_client(PlanMove, 'plan_move')

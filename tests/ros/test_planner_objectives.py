@@ -75,10 +75,13 @@ def _call(client, executor, spin_until, requests):
 
 
 def test_min_time_plan_honours_the_force_bound_and_is_the_core_plan(planner, spin_until):
+    from pr_robot_model.params import load_robot
     from pr_robot_msgs.msg import PlanOptions as O
     from pr_robot_planner.direct_planner import (
-        load_direct_params, plan_direct, reference_from_parameters)
-    from pr_robot_model.params import load_robot
+        load_direct_params,
+        plan_direct,
+        reference_from_parameters,
+    )
 
     node, client, executor, plans = planner
     [resp] = _call(client, executor, spin_until, [

@@ -52,8 +52,7 @@ def test_round_trip_standard_and_suite_types(ros_context, tmp_path, spin_until):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
-    from pr_robot_bag import mcap_io
-
+    from pr_robot_bag import definitions as bag_definitions
     pub_node, rec_node, ex = _nodes(ros_context)
     qos = QoSProfile(depth=N, reliability=ReliabilityPolicy.RELIABLE)
     pubs = {
@@ -114,7 +113,7 @@ def test_round_trip_standard_and_suite_types(ros_context, tmp_path, spin_until):
         for sch, ch, msg in reader.iter_messages(log_time_order=True):
             raw[ch.topic].append(msg.data)
             # DDS endpoint info and the installed .json agree on the type hash
-            assert ch.metadata['topic_type_hash'] == mcap_io.topic_type_hash(sch.name)
+            assert ch.metadata['topic_type_hash'] == bag_definitions.topic_type_hash(sch.name)
             assert ch.metadata['topic_type_hash'].startswith('RIHS01_')
             prof = yaml.safe_load(ch.metadata['offered_qos_profiles'])
             assert prof[0]['reliability'] == 'reliable'
@@ -154,8 +153,8 @@ def test_selection_late_topics_and_sim_time(ros_context, tmp_path, spin_until):
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64MultiArray, String
 
-    from pr_robot_bag import mcap_io
-
+    from pr_robot_bag import info as bag_info
+    from pr_robot_bag import reader as bag_reader
     pub_node, rec_node, ex = _nodes(
         ros_context, parameter_overrides=[Parameter('use_sim_time', value=True)])
     qos = QoSProfile(depth=50)
@@ -187,10 +186,10 @@ def test_selection_late_topics_and_sim_time(ros_context, tmp_path, spin_until):
             stamps.append(t_ns)
     finally:
         rec.close()
-    msgs = list(mcap_io.read_messages(path))
+    msgs = list(bag_reader.read_messages(path))
     assert {m.topic for m in msgs} == {'/sel/a', '/sel/late'}
     assert [m.log_time_ns for m in msgs if m.topic == '/sel/a'] == stamps  # the sim clock
-    info = mcap_io.bag_info(path)
+    info = bag_info.bag_info(path)
     assert info['start_ns'] == stamps[0] and info['message_count'] == 40
 
 
@@ -222,8 +221,8 @@ def test_presubscribed_topic_records_from_the_first_message(ros_context, tmp_pat
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float64MultiArray
 
-    from pr_robot_bag import mcap_io
-
+    from pr_robot_bag import info as bag_info
+    from pr_robot_bag import reader as bag_reader
     assert known_type('/r1/joint_states', {'joint_states': 'J', 'states': 'S'}) == 'J'
     assert known_type('/r1/xjoint_states', {'joint_states': 'J'}) is None
     pub_node, rec_node, ex = _nodes(ros_context)
@@ -250,9 +249,9 @@ def test_presubscribed_topic_records_from_the_first_message(ros_context, tmp_pat
                                        rec.message_count >= 2)[1], 10.0)
     finally:
         rec.close()
-    msgs = list(mcap_io.read_messages(path))
+    msgs = list(bag_reader.read_messages(path))
     assert [m.topic for m in msgs][:2] == ['/early', '/ns/lossy']
-    info = {t['name']: t for t in mcap_io.bag_info(path)['topics']}
+    info = {t['name']: t for t in bag_info.bag_info(path)['topics']}
     assert info['/early']['type_hash'].startswith('RIHS01_')
 
 
@@ -263,8 +262,7 @@ def test_drain_writes_what_is_queued_at_stop(ros_context, tmp_path, spin_until):
     from rclpy.qos import QoSProfile
     from std_msgs.msg import Float64MultiArray
 
-    from pr_robot_bag import mcap_io
-
+    from pr_robot_bag import reader as bag_reader
     pub_node, rec_node, ex = _nodes(ros_context)
     rec = Recorder(rec_node, tmp_path / 'drain.mcap', topics=['q'],
                    topic_types={'q': 'std_msgs/msg/Float64MultiArray'})
@@ -277,5 +275,5 @@ def test_drain_writes_what_is_queued_at_stop(ros_context, tmp_path, spin_until):
         assert drain(ex, ros_context, rec, max_s=20.0) == 2000
     finally:
         rec.close()
-    got = [m.data for m in mcap_io.read_messages(tmp_path / 'drain.mcap')]
+    got = [m.data for m in bag_reader.read_messages(tmp_path / 'drain.mcap')]
     assert len(got) == 2000

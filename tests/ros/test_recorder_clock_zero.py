@@ -12,7 +12,6 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(60)]
 
 def test_messages_at_sim_time_zero_are_kept_once_a_clock_arrived(ros_context, tmp_path,
                                                                  spin_until):
-    from pr_robot_bag import mcap_io
     from pr_robot_bag.recorder import Recorder
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -20,6 +19,8 @@ def test_messages_at_sim_time_zero_are_kept_once_a_clock_arrived(ros_context, tm
     from rclpy.qos import QoSProfile
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Float64MultiArray
+
+    from pr_robot_bag import reader as bag_reader
 
     pub_node = rclpy.create_node('clock0_pub', context=ros_context)
     rec_node = rclpy.create_node('clock0_rec', context=ros_context, parameter_overrides=[
@@ -46,5 +47,5 @@ def test_messages_at_sim_time_zero_are_kept_once_a_clock_arrived(ros_context, tm
         ex.shutdown()
         rec_node.destroy_node()
         pub_node.destroy_node()
-    msgs = list(mcap_io.read_messages(path, topics=['/zero/a']))
+    msgs = list(bag_reader.read_messages(path, topics=['/zero/a']))
     assert [m.log_time_ns for m in msgs] == [0]

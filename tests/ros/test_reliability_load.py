@@ -18,7 +18,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / 'bench'))
 
 def test_twenty_concurrent_requests_from_three_robots_all_answered(processes, ros_context):
     import load_bench
-
     from pr_robot_model.params import config_dir
     planner = processes.start([str(Path(sys.executable).parent / 'pr_planner'), '--ros-args',
                                '--params-file', str(Path(config_dir()) / 'pr_robot.yaml')],

@@ -47,13 +47,12 @@ def planner_process(ros_env, tmp_path_factory):
 
 @pytest.fixture(scope='module')
 def client_node(ros_domain_id):
+    from pr_robot_msgs.msg import Plan
+    from pr_robot_msgs.srv import PlanMove
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile
-
-    from pr_robot_msgs.msg import Plan
-    from pr_robot_msgs.srv import PlanMove
 
     context = Context()
     rclpy.init(args=[], context=context, domain_id=ros_domain_id)
@@ -170,7 +169,8 @@ def test_specific_reasons_for_bad_requests(planner_process, client_node):
 
 
 def test_fuzzed_requests_all_answered_and_node_still_serves(planner_process, client_node):
-    from hypothesis import given, HealthCheck, Phase, settings, strategies as st
+    from hypothesis import HealthCheck, Phase, given, settings
+    from hypothesis import strategies as st
 
     executor, client, plans = client_node
     assert client.wait_for_service(timeout_sec=WAIT_S)

@@ -22,13 +22,12 @@ BAD = [[math.nan], [math.inf], [-math.inf], [], [0.0, 0.0], [1.0] * 50, [math.na
 
 def test_bad_commands_rejected_counted_throttled_and_state_stays_finite(
         processes, ros_context, spin_until):
+    from pr_robot_model.params import config_dir
+    from pr_robot_msgs.msg import SimStatus
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
-
-    from pr_robot_msgs.msg import SimStatus
-    from pr_robot_model.params import config_dir
 
     sim = processes.start([str(Path(sys.executable).parent / 'pr_sim'), '--ros-args',
                            '--params-file', str(Path(config_dir()) / 'pr_robot.yaml'),

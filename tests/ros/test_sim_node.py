@@ -63,7 +63,6 @@ class Probe:
 def graph(ros_context, request):
     from pr_robot_sim.sim_node import SimNode
     from rclpy.executors import SingleThreadedExecutor
-
     from rclpy.parameter import Parameter
 
     params = dict(request.param)

@@ -4,16 +4,16 @@ from concurrent.futures import Executor, Future, ThreadPoolExecutor, wait
 from dataclasses import replace
 
 import numpy as np
-import pytest
 from pr_robot_control.correction import CorrectionParams, Corrector
 from pr_robot_control.laws import load_gains
 from pr_robot_control.offline import simulate
-from pr_robot_bringup.simulate_cmd import load_planner_params
 from pr_robot_control.stages import Stage, TwoStageController
-from pr_robot_planner.replan import closed_loop_end_states, refine_trajectory
-from pr_robot_planner.sech_trajectory import SechTrajectory
 from pr_robot_model.dynamics import rk4_step
 from pr_robot_model.params import load_cases, load_robot
+from pr_robot_planner.de_planner import load_planner_params
+from pr_robot_planner.replan import closed_loop_end_states, refine_trajectory
+from pr_robot_planner.sech_trajectory import SechTrajectory
+import pytest
 
 ROBOT = load_robot()
 GAINS = load_gains()

@@ -6,13 +6,13 @@ under the closed stage-2 loop against an independent integration of the full 4-s
 import math
 
 import numpy as np
+from pr_robot_model.dynamics import drift_and_gain, state_derivative
+from pr_robot_model.params import RobotParams
+from pr_robot_planner.sech_trajectory import sech_reference
 import pytest
 from scipy.integrate import solve_ivp
 
 from pr_robot_planner import cost
-from pr_robot_planner.sech_trajectory import sech_reference
-from pr_robot_model.dynamics import drift_and_gain, state_derivative
-from pr_robot_model.params import RobotParams
 
 ROBOT = RobotParams()
 P2, D2 = 1.0, 1.8

@@ -9,16 +9,20 @@ with the planner's numba kernel, so a kernel that drifted from the model would f
 import math
 
 import numpy as np
+from pr_robot_control.laws import ControlGains, stage2_force
+from pr_robot_model.dynamics import rk4_step
+from pr_robot_model.params import RobotParams
+from pr_robot_planner.direct_planner import (
+    OBJECTIVES,
+    DirectParams,
+    plan_direct,
+    reference_from_parameters,
+)
+from pr_robot_planner.spline_trajectory import SplineTrajectory, full_controls
 import pytest
 from scipy.interpolate import BSpline
 
-from pr_robot_control.laws import ControlGains, stage2_force
 from pr_robot_planner import direct_planner as dp
-from pr_robot_planner.direct_planner import (DirectParams, OBJECTIVES, plan_direct,
-                                             reference_from_parameters)
-from pr_robot_planner.spline_trajectory import full_controls, SplineTrajectory
-from pr_robot_model.dynamics import rk4_step
-from pr_robot_model.params import RobotParams
 
 ROBOT = RobotParams()
 GAINS = ControlGains()

@@ -2,9 +2,9 @@
 
 from dataclasses import replace
 
+from pr_robot_model.params import load_robot
 from pr_robot_planner.de_planner import PlannerParams, plan_move
 from pr_robot_planner.replan import closed_loop_end_states
-from pr_robot_model.params import load_robot
 
 ROBOT = load_robot()
 X_START = [-0.3, 0.1, 0.0, 0.02]   # about the paper's case-1 switch state

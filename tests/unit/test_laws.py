@@ -10,8 +10,8 @@ import math
 
 import numpy as np
 from pr_robot_control.laws import ControlGains
-from pr_robot_planner.sech_trajectory import SechTrajectory
 from pr_robot_model.params import RobotParams, config_dir
+from pr_robot_planner.sech_trajectory import SechTrajectory
 import pytest
 import yaml
 

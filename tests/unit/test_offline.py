@@ -12,10 +12,10 @@ from multiprocessing import get_context
 
 import numpy as np
 from pr_robot_control.laws import ControlGains, load_gains
-from pr_robot_bringup.simulate_cmd import load_planner_params
 from pr_robot_control.stages import Stage
-from pr_robot_planner.sech_trajectory import SechTrajectory
 from pr_robot_model.params import RobotParams, load_cases, load_robot
+from pr_robot_planner.de_planner import load_planner_params
+from pr_robot_planner.sech_trajectory import SechTrajectory
 import pytest
 
 from pr_robot_control import offline
@@ -257,7 +257,7 @@ def test_core_modules_import_neither_rclpy_nor_matplotlib():
     code = ('import sys; sys.modules["rclpy"] = None\n'
             'import pr_robot_control.laws, pr_robot_control.stages\n'
             'import pr_robot_control.offline, pr_robot_bringup.plotting\n'
-            'import pr_robot_bringup.cli, pr_robot_bringup.simulate_cmd\n'
+            'import pr_robot_bringup.cli, pr_robot_bringup.verb.simulate\n'
             'assert "matplotlib" not in sys.modules, "matplotlib imported at module level"\n')
     proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           timeout=60, check=False)

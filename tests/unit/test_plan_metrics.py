@@ -6,13 +6,13 @@ the peak also against the DE planner's ``replan.closed_loop_end_states(with_peak
 """
 
 import numpy as np
-import pytest
-
 from pr_robot_control.laws import ControlGains, stage2_force
-from pr_robot_planner import plan_metrics, replan
-from pr_robot_planner.sech_trajectory import SechTrajectory
 from pr_robot_model.dynamics import rk4_step
 from pr_robot_model.params import RobotParams
+from pr_robot_planner.sech_trajectory import SechTrajectory
+import pytest
+
+from pr_robot_planner import plan_metrics, replan
 
 X0 = (0.1, 0.6, 0.002, -0.01)      # a small switch transient
 PLAN = dict(q1d=0.1, b1=0.4, b2=-0.3, tm=1.2, tf=2.5)

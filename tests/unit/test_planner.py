@@ -9,15 +9,20 @@ import dataclasses
 import math
 
 import numpy as np
+from pr_robot_model.dynamics import drift_and_gain, rk4_step, state_derivative
+from pr_robot_model.params import RobotParams, load_cases
+from pr_robot_planner.de_planner import (
+    END_SPEED_PER_B2_OVER_W2,
+    PlannerParams,
+    PlanResult,
+    load_planner_params,
+    plan_move,
+)
+from pr_robot_planner.sech_trajectory import SechTrajectory, sech_reference
 import pytest
 from scipy.integrate import solve_ivp
 
 from pr_robot_planner import cost
-from pr_robot_planner.de_planner import (END_SPEED_PER_B2_OVER_W2, load_planner_params,
-                                         plan_move, PlannerParams, PlanResult)
-from pr_robot_planner.sech_trajectory import sech_reference, SechTrajectory
-from pr_robot_model.dynamics import drift_and_gain, rk4_step, state_derivative
-from pr_robot_model.params import load_cases, RobotParams
 
 ROBOT = RobotParams()
 # the defaults, with a time budget that a loaded CI machine cannot hit (results must not depend

@@ -7,11 +7,10 @@ the stage-1 law holding q1 at q1d; without the timeout it keeps waiting (the old
 
 import math
 
-import pytest
-
 from pr_robot_control.laws import load_gains, stage1_force
 from pr_robot_control.stages import Stage, TwoStageController
 from pr_robot_model.params import load_robot
+import pytest
 
 Q1D, Q2D = 0.2, 0.5
 

@@ -6,9 +6,9 @@ import math
 import numpy as np
 from pr_robot_control.laws import ControlGains
 from pr_robot_control.stages import Stage, TwoStageController, predict_held_state
-from pr_robot_planner.sech_trajectory import SechTrajectory
 from pr_robot_model.dynamics import rk4_step
 from pr_robot_model.params import RobotParams
+from pr_robot_planner.sech_trajectory import SechTrajectory
 import pytest
 
 from pr_robot_control import laws

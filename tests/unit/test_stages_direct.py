@@ -9,12 +9,11 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
-import pytest
-
 from pr_robot_control.laws import ControlGains, stage1_force, stage2_force
-from pr_robot_control.stages import predict_held_state, Stage, TwoStageController
-from pr_robot_planner.spline_trajectory import SplineTrajectory
+from pr_robot_control.stages import Stage, TwoStageController, predict_held_state
 from pr_robot_model.params import RobotParams
+from pr_robot_planner.spline_trajectory import SplineTrajectory
+import pytest
 
 ROBOT = RobotParams()
 GAINS = ControlGains(hold_s=2.0)

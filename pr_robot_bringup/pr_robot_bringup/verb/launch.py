@@ -1,16 +1,13 @@
 """
-``pr-robot run``, ``pr-robot launch`` and ``pr-robot plan``: the ROS graph from one command.
+``pr-robot launch``: one move through the ROS graph, from one command.
 
 Examples::
 
-    pr-robot run pr_robot_sim pr_sim --ros-args --params-file config/pr_robot.yaml
     pr-robot launch --case case1 --seed 0 --json
     pr-robot launch --x0 1 -0.785 0 0 --target 0 0.785 --mode realtime --no-record
     pr-robot launch --mode realtime --rt-priority 80 --cpu 1 0 --lock-memory --idle-poll
     pr-robot launch --case case2 --robots 3
-    pr-robot plan --state -0.3 0.11 0 0.017 --target -0.3 0.3 --seed 1 --json
     pr-robot launch --case case1 --objective min_time --json --no-record
-    pr-robot plan --state 0 0.5 0 0 --target 0.3 1.2 --objective min_effort --duration 20
 
 ``launch`` starts ``pr_sim``, ``pr_planner``, ``pr_controller`` (and ``pr_record`` unless
 ``--no-record``) as separate processes on the user's ``ROS_DOMAIN_ID`` with ``use_sim_time``
@@ -23,7 +20,7 @@ in the action result), plus ``"wall_s"`` and ``"mode"``. ``--robots N`` runs N
 simulator+controller pairs in namespaces ``/r1`` … ``/rN`` against one planner.
 
 Exit codes: 0 every move reached DONE; 1 a move failed (planner failure, fault, timeout) or a
-process died; 2 bad usage; for ``plan``: 0 success, 1 failure response, 2 no planner answered.
+process died; 2 bad usage.
 """
 
 from __future__ import annotations
@@ -35,44 +32,34 @@ import math
 import os
 from pathlib import Path
 import signal
-import subprocess
 import sys
 import tempfile
 import time
 from typing import Any, Optional
 
-#: (package, console script, node name) of the graph's processes.
-NODES = {'sim': ('pr_robot_sim', 'pr_sim'), 'planner': ('pr_robot_planner', 'pr_planner'),
-         'controller': ('pr_robot_control', 'pr_controller'),
-         'record': ('pr_robot_bag', 'pr_record')}
+from pr_robot_bringup.graph import NODES, Graph, find_executable, write_params
+from pr_robot_bringup.move_args import add_move_arguments, default_duration, resolve_move
+from pr_robot_bringup.report import human_summary
+from pr_robot_bringup.trace import joint_trace, stage_changes
+
 MODES = ('lockstep', 'realtime')
+
+
 #: s, --correction corrected --mode realtime: default run-ahead of the re-plans (above every
 #: re-plan's wall time measured in bench/README.md, 318 ms; docs/robustness.md)
 REALTIME_LATENCY_S = 0.5
+
+
 #: --objective choices: the paper's two-stage method or a direct move (issue 7).
 OBJECTIVES = ('paper_k', 'min_time', 'min_effort')
 
 
 def register(subparsers: Any) -> None:
-    """Add ``run``, ``launch`` and ``plan`` to the ``pr-robot`` parser."""
-    run = subparsers.add_parser('run', help='run a node of the suite, like ros2 run',
-                                description='pr-robot run <package> <executable> [args...]')
-    run.add_argument('package')
-    run.add_argument('executable')
-    run.add_argument('args', nargs=argparse.REMAINDER,
-                     help='passed on unchanged (e.g. --ros-args -p name:=value)')
-    run.set_defaults(func=run_node, parser=run)
-
+    """Add ``launch`` to the ``pr-robot`` parser."""
     launch = subparsers.add_parser(
         'launch', help='run one move through the ROS graph (sim, planner, controller)',
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    where = launch.add_mutually_exclusive_group()
-    where.add_argument('--case', help='a case of config/cases.yaml (default case1)')
-    where.add_argument('--x0', nargs=4, type=float, metavar=('Q1', 'Q2', 'DQ1', 'DQ2'),
-                       help='initial state (m, rad, m/s, rad/s); needs --target')
-    launch.add_argument('--target', nargs=2, type=float, metavar=('Q1D', 'Q2D'),
-                        help='target (m, rad); with --x0 (or to override a case target)')
-    launch.add_argument('--seed', type=int, default=0, help='planner seed (default 0)')
+    add_move_arguments(launch, 'a case of config/cases.yaml (default case1)')
     launch.add_argument('--json', action='store_true', help='print the summary as JSON')
     launch.add_argument('--mode', choices=MODES, default='lockstep',
                         help='lockstep (deterministic, as fast as possible; default) or '
@@ -118,120 +105,14 @@ def register(subparsers: Any) -> None:
     rec = launch.add_mutually_exclusive_group()
     rec.add_argument('--record', metavar='PATH', help='record the run to this .mcap file')
     rec.add_argument('--no-record', action='store_true', help='do not record')
-    launch.add_argument('--params', metavar='FILE',
-                        help='parameters file (default: config/pr_robot.yaml)')
-    launch.add_argument('--cases', metavar='FILE', help='cases file (default: config/cases.yaml)')
     launch.add_argument('--timeout', type=float, default=600.0, metavar='S',
                         help='wall-clock limit of the whole run (default 600 s)')
     launch.add_argument('--log-dir', metavar='DIR',
                         help="keep the nodes' output here (default: a temporary directory)")
     launch.set_defaults(func=run_launch, parser=launch)
 
-    plan = subparsers.add_parser(
-        'plan', help='call the running planner (PlanMove), like ros2 service call',
-        description='Exit 0 on a successful plan, 1 on a failure response, 2 if no planner '
-                    'answers.')
-    plan.add_argument('--state', nargs=4, type=float, required=True,
-                      metavar=('Q1', 'Q2', 'DQ1', 'DQ2'), help='measured state')
-    plan.add_argument('--target', nargs=2, type=float, required=True, metavar=('Q1D', 'Q2D'))
-    plan.add_argument('--seed', type=int, default=-1, help="DE seed (default: the planner's)")
-    plan.add_argument('--objective', choices=OBJECTIVES, default=None,
-                      help="objective (default: the planner's node.objective, paper_k)")
-    plan.add_argument('--duration', type=float, metavar='S', default=0.0,
-                      help='direct objectives: PlanOptions.duration_s (0: configured)')
-    plan.add_argument('--max-effort', type=float, metavar='N', default=0.0,
-                      help='direct objectives: bound on |tau1| (0: configured)')
-    plan.add_argument('--service', default='/plan_move', help='service name (/plan_move)')
-    plan.add_argument('--wait', type=float, default=30.0, metavar='S',
-                      help='seconds to wait for the service and the answer (default 30; a '
-                           'direct plan may use its whole direct.time_budget_s, 10 s)')
-    plan.add_argument('--json', action='store_true', help='print the response as JSON')
-    plan.set_defaults(func=run_plan, parser=plan)
 
 
-# ================================================================================= run
-def find_executable(package: str, executable: str) -> Optional[Path]:
-    """
-    Return the console script ``executable`` of ``package``, or None.
-
-    Looked up like ``ros2 run``: ``<prefix>/lib/<package>/<executable>`` for every prefix of
-    ``AMENT_PREFIX_PATH`` (colcon installs), then the ``console_scripts`` entry points of the
-    installed distribution ``package`` next to this interpreter (pip / venv installs).
-    """
-    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
-        if prefix:
-            cand = Path(prefix) / 'lib' / package / executable
-            if cand.is_file() and os.access(cand, os.X_OK):
-                return cand
-    from importlib.metadata import PackageNotFoundError, distribution
-    try:
-        dist = distribution(package)
-    except PackageNotFoundError:
-        return None
-    if executable not in {ep.name for ep in dist.entry_points if ep.group == 'console_scripts'}:
-        return None
-    cand = Path(sys.executable).parent / executable
-    return cand if cand.is_file() else None
-
-
-def run_node(args: argparse.Namespace) -> int:
-    """``pr-robot run``: replace this process by the node's console script."""
-    path = find_executable(args.package, args.executable)
-    if path is None:
-        args.parser.error(f'no executable {args.executable!r} in package {args.package!r}')
-    os.execv(str(path), [str(path), *args.args])
-    return 2  # not reached
-
-
-# ================================================================================= plan
-def run_plan(args: argparse.Namespace) -> int:
-    """``pr-robot plan``: one PlanMove call; print the response (``--json``: one object)."""
-    from pr_robot_msgs.srv import PlanMove
-    from pr_robot_planner.ros_io import response_dict
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
-    values = list(args.state) + list(args.target)
-    rclpy.init(args=[])
-    node = rclpy.create_node(f'pr_robot_plan_{os.getpid()}')
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        client = node.create_client(PlanMove, args.service)
-        if not client.wait_for_service(timeout_sec=args.wait):
-            print(f'pr-robot plan: no planner answers on {args.service}', file=sys.stderr)
-            return 2
-        req = PlanMove.Request()
-        req.stamp = node.get_clock().now().to_msg()
-        req.state = values[:4]
-        req.q1_target, req.q2_target = values[4], values[5]
-        req.options.seed = args.seed
-        if args.objective is not None:
-            from pr_robot_planner.ros_io import OBJECTIVE_CODES
-            req.options.objective = OBJECTIVE_CODES[args.objective]
-        req.options.duration_s = float(args.duration)
-        req.options.max_effort_n = float(args.max_effort)
-        future = client.call_async(req)
-        executor.spin_until_future_complete(future, timeout_sec=args.wait)
-        if not future.done() or future.result() is None:
-            print(f'pr-robot plan: no answer from {args.service} within {args.wait} s',
-                  file=sys.stderr)
-            return 2
-        resp = future.result()
-        out = response_dict(resp)
-        if args.json:
-            sys.stdout.write(json.dumps(out) + '\n')
-        else:
-            for key, value in out.items():
-                print(f'{key}: {value}')
-        return 0 if resp.success else 1
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-
-
-# ================================================================================= launch
 @dataclass
 class RobotRun:
     """One robot of a launch: its namespace, its move and what the graph told about it."""
@@ -247,91 +128,6 @@ class RobotRun:
 
     def topic(self, name: str) -> str:
         return f'{self.ns}/{name}' if self.ns else f'/{name}'
-
-
-def _nest(flat: dict[str, Any]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in flat.items():
-        node = out
-        parts = key.split('.')
-        for part in parts[:-1]:
-            node = node.setdefault(part, {})
-        node[parts[-1]] = value
-    return out
-
-
-def write_params(path: Path, params_file: Optional[str], per_node: dict[str, dict]) -> None:
-    """
-    Write the run's parameters file: every node's config section plus the run's values.
-
-    Sections are keyed ``/**/<node>`` so they also reach namespaced nodes (``/r1/pr_sim``),
-    which a plain ``pr_sim:`` key does not; the run's values are written into the same
-    sections, because a node section beats a plain ``-p`` override.
-    """
-    from pr_robot_model.params import load_section
-    import yaml
-    doc = {}
-    for node, values in per_node.items():
-        flat = dict(load_section(node, params_file))
-        flat.update(values)
-        doc[f'/**/{node}'] = {'ros__parameters': _nest(flat)}
-    path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding='utf-8')
-
-
-class Graph:
-    """The launched processes: started with ``start``, ended by PID with ``stop_all``."""
-
-    def __init__(self, log_dir: Path):
-        self.log_dir = log_dir
-        self.procs: list[tuple[str, subprocess.Popen]] = []
-
-    def start(self, name: str, package: str, exe: str, ros_args: list[str]) -> None:
-        path = find_executable(package, exe)
-        if path is None:
-            raise RuntimeError(f'{exe} of {package} is not installed')
-        log = open(self.log_dir / f'{name}.log', 'wb')
-        proc = subprocess.Popen([str(path), '--ros-args', *ros_args], stdin=subprocess.DEVNULL,
-                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-        log.close()
-        self.procs.append((name, proc))
-
-    def dead(self) -> list[str]:
-        return [f'{name} (exit {p.returncode})' for name, p in self.procs
-                if p.poll() is not None]
-
-    def stop_all(self, grace_s: float = 10.0) -> dict[str, int]:
-        """End every process by PID: SIGINT (the recorder last, so it sees everything), then
-        SIGKILL for any still running after ``grace_s``; return name -> exit code."""
-        codes = {}
-        nodes = [np for np in self.procs if np[0] != 'record']
-        record = [np for np in self.procs if np[0] == 'record']
-        for batch in (nodes, record):
-            for _, proc in batch:
-                if proc.poll() is None:
-                    proc.send_signal(signal.SIGINT)
-            deadline = time.monotonic() + grace_s
-            for name, proc in batch:
-                try:
-                    proc.wait(timeout=max(deadline - time.monotonic(), 0.1))
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait()
-                codes[name] = proc.returncode
-        return codes
-
-    def tail(self, lines: int = 12) -> str:
-        out = []
-        for name, _ in self.procs:
-            text = (self.log_dir / f'{name}.log').read_text(errors='replace').splitlines()
-            out.append(f'--- {name}:\n' + '\n'.join(text[-lines:]))
-        return '\n'.join(out)
-
-
-def _resolve_move(args) -> tuple[str, list[float], list[float]]:
-    from pr_robot_bringup.simulate_cmd import _resolve_move as resolve
-    if args.case is None and args.x0 is None:
-        args.case = 'case1'
-    return resolve(args)
 
 
 def _wait(executor, predicate, timeout_s: float, graph: Graph, what: str,
@@ -361,7 +157,7 @@ def run_launch(args: argparse.Namespace) -> int:
     """``pr-robot launch``: one move (per robot) through the ROS graph; see the module doc."""
     parser = args.parser
     try:
-        case, x0, target = _resolve_move(args)
+        case, x0, target = resolve_move(args, default_case='case1')
     except (ValueError, FileNotFoundError) as exc:
         parser.error(str(exc))
     if not all(math.isfinite(v) for v in list(x0) + list(target)):
@@ -394,7 +190,7 @@ def run_launch(args: argparse.Namespace) -> int:
             args.latency = REALTIME_LATENCY_S   # re-plans run ahead in the controller's worker
         elif args.latency <= 0.0:
             parser.error('--correction corrected with --mode realtime needs --latency > 0')
-    args.duration_s = _move_duration(args, case)
+    args.duration_s = default_duration(args, case)
     wall0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix='pr_robot_launch_') as tmp:
         log_dir = Path(args.log_dir) if args.log_dir else Path(tmp)
@@ -426,9 +222,8 @@ def run_launch(args: argparse.Namespace) -> int:
     if args.json:
         sys.stdout.write(json.dumps(out) + '\n')
     else:
-        from pr_robot_bringup.simulate_cmd import _human
         for s in summaries:
-            print((s.get('robot') or '') + ' ' + _human(s, s.get('reason', '')))
+            print((s.get('robot') or '') + ' ' + human_summary(s, s.get('reason', '')))
         print(f'wall time {wall:.2f} s ({args.mode})')
     return code if not bad else 1
 
@@ -592,9 +387,8 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
         node.destroy_node()
         rclpy.try_shutdown()
 
-    from pr_robot_model.params import load_robot
-
     from pr_robot_control.laws import load_gains
+    from pr_robot_model.params import load_robot
     robot = load_robot(args.params)
     gains = load_gains(args.params)
     hold_s = args.hold if args.hold is not None else gains.hold_s
@@ -614,30 +408,11 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
     return code, summaries
 
 
-def _move_duration(args, case: str) -> Optional[float]:
-    """
-    Return the PlanOptions.duration_s of the move (s), or None for the planner's default.
-
-    ``--duration`` if given; for ``min_effort`` on a case, the case's ``paper.final_s`` (the
-    paper's total maneuver time), which is what ``pr-robot simulate --objective min_effort``
-    uses, so both commands plan the same move.
-    """
-    if args.duration is not None:
-        return float(args.duration)
-    if args.objective != 'min_effort' or args.x0 is not None:
-        return None
-    from pr_robot_model.params import load_cases
-    paper = (load_cases(args.cases).get(case) or {}).get('paper') or {}
-    final = paper.get('final_s')
-    return float(final) if final is not None else None
-
-
 def _default_record_path(case: str) -> str:
     stamp = time.strftime('%Y%m%d_%H%M%S', time.gmtime())
     return f'runs/{stamp}_{case}.mcap'
 
 
-# ================================================================================= summary
 def summary_from_graph(case: str, x0, target, seed: int, states: list, status: list,
                        result: Any, robot: Any, hold_s: float,
                        objective: Optional[str] = None) -> dict[str, Any]:
@@ -662,44 +437,38 @@ def summary_from_graph(case: str, x0, target, seed: int, states: list, status: l
     ``peak_force_n`` of the executed move, as ``pr-robot simulate --objective`` reports them
     (:meth:`~pr_robot_control.offline.SimResult.maneuver`).
     """
-    from pr_robot_planner.ros_io import OBJECTIVE_NAMES
     import numpy as np
-    from pr_robot_model.dynamics import rk4_step
-    from pr_robot_runtime.ros_io import stamp_ns, state_from_joint_state
-
     from pr_robot_control.offline import SimResult
     from pr_robot_control.stages import TIME_EPS_S, Stage
+    from pr_robot_model.dynamics import rk4_step
+    from pr_robot_planner.ros_io import OBJECTIVE_NAMES
+    from pr_robot_runtime.ros_io import stamp_ns
 
-    by_ns: dict[int, Any] = {}
-    for msg in states:
-        by_ns.setdefault(stamp_ns(msg.header.stamp), msg)
-    keys = sorted(by_ns)
-    if not keys:
-        raise RuntimeError('no joint_states received')
-    t = np.array(keys, dtype=float) * 1e-9
-    x = np.array([state_from_joint_state(by_ns[k]) for k in keys])
-    applied = np.array([by_ns[k].effort[0] for k in keys])
-    tau = np.append(applied[1:], applied[-1])
-    steps = np.diff(np.array(keys))
+    try:
+        trace = joint_trace(states)
+    except ValueError:
+        raise RuntimeError('no joint_states received') from None
+    keys = trace.t_ns
+    t = keys * 1e-9
+    x = trace.x
+    tau = trace.applied_force()
+    steps = np.diff(keys)
     step_ns = int(np.median(steps)) if steps.size else 0
     dt = step_ns * 1e-9
     complete = bool(steps.size == 0 or np.all(steps == step_ns))
 
-    changes = sorted((stamp_ns(m.header.stamp), i, Stage(m.stage)) for i, m in enumerate(status))
+    changes = stage_changes(status, [stamp_ns(m.header.stamp) for m in status])
     stage_times: dict[Stage, float] = {}
-    last_change: list[Stage] = []
-    for ns, _, st in changes:
-        if not last_change or last_change[-1] is not st:
-            stage_times.setdefault(st, ns * 1e-9)
-            last_change.append(st)
+    for ns, st, _ in changes:
+        stage_times.setdefault(Stage(st), ns * 1e-9)
     stage = np.zeros(len(keys), dtype=int)
     j, current = 0, Stage.IDLE
     for i, k in enumerate(keys):
         while j < len(changes) and changes[j][0] <= k:
-            current = changes[j][2]
+            current = Stage(changes[j][1])
             j += 1
         stage[i] = int(current)
-    final_stage = changes[-1][2] if changes else Stage.IDLE
+    final_stage = Stage(changes[-1][1]) if changes else Stage.IDLE
     # times from the start of the move (stage 1), as pr-robot simulate counts them
     # (a direct move has no stage 1: it starts with AWAIT_PLAN)
     t_move = stage_times.get(Stage.STAGE1, stage_times.get(Stage.AWAIT_PLAN, 0.0))

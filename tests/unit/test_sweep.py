@@ -2,9 +2,9 @@
 
 import math
 
-import pytest
 from pr_robot_bringup.cli import build_parser
-from pr_robot_bringup.sweep_cmd import conditions, format_table, table
+from pr_robot_bringup.verb.sweep import conditions, format_table, table
+import pytest
 
 
 def test_conditions_cover_every_single_error_and_the_noise_seeds():
@@ -46,7 +46,7 @@ def test_sweep_is_a_subcommand():
 
 
 def test_sweep_bounds_only_the_corrected_mode_and_passes_the_latency():
-    from pr_robot_bringup.sweep_cmd import run_one
+    from pr_robot_bringup.verb.sweep import run_one
     job = {'case': 'case2', 'label': 'nominal', 'factors': {}, 'noise': 0.0, 'noise_seed': 0,
            'control_period': 1e-3, 'hold': 0.0, 'max_effort': 10.0, 'latency': 0.5}
     corrected = run_one({**job, 'mode': 'corrected'})

@@ -97,12 +97,11 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
     """Run one move of the sweep and return its record (plain JSON types)."""
     from dataclasses import replace
 
-    from pr_robot_model.params import load_cases, load_robot
-
     from pr_robot_control.correction import load_correction
     from pr_robot_control.laws import load_gains
     from pr_robot_control.offline import simulate
-    from pr_robot_bringup.simulate_cmd import load_planner_params
+    from pr_robot_model.params import load_cases, load_robot
+    from pr_robot_planner.de_planner import load_planner_params
     path = job.get('params_file')
     robot = load_robot(path)
     case = load_cases()[job['case']]

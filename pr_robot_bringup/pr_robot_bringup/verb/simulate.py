@@ -32,9 +32,14 @@ import json
 import logging
 import math
 import sys
-from typing import Any, Optional
+from typing import Any
+
+from pr_robot_bringup.move_args import add_move_arguments, default_duration, resolve_move
+from pr_robot_bringup.report import human_summary
 
 LOG = logging.getLogger('pr-robot.simulate')
+
+
 #: A finished move whose errors at tf exceed this (m, rad, m/s, rad/s) is logged as a warning;
 #: "success" itself only says the move went through stage 2 and the hold to DONE.
 ACCURACY_WARN = 1e-3
@@ -45,13 +50,7 @@ def register(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         'simulate', help='run one two-stage move offline (stage 1, plan, stage 2, hold)',
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    where = parser.add_mutually_exclusive_group()
-    where.add_argument('--case', help='a case of config/cases.yaml (case1, case2, case3)')
-    where.add_argument('--x0', nargs=4, type=float, metavar=('Q1', 'Q2', 'DQ1', 'DQ2'),
-                       help='initial state (m, rad, m/s, rad/s); needs --target')
-    parser.add_argument('--target', nargs=2, type=float, metavar=('Q1D', 'Q2D'),
-                        help='target (m, rad); with --x0 (or to override a case target)')
-    parser.add_argument('--seed', type=int, default=0, help='planner seed (default 0)')
+    add_move_arguments(parser, 'a case of config/cases.yaml (case1, case2, case3)')
     parser.add_argument('--json', action='store_true', help='print the summary as one JSON '
                         'object on stdout')
     parser.add_argument('--plot', metavar='FILE.png', help='save the paper-style figure')
@@ -88,20 +87,7 @@ def register(subparsers: Any) -> None:
                              'paper.final_s, else direct.duration_s)')
     parser.add_argument('--dt', type=float, metavar='S', default=1e-3,
                         help='integration step (default 0.001 s)')
-    parser.add_argument('--params', metavar='FILE',
-                        help='parameters file (default: config/pr_robot.yaml)')
-    parser.add_argument('--cases', metavar='FILE', help='cases file (default: config/cases.yaml)')
     parser.set_defaults(func=run, parser=parser)
-
-
-def load_planner_params(path: Optional[str]) -> Any:
-    """Return the planner's ``PlannerParams`` from the ``pr_planner`` section of ``path``."""
-    from pr_robot_planner import de_planner
-    loader = getattr(de_planner, 'load_planner_params', None)
-    if loader is not None:
-        return loader(path)
-    from pr_robot_model.params import from_section, load_section
-    return from_section(de_planner.PlannerParams, load_section('pr_planner', path), 'planner')
 
 
 def parse_factors(items) -> dict[str, float]:
@@ -123,63 +109,13 @@ def parse_factors(items) -> dict[str, float]:
     return out
 
 
-def _resolve_move(args: argparse.Namespace) -> tuple[str, list[float], list[float]]:
-    """Return (case label, x0, target) from the arguments, or raise ValueError (bad usage)."""
-    if args.case is not None:
-        from pr_robot_model.params import load_cases
-        cases = load_cases(args.cases)
-        if args.case not in cases:
-            raise ValueError(f'unknown case {args.case!r} (known: {", ".join(sorted(cases))})')
-        case = cases[args.case]
-        target = list(args.target) if args.target is not None else case['target']
-        if args.duration is None and args.objective == 'min_effort':
-            args.duration = case['paper'].get('final_s')
-        return args.case, case['x0'], target
-    if args.x0 is None or args.target is None:
-        raise ValueError('give --case NAME, or both --x0 Q1 Q2 DQ1 DQ2 and --target Q1D Q2D')
-    return 'custom', list(args.x0), list(args.target)
-
-
-def _human(summary: dict[str, Any], reason: str) -> str:
-    """Return a short readable report of a run's summary."""
-    def fmt(values: Optional[list[float]]) -> str:
-        return '-' if values is None else '[' + ', '.join(f'{v:+.5f}' for v in values) + ']'
-    s1, plan, s2 = summary['stage1'], summary['plan'], summary['stage2']
-    lines = [f"{summary['case']}: x0={fmt(summary['x0'])} target={fmt(summary['target'])} "
-             f"-> {'DONE' if summary['success'] else 'FAILED: ' + reason}"]
-    if s1['end_s'] is not None and s1['max_abs_force'] is not None:
-        lines.append(f"  stage 1 ends {s1['end_s']:.3f} s at {fmt(s1['state'])}, "
-                     f"max |tau1| {s1['max_abs_force']:.3f} N")
-    if summary.get('objective', 'paper_k') != 'paper_k':
-        if plan['tf'] is not None:
-            lines.append(f"  {summary['objective']} plan: {plan.get('family')} "
-                         f"tf={plan['tf']:.4f} s k={plan['cost']:.2e} q2_goal={plan['q2_goal']:.5f} "
-                         f"({plan['evaluations']} evaluations, {plan['wall_s']:.3f} s)")
-    elif plan['tf'] is not None:
-        lines.append(f"  plan b1={plan['b1']:+.5f} b2={plan['b2']:+.5f} tm={plan['tm']:.4f} "
-                     f"tf={plan['tf']:.4f} k={plan['cost']:.2e} q2_goal={plan['q2_goal']:.5f} "
-                     f"({plan['evaluations']} evaluations, {plan['wall_s']:.3f} s)")
-    if s2['end_s'] is not None:
-        err = summary['final']['error']
-        lines.append(f"  stage 2 ends {s2['end_s']:.3f} s, max |tau1| {s2['max_abs_force']:.3f} N;"
-                     f" errors at tf q1 {err['q1']:+.2e} m, q2 {err['q2']:+.2e} rad, "
-                     f"dq1 {err['dq1']:+.2e} m/s, dq2 {err['dq2']:+.2e} rad/s")
-    if summary.get('effort_n2s') is not None:
-        lines.append(f"  move {summary['duration_s']:.3f} s, integral tau1^2 "
-                     f"{summary['effort_n2s']:.4g} N^2 s, peak |tau1| "
-                     f"{summary['peak_force_n']:.3f} N")
-    if summary['hold']['state'] is not None:
-        lines.append(f"  after {summary['hold']['duration_s']:.2f} s hold: "
-                     f"{fmt(summary['hold']['state'])}")
-    return '\n'.join(lines)
-
-
 def run(args: argparse.Namespace) -> int:
     """Run the ``simulate`` subcommand; return the exit code (0 done, 1 failed, 2 bad usage)."""
     logging.basicConfig(stream=sys.stderr, level=logging.INFO, format='%(name)s: %(message)s')
     parser = args.parser
     try:
-        case, x0, target = _resolve_move(args)
+        case, x0, target = resolve_move(args)
+        args.duration = default_duration(args, case)
     except (ValueError, FileNotFoundError) as exc:
         parser.error(str(exc))
     numbers = list(x0) + list(target)
@@ -191,11 +127,11 @@ def run(args: argparse.Namespace) -> int:
                                       and (value > 0.0 or name in ('hold', 'plan_latency'))):
             parser.error(f'--{name.replace("_", "-")} must be a positive number, got {value}')
 
-    from pr_robot_model.params import load_robot
-
     from pr_robot_control.correction import load_correction
     from pr_robot_control.laws import load_gains
     from pr_robot_control.offline import simulate
+    from pr_robot_model.params import load_robot
+    from pr_robot_planner.de_planner import load_planner_params
     try:
         robot = load_robot(args.params)
         gains = load_gains(args.params)
@@ -251,5 +187,5 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         sys.stdout.write(json.dumps(summary) + '\n')
     else:
-        print(_human(summary, result.reason))
+        print(human_summary(summary, result.reason))
     return 0 if result.success else 1

@@ -1,0 +1,167 @@
+"""
+Message definitions (``ros2msg`` schema text) and RIHS01 type hashes from the installed
+interface files, as rosbag2 finds them; no ROS import.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+import re
+import sys
+from typing import Iterable
+
+DEFINITION_DELIMITER = '=' * 80
+# rosbag2's list (local_message_definition_source.cpp): these are never looked up as files.
+PRIMITIVE_TYPES = frozenset({
+    'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16', 'int32',
+    'uint32', 'int64', 'uint64', 'string'})
+# Field type at the start of a line, array suffix stripped (rosbag2's MSG_FIELD_TYPE_REGEX).
+_MSG_FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
+_IDL_INCLUDE = re.compile(r'(?:^|\n)#include\s+(?:"|<)([a-zA-Z0-9_/]+)\.idl(?:"|>)')
+_ROS_NAME = r'[a-zA-Z][a-zA-Z0-9_]*'
+_TYPE_2 = re.compile(rf'^({_ROS_NAME})/({_ROS_NAME})$')
+_TYPE_3 = re.compile(rf'^({_ROS_NAME})/({_ROS_NAME})/({_ROS_NAME})$')
+
+# ----------------------------------------------------------------------------------------------
+# Interface files: definitions and type hashes
+# ----------------------------------------------------------------------------------------------
+
+
+def share_dirs(search_prefixes: Iterable[str] | None = None) -> list[Path]:
+    """
+    Return the ``share`` directories searched for interface files, in order.
+
+    Each ``AMENT_PREFIX_PATH`` entry first (as ``ament_index`` does), then ``sys.prefix`` (the
+    venv the ROS wheels and the suite's interfaces are installed into).
+    """
+    if search_prefixes is None:
+        prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+        prefixes.append(sys.prefix)
+    else:
+        prefixes = list(search_prefixes)
+    out: list[Path] = []
+    for prefix in prefixes:
+        share = Path(prefix) / 'share'
+        if share not in out:
+            out.append(share)
+    return out
+
+
+def split_type(type_name: str) -> tuple[str, str, str]:
+    """
+    Split ``pkg/msg/Type`` or ``pkg/Type`` into ``(pkg, 'msg', 'Type')``.
+
+    Raises ``ValueError`` for a name rosbag2 would not understand either.
+    """
+    m = _TYPE_3.match(type_name)
+    if m:
+        return m.group(1), m.group(2), m.group(3)
+    m = _TYPE_2.match(type_name)
+    if m:
+        return m.group(1), 'msg', m.group(2)
+    raise ValueError(f'not a ROS interface type name: {type_name!r}')
+
+
+def find_interface_file(type_name: str, ext: str,
+                        search_prefixes: Iterable[str] | None = None) -> Path | None:
+    """Return ``share/<pkg>/<ns>/<Type><ext>`` from the first prefix that has it, or None."""
+    pkg, ns, name = split_type(type_name)
+    for share in share_dirs(search_prefixes):
+        cand = share / pkg / ns / f'{name}{ext}'
+        if cand.is_file():
+            return cand
+    return None
+
+
+def _msg_dependencies(text: str, package: str) -> list[str]:
+    deps = set()
+    for m in _MSG_FIELD_TYPE.finditer(text):
+        t = m.group(1)
+        if t in PRIMITIVE_TYPES:
+            continue
+        deps.add(t if '/' in t else f'{package}/{t}')
+    return sorted(deps)
+
+
+def _idl_dependencies(text: str) -> list[str]:
+    return sorted({m.group(1) for m in _IDL_INCLUDE.finditer(text)})
+
+
+class DefinitionNotFound(LookupError):
+    """An interface file needed for a definition is not installed."""
+
+
+def message_definition(type_name: str,
+                       search_prefixes: Iterable[str] | None = None) -> tuple[str, str]:
+    """
+    Return ``(encoding, text)`` of the schema rosbag2 writes for ``type_name``.
+
+    ``ros2msg``: the root ``.msg`` text, then depth-first every dependency not yet written
+    (sorted per level) as ``'\\n' + '=' * 80 + '\\nMSG: ' + dep + '\\n' + dep_text``, ``dep``
+    being the field type as written (``std_msgs/Header``). If some ``.msg`` is missing, the
+    ``.idl`` files are used the same way (``ros2idl``, every block with an ``IDL:`` delimiter);
+    if neither works, ``('unknown', '')`` (rosbag2 does the same).
+    """
+    for fmt, ext, label in (('ros2msg', '.msg', 'MSG'), ('ros2idl', '.idl', 'IDL')):
+        seen: set[str] = set()
+        cache: dict[str, str] = {}
+
+        def load(name: str, ext: str = ext) -> str:
+            if name not in cache:
+                path = find_interface_file(name, ext, search_prefixes)
+                if path is None:
+                    raise DefinitionNotFound(name)
+                cache[name] = path.read_text(encoding='utf-8')
+            return cache[name]
+
+        def append(name: str, depth: int, fmt: str = fmt, label: str = label) -> str:
+            if depth <= 0:
+                raise RecursionError(f'definition of {type_name} nests too deep')
+            text = load(name)
+            pkg = split_type(name)[0]
+            deps = _msg_dependencies(text, pkg) if fmt == 'ros2msg' else _idl_dependencies(text)
+            out = text
+            for dep in deps:
+                if dep not in seen:
+                    seen.add(dep)
+                    out += f'\n{DEFINITION_DELIMITER}\n{label}: {dep}\n' + append(dep, depth - 1)
+            return out
+
+        try:
+            text = append(type_name, 50)
+        except DefinitionNotFound:
+            continue
+        except ValueError:
+            return 'unknown', ''
+        if fmt == 'ros2idl':
+            text = f'{DEFINITION_DELIMITER}\nIDL: {type_name}\n' + text
+        return fmt, text
+    return 'unknown', ''
+
+
+def topic_type_hash(type_name: str, search_prefixes: Iterable[str] | None = None) -> str:
+    """
+    Return the ``RIHS01_<sha256 hex>`` hash of ``type_name`` or ``''`` if it is not installed.
+
+    Read from ``share/<pkg>/msg/<Type>.json`` (``type_hashes[0].hash_string``), the file rosidl
+    generates; it equals what DDS endpoint info reports.
+    """
+    try:
+        path = find_interface_file(type_name, '.json', search_prefixes)
+    except ValueError:
+        return ''
+    if path is None:
+        return ''
+    try:
+        doc = json.loads(path.read_text(encoding='utf-8'))
+        full = '/'.join(split_type(type_name))
+        for entry in doc.get('type_hashes', []):
+            if entry.get('type_name') == full:
+                return str(entry['hash_string'])
+        return str(doc['type_hashes'][0]['hash_string'])
+    except (OSError, ValueError, KeyError, IndexError):
+        return ''
+
+

@@ -1,0 +1,135 @@
+"""
+``bag recover``: rewrite every complete chunk of a crashed or truncated file into a finished,
+indexed one; no ROS import.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+from mcap.records import (
+    Attachment,
+    Channel,
+    Header,
+    Message,
+    Metadata,
+    Schema,
+)
+from mcap.writer import CompressionType, Writer
+import yaml
+
+from pr_robot_bag.metadata import TopicRecord, bag_metadata, serialized_metadata
+from pr_robot_bag.reader import ScanResult, scan_records
+from pr_robot_bag.writer import DEFAULT_CHUNK_SIZE, LIBRARY, UnbufferedFile
+
+# ----------------------------------------------------------------------------------------------
+# recover
+# ----------------------------------------------------------------------------------------------
+
+
+def recover(src: str | os.PathLike, dst: str | os.PathLike,
+            chunk_size: int = DEFAULT_CHUNK_SIZE) -> dict[str, Any]:
+    """
+    Rewrite ``src`` (e.g. cut short by a crash) into a finished, indexed MCAP ``dst``.
+
+    Streams ``src`` with :func:`scan_records`: every schema, channel, message, attachment and
+    metadata record in a complete chunk or record is copied in file order; the ``rosbag2``
+    record is rewritten with the recovered counts (its other fields, such as ``custom_data``,
+    are kept). Returns ``{messages, chunks, bad_chunks, truncated_bytes, complete, topics}``.
+    """
+    src, dst = Path(src), Path(dst)
+    if src.resolve() == dst.resolve():
+        raise ValueError('recover needs a different output file')
+    res = ScanResult()
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    out_file = UnbufferedFile(dst)
+    w = Writer(out_file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+    schema_map: dict[int, int] = {}
+    channel_map: dict[int, int] = {}
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    counts: dict[int, int] = {}
+    rosbag2_meta: dict[str, Any] | None = None
+    rosbag2_extra: dict[str, str] = {}
+    t0: int | None = None
+    t1 = 0
+    started = False
+    try:
+        with open(src, 'rb') as f:
+            for rec in scan_records(f, res):
+                if isinstance(rec, Header):
+                    w.start(profile=rec.profile, library=rec.library or LIBRARY)
+                    started = True
+                    continue
+                if not started:
+                    w.start(profile='ros2', library=LIBRARY)
+                    started = True
+                if isinstance(rec, Schema):
+                    if rec.id not in schema_map and rec.id != 0:
+                        schemas[rec.id] = rec
+                        schema_map[rec.id] = w.register_schema(rec.name, rec.encoding, rec.data)
+                elif isinstance(rec, Channel):
+                    if rec.id not in channel_map:
+                        sid = schema_map.get(rec.schema_id, 0)
+                        channels[rec.id] = rec
+                        channel_map[rec.id] = w.register_channel(
+                            rec.topic, rec.message_encoding, sid, dict(rec.metadata))
+                elif isinstance(rec, Message):
+                    cid = channel_map.get(rec.channel_id)
+                    if cid is None:
+                        continue
+                    w.add_message(cid, rec.log_time, rec.data, rec.publish_time, rec.sequence)
+                    counts[rec.channel_id] = counts.get(rec.channel_id, 0) + 1
+                    t0 = rec.log_time if t0 is None else min(t0, rec.log_time)
+                    t1 = max(t1, rec.log_time)
+                elif isinstance(rec, Metadata):
+                    if rec.name == 'rosbag2' and 'serialized_metadata' in rec.metadata:
+                        try:
+                            rosbag2_meta = yaml.safe_load(rec.metadata['serialized_metadata'])
+                        except yaml.YAMLError:
+                            rosbag2_meta = None
+                        rosbag2_extra = {k: v for k, v in rec.metadata.items()
+                                         if k != 'serialized_metadata'}
+                    else:
+                        w.add_metadata(rec.name, dict(rec.metadata))
+                elif isinstance(rec, Attachment):
+                    w.add_attachment(rec.create_time, rec.log_time, rec.name, rec.media_type,
+                                     rec.data)
+        if not started:
+            w.start(profile='ros2', library=LIBRARY)
+        if rosbag2_meta is not None or channels:
+            topics = []
+            by_name = {}
+            if isinstance(rosbag2_meta, dict):
+                for entry in rosbag2_meta.get('topics_with_message_count') or []:
+                    tm = entry.get('topic_metadata') or {}
+                    by_name[tm.get('name')] = tm
+            for cid, ch in channels.items():
+                sch = schemas.get(ch.schema_id)
+                tm = by_name.get(ch.topic, {})
+                qos = tm.get('offered_qos_profiles')
+                if not isinstance(qos, list):
+                    try:
+                        qos = yaml.safe_load(ch.metadata.get('offered_qos_profiles', '')) or []
+                    except yaml.YAMLError:
+                        qos = []
+                topics.append(TopicRecord(ch.topic, sch.name if sch else '', cid, qos,
+                                          ch.metadata.get('topic_type_hash', ''),
+                                          counts.get(cid, 0)))
+            old = rosbag2_meta if isinstance(rosbag2_meta, dict) else {}
+            meta = bag_metadata(topics, dst.name, t0 or 0, t1, old.get('custom_data') or {},
+                                old.get('ros_distro'))
+            data = serialized_metadata(meta)
+            data.update(rosbag2_extra)
+            w.add_metadata('rosbag2', data)
+        w.finish()
+    finally:
+        out_file.close()
+    return {'messages': sum(counts.values()), 'chunks': res.chunks,
+            'bad_chunks': res.bad_chunks, 'truncated_bytes': res.truncated_bytes,
+            'complete': res.complete, 'error': res.error,
+            'topics': {ch.topic: counts.get(cid, 0) for cid, ch in channels.items()}}
+
+

@@ -1,0 +1,91 @@
+"""
+``pr-robot plan``: one PlanMove call to the running planner, like ``ros2 service call``.
+
+Examples::
+
+    pr-robot plan --state -0.3 0.11 0 0.017 --target -0.3 0.3 --seed 1 --json
+    pr-robot plan --state 0 0.5 0 0 --target 0.3 1.2 --objective min_effort --duration 20
+
+Exit codes: 0 success, 1 failure response, 2 no planner answered (or bad usage).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from typing import Any
+
+from pr_robot_bringup.verb.launch import OBJECTIVES
+
+
+def register(subparsers: Any) -> None:
+    """Add ``plan`` to the ``pr-robot`` parser."""
+    plan = subparsers.add_parser(
+        'plan', help='call the running planner (PlanMove), like ros2 service call',
+        description='Exit 0 on a successful plan, 1 on a failure response, 2 if no planner '
+                    'answers.')
+    plan.add_argument('--state', nargs=4, type=float, required=True,
+                      metavar=('Q1', 'Q2', 'DQ1', 'DQ2'), help='measured state')
+    plan.add_argument('--target', nargs=2, type=float, required=True, metavar=('Q1D', 'Q2D'))
+    plan.add_argument('--seed', type=int, default=-1, help="DE seed (default: the planner's)")
+    plan.add_argument('--objective', choices=OBJECTIVES, default=None,
+                      help="objective (default: the planner's node.objective, paper_k)")
+    plan.add_argument('--duration', type=float, metavar='S', default=0.0,
+                      help='direct objectives: PlanOptions.duration_s (0: configured)')
+    plan.add_argument('--max-effort', type=float, metavar='N', default=0.0,
+                      help='direct objectives: bound on |tau1| (0: configured)')
+    plan.add_argument('--service', default='/plan_move', help='service name (/plan_move)')
+    plan.add_argument('--wait', type=float, default=30.0, metavar='S',
+                      help='seconds to wait for the service and the answer (default 30; a '
+                           'direct plan may use its whole direct.time_budget_s, 10 s)')
+    plan.add_argument('--json', action='store_true', help='print the response as JSON')
+    plan.set_defaults(func=run_plan, parser=plan)
+
+
+def run_plan(args: argparse.Namespace) -> int:
+    """``pr-robot plan``: one PlanMove call; print the response (``--json``: one object)."""
+    from pr_robot_msgs.srv import PlanMove
+    from pr_robot_planner.ros_io import response_dict
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    values = list(args.state) + list(args.target)
+    rclpy.init(args=[])
+    node = rclpy.create_node(f'pr_robot_plan_{os.getpid()}')
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        client = node.create_client(PlanMove, args.service)
+        if not client.wait_for_service(timeout_sec=args.wait):
+            print(f'pr-robot plan: no planner answers on {args.service}', file=sys.stderr)
+            return 2
+        req = PlanMove.Request()
+        req.stamp = node.get_clock().now().to_msg()
+        req.state = values[:4]
+        req.q1_target, req.q2_target = values[4], values[5]
+        req.options.seed = args.seed
+        if args.objective is not None:
+            from pr_robot_planner.ros_io import OBJECTIVE_CODES
+            req.options.objective = OBJECTIVE_CODES[args.objective]
+        req.options.duration_s = float(args.duration)
+        req.options.max_effort_n = float(args.max_effort)
+        future = client.call_async(req)
+        executor.spin_until_future_complete(future, timeout_sec=args.wait)
+        if not future.done() or future.result() is None:
+            print(f'pr-robot plan: no answer from {args.service} within {args.wait} s',
+                  file=sys.stderr)
+            return 2
+        resp = future.result()
+        out = response_dict(resp)
+        if args.json:
+            sys.stdout.write(json.dumps(out) + '\n')
+        else:
+            for key, value in out.items():
+                print(f'{key}: {value}')
+        return 0 if resp.success else 1
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
