@@ -28,7 +28,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from pr_robot_bag import writer as bag_writer
-from pr_robot_bag.recorder import DEFAULT_QOS_DEPTH, Recorder
+from pr_robot_bag.ros_recorder import DEFAULT_QOS_DEPTH, Recorder
 
 #: The suite's topics (relative names: ``-r __ns:=/r1`` records robot r1).
 SUITE_TOPICS = ('joint_states', 'effort_controller/commands', 'controller/status',

@@ -74,6 +74,7 @@ from pr_robot_runtime.ros_io import (
 )
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.clock import Clock, ClockType
+# GoalEvent for the one private call in _on_accepted (rclpy 7.1.6 exports it nowhere else)
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -528,6 +529,10 @@ class ControllerNode(Node):
         """
         if self._goal is not None:
             self._end_goal('preempted')
+        # Private call, on purpose: rclpy 7.1.6 has no public way to enter EXECUTING without
+        # scheduling the execute callback (ServerGoalHandle.execute() always calls
+        # ActionServer.notify_execute); the public async-callback pattern costs what the
+        # docstring says. execute() itself does exactly this _update_state call.
         goal_handle._update_state(_rclpy.GoalEvent.EXECUTE)
         self._goal = goal_handle
         self.get_logger().info(f'move_to ({goal_handle.request.q1_target}, '

@@ -138,7 +138,8 @@ class SimNode(Node):
         if self._clock_pub is not None and self._time_source.ros_time_is_active:
             # use_sim_time and the sim drives the clock: its node clock follows what it
             # publishes directly instead of through a subscription to its own /clock (one DDS
-            # reader and one Python callback less per /clock)
+            # reader and one Python callback less per /clock). Node._time_source: rclpy 7.1.6
+            # gives no public handle on a node's TimeSource; detach_node() is its public API.
             self._time_source.detach_node()
             self._own_clock = self.get_clock()
         self.create_subscription(Float64MultiArray, 'effort_controller/commands',

@@ -45,7 +45,7 @@ def _joint_state(i, stamp):
 
 
 def test_round_trip_standard_and_suite_types(ros_context, tmp_path, spin_until):
-    from pr_robot_bag.recorder import Recorder
+    from pr_robot_bag.ros_recorder import Recorder
     from pr_robot_msgs.msg import ControllerStatus, Plan
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rclpy.serialization import deserialize_message, serialize_message
@@ -147,7 +147,7 @@ def test_round_trip_standard_and_suite_types(ros_context, tmp_path, spin_until):
 
 
 def test_selection_late_topics_and_sim_time(ros_context, tmp_path, spin_until):
-    from pr_robot_bag.recorder import Recorder
+    from pr_robot_bag.ros_recorder import Recorder
     from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile
     from rosgraph_msgs.msg import Clock
@@ -217,7 +217,7 @@ def test_record_params_schema_matches_config():
 
 def test_presubscribed_topic_records_from_the_first_message(ros_context, tmp_path, spin_until):
     """A named topic with a known type is subscribed before its publisher exists."""
-    from pr_robot_bag.recorder import Recorder, known_type
+    from pr_robot_bag.ros_recorder import Recorder, known_type
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float64MultiArray
 
@@ -257,7 +257,7 @@ def test_presubscribed_topic_records_from_the_first_message(ros_context, tmp_pat
 
 def test_drain_writes_what_is_queued_at_stop(ros_context, tmp_path, spin_until):
     """Messages queued while the executor did not run are written by the stop-time drain."""
-    from pr_robot_bag.recorder import Recorder
+    from pr_robot_bag.ros_recorder import Recorder
     from pr_robot_bag.recorder_node import drain
     from rclpy.qos import QoSProfile
     from std_msgs.msg import Float64MultiArray

@@ -12,7 +12,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(60)]
 
 def test_messages_at_sim_time_zero_are_kept_once_a_clock_arrived(ros_context, tmp_path,
                                                                  spin_until):
-    from pr_robot_bag.recorder import Recorder
+    from pr_robot_bag.ros_recorder import Recorder
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter

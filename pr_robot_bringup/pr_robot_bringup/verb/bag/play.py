@@ -133,7 +133,7 @@ def main(args: argparse.Namespace) -> int:
     except ValueError as exc:
         return fail(str(exc))
     del idx_check
-    from pr_robot_bag.recorder import profile_to_qos
+    from pr_robot_bag.ros_recorder import profile_to_qos
     from pr_robot_bag.typesupport import message_class
     import rclpy
     from rclpy.executors import ExternalShutdownException
