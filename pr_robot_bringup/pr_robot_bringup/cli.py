@@ -6,8 +6,9 @@ Each verb module exposes ``register(subparsers) -> None``, which adds its parser
 ``func`` (via ``set_defaults(func=...)``) to a callable ``func(args) -> int`` returning the exit
 code. The verbs are a fixed list, :data:`VERBS`; an import error is a bug and propagates.
 
-Exit codes: 0 success, 1 the requested operation failed (e.g. a move not reachable within the
-planner's bounds), 2 bad usage (argparse's own convention).
+Exit codes: 0 success, 1 the requested operation failed (e.g. a move that did not arrive), 2 bad
+usage (argparse's own convention), 130 interrupted (Ctrl-C), 143 terminated (SIGTERM, launch),
+141 stdout closed by its reader (``| head``; quietly, as the shell's own tools).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 import importlib
+import os
 import sys
 from typing import Optional
 
@@ -39,7 +41,17 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     """Parse ``argv`` (default ``sys.argv[1:]``), run the subcommand and return its exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    return int(args.func(args))
+    try:
+        return int(args.func(args))
+    except KeyboardInterrupt:
+        print(f'pr-robot {args.command}: interrupted', file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # the reader of stdout went away (`pr-robot bag info | head`): stop quietly, as the
+        # shell's own tools do; stdout goes to /dev/null so the interpreter's flush at exit
+        # does not fail again
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == '__main__':

@@ -72,6 +72,21 @@ def write_params(path: Path, params_file: Optional[str], per_node: dict[str, dic
     path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding='utf-8')
 
 
+#: prctl(2) option: the signal a process gets when its parent thread ends.
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent(parent_pid: int):
+    """Return a ``preexec_fn`` that makes the child get SIGTERM when the launcher dies."""
+    def set_parent_death_signal() -> None:
+        import ctypes
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        if os.getppid() != parent_pid:   # the launcher died before prctl: do not start
+            os._exit(1)
+    return set_parent_death_signal
+
+
 class Graph:
     """The launched processes: started with ``start``, ended by PID with ``stop_all``."""
 
@@ -84,8 +99,12 @@ class Graph:
         if path is None:
             raise RuntimeError(f'{exe} of {package} is not installed')
         log = open(self.log_dir / f'{name}.log', 'wb')
+        # own session: a terminal's Ctrl-C reaches the launcher only, which stops the nodes in
+        # order (the recorder last); parent-death signal: a launcher killed outright still
+        # takes its nodes with it (SIGTERM: each node shuts down cleanly, the bag is finished)
         proc = subprocess.Popen([str(path), '--ros-args', *ros_args], stdin=subprocess.DEVNULL,
-                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                                preexec_fn=_die_with_parent(os.getpid()))
         log.close()
         self.procs.append((name, proc))
 

@@ -153,6 +153,10 @@ def _has_node(endpoints, name: str) -> bool:
     return any(info.node_name == name for info in endpoints)
 
 
+def _exit_on_sigterm(signum, frame) -> None:
+    raise SystemExit(143)
+
+
 def run_launch(args: argparse.Namespace) -> int:
     """``pr-robot launch``: one move (per robot) through the ROS graph; see the module doc."""
     parser = args.parser
@@ -192,6 +196,8 @@ def run_launch(args: argparse.Namespace) -> int:
             parser.error('--correction corrected with --mode realtime needs --latency > 0')
     args.duration_s = default_duration(args, case)
     wall0 = time.perf_counter()
+    # SIGTERM ends the launch like Ctrl-C does (nodes stopped in order, bag finished), exit 143
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
     with tempfile.TemporaryDirectory(prefix='pr_robot_launch_') as tmp:
         log_dir = Path(args.log_dir) if args.log_dir else Path(tmp)
         log_dir.mkdir(parents=True, exist_ok=True)
@@ -204,6 +210,12 @@ def run_launch(args: argparse.Namespace) -> int:
             print(f'pr-robot launch: {exc}\n{graph.tail()}', file=sys.stderr)
             graph.stop_all()
             return 1
+        except (KeyboardInterrupt, SystemExit) as exc:
+            graph.stop_all()   # the nodes run in their own sessions: never leave them behind
+            what = 'interrupted' if isinstance(exc, KeyboardInterrupt) else 'terminated'
+            print(f'pr-robot launch: {what}; the nodes were stopped'
+                  + ('' if args.no_record else ' and the recording finished'), file=sys.stderr)
+            return 130 if isinstance(exc, KeyboardInterrupt) else 143
         except BaseException:
             graph.stop_all()   # the nodes run in their own sessions: never leave them behind
             raise
@@ -303,7 +315,9 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             record_path = None
             print('pr-robot launch: pr_record is not installed; not recording', file=sys.stderr)
 
-    rclpy.init(args=[])
+    from rclpy.signals import SignalHandlerOptions
+    # no rclpy signal handlers: Ctrl-C is a KeyboardInterrupt here, handled by run_launch
+    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(f'pr_robot_launch_{os.getpid()}')
     executor = make_executor('events')
     executor.add_node(node)
