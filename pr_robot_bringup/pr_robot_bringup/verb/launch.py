@@ -125,6 +125,7 @@ class RobotRun:
     goal_handle: Any = None
     result: Any = None                              # MoveTo.Result
     status_code: int = 0
+    paused: Any = None                              # the end-of-move pause call
 
     def topic(self, name: str) -> str:
         return f'{self.ns}/{name}' if self.ns else f'/{name}'
@@ -147,6 +148,12 @@ def _wait(executor, predicate, timeout_s: float, graph: Graph, what: str,
                 raise RuntimeError(f'timed out after {timeout_s:.0f} s waiting for {what}')
             next_check = now + check_s
         executor.spin_once(timeout_sec=0.02)
+
+
+def _pause(r: RobotRun) -> None:
+    """Pause the robot's simulator (its ``pr_sim/pause`` service): the move has ended."""
+    from std_srvs.srv import SetBool
+    r.paused = r.pause.call_async(SetBool.Request(data=True))
 
 
 def _has_node(endpoints, name: str) -> bool:
@@ -381,6 +388,9 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             if not r.goal_handle.accepted:
                 raise RuntimeError(f'{r.ns or "/"}move_to goal rejected')
             r.result_future = r.goal_handle.get_result_async()
+            # the move is over when its result comes: pause that simulator at once, so sim
+            # time (and the recording) stops at the end of the move, not seconds later
+            r.result_future.add_done_callback(lambda _f, r=r: _pause(r))
         # the goals are in: start time (the sims start paused, so the move begins at t = 0)
         resumes = [r.pause.call_async(SetBool.Request(data=False)) for r in robots]
         move_wall0 = time.perf_counter()
@@ -392,6 +402,8 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
         for r in robots:
             wrapped = r.result_future.result()
             r.result, r.status_code = wrapped.result, wrapped.status
+        _wait(executor, lambda: all(r.paused is not None and r.paused.done() for r in robots),
+              30.0, graph, 'the simulators to pause at the end of the move')
         # let the last samples and status messages in flight arrive
         drain_until = time.monotonic() + 0.3
         while time.monotonic() < drain_until:
