@@ -1,7 +1,9 @@
 # The one parameter file of the suite (ROS 2 params-file format).
 # Every node loads it with `--ros-args --params-file config/pr_robot.yaml`; the offline core
 # (pr-robot simulate, the planner library, the tests) reads the very same keys through
-# pr_robot_sim.params.load_section(). SI units throughout. Give floats as floats (2.0, not 2).
+# pr_robot_model.params.load_section(). SI units throughout. Give floats as floats (2.0, not 2).
+# One definition per value: what several nodes read is in /** (the force bound, the stage-2
+# gains, the spin settings); keys replaced by one are still read (pr_robot_model.params.ALIASES).
 /**:
   ros__parameters:
     # Table 2 of Li, Wei, Huang, Actuators 2024, 13, 278 (link 1 = slider, link 2 = passive link).
@@ -12,19 +14,44 @@
       J2: 0.0833     # kg m^2, inertia of link 2 about its centre of mass
       L1: 1.0        # m, length of link 1 (drawing only)
       L2: 1.0        # m, length of link 2 (drawing only)
+    # Stage-2 gains (eq. 21): pr_controller runs them and pr_planner plans every move for them
+    # (PlanMove has no field for them). Schema: TrackingGains. Set them here, not per node.
+    controller:
+      p2: 1.0        # 1/s^2, stage-2 position gain P2
+      d2: 1.8        # 1/s, stage-2 velocity gain D2
+    # The actuator's force bound, the one value every reader uses (schema ForceLimit): the
+    # controller saturates tau1 at it, the DE plans, re-plans and direct plans keep their peak
+    # within it, a request's options.max_effort_n may not exceed it (and defaults to it).
+    limits:
+      max_effort_n: 0.0  # N; 0.0 = none (the paper has none; a min_time move then needs a
+                         # request bound: pr-robot ... --max-effort N)
+    # How pr_sim and pr_controller spin (pr_robot_runtime.ros_io.SpinSettings; docs/nodes.md
+    # "Real-time loops"; bench/README.md); other nodes ignore them. Per node with -p or a node
+    # section (pr-robot launch --rt-priority / --cpu S C / --lock-memory / --idle-poll).
+    spin:
+      executor: events           # events (EventsExecutor) or single (SingleThreadedExecutor)
+      loop: deadline             # realtime: steps on absolute deadlines (or: timer)
+      busy_wait_s: 0.0001        # s, deadline loop busy-waits this long (0.0004: p99 jitter
+                                 # 0.26 ms once with the next three, at 40 % of a core)
+      rt_priority: 0             # SCHED_FIFO 1-99 for every thread; 0 = normal scheduling
+      cpu: -1                    # pin every thread to this CPU; -1 = no pinning
+      lock_memory: false         # mlockall after start-up
+      idle_poll: false           # a SCHED_IDLE spinner keeps the pinned CPU from halting
+                                 # (needs cpu >= 0; here p99 jitter 0.1-0.3 ms with it)
 
 pr_controller:
   ros__parameters:
-    # Two-stage controller gains (eq. 13, 21) and the stage-1 exit tolerances (eq. 19).
+    # Two-stage controller gains (eq. 13; P2, D2 of eq. 21 are in /**), the stage-1 exit
+    # tolerances (eq. 19) and timing. Schema: ControlGains (saturation: limits.max_effort_n).
+    # controller.objective (paper_k, min_time, min_effort) is per run: not set here.
     controller:
       p1: 1.0            # 1/s^2, stage-1 position gain P1
       d1: 1.8            # 1/s, stage-1 velocity gain D1
-      p2: 1.0            # 1/s^2, stage-2 position gain P2
-      d2: 1.8            # 1/s, stage-2 velocity gain D2
       e1: 5.0e-05        # m, stage-1 exit when |q1 - q1d| <= e1 ...
       e2: 5.0e-05        # m/s, ... and |q1_dot| <= e2
-      max_effort: 0.0    # N, |tau1| saturation; 0.0 = none (the paper has none)
       hold_s: 10.0       # s, hold q1 at q1d after tf, then report DONE
+      stage1_timeout_s: 60.0  # s (sim; offline: run time), stage 1 not ending (eq. 19) ->
+                              # FAILED with the miss; 0 = never (graph only)
     # Stage-2 correction (issue 7, correction.py, docs/robustness.md). Schema: CorrectionParams.
     correction:
       mode: paper                # paper: open loop as published; corrected: re-plan in stage 2
@@ -38,7 +65,6 @@ pr_controller:
       identify_coupling: true    # fit c of eq. (2) online for the re-plans (law stays nominal)
       filter_gain: 0.01          # position blend per tick of the re-plan state (1: raw)
       identify_inertia: true     # also fit m1+m2, m2*l2 to the rail momentum (whole plant)
-      max_effort: 0.0            # N, re-plans' bound on peak |tau1| (0: controller.max_effort)
       latency_s: 0.0             # s, run-ahead: a re-plan from x(t) takes effect at t + this
     # Node-only keys of pr_controller (controller_node.py, docs/nodes.md). Schema:
     # ControllerNodeParams. The per-run keys (start_on_launch, q1_target, q2_target, plan_seed,
@@ -49,10 +75,8 @@ pr_controller:
       joint_state_timeout_s: 1.0    # s (wall), during a move: no joint_states -> SAFE, zero force
       plan_timeout_s: 30.0          # s (wall), no plan this long after stage 1 -> FAILED
       plan_retry_s: 1.0             # s (wall), no answer this long -> same request re-sent
-      stage1_timeout_s: 60.0        # s (sim), stage 1 not ending (eq. 19) -> FAILED; 0 = never
       status_period_s: 0.05         # s (sim), controller/status period (and on stage changes)
       feedback_period_s: 0.1        # s (sim), move_to feedback period (and on stage changes)
-      executor: events              # events (EventsExecutor) or single (SingleThreadedExecutor)
 
 pr_planner:
   ros__parameters:
@@ -93,7 +117,6 @@ pr_planner:
       de_stop: 0.01           # rad: a DE run stops once its terminal miss is below this
       de_accept: 0.05         # rad: DE results below this are polished locally
       goal_turns: 1           # goals: nearest to the start angle +- this many turns
-      max_effort_n: 2.0       # N, default |tau1| bound (a request may give its own)
       duration_s: 23.0        # s, default min_effort duration (paper, case 1)
       min_duration_s: 0.1     # s
       max_duration_s: 60.0    # s, longest plan
@@ -106,8 +129,6 @@ pr_planner:
       polish_iter: 8          # Gauss-Newton iterations on the sampled loop
       time_budget_s: 10.0     # s, wall-time budget of one plan
       seed: 0                 # default RNG seed
-      p2: 1.0                 # 1/s^2, stage-2 gains of the executing loop (= controller.p2)
-      d2: 1.8                 # 1/s (= controller.d2)
     # Node-only keys of pr_planner (planner_node.py, docs/nodes.md). Schema: PlannerNodeParams.
     node:
       workers: 2             # plans that run at once (threads); further requests queue (FIFO)
@@ -117,7 +138,8 @@ pr_planner:
       objective: paper_k     # objective of OBJECTIVE_DEFAULT requests (or min_time, min_effort)
       control_period_s: 0.001  # s, force hold of direct plans (and of the effort figures)
     # What a plan_move request may ask (planner ros_io.RequestLimits, docs/reliability.md); a
-    # request outside gets success=false with the reason, before any DE run.
+    # request outside gets success=false with the reason, before any DE run. Its force bound,
+    # options.max_effort_n <= limits.max_effort_n, is the shared one in /**.
     limits:
       q1_min: -2.0             # m, slider range for the start q1 and q1_target
       q1_max: 2.0              # m
@@ -129,7 +151,6 @@ pr_planner:
       max_b_m: 10.0            # m, options.b_max_m at most
       min_pulse_s: 0.1         # s, options.pulse_min_s / pulse_max_s (when given) at least
       max_pulse_s: 100.0       # s, options.pulse_min_s / pulse_max_s at most
-      max_effort_n: 1000.0     # N, options.max_effort_n (direct objectives) at most
       max_duration_s: 600.0    # s, options.duration_s (direct objectives) at most
       max_control_period_s: 0.1  # s, options.control_period_s (direct) at most
 
@@ -159,13 +180,3 @@ pr_sim:
       frame_id: base_link        # header.frame_id of joint_states
       resend_period_s: 0.2       # s (wall), lockstep: re-send an unanswered state this often
       status_period_s: 0.5       # s (wall), period of sim/status (also sent on each change)
-      executor: events           # events (EventsExecutor) or single (SingleThreadedExecutor)
-      # Real-time loop and scheduling (docs/nodes.md "Real-time loops"; bench/README.md):
-      loop: deadline             # realtime: steps on absolute deadlines (or: timer)
-      busy_wait_s: 0.0001        # s, deadline loop busy-waits this long (0.0004: p99 jitter
-                                 # 0.26 ms once with the next three, at 40 % of a core)
-      rt_priority: 0             # SCHED_FIFO 1-99 for every thread; 0 = normal scheduling
-      cpu: -1                    # pin every thread to this CPU; -1 = no pinning
-      lock_memory: false         # mlockall after start-up
-      idle_poll: false           # a SCHED_IDLE spinner keeps the pinned CPU from halting
-                                 # (needs cpu >= 0; here p99 jitter 0.1-0.3 ms with it)

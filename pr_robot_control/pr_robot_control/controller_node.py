@@ -28,8 +28,8 @@ Timing (``node.mode``)
   rule "callbacks store, a timer computes" would add a timer period of latency per step.
 * ``realtime`` — callbacks store the latest sample; a tick at ``node.rate_hz`` computes the
   force from it (the time passed to the core is the sample's stamp). The console script
-  ticks on absolute deadlines (``node.loop: deadline``, :func:`spin`; optional SCHED_FIFO,
-  CPU pinning, locked memory: ``node.rt_priority``, ``node.cpu``, ``node.lock_memory``); a
+  ticks on absolute deadlines (``spin.loop: deadline``, :func:`spin`; optional SCHED_FIFO,
+  CPU pinning, locked memory: ``spin.rt_priority``, ``spin.cpu``, ``spin.lock_memory``); a
   node spun by someone else (tests) uses a steady-clock executor timer. The corrected mode
   (``correction.mode: corrected``) runs its re-plans ahead here: computed in a one-thread
   executor (normal scheduling) from the state at t, applied at the first tick at or after
@@ -39,8 +39,13 @@ Timing (``node.mode``)
 Safety: during a move, no joint_states for ``node.joint_state_timeout_s`` (wall) → SAFE stage,
 zero force published, reported on status and as the goal's result (realtime: detected at the
 next control tick; lockstep: by the watchdog, every min(0.1, timeout/4) s); no plan within
-``node.plan_timeout_s`` (wall) → FAILED (q1 held); with ``node.stage1_timeout_s`` a stage 1
-that never meets eq. (19) → FAILED with the measured miss (docs/reliability.md).
+``node.plan_timeout_s`` (wall) → FAILED (q1 held); a stage 1
+that never meets eq. (19) within ``controller.stage1_timeout_s`` → FAILED with the measured
+miss (docs/reliability.md). The force bound ``limits.max_effort_n`` (shared ``/**`` section)
+saturates the law and goes into every plan request (``options.max_effort_n``, unless the goal
+gives a lower one; a goal asking for more is rejected). The stage-2 gains ``controller.p2`` /
+``controller.d2`` are in ``/**`` too: the planner reads them there (PlanMove has no field for
+them), so give them there, not in this node's section, or the plans are made for other gains.
 
 Executor: the EventsExecutor (1-argument callbacks only), which also runs the action server.
 """
@@ -49,7 +54,7 @@ from __future__ import annotations
 
 import copy
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 import math
 import os
 import time
@@ -60,7 +65,8 @@ from pr_robot_msgs.action import MoveTo
 from pr_robot_msgs.msg import ControllerStatus, PlanOptions
 from pr_robot_msgs.srv import PlanMove
 from pr_robot_planner.ros_io import DIRECT_OBJECTIVES, OBJECTIVE_CODES, OBJECTIVE_NAMES
-from pr_robot_model.params import RobotParams
+from pr_robot_model.params import (
+    declare_aliases, flat, FORCE_KEY, ForceLimit, from_section, LOOP_MODES, RobotParams)
 from pr_robot_runtime.ros_io import (
     declare_schema,
     effort_command_cdr,
@@ -86,17 +92,17 @@ from pr_robot_control.correction import corrected_gains, CorrectionParams, Corre
 from pr_robot_control.laws import ControlGains
 from pr_robot_control.stages import ACTIVE_STAGES, Stage, TwoStageController
 
-MODES = ('lockstep', 'realtime')
-#: controller.objective values: the paper's two-stage method, or a direct move (issue 7).
-OBJECTIVES = tuple(OBJECTIVE_CODES)   # ('paper_k', 'min_time', 'min_effort')
+MODES = LOOP_MODES   # ('lockstep', 'realtime'), defined once in pr_robot_model.params
 #: Stages after which a goal is finished.
 TERMINAL_STAGES = frozenset({Stage.DONE, Stage.FAILED, Stage.SAFE})
 
 
 @dataclass(frozen=True)
-class ControllerNodeParams(SpinSettings):
-    """Node-only settings of ``pr_controller``; YAML keys ``node.<field>`` (with the executor and
-    real-time ones of :class:`pr_robot_runtime.ros_io.SpinSettings`)."""
+class ControllerNodeParams:
+    """Node-only settings of ``pr_controller``; YAML keys ``node.<field>`` (the executor and
+    real-time ones are the shared ``spin.*`` of :class:`pr_robot_runtime.ros_io.SpinSettings`,
+    the stage-1 timeout is ``controller.stage1_timeout_s``; their old ``node.*`` keys still
+    read)."""
 
     mode: str = field(default='lockstep', metadata={
         'doc': "'lockstep': one step per joint_states sample; 'realtime': a timer at rate_hz",
@@ -112,9 +118,6 @@ class ControllerNodeParams(SpinSettings):
         'doc': 's (wall), no answer this long -> the same request is sent again (attempt + 1; '
                'the planner answers a re-send from the same run); also re-sent at once when '
                'plan_move re-appears; 0 = never re-send', 'range': (0.0, 3600.0)})
-    stage1_timeout_s: float = field(default=0.0, metadata={
-        'doc': 's (sim time), stage 1 not ending (eq. 19) this long -> FAILED with the '
-               'measured miss, q1 held; 0 = wait for ever', 'range': (0.0, 1e6)})
     status_period_s: float = field(default=0.05, metadata={
         'doc': 's (sim time), controller/status period (also sent on every stage change)',
         'range': (1e-4, 3600.0)})
@@ -136,21 +139,9 @@ class ControllerNodeParams(SpinSettings):
 
 
 @dataclass(frozen=True)
-class ObjectiveParams:
-    """
-    Which method a move runs; YAML key ``controller.objective`` (per run, see below).
-
-    Not part of :class:`~pr_robot_control.laws.ControlGains` (the gains of eq. 13/21, which
-    ``pr-robot simulate`` also reads), so it is declared by the node beside them and is not
-    written into config/pr_robot.yaml's ``controller`` block.
-    """
-
-    objective: str = field(default='paper_k', metadata={
-        'doc': "'paper_k': the paper's two-stage method (stage 1 PD, then the sech plan "
-               "minimising k); 'min_time' / 'min_effort': a direct move planned from the "
-               "start state (plan_move with that objective), tracked by the stage-2 law; "
-               'a MoveTo goal may choose its own with options.objective',
-        'choices': OBJECTIVES})
+class ControllerRunParams(ControllerNodeParams, SpinSettings):
+    """What ``pr_controller`` runs with: its ``node.*`` keys and the shared ``spin.*`` ones
+    (``node.params``; :func:`pr_robot_runtime.ros_io.run_node` and ``spin_node`` read it)."""
 
 
 #: Keys given per run (command line or launcher), deliberately not in config/pr_robot.yaml:
@@ -164,11 +155,28 @@ class ControllerNode(Node):
     def __init__(self, **node_kwargs) -> None:
         super().__init__('pr_controller', **node_kwargs)
         self.robot = declare_schema(self, RobotParams, 'robot')
-        self.gains = declare_schema(self, ControlGains, 'controller')
-        self.objective = declare_schema(self, ObjectiveParams, 'controller').objective
-        self.params = p = declare_schema(self, ControllerNodeParams, 'node')
+        gains = declare_schema(self, ControlGains, 'controller')
+        own = declare_schema(self, ControllerNodeParams, 'node')
+        spin = declare_schema(self, SpinSettings, 'spin')
+        limit = declare_schema(self, ForceLimit, 'limits')
         # Stage-2 correction (issue 7): the same Corrector as `pr-robot simulate --mode corrected`.
-        self.correction = declare_schema(self, CorrectionParams, 'correction')
+        correction = declare_schema(self, CorrectionParams, 'correction')
+        # one definition per value (issue 12): the force bound limits.max_effort_n saturates the
+        # law and bounds the re-plans and the plans; old keys (controller.max_effort,
+        # correction.max_effort, node.stage1_timeout_s, node.<spin setting>) still read
+        one = declare_aliases(self, {
+            **flat(spin, 'spin'), FORCE_KEY: limit.max_effort_n,
+            'controller.max_effort': gains.max_effort,
+            'correction.max_effort': correction.max_effort,
+            'controller.stage1_timeout_s': gains.stage1_timeout_s})
+        bound = from_section(ForceLimit, one, 'limits').max_effort_n
+        self.gains = from_section(ControlGains, {
+            **flat(gains, 'controller'), 'controller.max_effort': bound,
+            'controller.stage1_timeout_s': one['controller.stage1_timeout_s']}, 'controller')
+        self.objective = self.gains.objective
+        self.correction = replace(correction, max_effort=bound)
+        spin = from_section(SpinSettings, one, 'spin')
+        self.params = p = ControllerRunParams(**asdict(own), **asdict(spin))
         self._replan_pool: Optional[ThreadPoolExecutor] = None
         if self.correction.mode == 'corrected' and p.mode != 'lockstep':
             # a re-plan takes 25-200 ms of CPU (bench/replan_bench.py), not a 1 ms tick: it runs
@@ -186,8 +194,7 @@ class ControllerNode(Node):
                                     executor=self._replan_pool)
         self._corrector_t = -math.inf   # realtime: time of the last sample given to it
         self._late0 = 0                 # Corrector.late at the start of the move
-        self.core = TwoStageController(self.robot, self.gains,
-                                       stage1_timeout_s=p.stage1_timeout_s or None)
+        self.core = TwoStageController(self.robot, self.gains)   # controller.stage1_timeout_s
         self.lockstep = p.mode == 'lockstep'
         if not self.lockstep:
             _warm_up_direct_reference()
@@ -484,6 +491,13 @@ class ControllerNode(Node):
             self.get_logger().warning(f'move_to goal rejected: unknown options.objective '
                                       f'{goal.options.objective}')
             return GoalResponse.REJECT
+        bound = self.gains.max_effort
+        if bound > 0.0 and not goal.options.max_effort_n <= bound:
+            # a plan stronger than the saturation would not be executed as planned
+            self.get_logger().warning(f'move_to goal rejected: options.max_effort_n = '
+                                      f'{goal.options.max_effort_n} N exceeds the force bound '
+                                      f'limits.max_effort_n = {bound} N')
+            return GoalResponse.REJECT
         self._start = (float(goal.q1_target), float(goal.q2_target),
                        self._goal_options(goal))
         self._start_wall = time.monotonic()
@@ -491,10 +505,11 @@ class ControllerNode(Node):
         return GoalResponse.ACCEPT
 
     def _goal_options(self, goal: MoveTo.Goal) -> PlanOptions:
-        """The goal's PlanOptions with the node's seed, budget and objective where it has none."""
+        """The goal's PlanOptions with the node's seed, budget, objective and force bound
+        where it has none."""
         return ros_io.options_from_goal(goal, self.params.plan_seed,
                                         self.params.plan_time_budget_s,
-                                        OBJECTIVE_CODES[self.objective])
+                                        OBJECTIVE_CODES[self.objective], self.gains.max_effort)
 
     def _on_cancel(self, goal_handle) -> CancelResponse:
         """Cancel → the core's cancel (the stage-1 law holds q1 where it is), then report."""
@@ -590,7 +605,7 @@ def _normal_scheduling() -> None:
     Re-plan worker start-up: normal scheduling for this thread.
 
     The worker is created by the first submit, from the control thread, and would inherit its
-    SCHED_FIFO (``node.rt_priority``): a 25-200 ms re-plan at that priority on the loop's CPU
+    SCHED_FIFO (``spin.rt_priority``): a 25-200 ms re-plan at that priority on the loop's CPU
     would stall the 1 kHz ticks. On Linux the calls with pid 0 apply to the calling thread.
     """
     try:
@@ -602,8 +617,8 @@ def _normal_scheduling() -> None:
 
 def spin(node: ControllerNode, executor) -> None:
     """
-    Spin the controller with its real-time settings (``node.rt_priority``, ``node.cpu``,
-    ``node.lock_memory``); in realtime mode with ``node.loop: deadline`` the control ticks run
+    Spin the controller with its real-time settings (``spin.rt_priority``, ``spin.cpu``,
+    ``spin.lock_memory``); in realtime mode with ``spin.loop: deadline`` the control ticks run
     on absolute deadlines (:func:`pr_robot_runtime.ros_io.spin_node`) instead of the wall timer.
     """
     if node.lockstep or node.params.loop == 'timer':

@@ -51,7 +51,8 @@ machine's speed. L is rounded up to whole control periods. A real-time shell pas
 the re-plan then runs there while the control loop goes on, and a re-plan not finished by
 t + L is dropped (counted in ``Corrector.late``), the old reference kept.
 
-Force limit (``max_effort`` > 0, N; 0 takes ``controller.max_effort``): a re-plan only accepts
+Force limit (the suite's force bound ``limits.max_effort_n`` > 0, N; ``correction.max_effort``
+is an old key for it): a re-plan only accepts
 parameters whose predicted peak |τ1| over the rest of stage 2 (at the control instants, sampled
 loop) is within the bound; if the tracked reference already exceeds it, a re-plan first lowers
 the predicted peak.
@@ -76,13 +77,14 @@ import numpy as np
 import numpy.typing as npt
 from pr_robot_planner.replan import RefineResult, refine_trajectory, warm_up
 from pr_robot_planner.sech_trajectory import SechTrajectory
-from pr_robot_model.params import RobotParams, from_section, load_section
+from pr_robot_model.params import (
+    CORRECTION_MODES, FORCE_KEY, from_section, load_section, RobotParams)
 
 from pr_robot_control.laws import ControlGains, SECTION
 from pr_robot_control.stages import ACTIVE_STAGES, Stage, TwoStageController
 
 FloatArray = npt.NDArray[np.float64]
-MODES = ('paper', 'corrected')
+MODES = CORRECTION_MODES   # ('paper', 'corrected'), defined once in pr_robot_model.params
 
 
 @dataclass(frozen=True)
@@ -90,7 +92,8 @@ class CorrectionParams:
     """Settings of the stage-2 correction; YAML keys ``correction.<field>`` (SI units)."""
 
     mode: str = field(default='paper', metadata={
-        'doc': "'paper' (open loop, as published) or 'corrected' (receding-horizon re-plans)"})
+        'doc': "'paper' (open loop, as published) or 'corrected' (receding-horizon re-plans)",
+        'choices': MODES})
     replan_period_s: float = field(default=0.25, metadata={
         'doc': 's (trajectory clock), time between re-plans during stage 2',
         'range': (1e-3, 100.0)})
@@ -121,9 +124,10 @@ class CorrectionParams:
         'doc': 'with identify_coupling: also fit a = m1 + m2 and b = m2 l2 to the rail '
                'momentum (slider row of eq. 1), so the re-plans simulate the whole plant'})
     max_effort: float = field(default=0.0, metadata={
-        'doc': 'N, bound on the predicted peak |tau1| of a re-plan (0: controller.max_effort,'
-               ' itself 0 = none)',
-        'range': (0.0, 1e6)})
+        'doc': 'N, bound on the predicted peak |tau1| of a re-plan = the force bound '
+               'limits.max_effort_n; this key is its old name (given > 0, it wins for '
+               'pr_controller); 0 = none',
+        'range': (0.0, 1e6), 'value_of': FORCE_KEY})
     latency_s: float = field(default=0.0, metadata={
         'doc': 's, run-ahead: a re-plan from the state at t takes effect at t + this '
                '(rounded up to control periods; 0: at once)', 'range': (0.0, 10.0)})

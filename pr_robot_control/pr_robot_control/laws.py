@@ -18,7 +18,9 @@ tracking error obey the stable second-order equation the paper states (tests che
 Stage 1 ends at the first time with |q1 − q1d| ≤ e1 and |q̇1| ≤ e2 (eq. 19).
 
 Gains are a frozen schema, :class:`ControlGains`, read from the ``controller.*`` keys of the
-``pr_controller`` section of ``config/pr_robot.yaml`` (:func:`load_gains`). No ROS import here.
+``pr_controller`` section of ``config/pr_robot.yaml`` (:func:`load_gains`; P2, D2 are in the
+shared ``/**`` section, which the planner reads too, and the saturation is the suite's one
+force bound ``limits.max_effort_n``). No ROS import here.
 """
 
 from __future__ import annotations
@@ -30,7 +32,8 @@ import os
 import numpy as np
 import numpy.typing as npt
 from pr_robot_model.dynamics import DQ1, Q1, drift_and_gain
-from pr_robot_model.params import RobotParams, from_section, load_section
+from pr_robot_model.params import (
+    FORCE_KEY, from_section, load_section, OBJECTIVES, RobotParams, TrackingGains)
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -41,11 +44,14 @@ PREFIX = 'controller'
 
 
 @dataclass(frozen=True)
-class ControlGains:
+class ControlGains(TrackingGains):
     """
     Gains, tolerances and timing of the two-stage controller (eq. 13, 19, 21), SI units.
 
-    YAML keys ``controller.<field>`` in the ``pr_controller`` section. With the defaults both
+    YAML keys ``controller.<field>`` in the ``pr_controller`` section, except ``p2``, ``d2``
+    (:class:`~pr_robot_model.params.TrackingGains`: in ``/**``, the planner plans for them),
+    ``max_effort`` (the force bound ``limits.max_effort_n`` of ``/**``; ``controller.max_effort``
+    is an old key for it) and ``objective`` (per run, not in the file). With the defaults both
     error equations are ë + 1.8 ė + e = 0 (damping ratio 0.9, natural frequency 1 rad/s).
     """
 
@@ -53,20 +59,32 @@ class ControlGains:
         'doc': '1/s^2, stage-1 position gain P1 (eq. 13)', 'range': (1e-6, 1e4)})
     d1: float = field(default=1.8, metadata={
         'doc': '1/s, stage-1 velocity gain D1 (eq. 13)', 'range': (1e-6, 1e4)})
-    p2: float = field(default=1.0, metadata={
-        'doc': '1/s^2, stage-2 position gain P2 (eq. 21)', 'range': (1e-6, 1e4)})
-    d2: float = field(default=1.8, metadata={
-        'doc': '1/s, stage-2 velocity gain D2 (eq. 21)', 'range': (1e-6, 1e4)})
     e1: float = field(default=5e-5, metadata={
         'doc': 'm, stage-1 exit tolerance on |q1 - q1d| (eq. 19)', 'range': (1e-12, 1.0)})
     e2: float = field(default=5e-5, metadata={
         'doc': 'm/s, stage-1 exit tolerance on |q1_dot| (eq. 19)', 'range': (1e-12, 1.0)})
     max_effort: float = field(default=0.0, metadata={
-        'doc': 'N, symmetric saturation of tau1; 0 means none (the paper has none)',
-        'range': (0.0, 1e6)})
+        'doc': 'N, symmetric saturation of tau1 = the force bound limits.max_effort_n; this '
+               'key is its old name (given > 0, it wins for pr_controller); 0 means none',
+        'range': (0.0, 1e6), 'value_of': FORCE_KEY})
     hold_s: float = field(default=10.0, metadata={
         'doc': 's, time q1 is held at q1d after tf before the move reports DONE',
         'range': (0.0, 1e4)})
+    stage1_timeout_s: float = field(default=60.0, metadata={
+        'doc': 's (the controller\'s clock: sim time on the graph), stage 1 not ending (eq. 19) '
+               'this long -> FAILED with the measured miss, q1 held; 0 = wait for ever (not '
+               'offline)', 'range': (0.0, 1e6)})
+    objective: str = field(default='paper_k', metadata={
+        'doc': "what a move minimises: 'paper_k' (the paper's two-stage method: stage 1 PD, "
+               "then the sech plan minimising k), 'min_time' / 'min_effort' (a direct move "
+               'planned from the start state, tracked by the stage-2 law); a MoveTo goal may '
+               'choose its own with options.objective; per run, not in the YAML',
+        'choices': OBJECTIVES})
+
+    def __post_init__(self) -> None:
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f'controller.objective must be one of {OBJECTIVES}, got '
+                             f'{self.objective!r}')
 
 
 def load_gains(path: str | os.PathLike | None = None) -> ControlGains:

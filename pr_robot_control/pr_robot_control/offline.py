@@ -27,6 +27,9 @@ The stage machine is updated at every sample. Planning takes zero simulated time
 sample where eq. (19) first holds, the planner is called with that measured state and stage 2
 starts at the same instant (trajectory clock t1 = 0 there). Steps are shortened so that a
 sample falls exactly on tf (the "final" state of the summary) and on the end of the hold.
+A stage 1 that has not met eq. (19) after ``gains.stage1_timeout_s`` (the controller node's
+``controller.stage1_timeout_s``, 60 s) ends the run FAILED with the measured miss, as on the
+graph.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ import numpy as np
 import numpy.typing as npt
 from pr_robot_planner.sech_trajectory import sech_reference
 from pr_robot_model.dynamics import rk4_step
-from pr_robot_model.params import RobotParams
+from pr_robot_model.params import OBJECTIVES, RobotParams
 
 from pr_robot_control.laws import ControlGains
 from pr_robot_control.stages import Stage, TwoStageController
@@ -50,12 +53,6 @@ FloatArray = npt.NDArray[np.float64]
 
 #: Planner signature: plan(x_start, q1d, q2d, robot, planner_params, p2=, d2=, seed=) -> result.
 PlanFn = Callable[..., Any]
-#: What ``simulate(objective=...)`` accepts: the paper's method, or a direct-planner objective.
-OBJECTIVES = ('paper_k', 'min_time', 'min_effort')
-
-#: Give up (stage SAFE) if stage 1 has not met eq. (19) after this long (s); the PD of eq. (13)
-#: settles to 5e-5 in ~12 s from 1 m, so this only ever fires on a broken configuration.
-STAGE1_TIMEOUT_S = 200.0
 
 
 def _number(value: Any) -> Optional[float]:
@@ -326,6 +323,11 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
     if noise_std > 0.0 and control_period is None:
         raise ValueError('noise_std needs a control_period (noise is drawn per control tick)')
     plant = robot if plant is None else plant
+    if not direct and not gains.stage1_timeout_s > 0.0:
+        # the stage machine's timeout (FAILED with the measured miss) is what ends a run whose
+        # stage 1 never meets eq. (19), e.g. under model error (docs/robustness.md)
+        raise ValueError('an offline run needs controller.stage1_timeout_s > 0 (0 = wait for '
+                         'ever would never end)')
     from pr_robot_control.correction import CorrectionParams, corrected_gains, Corrector, MODES
     if mode not in MODES:
         raise ValueError(f'mode must be one of {MODES}, got {mode!r}')
@@ -370,9 +372,6 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
                 plan = plan_fn(np.array(req.x_start), q1d, q2d, robot, planner_params,
                                p2=req.p2, d2=req.d2, seed=seed)
             ctl.accept_plan(plan, t + plan_latency_s)
-            stage = ctl.stage
-        elif stage is Stage.STAGE1 and t > STAGE1_TIMEOUT_S:
-            ctl.go_safe(f'stage 1 did not meet eq. (19) within {STAGE1_TIMEOUT_S} s')
             stage = ctl.stage
         if on_tick and corrector.step(ctl, t, x_meas) is not None:
             stage = ctl.stage

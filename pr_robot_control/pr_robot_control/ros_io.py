@@ -38,6 +38,10 @@ def plan_request_msg(req: PlanRequest, options: Optional[PlanOptions] = None
     Return the PlanMove request for the core's :class:`PlanRequest` (the measured switch state).
 
     ``stamp`` is the switch sample's time, so the returned plan's clock starts there.
+    ``req.p2`` / ``req.d2`` have no field in PlanMove (its interface is frozen): the planner
+    plans for the stage-2 gains of the shared ``/**`` section (``controller.p2`` /
+    ``controller.d2``), which this controller runs when both nodes read the same file; a
+    ``PlanOptions.p2`` / ``d2`` pair would carry them per request.
     """
     msg = PlanMove.Request()
     msg.stamp = time_msg(round(req.t_s * NS_PER_S))
@@ -150,12 +154,15 @@ def result_msg(core: TwoStageController, x, plan: Plan, t_start: float) -> MoveT
 
 
 def options_from_goal(goal: MoveTo.Goal, seed: int, time_budget_s: float,
-                      objective: int = PlanOptions.OBJECTIVE_DEFAULT) -> PlanOptions:
+                      objective: int = PlanOptions.OBJECTIVE_DEFAULT,
+                      max_effort_n: float = 0.0) -> PlanOptions:
     """
     Return the goal's PlanOptions with the node's defaults filled where the goal has none.
 
     ``objective`` (the node's ``controller.objective`` as a PlanOptions constant) replaces a
-    goal's OBJECTIVE_DEFAULT, so the request names the method the controller runs.
+    goal's OBJECTIVE_DEFAULT, so the request names the method the controller runs;
+    ``max_effort_n`` (the controller's force bound, N; 0 = none) a goal's 0, so the plan is
+    made for the saturation that will execute it.
     """
     opts = goal.options
     if opts.seed < 0 and seed >= 0:
@@ -164,4 +171,6 @@ def options_from_goal(goal: MoveTo.Goal, seed: int, time_budget_s: float,
         opts.time_budget_s = float(time_budget_s)
     if opts.objective == PlanOptions.OBJECTIVE_DEFAULT:
         opts.objective = int(objective)
+    if opts.max_effort_n <= 0.0 and max_effort_n > 0.0:
+        opts.max_effort_n = float(max_effort_n)
     return opts

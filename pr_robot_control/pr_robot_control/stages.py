@@ -168,6 +168,9 @@ class TwoStageController:
         P1, D1, P2, D2, e1, e2, saturation and the default hold time.
     hold_s : float, optional
         Seconds to hold q1 at q1d after tf before reporting DONE (default ``gains.hold_s``).
+    stage1_timeout_s : float, optional
+        A stage 1 that has not met eq. (19) after this many seconds fails (default
+        ``gains.stage1_timeout_s``, where 0 means never).
 
     """
 
@@ -179,10 +182,14 @@ class TwoStageController:
         self.hold_s = float(gains.hold_s if hold_s is None else hold_s)
         if not (math.isfinite(self.hold_s) and self.hold_s >= 0.0):
             raise ValueError(f'hold_s must be finite and >= 0, got {hold_s!r}')
-        # stage 1 that does not meet eq. (19) within this many seconds -> FAILED (None: never)
-        self.stage1_timeout_s = None if stage1_timeout_s is None else float(stage1_timeout_s)
-        if self.stage1_timeout_s is not None and not self.stage1_timeout_s > 0.0:
-            raise ValueError(f'stage1_timeout_s must be > 0, got {stage1_timeout_s!r}')
+        # stage 1 that does not meet eq. (19) within this many seconds -> FAILED (None: never);
+        # default gains.stage1_timeout_s (controller.stage1_timeout_s, 0 = never)
+        if stage1_timeout_s is None:
+            self.stage1_timeout_s = float(gains.stage1_timeout_s) or None
+        else:
+            self.stage1_timeout_s = float(stage1_timeout_s)
+            if not self.stage1_timeout_s > 0.0:
+                raise ValueError(f'stage1_timeout_s must be > 0, got {stage1_timeout_s!r}')
         self.reset()
 
     # ----------------------------------------------------------------------------- state

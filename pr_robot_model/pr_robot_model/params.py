@@ -4,7 +4,13 @@ Parameter schema and loader for the suite's one YAML file (``config/pr_robot.yam
 The file is a ROS 2 params file: a ``/**`` section with what every node shares (the robot)
 and one ``<node_name>: ros__parameters:`` section per node. The offline core reads the very same
 keys with :func:`load_section`, so the nodes and the library cannot disagree on a value.
-No ROS import here.
+
+One definition per value (issue 12): a value that several nodes or the offline core read has
+one key and one schema here, in the shared ``/**`` section: the force bound
+(:class:`ForceLimit`, ``limits.max_effort_n``), the stage-2 gains the controller runs and the
+planner plans for (:class:`TrackingGains`, ``controller.p2`` / ``controller.d2``); the names
+of the objectives and modes are the tuples below. Keys that one key replaced are still read
+as aliases (:data:`ALIASES`, :func:`resolve_aliases`). No ROS import here.
 """
 
 from __future__ import annotations
@@ -19,6 +25,18 @@ from typing import Any
 import yaml
 
 CONFIG_ENV = 'PR_ROBOT_CONFIG_DIR'
+
+#: What a move may minimise (``controller.objective``, ``node.objective`` of pr_planner,
+#: ``pr-robot simulate/launch/plan --objective``): the paper's cost k of eq. (8) after stage 1,
+#: or a direct move (no stage 1) of least duration / least effort.
+OBJECTIVES = ('paper_k', 'min_time', 'min_effort')
+#: The objectives planned by ``pr_robot_planner.direct_planner.plan_direct``.
+DIRECT_OBJECTIVES = ('min_time', 'min_effort')
+#: Stage 2 open loop as published, or re-planned from the measured state (``correction.mode``).
+CORRECTION_MODES = ('paper', 'corrected')
+#: How pr_sim and pr_controller step (``sim.mode``, ``node.mode``): one step per exchanged
+#: message, or on a wall-clock period.
+LOOP_MODES = ('lockstep', 'realtime')
 
 
 def config_dir() -> Path:
@@ -59,7 +77,9 @@ def load_section(node_name: str, path: str | os.PathLike | None = None) -> dict[
     Return the flattened ``ros__parameters`` of ``node_name`` merged over ``/**``.
 
     Keys are dotted as ROS flattens nested parameters (``robot.m1``). A missing node section
-    is not an error: the node then runs on the shared section and its schema defaults.
+    is not an error: the node then runs on the shared section and its schema defaults. Old
+    keys of the node (:data:`ALIASES`) come back as the key that replaced them
+    (:func:`resolve_aliases`).
     """
     path = Path(path) if path is not None else config_dir() / 'pr_robot.yaml'
     with open(path, encoding='utf-8') as stream:
@@ -68,7 +88,7 @@ def load_section(node_name: str, path: str | os.PathLike | None = None) -> dict[
     for section in ('/**', node_name, '/' + node_name.lstrip('/')):
         params = (doc.get(section) or {}).get('ros__parameters') or {}
         _flatten('', params, out)
-    return out
+    return resolve_aliases(out, node_name)
 
 
 _PI_NAMES = {'pi': math.pi}
@@ -143,7 +163,10 @@ def from_section(cls, section: dict[str, Any], prefix: str):
     Build the frozen dataclass ``cls`` from the flattened ``section`` keys ``prefix.<field>``.
 
     Unknown keys under ``prefix`` raise ``ValueError``; values outside a field's
-    ``metadata['range']`` raise ``ValueError``. Missing keys take the schema default.
+    ``metadata['range']`` or ``metadata['choices']`` raise ``ValueError``. Missing keys take the schema default. A field
+    with ``metadata['value_of']`` (e.g. ``ControlGains.max_effort``: ``limits.max_effort_n``)
+    carries a value defined elsewhere: it takes that key's value from ``section`` when its own
+    key is not there.
     """
     names = {f.name: f for f in fields(cls)}
     kwargs = {}
@@ -154,6 +177,10 @@ def from_section(cls, section: dict[str, Any], prefix: str):
         if name not in names:
             raise ValueError(f'unknown parameter {key!r} (known: {sorted(names)})')
         kwargs[name] = value
+    for f in fields(cls):   # a field that carries a shared value takes it from its one key
+        one = f.metadata.get('value_of')
+        if one is not None and one in section and f.name not in kwargs:
+            kwargs[f.name] = section[one]
     obj = cls(**kwargs)
     for f in fields(cls):
         lo_hi = f.metadata.get('range')
@@ -161,9 +188,137 @@ def from_section(cls, section: dict[str, Any], prefix: str):
         if lo_hi is not None and isinstance(value, (int, float)):
             if not (lo_hi[0] <= value <= lo_hi[1]) or not math.isfinite(value):
                 raise ValueError(f'{prefix}.{f.name} = {value!r} outside {lo_hi}')
+        choices = f.metadata.get('choices')
+        if choices and value not in choices:
+            raise ValueError(f'{prefix}.{f.name} = {value!r} is not one of {choices}')
     return obj
 
 
 def load_robot(path: str | os.PathLike | None = None) -> RobotParams:
     """Return the robot parameters of ``config/pr_robot.yaml`` (``/**`` → ``robot.*``)."""
     return from_section(RobotParams, load_section('/**', path), 'robot')
+
+
+# ----------------------------------------------------------------------- shared values (/**)
+#: The key of the one force bound.
+FORCE_KEY = 'limits.max_effort_n'
+
+
+@dataclass(frozen=True)
+class ForceLimit:
+    """
+    The actuator's force bound, one value for the whole suite; YAML key ``limits.max_effort_n``
+    in the ``/**`` section (every node and the offline core read it).
+
+    Readers: the controller's saturation of tau1 (``ControlGains.max_effort``), the paper
+    planner's rejection of stronger plans (``PlannerParams.max_effort``), the stage-2 re-plans
+    (``CorrectionParams.max_effort``), the direct planner's bound
+    (``DirectParams.max_effort_n``), and the PlanOptions.max_effort_n a request may give (at
+    most this; 0 = this). 0 = no bound, as in the paper; a min_time move then needs a request
+    bound.
+    """
+
+    max_effort_n: float = field(default=0.0, metadata={
+        'doc': 'N, bound on the actuator force |tau1|: the controller saturates at it, plans '
+               'and re-plans keep their peak within it, a request may ask no more (its '
+               'options.max_effort_n; 0 there = this); 0 = none (the paper has none)',
+        'range': (0.0, 1e6)})
+
+
+@dataclass(frozen=True)
+class TrackingGains:
+    """
+    The stage-2 gains of eq. (21), the loop that executes every plan: the controller runs
+    them and the planner plans for them. YAML keys ``controller.p2``, ``controller.d2`` in the
+    ``/**`` section (PlanMove has no field for them, so both nodes read the shared value).
+    """
+
+    p2: float = field(default=1.0, metadata={
+        'doc': '1/s^2, stage-2 position gain P2 (eq. 21); the planner plans for it',
+        'range': (1e-6, 1e4)})
+    d2: float = field(default=1.8, metadata={
+        'doc': '1/s, stage-2 velocity gain D2 (eq. 21); the planner plans for it',
+        'range': (1e-6, 1e4)})
+
+
+#: The fields of ``pr_robot_runtime.ros_io.SpinSettings`` (``spin.*``), which were ``sim.*``
+#: on pr_sim and ``node.*`` on pr_controller before issue 12.
+SPIN_FIELDS = ('executor', 'loop', 'busy_wait_s', 'rt_priority', 'cpu', 'lock_memory',
+               'idle_poll')
+
+#: Keys replaced by one key (issue 12), per node section: old key -> the key that holds the
+#: value now. The old keys are still read; see :func:`resolve_aliases`.
+ALIASES: dict[str, dict[str, str]] = {
+    'pr_controller': {
+        'controller.max_effort': FORCE_KEY,
+        'correction.max_effort': FORCE_KEY,
+        'node.stage1_timeout_s': 'controller.stage1_timeout_s',
+        **{f'node.{name}': f'spin.{name}' for name in SPIN_FIELDS},
+    },
+    'pr_planner': {
+        'planner.max_effort': FORCE_KEY,
+        'direct.max_effort_n': FORCE_KEY,
+        'direct.p2': 'controller.p2',
+        'direct.d2': 'controller.d2',
+    },
+    'pr_sim': {f'sim.{name}': f'spin.{name}' for name in SPIN_FIELDS},
+}
+
+
+def _node_aliases(node_name: str) -> dict[str, str]:
+    return ALIASES.get(node_name.strip('/').rsplit('/', 1)[-1], {})
+
+
+def resolve_aliases(section: dict[str, Any], node_name: str) -> dict[str, Any]:
+    """
+    Return ``section`` (flattened keys of ``node_name``) with its old keys replaced.
+
+    An old key counts when it is given with a value other than its one key's (the value in
+    ``section``, if any) and, for the force bound, other than 0 (the old keys' 0 meant "none"
+    or "the other key's", which is the one key's value now); it then sets its one key, for
+    this node: ``pr_controller: controller: max_effort: 5.0`` saturates at 5 N whatever
+    ``limits.max_effort_n`` says. Two old keys of one value given different values raise
+    ``ValueError`` (say it once, with the one key). Old keys never remain in the result.
+    """
+    aliases = _node_aliases(node_name)
+    if not any(key in aliases for key in section):
+        return dict(section)
+    out = {key: value for key, value in section.items() if key not in aliases}
+    given: dict[str, tuple[str, Any]] = {}
+    for old, new in aliases.items():
+        if old not in section:
+            continue
+        value = section[old]
+        if (new == FORCE_KEY and value == 0) or (new in section and value == section[new]):
+            continue
+        if new in given and given[new][1] != value:
+            raise ValueError(
+                f'{node_name}: {given[new][0]} = {given[new][1]!r} and {old} = {value!r} are '
+                f'both {new} now (one value, issue 12): give {new} once')
+        given[new] = (old, value)
+    for new, (_, value) in given.items():
+        out[new] = value
+    return out
+
+
+def declare_aliases(node, values: dict[str, Any]) -> dict[str, Any]:
+    """
+    ROS side of :func:`resolve_aliases`: declare the node's old keys, return ``values`` resolved.
+
+    ``values`` holds what the node declared (its schemas' flattened keys, at least every one
+    key of :data:`ALIASES` it reads, and the old keys a schema already declared, e.g.
+    ``controller.max_effort`` of ``ControlGains``). The other old keys of the node (by its name)
+    are declared here with their one key's value as default, so a params file or ``-p`` that
+    still sets one is read; ``node`` needs only ``declare_parameter`` and ``get_name``.
+    """
+    name = node.get_name()
+    values = dict(values)
+    for old, new in _node_aliases(name).items():
+        if old not in values and new in values:
+            values[old] = node.declare_parameter(old, values[new]).value
+    return resolve_aliases(values, name)
+
+
+def flat(obj, prefix: str) -> dict[str, Any]:
+    """Return the dataclass ``obj`` as flattened keys ``prefix.<field>`` (inverse of from_section)."""
+    return {f'{prefix}.{f.name}': getattr(obj, f.name) for f in fields(obj)}

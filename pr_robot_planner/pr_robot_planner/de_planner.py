@@ -59,7 +59,8 @@ import numpy.typing as npt
 
 from pr_robot_planner.cost import PassiveEndStates, TWO_PI, warm_up
 from pr_robot_planner.sech_trajectory import SechTrajectory, THETA_HALF
-from pr_robot_model.params import from_section, load_section, RobotParams
+from pr_robot_model.params import (
+    FORCE_KEY, from_section, load_section, RobotParams, TrackingGains)
 
 FloatArray = npt.NDArray[np.float64]
 Progress = Callable[[int, float], None]
@@ -124,8 +125,10 @@ class PlannerParams:
         'range': (1e-12, 1e3)})
     max_effort: float = field(default=0.0, metadata={
         'doc': 'N, reject solutions whose peak |tau1| on the sampled closed loop (1 ms hold, '
-               'nominal model, replan.closed_loop_end_states) exceeds this; 0 = no limit',
-        'range': (0.0, 1e6)})
+               'nominal model, replan.closed_loop_end_states) exceeds this = the force bound '
+               'limits.max_effort_n (or a request\'s options.max_effort_n); this key is its old '
+               'name (given > 0, it wins for pr_planner); 0 = no limit',
+        'range': (0.0, 1e6), 'value_of': FORCE_KEY})
     grid_beta: float = field(default=3.0, metadata={
         'doc': 'crowding of the RK4 grid into the middle of each pulse (0 = uniform)',
         'range': (0.0, 10.0)})
@@ -333,7 +336,8 @@ def _fail(reason: str, seed: int, t0: float, **kw) -> PlanResult:
 
 
 def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
-              planner_params: PlannerParams, p2: float = 1.0, d2: float = 1.8,
+              planner_params: PlannerParams, p2: float = TrackingGains.p2,
+              d2: float = TrackingGains.d2,
               seed: Optional[int] = None, time_budget_s: Optional[float] = None,
               progress: Optional[Progress] = None) -> PlanResult:
     """
@@ -345,7 +349,8 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
     q1d, q2d : target slider position (m) and link angle (rad, counted modulo 2π).
     robot : the plant's parameters (only ``coupling_gain`` enters).
     planner_params : DE settings and bounds.
-    p2, d2 : stage-2 gains of eq. (21) (1/s², 1/s), for the switch transient.
+    p2, d2 : stage-2 gains of eq. (21) (1/s², 1/s) of the loop that will execute the plan
+        (the switch transient and the tracking; default the schema's ``TrackingGains``).
     seed : RNG seed (default ``planner_params.seed``); the plan is deterministic given it
         (unless the time budget cuts the search short).
     time_budget_s : wall-time budget (default ``planner_params.time_budget_s``); a first call's

@@ -79,7 +79,8 @@ from scipy.optimize import minimize
 from pr_robot_planner.spline_trajectory import (
     CLAMPED, FAMILY, MAX_SPANS, span_basis, span_coefficients, SplineTrajectory)
 from pr_robot_planner.de_planner import differential_evolution
-from pr_robot_model.params import from_section, load_section, RobotParams
+from pr_robot_model.params import (
+    DIRECT_OBJECTIVES, FORCE_KEY, from_section, load_section, RobotParams, TrackingGains)
 
 try:  # numba is optional, as in .cost (same results, much slower without)
     import numba
@@ -89,7 +90,7 @@ except ImportError:  # pragma: no cover
     HAVE_NUMBA = False
 
 FloatArray = npt.NDArray[np.float64]
-OBJECTIVES = ('min_time', 'min_effort')
+OBJECTIVES = DIRECT_OBJECTIVES   # ('min_time', 'min_effort'), from pr_robot_model.params
 TWO_PI = 2.0 * math.pi
 #: Families :func:`reference_from_parameters` rebuilds.
 FAMILIES = (FAMILY,)
@@ -127,8 +128,11 @@ class DirectParams:
     goal_turns: int = field(default=1, metadata={
         'doc': 'goals q2d + 2πn tried: the nearest to the start angle ± this many',
         'range': (0, 20)})
-    max_effort_n: float = field(default=2.0, metadata={
-        'doc': 'N, default bound on |τ1| (a request may give its own)', 'range': (1e-6, 1e6)})
+    max_effort_n: float = field(default=0.0, metadata={
+        'doc': 'N, default bound on |τ1| (a request may give its own) = the force bound '
+               'limits.max_effort_n; this key is its old name (given > 0, it wins for '
+               'pr_planner); 0 = none: min_effort unbounded, min_time needs a request bound',
+        'range': (0.0, 1e6), 'value_of': FORCE_KEY})
     duration_s: float = field(default=23.0, metadata={
         'doc': 's, default duration of a min_effort plan (paper, case 1: 23.0 s)',
         'range': (1e-3, 1e4)})
@@ -159,12 +163,6 @@ class DirectParams:
         'doc': 's, wall-time budget of one plan (new starts stop after it)',
         'range': (1e-3, 3600.0)})
     seed: int = field(default=0, metadata={'doc': 'default RNG seed', 'range': (0, 2 ** 32 - 1)})
-    p2: float = field(default=1.0, metadata={
-        'doc': '1/s², stage-2 gain P2 of the executing loop (eq. 21; = controller.p2)',
-        'range': (1e-6, 1e4)})
-    d2: float = field(default=1.8, metadata={
-        'doc': '1/s, stage-2 gain D2 of the executing loop (eq. 21; = controller.d2)',
-        'range': (1e-6, 1e4)})
 
 
 def load_direct_params(path=None) -> DirectParams:
@@ -710,7 +708,8 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
     robot, params : RobotParams, DirectParams
         Model and planner settings.
     max_effort_n : float, optional
-        Bound on |τ1| (N) of the sampled loop (default ``params.max_effort_n``).
+        Bound on |τ1| (N) of the sampled loop (default ``params.max_effort_n``; 0 there: none,
+        which min_effort accepts and min_time refuses).
     duration_s : float, optional
         min_effort: the duration (s) (None or 0: ``params.duration_s``); min_time: ignored.
     control_period_s : float
@@ -722,7 +721,8 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
     progress : callable, optional
         ``progress(start_index, best_objective)`` after every start.
     p2, d2 : float, optional
-        Stage-2 gains of the executing controller (default ``params.p2``, ``params.d2``).
+        Stage-2 gains of the executing controller (default the schema's ``TrackingGains``,
+        ``controller.p2`` / ``controller.d2``).
 
     """
     t_wall = time.perf_counter()
@@ -743,15 +743,20 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
                      f'({q1_target}, {q2_target})', objective, seed, t_wall)
     q1d, q2d = float(q1_target), float(q2_target)
     bound = params.max_effort_n if max_effort_n is None or max_effort_n == 0.0 else max_effort_n
-    if not (_finite(bound) and bound > 0.0):
+    if bound == 0.0 and objective == 'min_time':
+        return _fail('min_time needs a force bound: options.max_effort_n (or max_effort_n) or '
+                     'limits.max_effort_n > 0 N (0 = none)', objective, seed, t_wall)
+    if bound == 0.0:   # no force bound: min_effort unconstrained
+        bound = math.inf
+    elif not (_finite(bound) and bound > 0.0):
         return _fail(f'max_effort_n must be a finite number > 0, got {bound!r}', objective,
                      seed, t_wall)
     bound = float(bound)
     if not (_finite(control_period_s) and 0.0 <= control_period_s <= 1.0):
         return _fail(f'control_period_s must be in [0, 1] s, got {control_period_s!r}',
                      objective, seed, t_wall)
-    p2 = params.p2 if p2 is None else p2
-    d2 = params.d2 if d2 is None else d2
+    p2 = TrackingGains.p2 if p2 is None else p2
+    d2 = TrackingGains.d2 if d2 is None else d2
     if not (_finite(p2, d2) and p2 > 0.0 and d2 > 0.0):
         return _fail(f'stage-2 gains must be finite and > 0, got p2={p2!r}, d2={d2!r}',
                      objective, seed, t_wall)

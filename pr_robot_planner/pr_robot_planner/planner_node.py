@@ -5,8 +5,10 @@ Interfaces (relative names)
 
 * service ``plan_move`` (pr_robot_msgs/PlanMove): runs
   :func:`pr_robot_planner.de_planner.plan_move` from the request's measured state towards its
-  target; the trajectory parameters (B1, B2, tm, tf) come back relative to the request's
-  ``stamp``. A bad request (NaN state, unsupported option, ...) gets ``success=false`` and a
+  target, for the stage-2 gains ``controller.p2`` / ``controller.d2`` of the shared ``/**``
+  section (the ones the controller runs; PlanMove has no field for them) and within the force
+  bound ``limits.max_effort_n``; the trajectory parameters (B1, B2, tm, tf) come back relative
+  to the request's ``stamp``. A bad request (NaN state, unsupported option, ...) gets ``success=false`` and a
   reason; no exception escapes to the caller.
 * publishes every answered request on ``planner/plans`` (pr_robot_msgs/Plan), so the recorder
   captures each plan with the state it started from.
@@ -26,7 +28,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 import concurrent.futures as cf
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import itertools
 import math
 import threading
@@ -35,7 +37,9 @@ from typing import Optional
 
 from pr_robot_msgs.msg import Plan
 from pr_robot_msgs.srv import PlanMove
-from pr_robot_model.params import RobotParams
+from pr_robot_model.params import (
+    declare_aliases, flat, FORCE_KEY, ForceLimit, from_section, OBJECTIVES, RobotParams,
+    TrackingGains)
 from pr_robot_runtime.ros_io import declare_schema, run_node
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
@@ -64,7 +68,7 @@ class PlannerNodeParams:
     objective: str = field(default='paper_k', metadata={
         'doc': "objective of a request with OBJECTIVE_DEFAULT: 'paper_k' (k of eq. 8, "
                "the paper's two-stage plan), 'min_time' or 'min_effort' (direct move)",
-        'choices': tuple(ros_io.OBJECTIVE_CODES)})
+        'choices': OBJECTIVES})
     control_period_s: float = field(default=1e-3, metadata={
         'doc': 's, control period (force hold) a direct plan assumes when the request gives '
                "none (the controller's tick); also the tick of the paper plans' effort figures",
@@ -93,6 +97,19 @@ class PlannerNode(Node):
         self.node_params = declare_schema(self, PlannerNodeParams, 'node')
         self.limits = declare_schema(self, ros_io.RequestLimits, 'limits')
         self.direct_params = declare_schema(self, DirectParams, 'direct')
+        # the shared values (/**): the stage-2 gains every plan is made for (the controller's
+        # controller.p2/d2) and the one force bound; old keys (direct.p2, planner.max_effort,
+        # direct.max_effort_n) still read
+        gains = declare_schema(self, TrackingGains, 'controller')
+        one = declare_aliases(self, {
+            **flat(gains, 'controller'), FORCE_KEY: self.limits.max_effort_n,
+            'planner.max_effort': self.planner_params.max_effort,
+            'direct.max_effort_n': self.direct_params.max_effort_n})
+        self.gains = from_section(TrackingGains, one, 'controller')
+        bound = from_section(ForceLimit, one, 'limits').max_effort_n
+        self.limits = replace(self.limits, max_effort_n=bound)
+        self.planner_params = replace(self.planner_params, max_effort=bound)
+        self.direct_params = replace(self.direct_params, max_effort_n=bound)
         self._pool = cf.ThreadPoolExecutor(max_workers=self.node_params.workers,
                                            thread_name_prefix='de')
         self._ids = itertools.count(1)
@@ -213,16 +230,19 @@ class PlannerNode(Node):
                                    max_effort_n=job.max_effort_n, duration_s=job.duration_s,
                                    control_period_s=job.control_period_s, seed=job.seed,
                                    time_budget_s=job.time_budget_s,
-                                   progress=self._direct_progress(plan_id, name))
+                                   progress=self._direct_progress(plan_id, name),
+                                   p2=job.p2, d2=job.d2)
                 return ros_io.direct_answer(plan, job)
             result = plan_move(job.x_start, job.q1d, job.q2d, self.robot, job.params,
-                               seed=job.seed, time_budget_s=job.time_budget_s,
+                               p2=job.p2, d2=job.d2, seed=job.seed,
+                               time_budget_s=job.time_budget_s,
                                progress=self._progress(plan_id))
             effort = peak = math.nan
             if result.success:   # ~10 ms: the planned loop once more, at the control tick
                 effort, peak = plan_metrics.sech_effort(
                     job.x_start, job.q1d, result.b1, result.b2, result.tm, result.tf,
-                    self.robot, period=self.node_params.control_period_s)
+                    self.robot, p2=job.p2, d2=job.d2,
+                    period=self.node_params.control_period_s)
             return ros_io.sech_answer(result, job, effort, peak)
         except Exception as exc:  # noqa: BLE001 - reported to the caller, not swallowed
             return ros_io.Answer(ros_io.failure_result(
@@ -239,7 +259,7 @@ class PlannerNode(Node):
             job, why = ros_io.job_from_request(
                 request, self.planner_params, self.limits, direct=self.direct_params,
                 default_objective=ros_io.OBJECTIVE_CODES[self.node_params.objective],
-                control_period_s=self.node_params.control_period_s)
+                control_period_s=self.node_params.control_period_s, gains=self.gains)
         except Exception as exc:  # noqa: BLE001 - a malformed request is a failure response
             job, why = None, f'bad request: {type(exc).__name__}: {exc}'
         if job is None:

@@ -8,36 +8,40 @@ relative to the request's ``stamp`` (trajectory time 0, t1 = 0 of eq. 5).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 import math
 from typing import Any, Optional
 
 from pr_robot_msgs.msg import Plan, PlanOptions
 from pr_robot_msgs.srv import PlanMove
 
+from pr_robot_model.params import (
+    DIRECT_OBJECTIVES as DIRECT_NAMES, ForceLimit, OBJECTIVES, TrackingGains)
+
 from pr_robot_planner.de_planner import PlannerParams, PlanResult
 
+#: Objective names (controller.objective, ``pr-robot --objective``; the one list is
+#: ``pr_robot_model.params.OBJECTIVES``) ⇄ PlanOptions constants (``OBJECTIVE_<NAME>``).
+OBJECTIVE_CODES = {name: int(getattr(PlanOptions, 'OBJECTIVE_' + name.upper()))
+                   for name in OBJECTIVES}
+OBJECTIVE_NAMES = {code: name for name, code in OBJECTIVE_CODES.items()}
 #: PlanOptions.objective values this planner implements.
-SUPPORTED_OBJECTIVES = (PlanOptions.OBJECTIVE_DEFAULT, PlanOptions.OBJECTIVE_PAPER_K,
-                        PlanOptions.OBJECTIVE_MIN_TIME, PlanOptions.OBJECTIVE_MIN_EFFORT)
-#: Objective names (controller.objective, ``pr-robot --objective``) ⇄ PlanOptions constants.
-OBJECTIVE_NAMES = {PlanOptions.OBJECTIVE_PAPER_K: 'paper_k',
-                   PlanOptions.OBJECTIVE_MIN_TIME: 'min_time',
-                   PlanOptions.OBJECTIVE_MIN_EFFORT: 'min_effort'}
-OBJECTIVE_CODES = {name: code for code, name in OBJECTIVE_NAMES.items()}
+SUPPORTED_OBJECTIVES = (PlanOptions.OBJECTIVE_DEFAULT, *OBJECTIVE_NAMES)
 #: The objectives planned by :func:`pr_robot_planner.direct_planner.plan_direct`.
-DIRECT_OBJECTIVES = (PlanOptions.OBJECTIVE_MIN_TIME, PlanOptions.OBJECTIVE_MIN_EFFORT)
+DIRECT_OBJECTIVES = tuple(OBJECTIVE_CODES[name] for name in DIRECT_NAMES)
 #: Trajectory family of the paper's plans: parameters [q1d m, B1 m, B2 m, tm s, tf s].
 SECH_FAMILY = 'sech2'
 
 
 @dataclass(frozen=True)
-class RequestLimits:
+class RequestLimits(ForceLimit):
     """
     What a PlanMove request may ask; YAML keys ``limits.<field>`` in the ``pr_planner`` section.
 
     A request outside these gets ``success=false`` with a reason naming the field, before any
-    DE run (docs/reliability.md). SI units: m, rad, m/s, rad/s, s.
+    DE run (docs/reliability.md). SI units: m, rad, m/s, rad/s, s. ``max_effort_n`` is the
+    suite's one force bound (:class:`~pr_robot_model.params.ForceLimit`, in ``/**``):
+    ``options.max_effort_n`` may not exceed it (when it is 0, none: at most its range).
     """
 
     q1_min: float = field(default=-2.0, metadata={
@@ -65,14 +69,16 @@ class RequestLimits:
         'doc': 's, options.pulse_min_s (when given) at least this', 'range': (1e-3, 1e3)})
     max_pulse_s: float = field(default=100.0, metadata={
         'doc': 's, options.pulse_max_s at most this', 'range': (1e-3, 1e3)})
-    max_effort_n: float = field(default=1000.0, metadata={
-        'doc': 'N, options.max_effort_n (direct objectives) at most this', 'range': (1e-3, 1e6)})
     max_duration_s: float = field(default=600.0, metadata={
         'doc': 's, options.duration_s (direct objectives) at most this', 'range': (1e-3, 1e5)})
     max_control_period_s: float = field(default=0.1, metadata={
         'doc': 's, options.control_period_s (direct objectives) at most this',
         'range': (1e-6, 1.0)})
 
+
+#: N, what options.max_effort_n may be when no force bound is configured (the key's range).
+MAX_EFFORT_RANGE = float(next(f for f in fields(ForceLimit)
+                              if f.name == 'max_effort_n').metadata['range'][1])
 
 #: |sin q2| and |q2_dot| below this: the link sits on an equilibrium of the passive row
 #: (q2_ddot ∝ sin q2, eq. 3) that no slider motion can leave.
@@ -119,11 +125,16 @@ def check_request(request: PlanMove.Request, limits: RequestLimits, epsilon: flo
     opts = request.options
     for name, top in (('time_budget_s', lim.max_time_budget_s), ('b_max_m', lim.max_b_m),
                       ('pulse_min_s', lim.max_pulse_s), ('pulse_max_s', lim.max_pulse_s),
-                      ('max_effort_n', lim.max_effort_n), ('duration_s', lim.max_duration_s),
+                      ('duration_s', lim.max_duration_s),
                       ('control_period_s', lim.max_control_period_s)):
         value = float(getattr(opts, name))
         if math.isfinite(value) and value > top:
             return f'options.{name} = {value} exceeds its limit {top}'
+    effort = float(opts.max_effort_n)
+    if math.isfinite(effort) and effort > (lim.max_effort_n or MAX_EFFORT_RANGE):
+        return (f'options.max_effort_n = {effort} N exceeds the force bound limits.max_effort_n'
+                f' = {lim.max_effort_n or MAX_EFFORT_RANGE:g} N' + (
+                    '' if lim.max_effort_n else ' (none configured: its range)'))
     for name in ('pulse_min_s', 'pulse_max_s'):
         value = float(getattr(opts, name))
         if 0.0 < value < lim.min_pulse_s:
@@ -144,9 +155,11 @@ class PlanJob:
     The arguments of one planner call, decoded and checked from a request.
 
     ``objective`` is the PlanOptions constant resolved (never DEFAULT); the paper's k uses
-    ``params``; the direct objectives use ``direct`` (a ``DirectParams``), ``max_effort_n``
-    (N), ``duration_s`` (s; min_effort: the duration, min_time: the longest allowed) and
-    ``control_period_s`` (s).
+    ``params`` (its ``max_effort`` the request's bound or the configured one); the direct
+    objectives use ``direct`` (a ``DirectParams``), ``max_effort_n`` (N), ``duration_s`` (s;
+    min_effort: the duration, min_time: the longest allowed) and ``control_period_s`` (s).
+    ``p2``, ``d2`` are the stage-2 gains of the loop that will execute the plan (the
+    configured ``controller.p2`` / ``controller.d2``: PlanMove has no field for them).
     """
 
     x_start: tuple[float, float, float, float]
@@ -160,6 +173,8 @@ class PlanJob:
     max_effort_n: Optional[float] = None
     duration_s: Optional[float] = None
     control_period_s: float = 1e-3
+    p2: float = TrackingGains.p2
+    d2: float = TrackingGains.d2
 
     @property
     def objective_name(self) -> str:
@@ -170,17 +185,21 @@ class PlanJob:
 def job_from_request(request: PlanMove.Request, params: PlannerParams,
                      limits: Optional[RequestLimits] = None, direct: Any = None,
                      default_objective: int = PlanOptions.OBJECTIVE_PAPER_K,
-                     control_period_s: float = 1e-3) -> tuple[Optional[PlanJob], str]:
+                     control_period_s: float = 1e-3,
+                     gains: TrackingGains = TrackingGains()) -> tuple[Optional[PlanJob], str]:
     """
     Return ``(job, '')`` for a request the planner can run, ``(None, reason)`` otherwise.
 
     Zero / negative option fields mean "the configured value" (PlanOptions.msg):
     ``OBJECTIVE_DEFAULT`` is ``default_objective``; the direct objectives take their defaults
-    from ``direct`` (``DirectParams``; None: they are refused) and ``control_period_s``.
-    Options an objective does not use (a force bound, a control period or a duration for the
-    paper's k; pulse bounds for a direct move) are refused with a reason rather than silently
-    ignored. With ``limits`` the request is also checked by :func:`check_request` (ranges,
-    rest, reachability); the planners repeat the finiteness checks of the state and target.
+    from ``direct`` (``DirectParams``; None: they are refused) and ``control_period_s``;
+    ``max_effort_n`` bounds the plan of any objective (default the configured force bound,
+    ``params.max_effort`` / ``direct.max_effort_n``; a min_time move without any is refused).
+    Options an objective does not use (a control period or a duration for the paper's k;
+    pulse bounds for a direct move) are refused with a reason rather than silently ignored.
+    With ``limits`` the request is also checked by :func:`check_request` (ranges, rest,
+    reachability); the planners repeat the finiteness checks of the state and target.
+    ``gains`` (the configured stage-2 gains) go into the job: every plan is made for them.
     """
     opts = request.options
     if opts.objective not in SUPPORTED_OBJECTIVES:
@@ -216,18 +235,24 @@ def job_from_request(request: PlanMove.Request, params: PlannerParams,
         period = float(opts.control_period_s) if opts.control_period_s > 0.0 \
             else float(control_period_s)
         dp = direct
+        if objective == PlanOptions.OBJECTIVE_MIN_TIME and effort is None \
+                and not dp.max_effort_n > 0.0:
+            return None, ('min_time needs a force bound: options.max_effort_n > 0 N, or the '
+                          'force bound limits.max_effort_n (0 = none)')
         if objective == PlanOptions.OBJECTIVE_MIN_TIME and duration is not None:
             if duration < dp.min_duration_s:
                 return None, (f'options.duration_s = {duration} s is below the shortest plan '
                               f'direct.min_duration_s = {dp.min_duration_s} s')
             dp = replace(dp, max_duration_s=duration)   # min_time: the longest allowed
         return PlanJob(x, q1d, q2d, params, seed, budget, objective, dp, effort, duration,
-                       period), ''
-    for field_name in ('max_effort_n', 'control_period_s', 'duration_s'):
+                       period, float(gains.p2), float(gains.d2)), ''
+    for field_name in ('control_period_s', 'duration_s'):
         if float(getattr(opts, field_name)) > 0.0:
             return None, (f'options.{field_name} is not supported by the paper_k objective '
                           '(used by min_time / min_effort only)')
     pp = params
+    if opts.max_effort_n > 0.0:
+        pp = replace(pp, max_effort=float(opts.max_effort_n))
     if opts.b_max_m > 0.0:
         pp = replace(pp, b_min=-float(opts.b_max_m), b_max=float(opts.b_max_m))
     if opts.pulse_min_s > 0.0:
@@ -239,7 +264,7 @@ def job_from_request(request: PlanMove.Request, params: PlannerParams,
                       f'pulse_max_s = {pp.w_max} s (options or configured)')
     seed = int(opts.seed) if opts.seed >= 0 else int(params.seed)
     budget = float(opts.time_budget_s) if opts.time_budget_s > 0.0 else params.time_budget_s
-    return PlanJob(x, q1d, q2d, pp, seed, budget), ''
+    return PlanJob(x, q1d, q2d, pp, seed, budget, p2=float(gains.p2), d2=float(gains.d2)), ''
 
 
 @dataclass(frozen=True)

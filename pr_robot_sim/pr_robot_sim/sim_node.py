@@ -21,7 +21,7 @@ Modes (``sim.mode``)
 
 * ``realtime`` — a step every ``dt_s / real_time_factor`` wall seconds with the last good
   command; a command older than ``command_timeout_s`` (sim time) is replaced by zero. The
-  console script steps on absolute deadlines (``sim.loop: deadline``, :func:`spin`), optionally
+  console script steps on absolute deadlines (``spin.loop: deadline``, :func:`spin`), optionally
   with SCHED_FIFO, a pinned CPU and locked memory; a node spun by someone else (tests) uses a
   steady-clock executor timer.
 * ``lockstep`` — the state of step k is published and time stands still until the controller's
@@ -37,7 +37,7 @@ one argument, as it requires.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 from pr_robot_msgs.msg import SimStatus
@@ -54,9 +54,10 @@ from std_srvs.srv import SetBool
 
 from pr_robot_runtime import ros_io
 from pr_robot_model.dynamics import rk4_step
-from pr_robot_model.params import RobotParams
+from pr_robot_model.params import (
+    declare_aliases, flat, from_section, LOOP_MODES, RobotParams)
 
-MODES = ('lockstep', 'realtime')
+MODES = LOOP_MODES   # ('lockstep', 'realtime'), defined once in pr_robot_model.params
 #: Keys given per run, deliberately not in config/pr_robot.yaml (a node section of a params
 #: file beats a plain ``-p``; docs/nodes.md).
 PER_RUN_KEYS = ('x0', 'start_paused')
@@ -67,9 +68,10 @@ JOINT_STATES_DEPTH = 10000
 
 
 @dataclass(frozen=True)
-class SimNodeParams(ros_io.SpinSettings):
+class SimNodeParams:
     """Settings of the simulator node; YAML keys ``sim.<field>`` in the ``pr_sim`` section
-    (with the executor and real-time ones of :class:`pr_robot_runtime.ros_io.SpinSettings`)."""
+    (the executor and real-time ones are the shared ``spin.*`` of
+    :class:`pr_robot_runtime.ros_io.SpinSettings`; their old ``sim.*`` keys still read)."""
 
     mode: str = field(default='lockstep', metadata={
         'doc': "'lockstep': a step per controller answer; 'realtime': a wall timer steps",
@@ -100,13 +102,23 @@ class SimNodeParams(ros_io.SpinSettings):
         'range': (1e-3, 60.0)})
 
 
+@dataclass(frozen=True)
+class SimRunParams(SimNodeParams, ros_io.SpinSettings):
+    """What ``pr_sim`` runs with: its ``sim.*`` keys and the shared ``spin.*`` ones
+    (``node.params``; :func:`pr_robot_runtime.ros_io.run_node` and ``spin_node`` read it)."""
+
+
 class SimNode(Node):
     """The simulator node ``pr_sim`` (see the module docstring for its interfaces and modes)."""
 
     def __init__(self, **node_kwargs) -> None:
         super().__init__('pr_sim', **node_kwargs)
         self.robot = ros_io.declare_schema(self, RobotParams, 'robot')
-        self.params = p = ros_io.declare_schema(self, SimNodeParams, 'sim')
+        own = ros_io.declare_schema(self, SimNodeParams, 'sim')
+        spin = ros_io.declare_schema(self, ros_io.SpinSettings, 'spin')
+        spin = from_section(ros_io.SpinSettings, declare_aliases(self, flat(spin, 'spin')),
+                            'spin')   # old keys sim.executor, sim.rt_priority, ... still read
+        self.params = p = SimRunParams(**asdict(own), **asdict(spin))
         x0 = np.asarray(p.x0, dtype=float)
         if x0.shape != (4,) or not np.all(np.isfinite(x0)):
             raise ValueError(f'sim.x0 must be 4 finite numbers, got {p.x0!r}')
@@ -279,9 +291,9 @@ class SimNode(Node):
 
 def spin(node: SimNode, executor) -> None:
     """
-    Spin the simulator with its real-time settings (``sim.rt_priority``, ``sim.cpu``,
-    ``sim.lock_memory``: :func:`pr_robot_runtime.ros_io.spin_node`). In realtime mode with
-    ``sim.loop: deadline`` the wall timer is replaced by a loop on absolute deadlines
+    Spin the simulator with its real-time settings (``spin.rt_priority``, ``spin.cpu``,
+    ``spin.lock_memory``: :func:`pr_robot_runtime.ros_io.spin_node`). In realtime mode with
+    ``spin.loop: deadline`` the wall timer is replaced by a loop on absolute deadlines
     (:func:`pr_robot_runtime.ros_io.spin_periodic`, as ros2_control_node runs its update loop),
     whose period statistics are printed at the end.
     """

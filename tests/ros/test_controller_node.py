@@ -263,9 +263,10 @@ def test_direct_objective_moves_without_stage_1_and_a_goal_may_choose_the_paper(
         assert spin_until(graph.executor, result.done, 3 * WAIT_S)
         return result.result()
 
-    # the node's controller.objective (min_time); the plan polished for this sim's 10 ms tick
+    # the node's controller.objective (min_time); the plan polished for this sim's 10 ms tick,
+    # under the goal's force bound (the configured one, limits.max_effort_n, is 0 = none)
     n = len(graph.status)
-    wrapped = move(PlanOptions(control_period_s=DT))
+    wrapped = move(PlanOptions(control_period_s=DT, max_effort_n=2.0))
     res = wrapped.result
     assert wrapped.status == GoalStatus.STATUS_SUCCEEDED, res.reason
     stages = [m.stage for m in graph.status[n:]]

@@ -152,3 +152,51 @@ def test_a_re_sent_request_is_answered_from_the_same_run_and_published_once(
     assert spin_until(executor, late.done, WAIT_S) and late.result() == a
     spin_until(executor, lambda: len(plans) > 1, 1.0)
     assert len(plans) == 1 and plans[0].b1 == a.b1
+
+
+def test_a_plan_made_for_non_default_gains_lands_as_well_as_one_for_the_defaults(
+        ros_context, spin_until):
+    """
+    Issue 12: the stage-2 gains that execute a plan must be the ones it was made for.
+
+    PlanMove has no field for P2, D2, so the planner reads the shared ``controller.p2`` /
+    ``controller.d2`` (``/**``, which the controller runs too). From a start the request
+    limits allow (q1 3 cm off its target, still moving at 4 cm/s) the switch transient
+    e = q1 - Tr obeys e'' + D2 e' + P2 e = 0, so the plan depends on the gains: made for the
+    defaults and executed with P2 = 0.25, D2 = 0.9 it misses by ~0.1 rad (measured).
+    """
+    from pr_robot_msgs.srv import PlanMove
+    from pr_robot_planner.planner_node import PlannerNode
+    from pr_robot_planner.replan import closed_loop_end_states
+    from pr_robot_model.params import load_robot
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    start, target = [0.13, 0.6, 0.04, 0.0], (0.1, 1.0)
+    robot = load_robot()
+    misses = {}
+    for p2, d2 in ((1.0, 1.8), (0.25, 0.9)):
+        overrides = config_overrides('pr_planner') + [
+            Parameter('controller.p2', value=p2), Parameter('controller.d2', value=d2)]
+        node = PlannerNode(context=ros_context, parameter_overrides=overrides)
+        probe = rclpy.create_node('gains_probe', context=ros_context)
+        executor = SingleThreadedExecutor(context=ros_context)
+        executor.add_node(node)
+        executor.add_node(probe)
+        try:
+            client = probe.create_client(PlanMove, 'plan_move')
+            assert client.wait_for_service(timeout_sec=WAIT_S)
+            future = client.call_async(_request(start, target, seed=0, budget=10.0))
+            assert spin_until(executor, future.done, WAIT_S)
+        finally:
+            executor.shutdown()
+            probe.destroy_node()
+            node.destroy_node()
+        resp = future.result()
+        assert resp.success, resp.reason
+        # the plan executed by the loop that runs it: eq. (21) with these gains, continuous
+        end = closed_loop_end_states(start, 0.0, [[target[0], resp.b1, resp.b2, resp.tm,
+                                                   resp.tf]], robot, p2, d2, period=0.0)[0]
+        misses[p2, d2] = abs(end[1] - resp.q2_goal) + abs(end[3])
+    assert max(misses.values()) <= 4e-4, misses   # planner.epsilon: both land

@@ -200,7 +200,8 @@ def test_record_params_schema_matches_config():
     from pr_robot_bag.recorder_node import RecordParams, run_custom_data
     from pr_robot_model.params import load_section
 
-    section = {k: v for k, v in load_section('pr_record').items() if not k.startswith('robot.')}
+    shared = load_section('/**')   # robot, the force bound, P2/D2, spin: other nodes' keys
+    section = {k: v for k, v in load_section('pr_record').items() if k not in shared}
     names = {f.name: f for f in fields(RecordParams)}
     assert section and set(section) <= set(names)
     for key, value in section.items():

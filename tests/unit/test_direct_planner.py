@@ -22,7 +22,7 @@ from pr_robot_model.params import RobotParams
 
 ROBOT = RobotParams()
 GAINS = ControlGains()
-PARAMS = DirectParams(time_budget_s=60.0)
+PARAMS = DirectParams(time_budget_s=60.0, max_effort_n=2.0)   # a robot with a 2 N actuator
 
 
 def executed(plan, x0, period=1e-3):

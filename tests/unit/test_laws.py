@@ -103,14 +103,20 @@ def test_saturation():
 
 
 def test_yaml_controller_keys_match_schema():
-    """config/pr_robot.yaml ``pr_controller: controller.*`` ⇄ ControlGains, both directions."""
+    """config/pr_robot.yaml ``controller.*`` (``pr_controller`` + the shared P2, D2 in ``/**``)
+    ⇄ ControlGains, both directions; the saturation is the shared force bound, the objective
+    a per-run key."""
     with open(config_dir() / 'pr_robot.yaml', encoding='utf-8') as stream:
         doc = yaml.safe_load(stream)
     section = doc[laws.SECTION]['ros__parameters'][laws.PREFIX]
-    assert set(section) == {f.name for f in fields(ControlGains)}
+    shared = doc['/**']['ros__parameters'][laws.PREFIX]
+    assert set(shared) == {'p2', 'd2'} and not set(shared) & set(section)
+    section = {**shared, **section}
+    assert set(section) == {f.name for f in fields(ControlGains)} - {'max_effort', 'objective'}
     for key, value in section.items():
         assert isinstance(value, float), f'{key} must be written as a float'
-    assert laws.load_gains() == ControlGains(**section)
+    bound = doc['/**']['ros__parameters']['limits']['max_effort_n']
+    assert laws.load_gains() == ControlGains(**section, max_effort=bound)
 
 
 def test_schema_rejects_bad_values(tmp_path):
