@@ -38,6 +38,9 @@ from pr_robot_model.params import load_robot
 
 SEED = 2026
 TOL = 1e-3
+#: N, the direct moves' force bound (the README's figures; the config's force bound
+#: limits.max_effort_n is 0 = none, under which min_time is refused)
+BOUND_N = 2.0
 
 
 def draw_pairs(seed: int, count: int) -> tuple[list[tuple[list[float], list[float]]], int]:
@@ -58,7 +61,8 @@ def run_pair(x0, target, objective, robot, gains, planner_params, direct_params,
     """Run one move offline at 1 ms held force; return a row of figures."""
     result = simulate(x0, target, robot, gains, planner_params, seed, dt=1e-3,
                       control_period=1e-3, hold_s=1.0, objective=objective,
-                      direct_params=direct_params)
+                      direct_params=direct_params,
+                      max_effort_n=None if objective == 'paper_k' else BOUND_N)
     summary = result.summary()
     err = summary['final']['error']
     plan = result.plan

@@ -163,10 +163,10 @@ def from_section(cls, section: dict[str, Any], prefix: str):
     Build the frozen dataclass ``cls`` from the flattened ``section`` keys ``prefix.<field>``.
 
     Unknown keys under ``prefix`` raise ``ValueError``; values outside a field's
-    ``metadata['range']`` or ``metadata['choices']`` raise ``ValueError``. Missing keys take the schema default. A field
-    with ``metadata['value_of']`` (e.g. ``ControlGains.max_effort``: ``limits.max_effort_n``)
-    carries a value defined elsewhere: it takes that key's value from ``section`` when its own
-    key is not there.
+    ``metadata['range']`` or ``metadata['choices']`` raise ``ValueError``. Missing keys take
+    the schema default. A field with ``metadata['value_of']`` (e.g. ``ControlGains.max_effort``:
+    ``limits.max_effort_n``) carries a value defined elsewhere: it takes that key's value from
+    ``section`` when its own key is not there.
     """
     names = {f.name: f for f in fields(cls)}
     kwargs = {}
@@ -320,5 +320,5 @@ def declare_aliases(node, values: dict[str, Any]) -> dict[str, Any]:
 
 
 def flat(obj, prefix: str) -> dict[str, Any]:
-    """Return the dataclass ``obj`` as flattened keys ``prefix.<field>`` (inverse of from_section)."""
+    """Return the dataclass ``obj`` as flattened keys ``prefix.<field>`` (from_section's input)."""
     return {f'{prefix}.{f.name}': getattr(obj, f.name) for f in fields(obj)}

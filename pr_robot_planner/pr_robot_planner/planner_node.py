@@ -8,8 +8,8 @@ Interfaces (relative names)
   target, for the stage-2 gains ``controller.p2`` / ``controller.d2`` of the shared ``/**``
   section (the ones the controller runs; PlanMove has no field for them) and within the force
   bound ``limits.max_effort_n``; the trajectory parameters (B1, B2, tm, tf) come back relative
-  to the request's ``stamp``. A bad request (NaN state, unsupported option, ...) gets ``success=false`` and a
-  reason; no exception escapes to the caller.
+  to the request's ``stamp``. A bad request (NaN state, unsupported option, ...) gets
+  ``success=false`` and a reason; no exception escapes to the caller.
 * publishes every answered request on ``planner/plans`` (pr_robot_msgs/Plan), so the recorder
   captures each plan with the state it started from.
 

@@ -12,11 +12,10 @@ from dataclasses import dataclass, field, fields, replace
 import math
 from typing import Any, Optional
 
-from pr_robot_msgs.msg import Plan, PlanOptions
-from pr_robot_msgs.srv import PlanMove
-
 from pr_robot_model.params import (
     DIRECT_OBJECTIVES as DIRECT_NAMES, ForceLimit, OBJECTIVES, TrackingGains)
+from pr_robot_msgs.msg import Plan, PlanOptions
+from pr_robot_msgs.srv import PlanMove
 
 from pr_robot_planner.de_planner import PlannerParams, PlanResult
 

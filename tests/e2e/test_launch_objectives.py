@@ -28,6 +28,9 @@ def _params(tmp_path):
 
     doc = yaml.safe_load((Path(config_dir()) / 'pr_robot.yaml').read_text(encoding='utf-8'))
     doc['pr_planner']['ros__parameters']['direct']['time_budget_s'] = 60.0
+    # a 2 N actuator: the one force bound, read by the controller (saturation, its requests),
+    # the planner and the offline run alike (issue 12; the config's 0 = none)
+    doc['/**']['ros__parameters']['limits']['max_effort_n'] = 2.0
     path = tmp_path / 'params.yaml'
     path.write_text(yaml.safe_dump(doc), encoding='utf-8')
     return ['--params', str(path)]
@@ -48,7 +51,7 @@ def test_launched_min_time_move_equals_the_offline_simulation(ros_env, tmp_path)
     assert graph['trace']['complete'] and graph['trace']['dt_s'] == pytest.approx(1e-3)
     for key in ('duration_s', 'effort_n2s', 'peak_force_n'):
         assert graph[key] is not None and graph[key] > 0.0, key
-    assert graph['peak_force_n'] <= 2.0 + 1e-9   # direct.max_effort_n
+    assert graph['peak_force_n'] <= 2.0 + 1e-9   # limits.max_effort_n
     compared = set()
     for path, a, b in json_numbers(graph, offline):
         if path in ('.plan.wall_s', '.wall_s') or path.startswith('.hold.'):

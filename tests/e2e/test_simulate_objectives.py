@@ -26,7 +26,7 @@ def pr_robot(*args):
 
 
 def test_min_time_case1_lands_within_the_bound():
-    out = pr_robot('simulate', '--case', 'case1', '--objective', 'min_time',
+    out = pr_robot('simulate', '--case', 'case1', '--objective', 'min_time', '--max-effort', '2',
                    '--control-period', '0.001', '--hold', '0.5', '--json')
     assert out.returncode == 0, out.stderr
     summary = json.loads(out.stdout)
@@ -50,6 +50,10 @@ def test_min_effort_takes_the_case_duration_and_bad_usage_exits_2():
                    'corrected')
     assert bad.returncode == 2
     unreachable = pr_robot('simulate', '--x0', '0', '0', '0', '0', '--target', '0.5', '1',
-                           '--objective', 'min_time', '--json')
+                           '--objective', 'min_time', '--max-effort', '2', '--json')
     assert unreachable.returncode == 1
     assert 'sin q2 = 0' in unreachable.stderr
+    # the force bound limits.max_effort_n is 0 = none by default: min_time needs one
+    unbounded = pr_robot('simulate', '--case', 'case1', '--objective', 'min_time', '--json')
+    assert unbounded.returncode == 1
+    assert 'min_time needs a force bound' in unbounded.stderr
