@@ -374,9 +374,9 @@ def apply_realtime(priority: int = 0, cpu: int = -1, lock_memory: bool = False,
 @dataclass(frozen=True)
 class SpinSettings:
     """
-    How pr_sim and pr_controller are spun: executor, realtime loop, scheduling (YAML keys
-    ``sim.<field>`` / ``node.<field>``; the nodes' parameter dataclasses extend this one, and
-    :func:`spin_node` reads it).
+    How pr_sim and pr_controller are spun: executor, realtime loop, scheduling (keys
+    ``spin.<field>`` in ``/**``; the old ``sim.`` / ``node.`` keys are aliases,
+    ``pr_robot_model.params.ALIASES``; :func:`spin_node` reads it).
     """
 
     executor: str = field(default='events', metadata={

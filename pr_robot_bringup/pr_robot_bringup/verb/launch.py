@@ -41,8 +41,8 @@ from pr_robot_bringup.graph import NODES, Graph, find_executable, write_params
 from pr_robot_bringup.move_args import add_move_arguments, default_duration, resolve_move
 from pr_robot_bringup.report import human_summary
 from pr_robot_bringup.trace import joint_trace, stage_changes
+from pr_robot_model.params import CORRECTION_MODES, LOOP_MODES as MODES, OBJECTIVES
 
-MODES = ('lockstep', 'realtime')
 
 
 #: s, --correction corrected --mode realtime: default run-ahead of the re-plans (above every
@@ -51,7 +51,6 @@ REALTIME_LATENCY_S = 0.5
 
 
 #: --objective choices: the paper's two-stage method or a direct move (issue 7).
-OBJECTIVES = ('paper_k', 'min_time', 'min_effort')
 
 
 def register(subparsers: Any) -> None:
@@ -74,11 +73,10 @@ def register(subparsers: Any) -> None:
                              'with C too: pr_sim on S, pr_controller on C '
                              "(default: the config's, -1 = no pinning)")
     launch.add_argument('--lock-memory', action='store_true',
-                        help='mlockall pr_sim and pr_controller (sim.lock_memory, '
-                             'node.lock_memory)')
+                        help='mlockall pr_sim and pr_controller (spin.lock_memory)')
     launch.add_argument('--idle-poll', action='store_true',
                         help='realtime: keep the pinned CPUs from halting (a SCHED_IDLE '
-                             'spinner on each, sim.idle_poll / node.idle_poll; needs --cpu). '
+                             'spinner on each, spin.idle_poll; needs --cpu). '
                              'The real-time set-up measured here: --mode realtime '
                              '--rt-priority 80 --cpu 1 0 --lock-memory --idle-poll')
     launch.add_argument('--robots', type=int, default=1, metavar='N',
@@ -94,8 +92,9 @@ def register(subparsers: Any) -> None:
                              'duration_s), the longest allowed for min_time (default: '
                              'direct.max_duration_s)')
     launch.add_argument('--max-effort', type=float, metavar='N', default=None,
-                        help='direct moves: bound on |tau1| (default direct.max_effort_n)')
-    launch.add_argument('--correction', choices=('paper', 'corrected'), default=None,
+                        help='direct moves: bound on |tau1| (default limits.max_effort_n; with '
+                             'none set, min_time needs this)')
+    launch.add_argument('--correction', choices=CORRECTION_MODES, default=None,
                         help="stage-2 correction of the paper's method (correction.mode; "
                              "default: the params file's)")
     launch.add_argument('--latency', type=float, metavar='S', default=None,
@@ -275,20 +274,20 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
     if args.latency is not None:
         run_values['pr_controller']['correction.latency_s'] = float(args.latency)
     if args.executor is not None:
-        run_values['pr_sim']['sim.executor'] = args.executor
-        run_values['pr_controller']['node.executor'] = args.executor
+        run_values['pr_sim']['spin.executor'] = args.executor
+        run_values['pr_controller']['spin.executor'] = args.executor
     if args.rt_priority is not None:
-        run_values['pr_sim']['sim.rt_priority'] = int(args.rt_priority)
-        run_values['pr_controller']['node.rt_priority'] = int(args.rt_priority)
+        run_values['pr_sim']['spin.rt_priority'] = int(args.rt_priority)
+        run_values['pr_controller']['spin.rt_priority'] = int(args.rt_priority)
     if args.cpu is not None:
-        run_values['pr_sim']['sim.cpu'] = int(args.cpu[0])
-        run_values['pr_controller']['node.cpu'] = int(args.cpu[-1])
+        run_values['pr_sim']['spin.cpu'] = int(args.cpu[0])
+        run_values['pr_controller']['spin.cpu'] = int(args.cpu[-1])
     if args.lock_memory:
-        run_values['pr_sim']['sim.lock_memory'] = True
-        run_values['pr_controller']['node.lock_memory'] = True
+        run_values['pr_sim']['spin.lock_memory'] = True
+        run_values['pr_controller']['spin.lock_memory'] = True
     if args.idle_poll:
-        run_values['pr_sim']['sim.idle_poll'] = True
-        run_values['pr_controller']['node.idle_poll'] = True
+        run_values['pr_sim']['spin.idle_poll'] = True
+        run_values['pr_controller']['spin.idle_poll'] = True
     params = log_dir / 'params.yaml'
     write_params(params, args.params, run_values)
     common = ['--params-file', str(params), '-p', 'use_sim_time:=true']

@@ -17,7 +17,7 @@ import os
 import sys
 from typing import Any
 
-from pr_robot_bringup.verb.launch import OBJECTIVES
+from pr_robot_model.params import OBJECTIVES
 
 
 def register(subparsers: Any) -> None:

@@ -11,7 +11,7 @@ Examples::
     pr-robot simulate --case case2 --objective min_effort --control-period 0.001 --json
 
 ``--objective`` (issue 7): ``paper_k`` (default) is the paper's two-stage method; ``min_time``
-(shortest move under |tau1| <= --max-effort, default direct.max_effort_n = 2 N) and
+(shortest move under |tau1| <= --max-effort, default limits.max_effort_n; 0 = none) and
 ``min_effort`` (least integral of tau1^2 at --duration; default with --case: the paper's total
 maneuver time of that case, paper.final_s, else direct.duration_s) run the direct planner from
 the start state (no stage 1; docs/direct.md). The summary's ``objective``, ``duration_s``
@@ -36,6 +36,7 @@ from typing import Any
 
 from pr_robot_bringup.move_args import add_move_arguments, default_duration, resolve_move
 from pr_robot_bringup.report import human_summary
+from pr_robot_model.params import CORRECTION_MODES, OBJECTIVES
 
 LOG = logging.getLogger('pr-robot.simulate')
 
@@ -65,7 +66,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--no-predict', action='store_true',
                         help='with --plan-latency: plan from the state measured at the switch '
                              'instead of the state predicted at the start of stage 2')
-    parser.add_argument('--mode', choices=('paper', 'corrected'), default=None,
+    parser.add_argument('--mode', choices=CORRECTION_MODES, default=None,
                         help="stage 2: 'paper' open loop, or 'corrected' re-planned from the "
                              'measured state (issue 7; default: correction.mode of the '
                              'parameters file)')
@@ -76,12 +77,12 @@ def register(subparsers: Any) -> None:
                         help='sigma (m, rad) of Gaussian noise on the measured q1, q2 '
                              '(needs --control-period)')
     parser.add_argument('--noise-seed', type=int, default=0, help='noise RNG seed (default 0)')
-    parser.add_argument('--objective', choices=('paper_k', 'min_time', 'min_effort'),
+    parser.add_argument('--objective', choices=OBJECTIVES,
                         default='paper_k',
                         help="paper_k: the paper's two-stage method (default); min_time / "
                              'min_effort: the direct planner (issue 7)')
     parser.add_argument('--max-effort', type=float, metavar='N', default=None,
-                        help='direct objectives: bound on |tau1| (default direct.max_effort_n)')
+                        help='direct objectives: bound on |tau1| (default limits.max_effort_n)')
     parser.add_argument('--duration', type=float, metavar='S', default=None,
                         help="min_effort: the move's duration (default: the case's "
                              'paper.final_s, else direct.duration_s)')
