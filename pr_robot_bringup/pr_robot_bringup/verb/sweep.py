@@ -16,23 +16,63 @@ seeds.
 ``--latency S``: the corrected mode's run-ahead (``correction.latency_s``: a re-plan from the
 state at t takes effect at t + S).
 
+``--workers N`` runs the moves in N local processes. ``--scheduler ADDRESS`` runs them on a
+Dask distributed cluster instead (``dask scheduler`` and ``dask worker ADDRESS`` on any
+machines, docs/sweep.md): the same runs, the same records and, for the same seeds, the same
+numbers (only the re-plans' measured wall and CPU times, :data:`TIMING_KEYS`, differ);
+``--jsonl`` prints each run as it finishes, ``--out`` and the table keep the job order. Every
+worker needs the suite's checkout and environment (``make setup``): before it submits, the
+sweep compares each worker's Python, packages and suite source with this machine's and stops
+on a difference. This machine's parameter and case files travel with the runs.
+``--connect-timeout S`` bounds the connection to the scheduler and the wait for a first
+worker. The two flags are exclusive. Progress (runs done / total) goes to stderr.
+
 Example::
 
     pr-robot sweep --cases case1 case2 --errors 0.05 0.1 --seeds 10 --workers 2 --out sweep.json
+    pr-robot sweep --cases case1 case2 --errors 0.05 0.1 --seeds 10 --scheduler tcp://10.0.0.1:8786
 
-Exit 0 when every run reached DONE, 1 otherwise, 2 on bad usage.
+Exit 0 when every run reached DONE, 1 otherwise or when the cluster cannot run the sweep
+(scheduler unreachable, no worker, a worker's environment differs, a run failed on a worker),
+2 on bad usage (a malformed scheduler address included), 130 on Ctrl-C (pending runs cancelled,
+no --out written).
 """
 
 from __future__ import annotations
 
 import argparse
 from concurrent.futures import ProcessPoolExecutor
+import functools
 import json
 import math
+import re
+import signal
 import sys
-from typing import Any, Optional
+from typing import Any, Callable, Optional
 
 import numpy as np
+
+#: Record keys that measure the host (wall and CPU time of the re-plans): they differ between
+#: two runs of the same job; every other value of a record is a function of the job alone.
+TIMING_KEYS = ('replan_max_wall_s', 'replan_max_cpu_s')
+
+#: Distributions whose versions every worker must share with this machine (with Python and the
+#: suite's source, :func:`environment`).
+ENV_DISTRIBUTIONS = ('numpy', 'scipy', 'numba', 'llvmlite', 'PyYAML', 'dask', 'distributed',
+                     'cloudpickle', 'msgpack', 'tornado', 'toolz')
+
+#: The suite's packages a run imports, whose source files :func:`environment` hashes.
+SUITE_PACKAGES = ('pr_robot_model', 'pr_robot_planner', 'pr_robot_control', 'pr_robot_bringup')
+
+#: The port of ``dask scheduler`` when an address names none.
+DEFAULT_SCHEDULER_PORT = 8786
+
+_ADDRESS = re.compile(r'(?:(?P<scheme>[A-Za-z][A-Za-z0-9+.-]*)://)?'
+                      r'(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+)(?::(?P<port>[0-9]+))?')
+
+
+class SweepError(RuntimeError):
+    """The cluster cannot run the sweep (its message is one line, for the CLI)."""
 
 
 def register(subparsers: Any) -> None:
@@ -53,7 +93,15 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--control-period', type=float, default=1e-3, metavar='S')
     parser.add_argument('--hold', type=float, default=0.0, metavar='S',
                         help='hold after tf (default 0: the errors are taken at tf)')
-    parser.add_argument('--workers', type=int, default=1, help='processes (default 1)')
+    parser.add_argument('--workers', type=int, default=None,
+                        help='local processes (default 1; not with --scheduler)')
+    parser.add_argument('--scheduler', metavar='ADDRESS', default=None,
+                        help='run on the Dask distributed cluster of this scheduler '
+                             f'([tcp://|tls://]host[:port], port {DEFAULT_SCHEDULER_PORT} '
+                             'by default; docs/sweep.md)')
+    parser.add_argument('--connect-timeout', type=float, default=10.0, metavar='S',
+                        help='--scheduler: bound of the connection and of the wait for a '
+                             'first worker (default 10)')
     parser.add_argument('--out', metavar='FILE.json', help='write all runs as a JSON list')
     parser.add_argument('--jsonl', action='store_true', help='print one JSON line per run')
     parser.add_argument('--params-file', metavar='FILE', default=None,
@@ -93,6 +141,17 @@ def conditions(params, errors, noise: float, seeds: int,
     return out
 
 
+def make_jobs(cases, params, errors, noise, seeds, modes, control_period, hold,
+              params_file: Optional[str] = None, combined: bool = False,
+              max_effort: Optional[float] = None,
+              latency: Optional[float] = None) -> list[dict[str, Any]]:
+    """Return the sweep's jobs (the inputs of :func:`run_one`), in the order of its records."""
+    return [{'case': case, 'mode': mode, 'control_period': control_period, 'hold': hold,
+             'params_file': params_file, 'max_effort': max_effort, 'latency': latency, **cond}
+            for case in cases for cond in conditions(params, errors, noise, seeds, combined)
+            for mode in modes]
+
+
 def run_one(job: dict[str, Any]) -> dict[str, Any]:
     """Run one move of the sweep and return its record (plain JSON types)."""
     from dataclasses import replace
@@ -104,7 +163,7 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
     from pr_robot_planner.de_planner import load_planner_params
     path = job.get('params_file')
     robot = load_robot(path)
-    case = load_cases()[job['case']]
+    case = load_cases(job.get('cases_file'))[job['case']]
     planner, correction = load_planner_params(path), load_correction(path)
     # a plan that does not depend on the machine's speed: DE ends by its own rules, not by
     # the wall-time budget (the suite's plans take well under 2 s unloaded)
@@ -166,32 +225,311 @@ def format_table(rows: list[dict[str, Any]]) -> str:
 
 def sweep(cases, params, errors, noise, seeds, modes, control_period, hold, workers,
           params_file: Optional[str] = None, on_record=None, combined: bool = False,
-          max_effort: Optional[float] = None,
-          latency: Optional[float] = None) -> list[dict[str, Any]]:
-    """Run the whole sweep; return the records (in job order)."""
-    jobs = [{'case': case, 'mode': mode, 'control_period': control_period, 'hold': hold,
-             'params_file': params_file, 'max_effort': max_effort, 'latency': latency, **cond}
-            for case in cases for cond in conditions(params, errors, noise, seeds, combined)
-            for mode in modes]
-    records = []
-    if workers <= 1:
-        for job in jobs:
-            records.append(run_one(job))
-            if on_record:
-                on_record(records[-1])
-        return records
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        for rec in pool.map(run_one, jobs):
-            records.append(rec)
-            if on_record:
-                on_record(rec)
+          max_effort: Optional[float] = None, latency: Optional[float] = None,
+          scheduler: Optional[str] = None, connect_timeout: float = 10.0,
+          on_progress: Optional[Callable[[int, int], None]] = None) -> list[dict[str, Any]]:
+    """
+    Run the whole sweep; return the records (in job order).
+
+    ``on_record(record)`` is called as each run finishes (in job order locally, in completion
+    order on a cluster), ``on_progress(done, total)`` after it. With ``scheduler`` (an address,
+    :func:`scheduler_address`) the runs go to that Dask cluster and ``workers`` is unused;
+    :class:`SweepError` when the cluster cannot run them.
+    """
+    jobs = make_jobs(cases, params, errors, noise, seeds, modes, control_period, hold,
+                     params_file, combined, max_effort, latency)
+    records: list[Optional[dict[str, Any]]] = [None] * len(jobs)
+    done = 0
+
+    def finished(index: int, rec: dict[str, Any]) -> None:
+        nonlocal done
+        records[index] = rec
+        done += 1
+        if on_record:
+            on_record(rec)
+        if on_progress:
+            on_progress(done, len(jobs))
+    if scheduler is not None:
+        _sweep_on_cluster(jobs, scheduler_address(scheduler), connect_timeout, finished)
+    elif workers <= 1:
+        for index, job in enumerate(jobs):
+            finished(index, run_one(job))
+    else:
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+        try:
+            for index, rec in enumerate(pool.map(run_one, jobs)):
+                finished(index, rec)
+        except BaseException:
+            # Ctrl-C: drop the queued runs (the running ones end in their process), no wait
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
     return records
+
+
+def _ignore_sigint() -> None:
+    """Initializer of the local pool's processes: Ctrl-C is the parent's to handle."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def scheduler_address(address: str) -> str:
+    """
+    Return ``address`` as ``scheme://host:port`` (tcp by default, port 8786 by default).
+
+    ``ValueError`` (one line) for a malformed address or a scheme other than tcp or tls.
+    """
+    match = _ADDRESS.fullmatch(address.strip())
+    if match is None:
+        raise ValueError(f'malformed scheduler address {address!r} '
+                         '(expected [tcp://|tls://]host[:port])')
+    scheme = (match['scheme'] or 'tcp').lower()
+    if scheme not in ('tcp', 'tls'):
+        raise ValueError(f'scheduler address {address!r}: scheme must be tcp:// or tls://')
+    port = int(match['port']) if match['port'] else DEFAULT_SCHEDULER_PORT
+    if not 1 <= port <= 65535:
+        raise ValueError(f'scheduler address {address!r}: port must be 1..65535')
+    return f'{scheme}://{match["host"]}:{port}'
+
+
+def environment() -> dict[str, Any]:
+    """
+    Return this process's software, as the sweep compares it with each worker's.
+
+    ``software``: Python's version, the versions of :data:`ENV_DISTRIBUTIONS` and a hash of
+    the source of :data:`SUITE_PACKAGES` (every ``.py`` file, by relative path), which must be
+    equal on every machine; ``cpu``: the host CPU as LLVM (numba) names it, compared only to
+    warn (numba compiles for the host CPU).
+    """
+    import hashlib
+    from importlib import metadata, util
+    from pathlib import Path
+    import platform
+    digest = hashlib.sha256()
+    for name in SUITE_PACKAGES:
+        spec = util.find_spec(name)
+        for root in sorted((spec.submodule_search_locations or []) if spec else []):
+            for path in sorted(Path(root).rglob('*.py')):
+                digest.update(f'{name}/{path.relative_to(root).as_posix()}\0'.encode())
+                digest.update(path.read_bytes())
+    software = {'python': platform.python_version(), 'pr_robot source': digest.hexdigest()[:12]}
+    for dist in ENV_DISTRIBUTIONS:
+        try:
+            software[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            software[dist] = None
+    try:
+        import llvmlite.binding
+        cpu = llvmlite.binding.get_host_cpu_name()
+    except Exception:   # noqa: BLE001 - the CPU name is informative only
+        cpu = platform.machine()
+    return {'software': software, 'cpu': cpu}
+
+
+@functools.lru_cache(maxsize=1)
+def process_environment() -> dict[str, Any]:
+    """
+    Return :func:`environment` as at this process's first call.
+
+    A long-lived worker runs the suite it imported then, whatever its checkout holds later:
+    its answer stays that of its first sweep, so a changed checkout shows as a difference
+    until the worker restarts.
+    """
+    return environment()
+
+
+def differences(theirs: dict[str, Any], ours: dict[str, Any], here: str = 'here') -> str:
+    """Return ``'numpy 2.4.5 (here 2.4.6), ...'``: the values of ``theirs`` that differ."""
+    return ', '.join(f'{key} {theirs.get(key)} ({here} {value})' for key, value in ours.items()
+                     if theirs.get(key) != value)
+
+
+def run_remote(job: dict[str, Any], config: dict[str, str],
+               expected: dict[str, Any]) -> dict[str, Any]:
+    """
+    Run one job on a Dask worker: check the worker's software, then :func:`run_one`.
+
+    ``config`` holds the texts of the client's ``pr_robot.yaml`` (or ``--params-file``) and
+    ``cases.yaml``; they are written to a temporary directory for the run, so a worker runs
+    the client's parameters whatever its own checkout holds.
+    """
+    import os
+    import tempfile
+    here = process_environment()['software']
+    if here != expected:
+        try:
+            from distributed import get_worker
+            where = f'worker {get_worker().address}'
+        except Exception:   # noqa: BLE001 - only names the worker in the message
+            where = 'a worker'
+        raise SweepError(f'{where} differs from the client: '
+                         f'{differences(here, expected, "client")} '
+                         '(restart the workers after changing their checkout)')
+    with tempfile.TemporaryDirectory(prefix='pr_robot_sweep_') as tmp:
+        paths = {}
+        for name, text in config.items():
+            paths[name] = os.path.join(tmp, name)
+            with open(paths[name], 'w', encoding='utf-8') as stream:
+                stream.write(text)
+        return run_one({**job, 'params_file': paths['pr_robot.yaml'],
+                        'cases_file': paths['cases.yaml']})
+
+
+def config_texts(params_file: Optional[str]) -> dict[str, str]:
+    """Return the texts of the parameters file (default ``pr_robot.yaml``) and ``cases.yaml``."""
+    from pr_robot_model.params import config_dir
+    sources = {'pr_robot.yaml': params_file or config_dir() / 'pr_robot.yaml',
+               'cases.yaml': config_dir() / 'cases.yaml'}
+    texts = {}
+    for name, path in sources.items():
+        with open(path, encoding='utf-8') as stream:
+            texts[name] = stream.read()
+    return texts
+
+
+def _probe(address: str, timeout: float) -> None:
+    """Ask ``address`` its identity within ``timeout`` s; :class:`SweepError` if no scheduler."""
+    import asyncio
+
+    from distributed.comm import connect
+    phase = 'connect'
+
+    async def identity() -> Any:
+        nonlocal phase
+        comm = await connect(address, timeout=timeout)
+        phase = 'answer'
+        try:
+            await comm.write({'op': 'identity', 'reply': True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    async def bounded() -> Any:
+        # connect's own timeout says 'unreachable'; this bound ends a mute server's handshake
+        return await asyncio.wait_for(identity(), timeout + 1.0)
+    try:
+        ident = asyncio.run(bounded())
+    except Exception as exc:   # noqa: BLE001 - any failure means: no scheduler there
+        if phase == 'connect' and isinstance(exc, OSError):
+            raise SweepError(f'cannot reach a Dask scheduler at {address} within '
+                             f'{timeout:g} s ({_one_line(exc)})') from None
+        raise SweepError(f'{address} does not answer as a Dask scheduler '
+                         f'({type(exc).__name__})') from None
+    kind = ident.get('type') if isinstance(ident, dict) else None
+    if kind != 'Scheduler':
+        raise SweepError(f'{address} is a Dask {kind or "server"}, not the scheduler')
+
+
+def _one_line(exc: BaseException) -> str:
+    text = ' '.join(str(exc).split())
+    return f'{type(exc).__name__}: {text}' if text else type(exc).__name__
+
+
+def _sweep_on_cluster(jobs: list[dict[str, Any]], address: str, timeout: float,
+                      finished: Callable[[int, dict[str, Any]], None]) -> None:
+    """Run ``jobs`` on the Dask cluster at ``address``; ``finished(index, record)`` per run."""
+    import uuid
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise SweepError('--scheduler needs dask.distributed: install requirements.txt '
+                         '(make setup)') from None
+    _probe(address, timeout)
+    expected = process_environment()
+    config = config_texts(jobs[0].get('params_file') if jobs else None)
+    try:
+        client = Client(address, timeout=timeout, set_as_default=False)
+    except Exception as exc:   # noqa: BLE001 - the scheduler went away after the probe
+        raise SweepError(f'cannot connect to the scheduler at {address}: '
+                         f'{_one_line(exc)}') from None
+    futures: dict[Any, int] = {}
+    try:
+        try:
+            client.wait_for_workers(1, timeout=timeout)
+        except Exception:   # noqa: BLE001 - distributed's TimeoutError
+            raise SweepError(f'no worker joined the scheduler at {address} within {timeout:g} s '
+                             f'(start `dask worker {address}` on the worker machines)') from None
+        _check_workers(client, expected)
+        token = uuid.uuid4().hex[:8]
+        futures = {client.submit(run_remote, job, config, expected['software'], pure=False,
+                                 key=f'pr-robot-sweep-{token}-{index}'): index
+                   for index, job in enumerate(jobs)}
+        done = 0
+        for future in as_completed(futures, loop=client.loop):
+            index = futures[future]
+            if future.status != 'finished':
+                if client.status != 'running':
+                    raise SweepError(f'lost the scheduler at {address} after {done}/{len(jobs)} '
+                                     'runs')
+                raise SweepError(f'run {_describe(jobs[index])} {_failure(future)}')
+            finished(index, future.result())
+            done += 1
+    except BaseException:
+        if futures:
+            if isinstance(sys.exc_info()[1], KeyboardInterrupt):
+                _ignore_sigint()   # a second Ctrl-C must not break the cancel
+            try:
+                client.cancel(list(futures), force=True)
+            except Exception:   # noqa: BLE001 - the scheduler may be gone already
+                pass
+        raise
+    finally:
+        try:
+            client.close(timeout=timeout)
+        except Exception:   # noqa: BLE001 - closing a client of a dead scheduler
+            pass
+
+
+def _check_workers(client: Any, expected: dict[str, Any]) -> None:
+    """:class:`SweepError` unless every worker's software equals this machine's (warn on CPUs)."""
+    answers = client.run(process_environment, on_error='return')
+    for worker, env in sorted(answers.items()):
+        if isinstance(env, BaseException):
+            raise SweepError(f'worker {worker} cannot run the suite ({_one_line(env)}): every '
+                             'worker needs the checkout and `make setup` (docs/sweep.md)')
+        if env['software'] != expected['software']:
+            raise SweepError(f'worker {worker} differs from this machine: '
+                             f'{differences(env["software"], expected["software"])} '
+                             '(every worker needs the same checkout and `make setup`; '
+                             'restart the workers after changing it)')
+    cpus = sorted({env['cpu'] for env in answers.values()} - {expected['cpu']})
+    if cpus:
+        sys.stderr.write(f'pr-robot sweep: note: workers on other CPUs ({", ".join(cpus)}; '
+                         f'here {expected["cpu"]}): numbers may differ in the last digits\n')
+
+
+def _quiet_distributed() -> None:
+    """Silence distributed's log lines (reconnects, closed comms): the verb says what failed."""
+    import logging
+    try:
+        import distributed  # noqa: F401 - its import configures the loggers to silence
+    except ImportError:
+        return
+    for name in ['distributed', *logging.root.manager.loggerDict]:
+        if name == 'distributed' or name.startswith('distributed.'):
+            logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
+def _describe(job: dict[str, Any]) -> str:
+    return f"{job['case']} {job['mode']} '{job['label']}' seed {job['noise_seed']}"
+
+
+def _failure(future: Any) -> str:
+    if future.status == 'error':
+        exc = future.exception()
+        if isinstance(exc, SweepError):
+            return f'stopped: {exc}'
+        return f'failed on the cluster: {_one_line(exc)}'
+    return f'was {future.status} by the cluster (scheduler or workers lost?)'
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the ``sweep`` subcommand; return the exit code."""
     parser = args.parser
-    if args.seeds < 1 or args.workers < 1:
+    if args.scheduler is not None and args.workers is not None:
+        parser.error('--scheduler and --workers are exclusive (the cluster runs as many runs '
+                     'at once as its workers have threads)')
+    workers = 1 if args.workers is None else args.workers
+    if args.seeds < 1 or workers < 1:
         parser.error('--seeds and --workers must be >= 1')
     if not (args.control_period > 0.0 and math.isfinite(args.control_period)):
         parser.error('--control-period must be > 0')
@@ -201,19 +539,56 @@ def run(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if value is not None and not (math.isfinite(value) and value >= 0.0):
             parser.error(f'--{name.replace("_", "-")} must be >= 0')
+    if not (args.connect_timeout > 0.0 and math.isfinite(args.connect_timeout)):
+        parser.error('--connect-timeout must be > 0')
+    if args.scheduler is not None:
+        try:
+            scheduler_address(args.scheduler)
+        except ValueError as exc:
+            parser.error(str(exc))
+    if args.params_file is not None:
+        try:
+            with open(args.params_file, encoding='utf-8'):
+                pass
+        except OSError as exc:
+            parser.error(f'--params-file: {exc.strerror}: {args.params_file}')
     from pr_robot_model.params import load_cases
     known = load_cases()
     for case in args.cases:
         if case not in known:
             parser.error(f'unknown case {case!r} (known: {", ".join(sorted(known))})')
+    if args.scheduler is not None:
+        _quiet_distributed()
 
     def emit(rec):
         if args.jsonl:
             sys.stdout.write(json.dumps(rec) + '\n')
             sys.stdout.flush()
-    records = sweep(args.cases, args.params, args.errors, args.noise, args.seeds, args.modes,
-                    args.control_period, args.hold, args.workers, args.params_file, emit,
-                    combined=args.combined, max_effort=args.max_effort, latency=args.latency)
+    tty = sys.stderr.isatty()
+    progress = {'done': 0}
+
+    def report(done: int, total: int) -> None:
+        progress['done'] = done
+        end = '\r' if tty and done < total else '\n'
+        sys.stderr.write(f'pr-robot sweep: {done}/{total} runs done{end}')
+        sys.stderr.flush()
+    total = len(make_jobs(args.cases, args.params, args.errors, args.noise, args.seeds,
+                          args.modes, args.control_period, args.hold, combined=args.combined))
+    try:
+        records = sweep(args.cases, args.params, args.errors, args.noise, args.seeds,
+                        args.modes, args.control_period, args.hold, workers, args.params_file,
+                        emit, combined=args.combined, max_effort=args.max_effort,
+                        latency=args.latency, scheduler=args.scheduler,
+                        connect_timeout=args.connect_timeout, on_progress=report)
+    except KeyboardInterrupt:
+        sys.stderr.write(f'{chr(10) if tty and progress["done"] else ""}pr-robot sweep: '
+                         f'interrupted after {progress["done"]}/{total} runs; the pending runs '
+                         'are cancelled, no table or --out written\n')
+        return 130
+    except SweepError as exc:
+        sys.stderr.write(f'{chr(10) if tty and progress["done"] else ""}'
+                         f'pr-robot sweep: {exc}\n')
+        return 1
     if args.out:
         with open(args.out, 'w', encoding='utf-8') as stream:
             json.dump(records, stream, indent=1)
