@@ -144,6 +144,40 @@ def test_a_worker_with_other_source_stops_the_sweep(cluster, monkeypatch, capsys
     assert 'differs from this machine: pr_robot source' in line and 'make setup' in line
 
 
+class FakeClient:
+    """What _check_workers asks of a Client: the scheduler's and the workers' environment."""
+
+    def __init__(self, scheduler, workers):
+        self.scheduler, self.workers = scheduler, workers
+
+    def run_on_scheduler(self, function):
+        if isinstance(self.scheduler, BaseException):
+            raise self.scheduler
+        return self.scheduler
+
+    def run(self, function, on_error):
+        assert on_error == 'return'
+        return self.workers
+
+
+def test_the_scheduler_and_each_worker_are_checked(capsys):
+    here = sweep_verb.process_environment()
+    older = {**here, 'software': {**here['software'], 'numba': '0.1'}}
+    check = sweep_verb._check_workers
+    with pytest.raises(sweep_verb.SweepError, match='the scheduler cannot run the suite'):
+        check(FakeClient(ImportError('no pr_robot_bringup'), {}), here)
+    with pytest.raises(sweep_verb.SweepError, match=r'the scheduler differs .*numba 0\.1'):
+        check(FakeClient(older, {}), here)
+    with pytest.raises(sweep_verb.SweepError, match='worker tcp://w:1 cannot run the suite'):
+        check(FakeClient(here, {'tcp://w:1': ImportError('no pr_robot_bringup')}), here)
+    with pytest.raises(sweep_verb.SweepError, match=r'worker tcp://w:2 differs .*numba 0\.1'):
+        check(FakeClient(here, {'tcp://w:1': here, 'tcp://w:2': older}), here)
+    check(FakeClient(here, {'tcp://w:1': here}), here)
+    assert capsys.readouterr().err == ''
+    check(FakeClient(here, {'tcp://w:1': {**here, 'cpu': 'other-cpu'}}), here)
+    assert 'note: workers on other CPUs (other-cpu' in one_line(capsys.readouterr().err)
+
+
 def test_a_run_on_a_worker_of_other_software_refuses(monkeypatch):
     job = sweep_verb.make_jobs(['case1'], [], [], 0.0, 1, ['paper'], 1e-3, 0.0)[0]
     other = {**sweep_verb.process_environment()['software'], 'numpy': '0.0'}

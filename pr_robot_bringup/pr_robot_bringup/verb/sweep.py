@@ -20,10 +20,10 @@ state at t takes effect at t + S).
 Dask distributed cluster instead (``dask scheduler`` and ``dask worker ADDRESS`` on any
 machines, docs/sweep.md): the same runs, the same records and, for the same seeds, the same
 numbers (only the re-plans' measured wall and CPU times, :data:`TIMING_KEYS`, differ);
-``--jsonl`` prints each run as it finishes, ``--out`` and the table keep the job order. Every
-worker needs the suite's checkout and environment (``make setup``): before it submits, the
-sweep compares each worker's Python, packages and suite source with this machine's and stops
-on a difference. This machine's parameter and case files travel with the runs.
+``--jsonl`` prints each run as it finishes, ``--out`` and the table keep the job order. The
+scheduler and every worker need the suite's checkout and environment (``make setup``): before
+it submits, the sweep compares their Python, packages and suite source with this machine's
+and stops on a difference. This machine's parameter and case files travel with the runs.
 ``--connect-timeout S`` bounds the connection to the scheduler and the wait for a first
 worker. The two flags are exclusive. Progress (runs done / total) goes to stderr.
 
@@ -33,7 +33,7 @@ Example::
     pr-robot sweep --cases case1 case2 --errors 0.05 0.1 --seeds 10 --scheduler tcp://10.0.0.1:8786
 
 Exit 0 when every run reached DONE, 1 otherwise or when the cluster cannot run the sweep
-(scheduler unreachable, no worker, a worker's environment differs, a run failed on a worker),
+(scheduler unreachable, no worker, the scheduler or a worker with other software, a run failed),
 2 on bad usage (a malformed scheduler address included), 130 on Ctrl-C (pending runs cancelled,
 no --out written).
 """
@@ -480,7 +480,20 @@ def _sweep_on_cluster(jobs: list[dict[str, Any]], address: str, timeout: float,
 
 
 def _check_workers(client: Any, expected: dict[str, Any]) -> None:
-    """:class:`SweepError` unless every worker's software equals this machine's (warn on CPUs)."""
+    """
+    :class:`SweepError` unless the software of the scheduler (which unpickles the tasks) and of
+    every worker equals this machine's; a note on stderr when the workers' CPUs differ.
+    """
+    try:
+        env = client.run_on_scheduler(process_environment)
+    except Exception as exc:   # noqa: BLE001 - whatever the scheduler failed with
+        raise SweepError(f'the scheduler cannot run the suite ({_one_line(exc)}): it unpickles '
+                         'the runs, so it needs the checkout and `make setup` too '
+                         '(docs/sweep.md)') from None
+    if env['software'] != expected['software']:
+        raise SweepError('the scheduler differs from this machine: '
+                         f'{differences(env["software"], expected["software"])} (it needs the '
+                         'same checkout and `make setup`; restart it after changing them)')
     answers = client.run(process_environment, on_error='return')
     for worker, env in sorted(answers.items()):
         if isinstance(env, BaseException):
