@@ -51,6 +51,7 @@ import sys
 from typing import Any, Callable, Optional
 
 import numpy as np
+from pr_robot_model.params import CORRECTION_MODES
 
 #: Record keys that measure the host (wall and CPU time of the re-plans): they differ between
 #: two runs of the same job; every other value of a record is a function of the job alone.
@@ -88,8 +89,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--noise', type=float, default=1e-3,
                         help='sigma (m, rad) of the position noise condition (0: none)')
     parser.add_argument('--seeds', type=int, default=10, help='noise seeds (default 10)')
-    parser.add_argument('--modes', nargs='+', choices=('paper', 'corrected'),
-                        default=['paper', 'corrected'])
+    parser.add_argument('--modes', nargs='+', choices=CORRECTION_MODES,
+                        default=list(CORRECTION_MODES))
     parser.add_argument('--control-period', type=float, default=1e-3, metavar='S')
     parser.add_argument('--hold', type=float, default=0.0, metavar='S',
                         help='hold after tf (default 0: the errors are taken at tf)')
