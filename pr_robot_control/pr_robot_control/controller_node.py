@@ -77,6 +77,7 @@ from pr_robot_runtime.ros_io import (
     SpinSettings,
     stamp_ns,
     state_from_joint_state,
+    TRACED_TOPIC_DEPTH,
 )
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.clock import Clock, ClockType
@@ -225,9 +226,10 @@ class ControllerNode(Node):
         self._cancelling = False
 
         qos = QoSProfile(depth=10)
+        traced = QoSProfile(depth=TRACED_TOPIC_DEPTH)   # recorded topics: a lagging reader
         self._cmd_pub = self.create_publisher(Float64MultiArray, 'effort_controller/commands',
-                                              qos)
-        self._status_pub = self.create_publisher(ControllerStatus, 'controller/status', qos)
+                                              traced)
+        self._status_pub = self.create_publisher(ControllerStatus, 'controller/status', traced)
         self._planner = self.create_client(PlanMove, 'plan_move')
         self.create_subscription(JointState, 'joint_states', self._on_joint_state, qos,
                                  raw=True)

@@ -64,7 +64,7 @@ PER_RUN_KEYS = ('x0', 'start_paused')
 
 
 #: History depth of the joint_states writer (samples kept for reliable re-sends).
-JOINT_STATES_DEPTH = 10000
+JOINT_STATES_DEPTH = ros_io.TRACED_TOPIC_DEPTH
 
 
 @dataclass(frozen=True)
@@ -145,7 +145,8 @@ class SimNode(Node):
                            if p.publish_clock else None)
         self._js_pub = self.create_publisher(JointState, 'joint_states',
                                               QoSProfile(depth=JOINT_STATES_DEPTH))
-        self._status_pub = self.create_publisher(SimStatus, 'sim/status', qos)
+        self._status_pub = self.create_publisher(
+            SimStatus, 'sim/status', QoSProfile(depth=ros_io.TRACED_TOPIC_DEPTH))
         self._own_clock = None
         if self._clock_pub is not None and self._time_source.ros_time_is_active:
             # use_sim_time and the sim drives the clock: its node clock follows what it

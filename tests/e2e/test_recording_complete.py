@@ -1,0 +1,35 @@
+"""
+A recorded lockstep move loses no command: with a CPU-bound process beside the graph, the bag has
+exactly one effort command per joint_states sample (in lockstep each sample is answered once).
+"""
+
+import json
+import subprocess
+import sys
+
+import pytest
+from rosutil import run_pr_robot
+
+pytestmark = [pytest.mark.e2e, pytest.mark.slow, pytest.mark.timeout(600)]
+
+BUSY = 'import time\nend = time.monotonic() + 300\nwhile time.monotonic() < end:\n    pass\n'
+
+
+def test_a_loaded_launch_records_one_command_per_sample(ros_env, tmp_path):
+    busy = subprocess.Popen([sys.executable, '-c', BUSY])   # one core kept busy throughout
+    try:
+        bag = tmp_path / 'run.mcap'
+        out = run_pr_robot(['launch', '--case', 'case1', '--record', str(bag), '--json'],
+                           ros_env, 500)
+    finally:
+        busy.kill()
+        busy.wait()
+    assert out.returncode in (0, 1), out.stderr[-3000:]
+    summary = json.loads(out.stdout)
+    info = run_pr_robot(['bag', 'info', str(bag), '--json'], ros_env, 120)
+    assert info.returncode == 0, info.stderr
+    counts = {t['name']: t['count'] for t in json.loads(info.stdout)['topics']}
+    samples = counts['/joint_states']
+    assert samples >= summary['trace']['samples'] > 20000, (counts, summary['trace'])
+    assert counts['/effort_controller/commands'] == samples, counts
+    assert counts['/controller/status'] > 10, counts
