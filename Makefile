@@ -17,10 +17,13 @@ setup:
 DEMO_DOMAIN ?= 42
 demo: setup
 	@mkdir -p runs
+	@# a bag is never overwritten: an earlier demo bag is kept under its time of change
+	@if [ -e runs/demo_case1 ]; then \
+	  mv runs/demo_case1 runs/demo_case1.$$(date -u -r runs/demo_case1 +%Y%m%d_%H%M%S); fi
 	ROS_DOMAIN_ID=$(DEMO_DOMAIN) ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
-	  $(VENV)/bin/pr-robot launch --case case1 --seed 0 --record runs/demo_case1.mcap --json
-	$(VENV)/bin/pr-robot bag info runs/demo_case1.mcap
-	$(VENV)/bin/pr-robot bag plot runs/demo_case1.mcap -o runs/demo_case1.png
+	  $(VENV)/bin/pr-robot launch --case case1 --seed 0 --record runs/demo_case1 --json
+	$(VENV)/bin/pr-robot bag info runs/demo_case1
+	$(VENV)/bin/pr-robot bag plot runs/demo_case1 -o runs/demo_case1.png
 
 # pytest exit 5 means "no tests collected": that is a failure here, not a pass.
 test: setup

@@ -165,3 +165,68 @@ def topic_type_hash(type_name: str, search_prefixes: Iterable[str] | None = None
         return ''
 
 
+
+
+# ----------------------------------------------------------------------------------------------
+# Service events (what ``ros2 bag record --all-services`` writes)
+# ----------------------------------------------------------------------------------------------
+
+#: rcl's RCL_SERVICE_INTROSPECTION_TOPIC_POSTFIX.
+SERVICE_EVENT_POSTFIX = '/_service_event'
+#: service_msgs/msg/ServiceEventInfo (Jazzy), used when the installed file is missing.
+_SERVICE_EVENT_INFO = ('uint8 REQUEST_SENT = 0\nuint8 REQUEST_RECEIVED = 1\n'
+                       'uint8 RESPONSE_SENT = 2\nuint8 RESPONSE_RECEIVED = 3\n'
+                       'uint8 event_type\nbuiltin_interfaces/Time stamp\n'
+                       'char[16] client_gid\nint64 sequence_number\n')
+
+
+def is_service_event(topic: str, type_name: str) -> bool:
+    """rosbag2's ``is_service_event_topic``: ``.../_service_event`` of a ``pkg/srv/X_Event``."""
+    return (len(topic) > len(SERVICE_EVENT_POSTFIX) and topic.endswith(SERVICE_EVENT_POSTFIX)
+            and '/srv/' in type_name and len(type_name) > len('_Event')
+            and type_name.endswith('_Event'))
+
+
+def service_name(topic: str) -> str:
+    """``/add_two_ints/_service_event`` -> ``/add_two_ints``."""
+    return topic[:-len(SERVICE_EVENT_POSTFIX)] if topic.endswith(SERVICE_EVENT_POSTFIX) else topic
+
+
+def service_type(type_name: str) -> str:
+    """``pkg/srv/X_Event`` -> ``pkg/srv/X``."""
+    return type_name[:-len('_Event')] if type_name.endswith('_Event') else type_name
+
+
+def service_event_definition(type_name: str, srv_text: str,
+                             search_prefixes: Iterable[str] | None = None) -> tuple[str, str]:
+    """
+    Return ``(name, ros2msg text)`` that decodes a service event recorded with ``srv_text``.
+
+    rosbag2 stores a service event channel's schema as the ``.srv`` text (request ``---``
+    response, then its dependencies), which is not a message definition. The event message is
+    ``ServiceEventInfo info, X_Request[<=1] request, X_Response[<=1] response``; the returned
+    text says that, under names without ``_`` (``pkg/msg/XEvent``, ``pkg/XRequest``), because
+    mcap-ros2-support's parser accepts only ``[A-Z][A-Za-z0-9]*`` message names.
+    """
+    pkg, _, name = split_type(type_name)
+    base = name[:-len('_Event')] if name.endswith('_Event') else name
+    head, sep, deps = srv_text.partition(f'\n{DEFINITION_DELIMITER}\n')
+    request, dash, response = head.partition('\n---')
+    if not dash and head.startswith('---'):
+        request, response = '', head[3:]
+    response = response.lstrip('-').lstrip('\n')
+    try:
+        path = find_interface_file('service_msgs/msg/ServiceEventInfo', '.msg', search_prefixes)
+        info = path.read_text(encoding='utf-8') if path is not None else _SERVICE_EVENT_INFO
+    except OSError:
+        info = _SERVICE_EVENT_INFO
+    info = info.replace('char[16] client_gid', 'uint8[16] client_gid')  # char is a uint8
+    req, res = f'{pkg}/{base}Request', f'{pkg}/{base}Response'
+    text = (f'service_msgs/ServiceEventInfo info\n{req}[<=1] request\n{res}[<=1] response\n'
+            f'\n{DEFINITION_DELIMITER}\nMSG: service_msgs/ServiceEventInfo\n{info}'
+            f'\n{DEFINITION_DELIMITER}\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n'
+            f'\n{DEFINITION_DELIMITER}\nMSG: {req}\n{request}\n'
+            f'\n{DEFINITION_DELIMITER}\nMSG: {res}\n{response}\n')
+    if sep:
+        text += f'\n{DEFINITION_DELIMITER}\n' + deps
+    return f'{pkg}/msg/{base}Event', text

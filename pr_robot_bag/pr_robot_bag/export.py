@@ -9,7 +9,7 @@ import math
 import os
 from pathlib import Path
 import re
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 from pr_robot_bag.info import ns_to_s_text
 from pr_robot_bag.reader import decode_messages
@@ -50,10 +50,11 @@ def _csv_name(topic: str) -> str:
     return re.sub(r'[^A-Za-z0-9_.-]', '_', name) + '.csv'
 
 
-def export_csv(path: str | os.PathLike, out_dir: str | os.PathLike,
-               topics: Iterable[str] | None = None) -> dict[str, Any]:
+def export_csv(path: Any, out_dir: str | os.PathLike,
+               topics: Iterable[str] | None = None,
+               progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
     """
-    Write one CSV per decodable topic into ``out_dir``; report the others.
+    Write one CSV per decodable topic of a bag into ``out_dir``; report the others.
 
     Columns: ``log_time_ns, publish_time_ns, log_time_s`` then the flattened fields
     (:func:`flatten_message`) in first-seen order. Returns ``{'files': {topic: path},
@@ -64,7 +65,7 @@ def export_csv(path: str | os.PathLike, out_dir: str | os.PathLike,
     unknown: dict[str, str] = {}
     rows: dict[str, list[dict[str, Any]]] = {}
     columns: dict[str, dict[str, None]] = {}
-    for m in decode_messages(path, topics, unknown):
+    for m in decode_messages(path, topics, unknown, progress=progress):
         row = {'log_time_ns': m.log_time_ns, 'publish_time_ns': m.publish_time_ns,
                'log_time_s': ns_to_s_text(m.log_time_ns)}
         row.update(flatten_message(m.msg))

@@ -6,7 +6,9 @@ the ``rosbag2`` BagMetadata record, and reading them back; no ROS import.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import json
 import os
+import re
 from typing import Any, Iterable
 
 from mcap.records import (
@@ -141,3 +143,148 @@ def parse_metadata_records(records: Iterable[Metadata]) -> dict[str, Any]:
     return out
 
 
+
+
+# ----------------------------------------------------------------------------------------------
+# Reading QoS profiles of any metadata version
+# ----------------------------------------------------------------------------------------------
+
+# rmw's enum values, as metadata versions <= 8 store the policies (rmw/types.h).
+_V8_POLICIES = {
+    'history': {0: 'system_default', 1: 'keep_last', 2: 'keep_all', 3: 'unknown'},
+    'reliability': {0: 'system_default', 1: 'reliable', 2: 'best_effort', 3: 'unknown',
+                    4: 'best_available'},
+    'durability': {0: 'system_default', 1: 'transient_local', 2: 'volatile', 3: 'unknown',
+                   4: 'best_available'},
+    'liveliness': {0: 'system_default', 1: 'automatic', 2: 'manual_by_node',
+                   3: 'manual_by_topic', 4: 'unknown', 5: 'best_available'},
+}
+
+
+def parse_qos_profiles(value: Any) -> list[dict[str, Any]]:
+    """
+    Return offered QoS profiles as :func:`qos_profile` dicts from any rosbag2 encoding.
+
+    ``value`` is a YAML string (channel metadata; a topic of metadata.yaml version <= 8) or a
+    list (version 9); policies are rmw's integers (version <= 8) or strings (version 9), detected
+    per profile as rosbag2's ``convert<rclcpp::QoS>::decode`` does. Missing or malformed parts
+    give defaults; never raises.
+    """
+    if isinstance(value, str):
+        try:
+            value = yaml.safe_load(value) if value.strip() else []
+        except yaml.YAMLError:
+            return []
+    if not isinstance(value, list):
+        return []
+    out = []
+    for raw in value:
+        if not isinstance(raw, dict):
+            continue
+        prof = qos_profile()
+        for key, names in _V8_POLICIES.items():
+            v = raw.get(key)
+            if isinstance(v, bool):
+                continue
+            if isinstance(v, int):
+                prof[key] = names.get(v, 'unknown')
+            elif isinstance(v, str) and v:
+                prof[key] = v.lower()
+        try:
+            prof['depth'] = int(raw.get('depth', 0) or 0)
+        except (TypeError, ValueError):
+            pass
+        for key in ('deadline', 'lifespan', 'liveliness_lease_duration'):
+            d = raw.get(key)
+            if isinstance(d, dict):
+                try:
+                    prof[key] = {'sec': int(d.get('sec', 0)), 'nsec': int(d.get('nsec', 0))}
+                except (TypeError, ValueError):
+                    pass
+        prof['avoid_ros_namespace_conventions'] = bool(
+            raw.get('avoid_ros_namespace_conventions', False))
+        out.append(prof)
+    return out
+
+
+def duration_ns(d: dict[str, int]) -> int:
+    """``{sec, nsec}`` of a profile as integer nanoseconds (rmw's infinity kept as is)."""
+    return int(d.get('sec', 0)) * 1_000_000_000 + int(d.get('nsec', 0))
+
+
+# ----------------------------------------------------------------------------------------------
+# metadata.yaml (as rosbag2's MetadataIo writes it with yaml-cpp)
+# ----------------------------------------------------------------------------------------------
+
+METADATA_FILENAME = 'metadata.yaml'
+_PLAIN_SAFE = re.compile(r'^[A-Za-z0-9_./][A-Za-z0-9_./:+-]*$')
+
+
+def _scalar(v: Any) -> str:
+    if v is None:
+        return '~'
+    if isinstance(v, bool):
+        return 'true' if v else 'false'
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v)
+    s = str(v)
+    # plain when yaml-cpp would write it plain and it reads back as the same string
+    if _PLAIN_SAFE.match(s) and not isinstance(yaml.safe_load(s), (bool, int, float)) \
+            and yaml.safe_load(s) == s:
+        return s
+    return json.dumps(s, ensure_ascii=False)  # a YAML double-quoted scalar
+
+
+def _emit(node: Any, indent: int, lines: list[str]) -> None:
+    pad = ' ' * indent
+    if isinstance(node, dict):
+        for k, v in node.items():
+            if isinstance(v, dict) and v:
+                lines.append(f'{pad}{k}:')
+                _emit(v, indent + 2, lines)
+            elif isinstance(v, list) and v:
+                lines.append(f'{pad}{k}:')
+                _emit(v, indent + 2, lines)
+            elif isinstance(v, list):
+                lines.append(f'{pad}{k}: []')
+            elif isinstance(v, dict):
+                lines.append(f'{pad}{k}: ~')  # yaml-cpp: an empty map node is null
+            else:
+                lines.append(f'{pad}{k}: {_scalar(v)}')
+    elif isinstance(node, list):
+        for item in node:
+            if isinstance(item, (dict, list)) and item:
+                sub: list[str] = []
+                _emit(item, indent + 2, sub)
+                sub[0] = f'{pad}- ' + sub[0][indent + 2:]
+                lines.extend(sub)
+            else:
+                lines.append(f'{pad}- {_scalar(item)}')
+
+
+def metadata_yaml(meta: dict[str, Any]) -> str:
+    """
+    Return ``metadata.yaml`` text for BagMetadata ``meta`` (:func:`bag_metadata`).
+
+    The layout is yaml-cpp's block style as rosbag2 writes it (``rosbag2_bagfile_information``
+    root, 2-space indent, sequences indented under their key, ``""`` for empty strings, ``~`` for
+    an empty ``custom_data``); strings that would read back as numbers or booleans are quoted.
+    """
+    lines: list[str] = []
+    _emit({'rosbag2_bagfile_information': meta}, 0, lines)
+    return '\n'.join(lines) + '\n'
+
+
+def read_metadata_yaml(path: str | os.PathLike) -> dict[str, Any]:
+    """Return ``rosbag2_bagfile_information`` of a metadata.yaml; raises ValueError if unusable."""
+    try:
+        with open(path, encoding='utf-8') as f:
+            doc = yaml.safe_load(f)
+    except (OSError, yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise ValueError(f'cannot read {path}: {str(exc).splitlines()[0]}') from None
+    info = doc.get('rosbag2_bagfile_information') if isinstance(doc, dict) else None
+    if not isinstance(info, dict):
+        raise ValueError(f'{path} has no rosbag2_bagfile_information map')
+    return info

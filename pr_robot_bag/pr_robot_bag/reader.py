@@ -27,7 +27,8 @@ from mcap.records import (
 )
 from mcap.stream_reader import breakup_chunk
 
-MCAP_MAGIC = b'\x89MCAP0\r\n'
+from pr_robot_bag.bag import MCAP_MAGIC, as_bag
+
 # ----------------------------------------------------------------------------------------------
 # Tolerant record scanner (truncated files) and readers
 # ----------------------------------------------------------------------------------------------
@@ -149,40 +150,58 @@ def _scan_messages(f: BinaryIO, topics: set[str] | None,
     return out
 
 
-def read_messages(path: str | os.PathLike,
-                  topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
+def read_messages(bag: Any, topics: Iterable[str] | None = None,
+                  progress: Callable[[int, int], None] | None = None) -> Iterator[BagMessage]:
     """
-    Yield :class:`BagMessage` in log-time order (ties in file order).
+    Yield :class:`BagMessage` of a bag (:func:`pr_robot_bag.bag.open_bag`: directory, file,
+    split files) in log-time order (ties in file order, files in bag order).
 
     Finished files are read through their indexes (only chunks holding wanted topics); a
     truncated or unindexed file is scanned with :func:`scan_records` (everything in complete
     chunks). Either way the messages are read in file order and stably sorted in memory:
     mcap's own log-time-order heap costs ~5x more for files that are already (nearly) in
     order, as recorded files are; memory is about the uncompressed size of the selection.
+    ``progress(done, total)`` is called as the files are read (bytes of the files).
     """
     wanted = set(topics) if topics is not None else None
+    files = as_bag(bag).mcap_files()
+    sizes = [os.path.getsize(f) for f in files]
+    out: list[BagMessage] = []
+    for k, path in enumerate(files):
+        base = sum(sizes[:k])
+
+        def step(done: int, base: int = base) -> None:
+            if progress is not None:
+                progress(base + done, sum(sizes))
+
+        out.extend(_file_messages(path, wanted, step))
+        step(sizes[k])
+    out.sort(key=lambda m: m.log_time_ns)  # stable: ties keep file order
+    yield from out
+
+
+def _file_messages(path: str | os.PathLike, wanted: set[str] | None,
+                   progress: Callable[[int], None]) -> list[BagMessage]:
     with open(path, 'rb') as f:
         reader, summary = open_indexed(f)
         if reader is None:
-            yield from _scan_messages(f, wanted)
-            return
+            return _scan_messages(f, wanted)
         if summary.chunk_indexes:
-            out = list(_indexed_chunk_messages(f, summary, wanted))
-        else:  # unchunked file: mcap's reader walks it
-            out = [BagMessage(ch.topic, sch.name if sch else '', msg.log_time,
-                              msg.publish_time, msg.data)
-                   for sch, ch, msg in reader.iter_messages(
-                       topics=sorted(wanted) if wanted is not None else None,
-                       log_time_order=False)]
-    out.sort(key=lambda m: m.log_time_ns)
-    yield from out
+            return list(_indexed_chunk_messages(f, summary, wanted, progress))
+        # unchunked file: mcap's reader walks it
+        return [BagMessage(ch.topic, sch.name if sch else '', msg.log_time, msg.publish_time,
+                           msg.data)
+                for sch, ch, msg in reader.iter_messages(
+                    topics=sorted(wanted) if wanted is not None else None,
+                    log_time_order=False)]
 
 
 _MESSAGE_HEAD = struct.Struct('<HIQQ')  # channel id, sequence, log time, publish time
 
 
-def _indexed_chunk_messages(f: BinaryIO, summary: Any,
-                            wanted: set[str] | None) -> Iterator[BagMessage]:
+def _indexed_chunk_messages(f: BinaryIO, summary: Any, wanted: set[str] | None,
+                            progress: Callable[[int], None] | None = None
+                            ) -> Iterator[BagMessage]:
     """
     Messages of every chunk (file order) that holds a wanted channel.
 
@@ -197,6 +216,8 @@ def _indexed_chunk_messages(f: BinaryIO, summary: Any,
     for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
         if ci.message_index_offsets and not (set(ci.message_index_offsets) & set(chans)):
             continue  # indexed and none of the wanted channels in it
+        if progress is not None:
+            progress(ci.chunk_start_offset)
         f.seek(ci.chunk_start_offset)
         opcode, length = struct.unpack('<BQ', f.read(9))
         if opcode != Opcode.CHUNK:
@@ -247,39 +268,29 @@ class DecodedMessage(NamedTuple):
     msg: Any
 
 
-def decode_messages(path: str | os.PathLike, topics: Iterable[str] | None = None,
+def decode_messages(bag: Any, topics: Iterable[str] | None = None,
                     unknown: dict[str, str] | None = None,
-                    decoder_for: Callable[[str], Callable[[bytes], Any] | None] | None = None
+                    decoder_for: Callable[[str], Callable[[bytes], Any] | None] | None = None,
+                    progress: Callable[[int, int], None] | None = None
                     ) -> Iterator[DecodedMessage]:
     """
-    Yield decoded messages in log-time order; topics that cannot be decoded are skipped.
+    Yield decoded messages of a bag in log-time order; topics that cannot be decoded are skipped.
 
     Each skipped topic is put in ``unknown`` as ``{topic: reason}`` (no schema, an encoding
     other than ``ros2msg``, or a definition mcap-ros2-support cannot parse) instead of raising.
+    Service-event channels (schema = the ``.srv`` text, as rosbag2 writes them) are decoded as
+    their event message (:func:`pr_robot_bag.definitions.service_event_definition`).
     ``decoder_for(type_name)`` may supply a faster decoder (e.g. rclpy's C deserialiser, about
     10x faster); when it returns None the schema-text decoder of mcap-ros2-support is used.
     """
-    from mcap_ros2.decoder import DecoderFactory
-
-    factory = DecoderFactory()
+    bag = as_bag(bag)
     unknown = unknown if unknown is not None else {}
     decoders: dict[str, Callable[[bytes], Any] | None] = {}
-    schemas = _schemas_by_topic(path)
-    for m in read_messages(path, topics):
+    schemas = schemas_by_topic(bag)
+    for m in read_messages(bag, topics, progress):
         if m.topic not in decoders:
             sch, enc = schemas.get(m.topic, (None, ''))
-            dec = None
-            try:
-                if decoder_for is not None and m.type:
-                    dec = decoder_for(m.type)
-                if dec is None:
-                    dec = factory.decoder_for(enc or 'cdr', sch)
-                if dec is None:
-                    unknown[m.topic] = (f'type {m.type or "?"}: no ros2msg schema '
-                                        f'(encoding {sch.encoding if sch else "none"!r})')
-            except Exception as exc:
-                unknown[m.topic] = f'type {m.type}: cannot parse definition ({exc})'
-            decoders[m.topic] = dec
+            decoders[m.topic] = _decoder(m.topic, m.type, sch, enc, decoder_for, unknown)
         dec = decoders[m.topic]
         if dec is None:
             continue
@@ -291,20 +302,51 @@ def decode_messages(path: str | os.PathLike, topics: Iterable[str] | None = None
         yield DecodedMessage(m.topic, m.type, m.log_time_ns, m.publish_time_ns, obj)
 
 
-def _schemas_by_topic(path: str | os.PathLike) -> dict[str, tuple[Schema | None, str]]:
+def _decoder(topic: str, type_name: str, sch: Schema | None, enc: str,
+             decoder_for: Callable[[str], Callable[[bytes], Any] | None] | None,
+             unknown: dict[str, str]) -> Callable[[bytes], Any] | None:
+    import contextlib
+
+    from mcap_ros2.decoder import DecoderFactory
+
+    from pr_robot_bag.definitions import is_service_event, service_event_definition
+
+    try:
+        if decoder_for is not None and type_name:
+            dec = decoder_for(type_name)
+            if dec is not None:
+                return dec
+        if (sch is not None and sch.encoding == 'ros2msg' and is_service_event(topic, sch.name)
+                and b'---' in sch.data):
+            name, text = service_event_definition(sch.name, sch.data.decode('utf-8'))
+            sch = Schema(id=sch.id, name=name, encoding='ros2msg', data=text.encode('utf-8'))
+        # the vendored rosidl parser prints 'Error with: ...' on stderr before it raises
+        with contextlib.redirect_stderr(io.StringIO()):
+            dec = DecoderFactory().decoder_for(enc or 'cdr', sch)
+        if dec is None:
+            unknown[topic] = (f'type {type_name or "?"}: no ros2msg schema '
+                              f'(encoding {sch.encoding if sch else "none"!r})')
+        return dec
+    except Exception as exc:
+        unknown[topic] = f'type {type_name}: cannot parse definition ({exc})'
+        return None
+
+
+def schemas_by_topic(bag: Any) -> dict[str, tuple[Schema | None, str]]:
+    """``{topic: (schema, message encoding)}`` of every file of a bag (first file wins)."""
     out: dict[str, tuple[Schema | None, str]] = {}
-    with open(path, 'rb') as f:
-        reader, summary = open_indexed(f)
-        if summary is not None:
-            for ch in summary.channels.values():
-                out[ch.topic] = (summary.schemas.get(ch.schema_id), ch.message_encoding)
-            return out
-        schemas: dict[int, Schema] = {}
-        for rec in scan_records(f):
-            if isinstance(rec, Schema):
-                schemas[rec.id] = rec
-            elif isinstance(rec, Channel):
-                out.setdefault(rec.topic, (schemas.get(rec.schema_id), rec.message_encoding))
+    for path in as_bag(bag).mcap_files():
+        with open(path, 'rb') as f:
+            reader, summary = open_indexed(f)
+            if summary is not None:
+                for ch in summary.channels.values():
+                    out.setdefault(ch.topic, (summary.schemas.get(ch.schema_id),
+                                              ch.message_encoding))
+                continue
+            schemas: dict[int, Schema] = {}
+            for rec in scan_records(f):
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = rec
+                elif isinstance(rec, Channel):
+                    out.setdefault(rec.topic, (schemas.get(rec.schema_id), rec.message_encoding))
     return out
-
-

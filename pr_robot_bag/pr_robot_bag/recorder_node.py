@@ -1,13 +1,15 @@
 """
-``pr_record``: a node that records the suite's topics to a rosbag2-compatible MCAP file.
+``pr_record``: a node that records the suite's topics to a rosbag2 bag: a bag directory
+(``metadata.yaml`` + ``<name>_0.mcap``), or one MCAP file if ``output`` ends in ``.mcap``.
 
 Usage::
 
-    pr_record --ros-args --params-file config/pr_robot.yaml -p output:=runs/x.mcap \\
+    pr_record --ros-args --params-file config/pr_robot.yaml -p output:=runs/x \\
         -p topics:='[joint_states, controller/status]' -p regex:='' -p all:=false \\
         -p use_sim_time:=true -p case:=case1 -p seed:=7
 
-SIGINT or SIGTERM finishes the file (summary, indexes, statistics) and exits 0. The run's
+SIGINT or SIGTERM finishes the bag (summary, indexes, statistics, metadata.yaml) and exits 0.
+An existing ``output`` is never overwritten: ``pr_record`` says so in one line and exits 1. The run's
 parameters go into the ``rosbag2`` record's ``custom_data``: every key of the ``/**``,
 ``pr_sim``, ``pr_planner`` and ``pr_controller`` sections of ``params_file`` (default: the
 suite's ``config/pr_robot.yaml``) as ``<section>.<key>`` (``/**`` keys unprefixed, e.g.
@@ -17,6 +19,7 @@ suite's ``config/pr_robot.yaml``) as ``<section>.<key>`` (``/**`` keys unprefixe
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
+import os
 import sys
 import time
 from typing import Any
@@ -55,7 +58,8 @@ class RecordParams:
     """
 
     output: str = field(default='', metadata={
-        'doc': "output .mcap path; '' = runs/<UTC timestamp>[_<case>].mcap"})
+        'doc': "output bag directory (a single file if it ends in .mcap); "
+               "'' = runs/<UTC timestamp>[_<case>]"})
     topics: tuple[str, ...] = field(default=SUITE_TOPICS, metadata={
         'doc': 'topics to record (relative names resolve in the node namespace)'})
     regex: str = field(default='', metadata={'doc': 'also record topics matching this regex'})
@@ -130,9 +134,9 @@ def run_custom_data(params: RecordParams) -> dict[str, str]:
 
 
 def default_output(case: str = '') -> str:
-    """``runs/<UTC YYYYmmdd_HHMMSS>[_<case>].mcap`` relative to the working directory."""
+    """``runs/<UTC YYYYmmdd_HHMMSS>[_<case>]`` (a bag directory) relative to the working dir."""
     stamp = time.strftime('%Y%m%d_%H%M%S', time.gmtime())
-    return f'runs/{stamp}_{case}.mcap' if case else f'runs/{stamp}.mcap'
+    return f'runs/{stamp}_{case}' if case else f'runs/{stamp}'
 
 
 def main(args: list[str] | None = None) -> int:
@@ -148,6 +152,10 @@ def main(args: list[str] | None = None) -> int:
     try:
         p = declare_record_params(node)
         output = p.output or default_output(p.case)
+        if os.path.lexists(output):
+            print(f'pr_record: error: {output} exists; a bag is never overwritten',
+                  file=sys.stderr, flush=True)
+            return 1
         recorder = Recorder(node, output, topics=p.topics, regex=p.regex or None,
                             all_topics=p.all, exclude=p.exclude or None,
                             custom_data=run_custom_data(p), poll_period_s=p.poll_period_s,
@@ -163,6 +171,9 @@ def main(args: list[str] | None = None) -> int:
         drain(executor, node.context, recorder, p.drain_s)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except FileExistsError as exc:  # created between the check and the writer
+        print(f'pr_record: error: {exc}', file=sys.stderr, flush=True)
+        code = 1
     except Exception as exc:  # a broken run still leaves a finished file (finally)
         node.get_logger().error(f'pr_record failed: {exc!r}')
         code = 1

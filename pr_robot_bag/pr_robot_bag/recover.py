@@ -20,7 +20,12 @@ from mcap.records import (
 from mcap.writer import CompressionType, Writer
 import yaml
 
-from pr_robot_bag.metadata import TopicRecord, bag_metadata, serialized_metadata
+from pr_robot_bag.metadata import (
+    TopicRecord,
+    bag_metadata,
+    parse_qos_profiles,
+    serialized_metadata,
+)
 from pr_robot_bag.reader import ScanResult, scan_records
 from pr_robot_bag.writer import DEFAULT_CHUNK_SIZE, LIBRARY, UnbufferedFile
 
@@ -42,6 +47,8 @@ def recover(src: str | os.PathLike, dst: str | os.PathLike,
     src, dst = Path(src), Path(dst)
     if src.resolve() == dst.resolve():
         raise ValueError('recover needs a different output file')
+    if dst.exists():
+        raise FileExistsError(f'{dst} exists; a bag is never overwritten')
     res = ScanResult()
     dst.parent.mkdir(parents=True, exist_ok=True)
     out_file = UnbufferedFile(dst)
@@ -109,12 +116,8 @@ def recover(src: str | os.PathLike, dst: str | os.PathLike,
             for cid, ch in channels.items():
                 sch = schemas.get(ch.schema_id)
                 tm = by_name.get(ch.topic, {})
-                qos = tm.get('offered_qos_profiles')
-                if not isinstance(qos, list):
-                    try:
-                        qos = yaml.safe_load(ch.metadata.get('offered_qos_profiles', '')) or []
-                    except yaml.YAMLError:
-                        qos = []
+                qos = parse_qos_profiles(tm.get('offered_qos_profiles')) or parse_qos_profiles(
+                    ch.metadata.get('offered_qos_profiles', ''))
                 topics.append(TopicRecord(ch.topic, sch.name if sch else '', cid, qos,
                                           ch.metadata.get('topic_type_hash', ''),
                                           counts.get(cid, 0)))
@@ -133,3 +136,73 @@ def recover(src: str | os.PathLike, dst: str | os.PathLike,
             'topics': {ch.topic: counts.get(cid, 0) for cid, ch in channels.items()}}
 
 
+
+
+def recover_bag(bag: Any, dst: str | os.PathLike | None = None,
+                chunk_size: int = DEFAULT_CHUNK_SIZE) -> dict[str, Any]:
+    """
+    :func:`recover` a whole bag (:func:`pr_robot_bag.bag.open_bag`'s input).
+
+    A single ``.mcap`` file goes to ``dst`` (default ``<stem>.recovered.mcap`` beside it); a bag
+    directory or split bag to the bag directory ``dst`` (default ``<name>.recovered`` beside it),
+    each file recovered under its own name, with a new ``metadata.yaml`` (custom_data kept).
+    Nothing existing is overwritten (``FileExistsError``). Returns :func:`recover`'s counts
+    summed over the files, plus ``output`` and ``files``.
+    """
+    from pr_robot_bag.bag import as_bag
+    from pr_robot_bag.info import bag_info
+    from pr_robot_bag.writer import write_metadata_file
+
+    b = as_bag(bag)
+    sources = b.mcap_files()
+    single = b.directory is None and len(b.files) == 1
+    if single:
+        src = b.files[0]
+        stem = src.name[:-len('.zstd')] if src.name.endswith('.zstd') else src.name
+        stem = stem[:-len('.mcap')] if stem.endswith('.mcap') else Path(stem).stem
+        out = Path(dst) if dst is not None else src.with_name(stem + '.recovered.mcap')
+        if out.exists():
+            raise FileExistsError(f'{out} exists; a bag is never overwritten')
+        res = recover(sources[0], out, chunk_size)
+        res.update(output=str(out), files=[str(out)])
+        return res
+    base = b.directory if b.directory is not None else b.files[0].parent / b.files[0].stem
+    out = Path(dst) if dst is not None else base.with_name(base.name + '.recovered')
+    if out.exists():
+        raise FileExistsError(f'{out} exists; a bag is never overwritten')
+    out.mkdir(parents=True)
+    total: dict[str, Any] = {'messages': 0, 'chunks': 0, 'bad_chunks': 0, 'truncated_bytes': 0,
+                             'complete': True, 'error': '', 'topics': {}}
+    written = []
+    for named, src in zip(b.files, sources):
+        name = named.name[:-len('.zstd')] if named.name.endswith('.zstd') else named.name
+        if not name.endswith('.mcap'):
+            name = Path(name).stem + '.mcap'
+        res = recover(src, out / name, chunk_size)
+        written.append(out / name)
+        for k in ('messages', 'chunks', 'bad_chunks', 'truncated_bytes'):
+            total[k] += res[k]
+        total['complete'] = total['complete'] and res['complete']
+        total['error'] = '; '.join(e for e in (total['error'], res['error']) if e)
+        for t, n in res['topics'].items():
+            total['topics'][t] = total['topics'].get(t, 0) + n
+    info = bag_info(written)
+    old = info['metadata'].get('rosbag2') or {}
+    old = b.metadata or old
+    topics = [TopicRecord(t['name'], t['type'], 0, t.get('offered_qos_profiles') or [],
+                          t['type_hash'], t['count']) for t in info['topics']]
+    meta = bag_metadata(topics, written[0].name, info['start_ns'], info['end_ns'],
+                        old.get('custom_data') or {}, old.get('ros_distro'))
+    meta['relative_file_paths'] = [w.name for w in written]
+    meta['files'] = []
+    for w in written:
+        fi = bag_info(w)
+        meta['files'].append({
+            'path': w.name,
+            'starting_time': {'nanoseconds_since_epoch': int(fi['start_ns'])},
+            'duration': {'nanoseconds': int(fi['end_ns'] - fi['start_ns'])
+                         if fi['message_count'] else 0},
+            'message_count': int(fi['message_count'])})
+    write_metadata_file(out, meta)
+    total.update(output=str(out), files=[str(w) for w in written])
+    return total

@@ -1,5 +1,6 @@
 """
-Recorder component: attach to any rclpy node and record topics to a rosbag2-compatible MCAP.
+Recorder component: attach to any rclpy node and record topics to a rosbag2 bag (a bag
+directory, or one MCAP file).
 
 Shaped like tf2's ``TransformListener``: ``Recorder(node, path, ...)`` creates its subscriptions
 and timer on the given node and does nothing else to it; ``close()`` finishes the file (call it
@@ -59,8 +60,19 @@ def qos_to_profile(qos: QoSProfile) -> dict[str, Any]:
         avoid_ros_namespace_conventions=bool(qos.avoid_ros_namespace_conventions))
 
 
-def profile_to_qos(profile: dict[str, Any], depth: int = 10) -> QoSProfile:
-    """Return a publisher QoS for a recorded offered profile (``bag play``): keep_last(depth)."""
+def profile_to_qos(profile: dict[str, Any] | str | None, depth: int = 10) -> QoSProfile:
+    """
+    Return a publisher QoS for a recorded offered profile (``bag play``): keep_last(depth).
+
+    ``profile`` is one profile of any metadata version (a dict with string or integer
+    policies), or a profiles YAML string (its first profile is used).
+    """
+    if not isinstance(profile, dict):
+        parsed = bag_metadata.parse_qos_profiles(profile or '')
+        profile = parsed[0] if parsed else {}
+    elif any(isinstance(profile.get(k), int) and not isinstance(profile.get(k), bool)
+             for k in ('reliability', 'durability')):
+        profile = bag_metadata.parse_qos_profiles([profile])[0]
     rel = (ReliabilityPolicy.BEST_EFFORT if profile.get('reliability') == 'best_effort'
            else ReliabilityPolicy.RELIABLE)
     dur = (DurabilityPolicy.TRANSIENT_LOCAL if profile.get('durability') == 'transient_local'
@@ -89,7 +101,8 @@ class Recorder:
     node
         Any rclpy node; its clock gives ``log_time``.
     path
-        Output ``.mcap`` file.
+        Output bag: a rosbag2 bag directory, or one file if it ends in ``.mcap``; it must not
+        exist (``FileExistsError``).
     topics
         Topic names to record (relative names are resolved in the node's namespace); hidden
         topics are allowed when named.
@@ -129,7 +142,8 @@ class Recorder:
         self._exclude = re.compile(exclude) if exclude else None
         self._depth = int(qos_depth)
         self.writer = bag_writer.BagWriter(path, custom_data=custom_data, **writer_kwargs)
-        self.path = self.writer.path
+        #: what a reader opens: the bag directory, or the ``.mcap`` file
+        self.path = self.writer.bag_path
         self._subs: dict[str, Any] = {}
         self._sub_types: dict[str, str] = {}
         self._sub_qos: dict[str, tuple[Any, Any]] = {}

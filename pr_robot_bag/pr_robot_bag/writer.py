@@ -1,5 +1,10 @@
 """
-Write rosbag2-compatible MCAP files (:class:`BagWriter`); no ROS import.
+Write rosbag2 bags: a bag directory or one MCAP file (:class:`BagWriter`); no ROS import.
+
+A path ending in ``.mcap`` is written as that one file; any other path is a rosbag2 bag
+directory, ``<path>/<name>_0.mcap`` + ``<path>/metadata.yaml`` (written at :meth:`finish`, as
+rosbag2's ``SequentialWriter`` does; a directory without it, e.g. after a crash, is still read).
+An existing file or directory is never overwritten (``FileExistsError``).
 
 A file written by :class:`BagWriter` carries what rosbag2's MCAP storage plugin (Jazzy,
 ``rosbag2_storage_mcap/src/mcap_storage.cpp``) writes, so ``ros2 bag info/play`` and Foxglove
@@ -39,8 +44,10 @@ from mcap.writer import CompressionType, Writer
 
 from pr_robot_bag.definitions import message_definition, topic_type_hash
 from pr_robot_bag.metadata import (
+    METADATA_FILENAME,
     TopicRecord,
     bag_metadata,
+    metadata_yaml,
     qos_profiles_yaml,
     serialized_metadata,
 )
@@ -65,8 +72,12 @@ class UnbufferedFile:
     so it is used as is. Writes happen per record batch (a chunk, its indexes), not per message.
     """
 
-    def __init__(self, path: str | os.PathLike) -> None:
-        self._fd = os.open(os.fspath(path), os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    def __init__(self, path: str | os.PathLike, overwrite: bool = False) -> None:
+        flags = os.O_WRONLY | os.O_CREAT | (os.O_TRUNC if overwrite else os.O_EXCL)
+        try:
+            self._fd = os.open(os.fspath(path), flags, 0o644)
+        except FileExistsError:
+            raise FileExistsError(f'{path} exists; a bag is never overwritten') from None
         self._pos = 0
 
     def write(self, data: bytes) -> int:
@@ -96,7 +107,8 @@ class BagWriter:
     Parameters
     ----------
     path
-        Output file (``.mcap``; parent directories are created) or a binary stream.
+        Output bag: a ``.mcap`` file, else a bag directory (see the module docstring); parent
+        directories are created; neither may exist. Or a binary stream (one MCAP file).
     custom_data
         String map stored in the ``rosbag2`` record's ``custom_data`` (the run's parameters).
     chunk_size
@@ -116,13 +128,28 @@ class BagWriter:
                  flush_period_s: float = DEFAULT_FLUSH_PERIOD_S, compression: str = 'zstd',
                  search_prefixes: Iterable[str] | None = None,
                  monotonic: Callable[[], float] = time.monotonic) -> None:
+        #: the bag directory, or None when writing a single ``.mcap`` file or a stream
+        self.directory: Path | None = None
         if hasattr(path, 'write'):  # a binary stream (tests: io.BytesIO); not closed by us
             self.path = Path(getattr(path, 'name', None) or 'stream.mcap')
             self._file = path
             self._owns_file = False
         else:
-            self.path = Path(path)
-            self.path.parent.mkdir(parents=True, exist_ok=True)
+            target = Path(path)
+            if target.exists() or target.is_symlink():
+                raise FileExistsError(f'{target} exists; a bag is never overwritten')
+            if target.name.endswith('.mcap'):
+                self.path = target
+                target.parent.mkdir(parents=True, exist_ok=True)
+            else:
+                target.parent.mkdir(parents=True, exist_ok=True)
+                try:
+                    target.mkdir()
+                except FileExistsError:
+                    raise FileExistsError(f'{target} exists; a bag is never overwritten') \
+                        from None
+                self.directory = target
+                self.path = target / f'{target.name}_0.mcap'
             self._file = UnbufferedFile(self.path)
             self._owns_file = True
         self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
@@ -208,6 +235,11 @@ class BagWriter:
         self._last_flush = self._monotonic()
 
     @property
+    def bag_path(self) -> Path:
+        """What a reader opens: the bag directory, or the ``.mcap`` file."""
+        return self.directory if self.directory is not None else self.path
+
+    @property
     def message_count(self) -> int:
         """Messages written so far."""
         return sum(t.count for t in self.topics.values())
@@ -222,11 +254,14 @@ class BagWriter:
             return
         self._finished = True
         try:
-            self._writer.add_metadata('rosbag2', serialized_metadata(self._metadata()))
+            meta = self._metadata()
+            self._writer.add_metadata('rosbag2', serialized_metadata(meta))
             self._writer.finish()
         finally:
             if self._owns_file:
                 self._file.close()
+        if self.directory is not None:
+            write_metadata_file(self.directory, meta)
 
     close = finish
 
@@ -242,3 +277,10 @@ class BagWriter:
         self.finish()
 
 
+def write_metadata_file(directory: str | os.PathLike, meta: dict[str, Any]) -> Path:
+    """Write ``<directory>/metadata.yaml`` (via a temporary file, so it is whole or absent)."""
+    out = Path(directory) / METADATA_FILENAME
+    tmp = out.with_name(f'.{METADATA_FILENAME}.tmp')
+    tmp.write_text(metadata_yaml(meta), encoding='utf-8')
+    os.replace(tmp, out)
+    return out

@@ -311,6 +311,9 @@ def test_unfinished_file_loses_only_the_open_chunk(tmp_path):
     clock[0] = 1.5
     w.write('/joint_states', sent[0], 2000 * 1_000_000)
     snapshot.write_bytes(path.read_bytes())
+    with pytest.raises(FileExistsError):  # a bag is never overwritten
+        bag_recover.recover(snapshot, out)
+    out.unlink()
     res = bag_recover.recover(snapshot, out)
     assert res['messages'] == 2001
     w.finish()
@@ -325,11 +328,13 @@ def test_recover_every_cut_point_keeps_a_prefix(tmp_path):
     for cut in range(8, len(data) + 1, max(1, len(data) // 60)):
         src = tmp_path / 'cut.mcap'
         src.write_bytes(data[:cut])
+        out.unlink(missing_ok=True)
         res = bag_recover.recover(src, out)
         got = [(m.topic, m.log_time_ns, m.data) for m in bag_reader.read_messages(out)]
         assert got == written[:len(got)]
         assert len(got) >= last  # longer files never recover fewer messages
         last = len(got)
+    out.unlink()
     res = bag_recover.recover(path, out)
     assert res['complete'] and res['messages'] == len(written)
     with pytest.raises(ValueError):

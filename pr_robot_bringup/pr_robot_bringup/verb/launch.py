@@ -103,7 +103,9 @@ def register(subparsers: Any) -> None:
                              'the state at t applied at t + S (default: the params file\'s; '
                              f'with --mode realtime, which needs S > 0, {REALTIME_LATENCY_S} s)')
     rec = launch.add_mutually_exclusive_group()
-    rec.add_argument('--record', metavar='PATH', help='record the run to this .mcap file')
+    rec.add_argument('--record', metavar='PATH',
+                     help='record the run to this rosbag2 bag directory (one file if PATH ends '
+                          'in .mcap); never overwritten')
     rec.add_argument('--no-record', action='store_true', help='do not record')
     launch.add_argument('--timeout', type=float, default=600.0, metavar='S',
                         help='wall-clock limit of the whole run (default 600 s)')
@@ -288,6 +290,9 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
     if not args.no_record:
         from pr_robot_bag.recorder_node import SUITE_TOPICS
         record_path = args.record or _default_record_path(case)
+        if os.path.lexists(record_path):
+            raise RuntimeError(f'{record_path} exists; a bag is never overwritten '
+                               '(give another --record PATH)')
         topics = [f'{r.ns}/{t}'.lstrip('/') if r.ns else t for r in robots for t in SUITE_TOPICS
                   if t != 'planner/plans'] + ['/planner/plans']
         rec_args = ['-p', f'output:={record_path}', '-p', f'topics:={json.dumps(topics)}',
@@ -409,8 +414,9 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
 
 
 def _default_record_path(case: str) -> str:
+    """``runs/<UTC timestamp>_<case>``: a rosbag2 bag directory."""
     stamp = time.strftime('%Y%m%d_%H%M%S', time.gmtime())
-    return f'runs/{stamp}_{case}.mcap'
+    return f'runs/{stamp}_{case}'
 
 
 def summary_from_graph(case: str, x0, target, seed: int, states: list, status: list,

@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
-from pathlib import Path
 from typing import Any
 
 from pr_robot_bag.typesupport import rclpy_decoder
@@ -17,8 +15,9 @@ from pr_robot_planner.plan_reference import reference_from_plan
 
 from pr_robot_bag import info as bag_info
 from pr_robot_bag import reader as bag_reader
+from pr_robot_bag.bag import as_bag
 from pr_robot_bringup.trace import joint_trace, stage_changes
-from pr_robot_bringup.verb.bag import check_file, fail
+from pr_robot_bringup.verb.bag import Progress, add_bag_argument, fail, load_bag
 
 #: One line for ``pr-robot bag --help``.
 HELP = 'paper-style figure of a recorded move'
@@ -26,7 +25,7 @@ HELP = 'paper-style figure of a recorded move'
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the verb's arguments."""
-    p.add_argument('file')
+    add_bag_argument(p)
     p.add_argument('-o', '--output', required=True, metavar='FIG.png')
     p.add_argument('--title', default=None)
 
@@ -36,9 +35,10 @@ def _find_topic(names: list[str], suffix: str) -> str | None:
     return sorted(hits, key=len)[0] if hits else None
 
 
-def run_arrays(path: str | os.PathLike) -> dict[str, Any]:
+def run_arrays(path: Any, progress: Any = None) -> dict[str, Any]:
     """
-    Decode a recorded move into the arrays of ``plotting.plot_run``.
+    Decode a recorded move (a bag, or what :func:`open_bag` takes) into the arrays of
+    ``plotting.plot_run``; ``progress(done, total)`` is called while the bag is read.
 
     Time base: the messages' ``header.stamp`` (the sim clock of the sample) when every
     joint_states message has one, else the log times. Stamps are preferred because a recorder
@@ -56,7 +56,8 @@ def run_arrays(path: str | os.PathLike) -> dict[str, Any]:
     import numpy as np  # here, so `bag info` does not pay for it
     from pr_robot_runtime.ros_io import stamp_ns
 
-    info = bag_info.bag_info(path)
+    bag = as_bag(path)
+    info = bag_info.bag_info(bag)
     names = [t['name'] for t in info['topics']]
     js = _find_topic(names, 'joint_states')
     cmd = _find_topic(names, 'effort_controller/commands')
@@ -65,7 +66,8 @@ def run_arrays(path: str | os.PathLike) -> dict[str, Any]:
     wanted = [n for n in (js, cmd, status, plans) if n]
     unknown: dict[str, str] = {}
     js_msgs, js_logs, t_cmd, u, stages, plan_msgs = [], [], [], [], [], []
-    for m in bag_reader.decode_messages(path, wanted, unknown, decoder_for=rclpy_decoder):
+    for m in bag_reader.decode_messages(bag, wanted, unknown, decoder_for=rclpy_decoder,
+                                        progress=progress):
         if m.topic == js:
             js_msgs.append(m.msg)
             js_logs.append(m.log_time_ns)
@@ -81,8 +83,9 @@ def run_arrays(path: str | os.PathLike) -> dict[str, Any]:
     try:
         trace = joint_trace(js_msgs, js_logs)
     except ValueError:
-        raise ValueError(f'no decodable joint_states in {path} (topics: {names}; '
-                         f'unknown: {unknown})') from None
+        raise ValueError(f'no decodable joint_states in {bag.path} (topics: '
+                         f'{", ".join(names) or "none"}'
+                         + (f'; not decoded: {unknown}' if unknown else '') + ')') from None
     use_stamps = trace.time_base == 'header.stamp'
     t0 = int(trace.t_ns[0])
     t = (trace.t_ns - t0) * 1e-9
@@ -148,21 +151,22 @@ def _stage_label(name: str, stage: int) -> str:
 
 
 def main(args: argparse.Namespace) -> int:
-    """``bag plot FILE -o FIG.png``."""
-    err = check_file(args.file)
-    if err:
-        return fail(err)
+    """``bag plot BAG -o FIG.png``."""
+    bag = load_bag(args.file)
+    progress = Progress('reading')
     try:
-        arr = run_arrays(args.file)
+        arr = run_arrays(bag, progress)
     except ValueError as exc:
         return fail(str(exc))
+    finally:
+        progress.finish()
     from pr_robot_bringup.plotting import plot_run
 
-    info = bag_info.bag_info(args.file)
+    info = bag_info.bag_info(bag)
     custom = (info['metadata'].get('rosbag2') or {}).get('custom_data') or {}
     title = args.title
     if title is None:
-        title = f'{Path(args.file).name}'
+        title = bag.name
         if custom.get('case'):
             title += f' — {custom["case"]}'
         if custom.get('seed'):
