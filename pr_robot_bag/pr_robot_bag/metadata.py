@@ -161,6 +161,11 @@ _V8_POLICIES = {
 }
 
 
+# "Infinite" durations of Foxy's rmw implementations (Cyclone, Fast DDS, Connext), read as
+# RMW_DURATION_INFINITE (rosbag2_storage/src/rosbag2_storage/qos.cpp).
+_FOXY_INFINITE = {(9223372036, 854775807), (0x7FFFFFFF, 0xFFFFFFFF), (0x7FFFFFFF, 0x7FFFFFFF)}
+
+
 def parse_qos_profiles(value: Any) -> list[dict[str, Any]]:
     """
     Return offered QoS profiles as :func:`qos_profile` dicts from any rosbag2 encoding.
@@ -198,9 +203,12 @@ def parse_qos_profiles(value: Any) -> list[dict[str, Any]]:
             d = raw.get(key)
             if isinstance(d, dict):
                 try:
-                    prof[key] = {'sec': int(d.get('sec', 0)), 'nsec': int(d.get('nsec', 0))}
+                    t = (int(d.get('sec', 0)), int(d.get('nsec', 0)))
                 except (TypeError, ValueError):
-                    pass
+                    continue
+                if t in _FOXY_INFINITE:  # as rosbag2's convert<rmw_time_t>::decode
+                    t = (9223372036, 854775807)
+                prof[key] = {'sec': t[0], 'nsec': t[1]}
         prof['avoid_ros_namespace_conventions'] = bool(
             raw.get('avoid_ros_namespace_conventions', False))
         out.append(prof)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 from pathlib import Path
 import sys
 
@@ -390,3 +391,223 @@ def test_fast_chunk_reader_equals_mcap_reader(tmp_path, compression):
     assert [tuple(m) for m in bag_reader.read_messages(path)] == ref
     only = [tuple(m) for m in bag_reader.read_messages(path, ['/effort_controller/commands'])]
     assert only == [r for r in ref if r[0] == '/effort_controller/commands']
+
+
+# ---------------------------------------------------------------------------------------------
+# Bag directories, metadata versions, inputs (issue 14 items 2-3)
+# ---------------------------------------------------------------------------------------------
+
+from pr_robot_bag import bag as bag_mod  # noqa: E402
+
+# rosbag2's own metadata.yaml (rosbag2_tests/resources/mcap/bag_with_topics_and_service_events,
+# one topic kept): version 8, QoS as a YAML string with rmw's integer policies.
+ROSBAG2_V8_TOPIC = {
+    'name': '/test_topic1', 'type': 'test_msgs/msg/Strings', 'serialization_format': 'cdr',
+    'offered_qos_profiles': '- history: 3\n  depth: 0\n  reliability: 1\n  durability: 2\n'
+                            '  deadline:\n    sec: 9223372036\n    nsec: 854775807\n'
+                            '  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n'
+                            '  liveliness: 1\n  liveliness_lease_duration:\n'
+                            '    sec: 9223372036\n    nsec: 854775807\n'
+                            '  avoid_ros_namespace_conventions: false'}
+
+
+def test_qos_of_metadata_v8_and_v9_read_alike():
+    v8 = bag_metadata.parse_qos_profiles(ROSBAG2_V8_TOPIC['offered_qos_profiles'])
+    assert v8 == [bag_metadata.qos_profile(
+        history='unknown', depth=0, reliability='reliable', durability='volatile',
+        deadline_ns=bag_metadata.DURATION_INFINITE_NS,
+        lifespan_ns=bag_metadata.DURATION_INFINITE_NS,  # Foxy's Fast DDS infinity
+        liveliness='automatic',
+        liveliness_lease_duration_ns=bag_metadata.DURATION_INFINITE_NS)]
+    v9 = bag_metadata.parse_qos_profiles(bag_metadata.qos_profiles_yaml(v8))
+    assert v9 == v8 == bag_metadata.parse_qos_profiles(v8)
+    assert bag_metadata.parse_qos_profiles('') == []
+    assert bag_metadata.parse_qos_profiles('{not: [yaml') == []
+    assert bag_metadata.parse_qos_profiles(['junk', {'reliability': 2}])[0]['reliability'] \
+        == 'best_effort'
+
+
+def test_bag_directory_as_rosbag2_writes_it(tmp_path):
+    path = tmp_path / 'runs' / 'case1'
+    _write_run(path, n=30)
+    assert sorted(p.name for p in path.iterdir()) == ['case1_0.mcap', 'metadata.yaml']
+    text = (path / 'metadata.yaml').read_text()
+    lines = text.splitlines()
+    # yaml-cpp's block layout, as in rosbag2's own metadata.yaml files
+    assert lines[:3] == ['rosbag2_bagfile_information:', '  version: 9',
+                         '  storage_identifier: mcap']
+    assert '  topics_with_message_count:' in lines
+    assert '    - topic_metadata:' in lines and '        offered_qos_profiles:' in lines
+    assert '          - history: unknown' in lines
+    assert '  compression_format: ""' in lines and '  relative_file_paths:' in lines
+    assert '    - case1_0.mcap' in lines and '    - path: case1_0.mcap' in lines
+    assert '    seed: "7"' in lines  # a number-like string stays a string
+    meta = yaml.safe_load(text)['rosbag2_bagfile_information']
+    assert list(meta) == ['version', 'storage_identifier', 'duration', 'starting_time',
+                          'message_count', 'topics_with_message_count', 'compression_format',
+                          'compression_mode', 'relative_file_paths', 'files', 'custom_data',
+                          'ros_distro']
+    assert meta['message_count'] == 60 and meta['files'][0]['message_count'] == 60
+    assert meta['custom_data'] == {'case': 'case1', 'seed': '7', 'p1': '1.0'}
+    # the MCAP file's own rosbag2 record says the same
+    with open(path / 'case1_0.mcap', 'rb') as f:
+        rec = [m for m in make_reader(f).iter_metadata() if m.name == 'rosbag2'][-1]
+    assert yaml.safe_load(rec.metadata['serialized_metadata']) == meta
+    # every way of naming it reads the same bag
+    for name in (path, path / 'metadata.yaml', path / 'case1_0.mcap'):
+        assert bag_info.bag_info(name)['message_count'] == 60
+    with pytest.raises(FileExistsError):
+        bag_writer.BagWriter(path)
+    with pytest.raises(FileExistsError):
+        bag_writer.BagWriter(path / 'case1_0.mcap')
+    assert len(list(bag_reader.read_messages(path))) == 60  # nothing was overwritten
+
+
+def test_split_bag_files_in_order_and_crashed_directory(tmp_path):
+    """A directory without metadata.yaml (crash) is read by split index; files as given too."""
+    d = tmp_path / 'split'
+    d.mkdir()
+    _, enc_fa = _encoders()
+    for k in (0, 1, 10, 2):
+        with bag_writer.BagWriter(d / f'split_{k}.mcap') as w:
+            w.add_topic('/a', 'std_msgs/msg/Float64MultiArray')
+            w.write('/a', enc_fa({'layout': {'dim': [], 'data_offset': 0}, 'data': [k]}),
+                    1000 + k)
+    b = bag_mod.open_bag(d)
+    assert [f.name for f in b.files] == ['split_0.mcap', 'split_1.mcap', 'split_2.mcap',
+                                         'split_10.mcap']
+    info = bag_info.bag_info(d)
+    assert info['message_count'] == 4 and info['topics'][0]['count'] == 4
+    assert [m.log_time_ns for m in bag_reader.read_messages(d)] == [1000, 1001, 1002, 1010]
+    two = [str(d / 'split_2.mcap'), str(d / 'split_0.mcap')]
+    assert [f.name for f in bag_mod.open_bag(two).files] == ['split_2.mcap', 'split_0.mcap']
+    assert bag_info.bag_info(two)['message_count'] == 2
+    out = bag_recover.recover_bag(d, tmp_path / 'fixed')
+    assert out['messages'] == 4
+    meta = yaml.safe_load((tmp_path / 'fixed' / 'metadata.yaml').read_text())
+    assert meta['rosbag2_bagfile_information']['relative_file_paths'] == [
+        'split_0.mcap', 'split_1.mcap', 'split_2.mcap', 'split_10.mcap']
+
+
+def test_file_compressed_and_sqlite3_bags(tmp_path):
+    import sqlite3
+
+    import zstandard
+
+    src = tmp_path / 'run.mcap'
+    written = _write_run(src, n=10)
+    # file compression as rosbag2 writes it: <name>_0.mcap.zstd listed in metadata.yaml
+    d = tmp_path / 'zbag'
+    d.mkdir()
+    (d / 'zbag_0.mcap.zstd').write_bytes(zstandard.compress(src.read_bytes()))
+    meta = bag_metadata.bag_metadata([], 'zbag_0.mcap.zstd', 0, 0)
+    meta.update(compression_format='zstd', compression_mode='FILE')
+    (d / 'metadata.yaml').write_text(bag_metadata.metadata_yaml(meta))
+    got = [(m.topic, m.log_time_ns, m.data) for m in bag_reader.read_messages(d)]
+    assert got == written
+    assert bag_info.bag_info(d / 'zbag_0.mcap.zstd')['message_count'] == 20
+    # sqlite3, rosbag2's schema (version 9 tables)
+    s = tmp_path / 'sq'
+    s.mkdir()
+    db = sqlite3.connect(s / 'sq_0.db3')
+    db.executescript(
+        'CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT, type TEXT, '
+        'serialization_format TEXT, offered_qos_profiles TEXT, type_description_hash TEXT);'
+        'CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER, timestamp INTEGER, '
+        'data BLOB);')
+    db.execute("INSERT INTO topics VALUES (7, '/effort_controller/commands', "
+               "'std_msgs/msg/Float64MultiArray', 'cdr', ?, '')",
+               (ROSBAG2_V8_TOPIC['offered_qos_profiles'],))
+    cmds = [w for w in written if w[0] == '/effort_controller/commands']
+    db.executemany('INSERT INTO messages(topic_id, timestamp, data) VALUES (7, ?, ?)',
+                   [(t, d_) for _, t, d_ in cmds])
+    db.commit()
+    db.close()
+    meta = bag_metadata.bag_metadata([], 'sq_0.db3', 0, 0)
+    meta['storage_identifier'] = 'sqlite3'
+    (s / 'metadata.yaml').write_text(bag_metadata.metadata_yaml(meta))
+    info = bag_info.bag_info(s)
+    assert info['storage_identifier'] == 'sqlite3' and info['message_count'] == 10
+    assert info['topics'][0]['offered_qos_profiles'][0]['durability'] == 'volatile'
+    res = bag_export.export_csv(s, tmp_path / 'csv')
+    assert res['rows'] == {'/effort_controller/commands': 10}
+
+
+@pytest.mark.parametrize('make, words', [
+    (lambda p: None, 'no such file or directory'),
+    (lambda p: p.write_bytes(b'junk'), 'not a bag'),
+    (lambda p: p.mkdir(), 'no bag files'),
+    (lambda p: (p.mkdir(), (p / 'metadata.yaml').write_text('rosbag2_bagfile_information:\n'
+                                                            '  relative_file_paths: [x_0.mcap]\n')),
+     'x_0.mcap is listed in metadata.yaml but missing'),
+    (lambda p: (p.mkdir(), (p / 'metadata.yaml').write_text(': : :\n')), 'cannot read'),
+    (lambda p: (p.mkdir(), (p / 'metadata.yaml').write_text(
+        'rosbag2_bagfile_information:\n  compression_mode: MESSAGE\n  compression_format: zstd\n'
+        '  relative_file_paths: []\n')), 'message-compressed'),
+    (lambda p: p.write_bytes(b'SQLite format 3\x00' + bytes(100)), 'with its bag directory'),
+    (lambda p: p.write_bytes(b'\x28\xb5\x2f\xfd' + bytes(10)), 'not named *.mcap.zstd'),
+])
+def test_bad_inputs_are_one_line_bag_errors(tmp_path, make, words):
+    p = tmp_path / 'x'
+    make(p)
+    with pytest.raises(bag_mod.BagError) as exc:
+        bag_mod.open_bag(p)
+    assert words in str(exc.value) and '\n' not in str(exc.value)
+
+
+def test_service_event_definition_decodes_rosbag2_events():
+    """A service event as rosbag2 records it: the .srv text as the schema."""
+    name, text = bag_definitions.service_event_definition(
+        'example_interfaces/srv/AddTwoInts_Event', 'int64 a\nint64 b\n---\nint64 sum\n')
+    assert name == 'example_interfaces/msg/AddTwoIntsEvent'
+    enc = serialize_dynamic(name, text)[name]
+    data = enc({'info': {'event_type': 1, 'stamp': {'sec': 3, 'nanosec': 4},
+                         'client_gid': list(range(16)), 'sequence_number': 9},
+                'request': [{'a': 1, 'b': 2}], 'response': []})
+    dec = DecoderFactory().decoder_for('cdr', type('S', (), {
+        'name': name, 'encoding': 'ros2msg', 'data': text.encode(), 'id': 1})())
+    msg = dec(data)
+    assert msg.info.sequence_number == 9 and list(msg.info.client_gid) == list(range(16))
+    assert msg.request[0].b == 2 and list(msg.response) == []
+    assert bag_definitions.is_service_event('/add/_service_event',
+                                            'example_interfaces/srv/AddTwoInts_Event')
+    assert not bag_definitions.is_service_event('/add/_service_event', 'std_msgs/msg/String')
+    assert bag_definitions.service_name('/add/_service_event') == '/add'
+
+
+def test_info_text_sort_topic_names_and_custom_data(tmp_path):
+    path = tmp_path / 'run'
+    _write_run(path, n=30)
+    info = bag_info.bag_info(path, sizes=True)
+    assert bag_info.topic_names(info) == ['/effort_controller/commands', '/joint_states']
+    assert bag_info.topic_names(info, 'type')[0] == '/joint_states'  # sensor_msgs < std_msgs
+    text = bag_info.format_info(info)
+    lines = text.splitlines()
+    assert lines[0] == 'Files:             run_0.mcap'
+    assert [ln.split(':')[0] for ln in lines[1:8]] == [
+        'Bag size', 'Storage id', 'ROS Distro', 'Duration', 'Start', 'End', 'Messages']
+    assert 'Service:           0' in lines
+    custom = [ln for ln in lines if ln.startswith('Custom data:')]
+    assert custom == ['Custom data:       3 keys (case=case1, seed=7) (--verbose lists them)']
+    verbose = bag_info.format_info(info, verbose=True)
+    assert '  p1: 1.0' in verbose and 'Size Contribution: ' in verbose
+    with pytest.raises(ValueError):
+        bag_info.format_info(info, sort='size')
+
+
+def test_play_duration_and_negative_numbers():
+    idx, off = bag_play.play_schedule([0, 10**9, 2 * 10**9, 3 * 10**9], 1.0, 1.0, 1.0)
+    assert idx == [1, 2] and off == pytest.approx([0.0, 1.0])
+    assert bag_play.play_schedule([0, 1], 1.0, 0.0, -1.0)[0] == [0, 1]
+    assert bag_play.play_schedule([0, 1], 1.0, 0.0, float('inf'))[0] == [0, 1]
+    with pytest.raises(ValueError):
+        bag_play.play_schedule([0], 1.0, -1.0)
+    from pr_robot_bringup.cli import build_parser
+
+    args = build_parser().parse_args(['bag', 'play', 'b', '--rate', '-1e3',
+                                      '--playback-duration', '-inf', '--start-offset', '-.5'])
+    assert args.rate == -1000.0 and args.playback_duration == -math.inf
+    assert args.start_offset == -0.5
+    assert bag_play.parse_remaps(['/a:=/b']) == ['-r', '/a:=/b']
+    with pytest.raises(ValueError):
+        bag_play.parse_remaps(['/a=/b'])
