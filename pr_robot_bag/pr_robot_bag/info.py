@@ -62,7 +62,8 @@ def bag_info(bag: Any, sizes: bool = False) -> dict[str, Any]:
     Keys: ``path`` (as given), ``files`` (storage files in order), ``bag_directory`` (or None),
     ``storage_identifier`` (``mcap``/``sqlite3``), ``compression_format``/``compression_mode``
     (file compression), ``version`` (rosbag2 metadata version, 0 if none), ``ros_distro``,
-    ``services`` (``[{name, type, topic, count}]``, the service-event channels), ``size_bytes``, ``profile``, ``library``, ``indexed`` (False: the file has no
+    ``services`` (``[{name, type, topic, count}]``, the service-event channels),
+    ``size_bytes``, ``profile``, ``library``, ``indexed`` (False: the file has no
     summary and was scanned, e.g. after a crash), ``start_ns``, ``end_ns``, ``duration_s``,
     ``message_count``, ``chunk_count``, ``compression``, ``topics`` (list of ``{name, type,
     count, rate_hz, schema_encoding, type_hash, decodable}``; ``decodable`` is False for
@@ -273,8 +274,7 @@ def format_info(info: dict[str, Any], sort: str = 'name', verbose: bool = False)
     for i, t in enumerate(topics):
         label = 'Topic information: ' if i == 0 else pad
         extra = '' if t['decodable'] else ' | UNKNOWN TYPE (no ros2msg schema)'
-        size = (f'Size Contribution: {_human_size(t["size_bytes"])} | '
-                if verbose and 'size_bytes' in t else '')
+        size = _size_part(t, verbose)
         lines.append(f'{label}Topic: {t["name"]:<{width}} | Type: {t["type"] or "?"} | '
                      f'Count: {t["count"]} | Rate: {t["rate_hz"]:.1f} Hz | {size}'
                      f'Serialization Format: {t["message_encoding"]}{extra}')
@@ -286,8 +286,7 @@ def format_info(info: dict[str, Any], sort: str = 'name', verbose: bool = False)
     for i, sv in enumerate(services):
         label = 'Service information: ' if i == 0 else pad + '  '
         t = by_topic[sv['topic']]
-        size = (f'Size Contribution: {_human_size(t["size_bytes"])} | '
-                if verbose and 'size_bytes' in t else '')
+        size = _size_part(t, verbose)
         lines.append(f'{label}Service: {sv["name"]} | Type: {sv["type"]} | '
                      f'Event Count: {sv["count"]} | {size}'
                      f'Serialization Format: {t["message_encoding"]}')
@@ -314,6 +313,13 @@ def format_info(info: dict[str, Any], sort: str = 'name', verbose: bool = False)
     for k in others:
         lines.append(f'Metadata record {k!r}: {len(info["metadata"][k])} keys')
     return '\n'.join(lines)
+
+
+def _size_part(topic: dict[str, Any], verbose: bool) -> str:
+    """``Size Contribution: ... | `` of ``ros2 bag info --verbose`` (sizes read with it)."""
+    if verbose and 'size_bytes' in topic:
+        return f'Size Contribution: {_human_size(topic["size_bytes"])} | '
+    return ''
 
 
 def _human_size(n: float) -> str:

@@ -9,8 +9,8 @@ Usage::
         -p use_sim_time:=true -p case:=case1 -p seed:=7
 
 SIGINT or SIGTERM finishes the bag (summary, indexes, statistics, metadata.yaml) and exits 0.
-An existing ``output`` is never overwritten: ``pr_record`` says so in one line and exits 1. The run's
-parameters go into the ``rosbag2`` record's ``custom_data``: every key of the ``/**``,
+An existing ``output`` is never overwritten: ``pr_record`` says so in one line and exits 1.
+The run's parameters go into the ``rosbag2`` record's ``custom_data``: every key of the ``/**``,
 ``pr_sim``, ``pr_planner`` and ``pr_controller`` sections of ``params_file`` (default: the
 suite's ``config/pr_robot.yaml``) as ``<section>.<key>`` (``/**`` keys unprefixed, e.g.
 ``robot.m1``), then ``case``, ``seed`` and every ``KEY=VALUE`` of ``custom_data``.

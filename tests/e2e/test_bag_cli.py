@@ -377,3 +377,177 @@ def test_plot_arrays_reproduce_the_run(move_bag):
     ref_t, ref_q = arr['reference']
     off_t, off_q = res.reference(400)
     assert ref_t == pytest.approx(off_t, abs=1e-9) and ref_q == pytest.approx(off_q, abs=1e-12)
+
+
+# ---------------------------------------------------------------------------------------------
+# bag directories, play options, bad input (issue 14 items 2-3)
+# ---------------------------------------------------------------------------------------------
+
+
+def test_pr_record_writes_a_bag_directory_and_never_overwrites(processes, tmp_path):
+    from rosutil import wait_until
+
+    out = tmp_path / 'run1'  # no .mcap: a rosbag2 bag directory
+    pub, rec = _start_pair(processes, tmp_path, out)
+    mcap = out / 'run1_0.mcap'
+    assert wait_until(lambda: _scanned_count(mcap) > 500, 40.0), processes.describe()
+    assert not (out / 'metadata.yaml').exists()  # written at the end, as rosbag2 does
+    assert processes.stop(rec) == 0, rec.output()
+    processes.stop(pub)
+    assert sorted(p.name for p in out.iterdir()) == ['metadata.yaml', 'run1_0.mcap']
+    info = bag_info.bag_info(out)
+    assert info['indexed'] and info['message_count'] > 500
+    assert info['metadata']['rosbag2']['custom_data']['case'] == 'e2e'
+    seqs, _ = _seqs(mcap)
+    assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
+    before = mcap.read_bytes()
+    again = processes.start([str(BIN / 'pr_record'), '--ros-args', '-p', f'output:={out}'],
+                            name='pr_record_again')
+    assert again.popen.wait(timeout=30) == 1
+    assert f'pr_record: error: {out} exists; a bag is never overwritten' in again.output()
+    assert mcap.read_bytes() == before
+
+
+def _v8_bag(tmp_path: Path) -> Path:
+    """A bag written by rosbags (metadata version 8: QoS as strings of rmw integers)."""
+    from mcap_ros2._dynamic import serialize_dynamic
+    from rosbags.rosbag2 import Writer
+    from rosbags.rosbag2.writer import StoragePlugin
+    from rosbags.typesys import Stores, get_typestore
+
+    _, text = bag_definitions.message_definition('sensor_msgs/msg/JointState')
+    enc = serialize_dynamic('sensor_msgs/msg/JointState', text)['sensor_msgs/msg/JointState']
+    from rosbags.interfaces import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    never = QosTime(0, 0)
+    latched = Qos(QosHistory.UNKNOWN, 0, QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL,
+                  never, never, QosLiveliness.AUTOMATIC, never, False)
+    path = tmp_path / 'v8'
+    w = Writer(path, version=8, storage_plugin=StoragePlugin.MCAP)
+    w.open()
+    src = w.add_connection('/src_js', 'sensor_msgs/msg/JointState', typestore=store,
+                           offered_qos_profiles=[latched])
+    other = w.add_connection('/other', 'sensor_msgs/msg/JointState', typestore=store,
+                             offered_qos_profiles=[latched])
+    for i in range(PLAY_N):
+        t = PLAY_T0_NS + i * PLAY_DT_NS
+        data = enc({'header': {'stamp': {'sec': t // 10**9, 'nanosec': t % 10**9},
+                               'frame_id': ''}, 'name': ['prismatic_joint'],
+                    'position': [float(i)], 'velocity': [], 'effort': []})
+        w.write(src, t, data)
+        w.write(other, t, data)
+    w.close()
+    return path
+
+
+def test_play_remap_exclude_duration_on_a_v8_bag(processes, ros_context, tmp_path):
+    import yaml
+
+    bag = _v8_bag(tmp_path)
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    qos = meta['topics_with_message_count'][0]['topic_metadata']['offered_qos_profiles']
+    assert meta['version'] == 8 and isinstance(qos, str)  # v8: a YAML string ...
+    assert yaml.safe_load(qos)[0]['durability'] == 1  # ... of rmw integers (transient local)
+    # the player offers what was recorded: a transient-local publisher
+    from pr_robot_bringup.verb.bag import play as bag_play
+
+    info = bag_info.bag_info(bag)
+    entry = next(t for t in info['topics'] if t['name'] == '/src_js')
+    assert bag_play._qos_for('/src_js', entry, info).durability.name == 'TRANSIENT_LOCAL'
+    n = int(0.2e9 // PLAY_DT_NS) + 1  # --playback-duration 0.2 s of a 200 Hz topic
+    got = _play_and_receive(processes, ros_context, bag, '--remap', '/src_js:=/joint_states',
+                            '--exclude-topics', 'other', '--playback-duration', '0.2',
+                            expect=n)
+    assert [int(p) for p in _positions(got)] == list(range(n))
+
+
+def _positions(got) -> list[float]:
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    return [deserialize_message(d, JointState).position[0] for _, d, _ in got]
+
+
+def test_play_start_paused_resumes_on_its_service(processes, ros_context, tmp_path):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile
+    from rosutil import spin_until
+    from sensor_msgs.msg import JointState
+    from std_srvs.srv import SetBool
+
+    bag = tmp_path / 'p.mcap'
+    _play_bag(bag, n=50)
+    node = rclpy.create_node('bag_pause_probe', context=ros_context)
+    got = []
+    node.create_subscription(JointState, '/paused_js', got.append, QoSProfile(depth=100))
+    client = node.create_client(SetBool, '/pr_bag_play/pause')
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    try:
+        play = processes.start([str(BIN / 'pr-robot'), 'bag', 'play', str(bag),
+                                '--start-paused', '--wait-for-subscribers', '30',
+                                '--ros-args', '-r', '/joint_states:=/paused_js'], name='play')
+        assert spin_until(ex, lambda: client.service_is_ready(), 60.0), processes.describe()
+        assert play.wait_for_output('paused: resume with', 60.0), play.output()
+        spin_until(ex, lambda: False, 1.0)
+        assert got == []  # paused: nothing published
+        fut = client.call_async(SetBool.Request(data=False))
+        assert spin_until(ex, lambda: fut.done() and len(got) == 50, 60.0), (
+            len(got), play.output())
+        assert fut.result().success
+        assert spin_until(ex, lambda: play.poll() is not None, 30.0)
+        assert play.poll() == 0, play.output()
+        assert [m.position[0] for m in got] == [float(i) for i in range(50)]
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+
+
+def test_bad_input_one_line_no_traceback(move_bag, tmp_path):
+    path = move_bag['path']
+    cases = [
+        (('play', path, '--topics', '/nope'), 1, 'no topic /nope in the bag (it has: '),
+        (('play', path, '--rate', '-1e3'), 2, 'rate must be > 0, got -1000.0'),
+        (('play', path, '--start-offset', '-inf'), 2, "must be finite: '-inf'"),
+        (('play', path, '--remap', 'a=b'), 2, '--remap takes FROM:=TO'),
+        (('export', path, '--csv', str(tmp_path / 'c'), '--topics', 'nope'), 1,
+         'no topic /nope in the bag'),
+        (('info', str(tmp_path / 'missing')), 1, 'no such file or directory'),
+        (('info', path, path + '.x'), 1, 'no such file or directory'),
+        (('recover', path, '-o', path), 1, 'exists; a bag is never overwritten'),
+    ]
+    for args, code, words in cases:
+        res = _cli(*args)
+        assert res.returncode == code, (args, res.stderr)
+        assert 'Traceback' not in res.stderr and words in res.stderr, (args, res.stderr)
+        if code == 1:
+            assert len(res.stderr.strip().splitlines()) == 1, (args, res.stderr)
+
+
+def test_info_closed_pipe_topic_names_sort_and_progress(move_bag, tmp_path):
+    path = move_bag['path']
+    proc = subprocess.Popen([str(BIN / 'pr-robot'), 'bag', 'info', path, '--verbose'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # `bag info | head -0`: the reader is gone before the first write
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0 and err == b'', err.decode()
+    res = _cli('info', path, '-t', '--sort', 'count')
+    assert res.returncode == 0
+    counts = move_bag['counts']
+    assert res.stdout.split() == sorted(counts, key=lambda t: counts[t])
+    env = dict(os.environ, PR_ROBOT_BAG_PROGRESS_S='0')
+    res = subprocess.run([str(BIN / 'pr-robot'), 'bag', 'export', path, '--csv',
+                          str(tmp_path / 'csv')], capture_output=True, text=True, env=env,
+                         timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert 'exporting: ' in res.stderr and '% (' in res.stderr
+    assert 'exporting' not in res.stdout

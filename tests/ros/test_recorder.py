@@ -277,3 +277,37 @@ def test_drain_writes_what_is_queued_at_stop(ros_context, tmp_path, spin_until):
         rec.close()
     got = [m.data for m in bag_reader.read_messages(tmp_path / 'drain.mcap')]
     assert len(got) == 2000
+
+
+def test_recorder_writes_a_bag_directory_and_refuses_an_existing_one(ros_context, tmp_path,
+                                                                      spin_until):
+    """A path without .mcap is a rosbag2 bag directory; metadata.yaml comes at close."""
+    from pr_robot_bag.ros_recorder import Recorder
+    from rclpy.qos import QoSProfile
+    from std_msgs.msg import Float64MultiArray
+    import yaml
+
+    from pr_robot_bag import reader as bag_reader
+    pub_node, rec_node, ex = _nodes(ros_context)
+    out = tmp_path / 'bags' / 'dirbag'
+    types = {'d': 'std_msgs/msg/Float64MultiArray'}
+    rec = Recorder(rec_node, out, topics=['d'], topic_types=types, custom_data={'case': 'dir'})
+    pub = pub_node.create_publisher(Float64MultiArray, 'd', QoSProfile(depth=50))
+    try:
+        assert rec.path == out
+        assert spin_until(ex, lambda: pub.get_subscription_count() == 1, 15.0)
+        for i in range(20):
+            pub.publish(Float64MultiArray(data=[float(i)]))
+        assert spin_until(ex, lambda: rec.message_count == 20, 10.0)
+        assert not (out / 'metadata.yaml').exists()
+    finally:
+        rec.close()
+    assert sorted(p.name for p in out.iterdir()) == ['dirbag_0.mcap', 'metadata.yaml']
+    meta = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['message_count'] == 20 and meta['custom_data'] == {'case': 'dir'}
+    qos = meta['topics_with_message_count'][0]['topic_metadata']['offered_qos_profiles']
+    assert qos[0]['reliability'] == 'reliable'  # the publisher's offer, v9 strings
+    assert len(list(bag_reader.read_messages(out))) == 20
+    with pytest.raises(FileExistsError):
+        Recorder(rec_node, out, topics=['d'])
+    assert len(list(bag_reader.read_messages(out))) == 20

@@ -537,8 +537,8 @@ def test_file_compressed_and_sqlite3_bags(tmp_path):
     (lambda p: None, 'no such file or directory'),
     (lambda p: p.write_bytes(b'junk'), 'not a bag'),
     (lambda p: p.mkdir(), 'no bag files'),
-    (lambda p: (p.mkdir(), (p / 'metadata.yaml').write_text('rosbag2_bagfile_information:\n'
-                                                            '  relative_file_paths: [x_0.mcap]\n')),
+    (lambda p: (p.mkdir(), (p / 'metadata.yaml').write_text(
+        'rosbag2_bagfile_information:\n  relative_file_paths: [x_0.mcap]\n')),
      'x_0.mcap is listed in metadata.yaml but missing'),
     (lambda p: (p.mkdir(), (p / 'metadata.yaml').write_text(': : :\n')), 'cannot read'),
     (lambda p: (p.mkdir(), (p / 'metadata.yaml').write_text(
