@@ -151,12 +151,19 @@ class Progress:
             return
         self.last = now
         self.shown = True
+        self._final = (total, unit, scale)
+        self._show(done, total, unit, scale)
+
+    def _show(self, done: float, total: float, unit: str, scale: float) -> None:
         text = (f'{self.label}: {min(100.0, 100.0 * done / total):3.0f}% '
                 f'({done * scale:.1f} of {total * scale:.1f} {unit})')
         print(('\r' + text) if self.tty else text, end='' if self.tty else '\n',
               file=sys.stderr, flush=True)
 
     def finish(self) -> None:
-        """End a ``\\r`` progress line."""
-        if self.shown and self.tty:
-            print(file=sys.stderr, flush=True)
+        """Once progress was shown: the 100 % line (and the end of a ``\\r`` line)."""
+        if self.shown:
+            total, unit, scale = self._final
+            self._show(total, total, unit, scale)
+            if self.tty:
+                print(file=sys.stderr, flush=True)
