@@ -24,9 +24,19 @@ from typing import Optional
 VERBS = ('simulate', 'bag', 'run', 'launch', 'plan', 'sweep')
 
 
+class OneLineErrorParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line (``prog: error: ...``), exit 2.
+
+    Every sub-parser (``pr-robot launch``, ``pr-robot bag info``, ...) is of this class too.
+    """
+
+    def error(self, message: str):
+        self.exit(2, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the ``pr-robot`` parser with every verb registered."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineErrorParser(
         prog='pr-robot',
         description='Two-stage control of the planar PR underactuated robot '
                     '(Li, Wei, Huang, Actuators 2024): offline simulation and tools.')

@@ -85,4 +85,7 @@ def test_unreachable_move_exits_1_with_reason():
 def test_bad_usage_exits_2(args):
     proc = run(*args)
     assert proc.returncode == 2, (proc.stdout, proc.stderr)
-    assert proc.stdout == '' and 'usage' in proc.stderr
+    assert proc.stdout == ''
+    # one line: what is wrong, and where the usage is (no traceback, no usage dump)
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and ': error: ' in lines[0] and '--help' in lines[0], proc.stderr

@@ -202,6 +202,9 @@ def run_launch(args: argparse.Namespace) -> int:
             args.latency = REALTIME_LATENCY_S   # re-plans run ahead in the controller's worker
         elif args.latency <= 0.0:
             parser.error('--correction corrected with --mode realtime needs --latency > 0')
+    if args.record and os.path.lexists(args.record):   # before any node starts
+        parser.error(f'--record {args.record}: it exists; a bag is never overwritten '
+                     '(give another path)')
     args.duration_s = default_duration(args, case)
     wall0 = time.perf_counter()
     # SIGTERM ends the launch like Ctrl-C does (nodes stopped in order, bag finished), exit 143
