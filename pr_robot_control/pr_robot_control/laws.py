@@ -17,8 +17,11 @@ The extracted text of eq. (21) lost its minus signs; the signs above are the one
 tracking error obey the stable second-order equation the paper states (tests check it).
 Stage 1 ends at the first time with |q1 − q1d| ≤ e1 and |q̇1| ≤ e2 (eq. 19).
 
-Gains are a frozen schema, :class:`ControlGains`, read from the ``controller.*`` keys of the
-``pr_controller`` section of ``config/pr_robot.yaml`` (:func:`load_gains`). No ROS import here.
+The arithmetic of both laws (and :func:`saturate`) is written once, as scalar functions in
+:mod:`pr_robot_model.feedback`, which the planners' kernels compile; this module applies them
+to a state array and the gain schema. Gains are a frozen schema, :class:`ControlGains`, read
+from the ``controller.*`` keys of the ``pr_controller`` section of ``config/pr_robot.yaml``
+(:func:`load_gains`). No ROS import here.
 """
 
 from __future__ import annotations
@@ -29,7 +32,9 @@ import os
 
 import numpy as np
 import numpy.typing as npt
-from pr_robot_model.dynamics import DQ1, Q1, drift_and_gain
+from pr_robot_model.dynamics import DQ1, DQ2, Q1, Q2
+from pr_robot_model.feedback import saturate as saturate  # re-exported: laws.saturate
+from pr_robot_model.feedback import stage1_tau, stage2_tau
 from pr_robot_model.params import RobotParams, from_section, load_section
 
 FloatArray = npt.NDArray[np.float64]
@@ -74,13 +79,6 @@ def load_gains(path: str | os.PathLike | None = None) -> ControlGains:
     return from_section(ControlGains, load_section(SECTION, path), PREFIX)
 
 
-def saturate(tau1: float, max_effort: float) -> float:
-    """Return tau1 (N) clipped to [−max_effort, max_effort]; ``max_effort = 0`` disables it."""
-    if max_effort > 0.0:
-        return min(max(tau1, -max_effort), max_effort)
-    return tau1
-
-
 def stage1_force(x: FloatArray, q1d: float, gains: ControlGains, robot: RobotParams) -> float:
     """
     Return the stage-1 force tau1 (N) of eq. (13): PD on q1 towards ``q1d`` (m), drift cancelled.
@@ -97,9 +95,8 @@ def stage1_force(x: FloatArray, q1d: float, gains: ControlGains, robot: RobotPar
         Model parameters (Table 2).
 
     """
-    f1, _, g11, _ = drift_and_gain(x, robot)
-    u = -gains.p1 * (x[Q1] - q1d) - gains.d1 * x[DQ1]
-    return saturate((u - f1) / g11, gains.max_effort)
+    return stage1_tau(x[Q1], x[Q2], x[DQ1], x[DQ2], q1d, gains.p1, gains.d1, gains.max_effort,
+                      robot.m1, robot.m2, robot.l2, robot.J2)
 
 
 def stage2_force(x: FloatArray, ref: tuple[float, float, float], gains: ControlGains,
@@ -107,13 +104,11 @@ def stage2_force(x: FloatArray, ref: tuple[float, float, float], gains: ControlG
     """
     Return the stage-2 force tau1 (N) of eq. (21): track ``ref`` = (Tr, Ṫr, T̈r) (m, m/s, m/s²).
 
-    The commanded slider acceleration is T̈r − P2 (q1 − Tr) − D2 (q̇1 − Ṫr), so the tracking
-    error e = q1 − Tr obeys ë + D2 ė + P2 e = 0 (while ``max_effort`` does not bind).
+    :func:`pr_robot_model.feedback.stage2_tau` with ``p2``, ``d2``, ``max_effort`` of ``gains``.
     """
     pos, vel, acc = ref
-    f1, _, g11, _ = drift_and_gain(x, robot)
-    u = acc - gains.p2 * (x[Q1] - pos) - gains.d2 * (x[DQ1] - vel)
-    return saturate((u - f1) / g11, gains.max_effort)
+    return stage2_tau(x[Q1], x[Q2], x[DQ1], x[DQ2], pos, vel, acc, gains.p2, gains.d2,
+                      gains.max_effort, robot.m1, robot.m2, robot.l2, robot.J2)
 
 
 def stage1_done(x: FloatArray, q1d: float, e1: float, e2: float) -> bool:

@@ -20,6 +20,11 @@ and the passive row, the underactuated constraint of eq. (2):
     −m2 l2 sin(q2) q̈1 + (m2 l2² + J2) q̈2 = 0  ⇒  q̈2 = m2 l2 sin(q2) q̈1 / (m2 l2² + J2).
 
 With f = −M⁻¹H and g = M⁻¹[1, 0]ᵀ (eq. 9-10): ẋ = [q̇1, q̇2, f1 + g11 τ1, f2 + g21 τ1].
+
+Eq. (10) and (9) are written once, as functions of plain floats: :func:`drift_gain` and
+:func:`derivative`. The array-and-``RobotParams`` forms (:func:`drift_and_gain`,
+:func:`state_derivative`), :func:`rk4_step`, the control laws and the planners' compiled
+kernels (:mod:`pr_robot_model.jit`) all call those two.
 """
 
 from __future__ import annotations
@@ -51,26 +56,46 @@ def bias_forces(x: FloatArray, p: RobotParams) -> FloatArray:
     return np.array([-p.m2 * p.l2 * math.cos(x[Q2]) * x[DQ2] ** 2, 0.0])
 
 
-def drift_and_gain(x: FloatArray, p: RobotParams) -> tuple[float, float, float, float]:
+def drift_gain(q2: float, dq2: float, m1: float, m2: float, l2: float,
+               j2: float) -> tuple[float, float, float, float]:
     """
     Return (f1, f2, g11, g21) of eq. (10): [f1, f2] = −M⁻¹H, [g11, g21] = M⁻¹[1, 0]ᵀ.
 
+    From q2 (rad), q̇2 (rad/s) and the parameters of Table 2: m1, m2 (kg), l2 (m), J2 (kg m²).
     f1 in m/s², f2 in rad/s², g11 in 1/kg, g21 in rad/(s² N). g11 > 0 always (M is positive
-    definite), so the laws of eq. (13) and (21) never divide by zero.
+    definite), so the laws of eq. (13) and (21) never divide by zero. The one definition of
+    eq. (10): :func:`drift_and_gain`, :func:`derivative` and the planners' compiled kernels
+    (:mod:`pr_robot_model.jit`) all call it.
     """
-    s, c = math.sin(x[Q2]), math.cos(x[Q2])
-    inertia = p.passive_inertia
-    ml = p.m2 * p.l2
-    det = (p.m1 + p.m2) * inertia - (ml * s) ** 2
-    centrifugal = ml * c * x[DQ2] ** 2          # −H1
+    s, c = math.sin(q2), math.cos(q2)
+    inertia = m2 * l2 ** 2 + j2                 # RobotParams.passive_inertia
+    ml = m2 * l2
+    det = (m1 + m2) * inertia - (ml * s) ** 2
+    centrifugal = ml * c * dq2 ** 2             # −H1
     return (inertia * centrifugal / det, ml * s * centrifugal / det,
             inertia / det, ml * s / det)
 
 
+def drift_and_gain(x: FloatArray, p: RobotParams) -> tuple[float, float, float, float]:
+    """Return (f1, f2, g11, g21) of eq. (10) at the state ``x`` (:func:`drift_gain`)."""
+    return drift_gain(x[Q2], x[DQ2], p.m1, p.m2, p.l2, p.J2)
+
+
+def derivative(q2: float, dq1: float, dq2: float, tau1: float, m1: float, m2: float,
+               l2: float, j2: float) -> tuple[float, float, float, float]:
+    """
+    Return ẋ = f(x) + g(x) τ1 of eq. (9) as four floats (m/s, rad/s, m/s², rad/s²).
+
+    The scalar form of :func:`state_derivative` (q1 does not enter); parameters as in
+    :func:`drift_gain`. :func:`rk4_step` and the planners' kernels integrate it.
+    """
+    f1, f2, g11, g21 = drift_gain(q2, dq2, m1, m2, l2, j2)
+    return dq1, dq2, f1 + g11 * tau1, f2 + g21 * tau1
+
+
 def state_derivative(x: FloatArray, tau1: float, p: RobotParams) -> FloatArray:
     """Return ẋ = f(x) + g(x) τ1 of eq. (9) for the state x and slider force tau1 (N)."""
-    f1, f2, g11, g21 = drift_and_gain(x, p)
-    return np.array([x[DQ1], x[DQ2], f1 + g11 * tau1, f2 + g21 * tau1])
+    return np.array(derivative(x[Q2], x[DQ1], x[DQ2], tau1, p.m1, p.m2, p.l2, p.J2))
 
 
 def passive_coupling(q2: float, q1_ddot: float, p: RobotParams) -> float:
@@ -94,17 +119,6 @@ def slide_momentum(x: FloatArray, p: RobotParams) -> float:
     return (p.m1 + p.m2) * x[DQ1] - p.m2 * p.l2 * math.sin(x[Q2]) * x[DQ2]
 
 
-def _derivative(q2, dq1, dq2, tau1, p):
-    """Scalar ẋ of eq. (9) with the same arithmetic as :func:`drift_and_gain`."""
-    s, c = math.sin(q2), math.cos(q2)
-    inertia = p.passive_inertia
-    ml = p.m2 * p.l2
-    det = (p.m1 + p.m2) * inertia - (ml * s) ** 2
-    centrifugal = ml * c * dq2 ** 2
-    return (dq1, dq2, inertia * centrifugal / det + inertia / det * tau1,
-            ml * s * centrifugal / det + ml * s / det * tau1)
-
-
 def rk4_step(x: FloatArray, t: float, dt: float, force: Force, p: RobotParams) -> FloatArray:
     """
     Advance the state by one classical Runge-Kutta step of ``dt`` seconds from time ``t``.
@@ -118,22 +132,23 @@ def rk4_step(x: FloatArray, t: float, dt: float, force: Force, p: RobotParams) -
     law = force if callable(force) else None
     tau = 0.0 if law is not None else float(force)
     x0, x1, x2, x3 = (float(v) for v in x)
+    m1, m2, l2, j2 = p.m1, p.m2, p.l2, p.J2
     h2 = 0.5 * dt
     if law is not None:
         tau = law(t, np.array((x0, x1, x2, x3)))
-    a0, a1, a2, a3 = _derivative(x1, x2, x3, tau, p)
+    a0, a1, a2, a3 = derivative(x1, x2, x3, tau, m1, m2, l2, j2)
     y0, y1, y2, y3 = x0 + h2 * a0, x1 + h2 * a1, x2 + h2 * a2, x3 + h2 * a3
     if law is not None:
         tau = law(t + h2, np.array((y0, y1, y2, y3)))
-    b0, b1, b2, b3 = _derivative(y1, y2, y3, tau, p)
+    b0, b1, b2, b3 = derivative(y1, y2, y3, tau, m1, m2, l2, j2)
     y0, y1, y2, y3 = x0 + h2 * b0, x1 + h2 * b1, x2 + h2 * b2, x3 + h2 * b3
     if law is not None:
         tau = law(t + h2, np.array((y0, y1, y2, y3)))
-    c0, c1, c2, c3 = _derivative(y1, y2, y3, tau, p)
+    c0, c1, c2, c3 = derivative(y1, y2, y3, tau, m1, m2, l2, j2)
     y0, y1, y2, y3 = x0 + dt * c0, x1 + dt * c1, x2 + dt * c2, x3 + dt * c3
     if law is not None:
         tau = law(t + dt, np.array((y0, y1, y2, y3)))
-    d0, d1, d2, d3 = _derivative(y1, y2, y3, tau, p)
+    d0, d1, d2, d3 = derivative(y1, y2, y3, tau, m1, m2, l2, j2)
     k = dt / 6.0
     return np.array((x0 + k * (a0 + 2.0 * b0 + 2.0 * c0 + d0),
                      x1 + k * (a1 + 2.0 * b1 + 2.0 * c1 + d1),
