@@ -58,7 +58,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pr_robot_planner.cost import PassiveEndStates, TWO_PI, warm_up
-from pr_robot_planner.sech_trajectory import SechTrajectory, THETA_HALF
+from pr_robot_planner.sech_trajectory import sech_pulse, SechTrajectory, THETA_HALF
 from pr_robot_model.params import from_section, load_section, RobotParams
 
 FloatArray = npt.NDArray[np.float64]
@@ -161,7 +161,7 @@ class PlanResult:
 
 
 #: |Ṫr(tf)| per unit of B2 / (tf − tm): 18 sech 9 tanh 9 (eq. 6 at θ1 = 9), in 1 (m/s per m/s)
-END_SPEED_PER_B2_OVER_W2 = 2.0 * THETA_HALF / math.cosh(THETA_HALF) * math.tanh(THETA_HALF)
+END_SPEED_PER_B2_OVER_W2 = 2.0 * THETA_HALF * abs(float(sech_pulse(THETA_HALF)[1]))
 
 
 def peak_reference_acceleration(b1, b2, w1, w2):
