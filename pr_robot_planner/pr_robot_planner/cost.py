@@ -21,10 +21,11 @@ where Tr is the sech reference of eq. (4)-(7) (:func:`sech_reference`). e(0) is 
 stage-1 exit tolerance plus B1·sech 9 ≈ 2.5e-4·B1) but the passive joint integrates it for
 the whole of stage 2: leaving it out gives final q2 errors of up to ~45 ε1 in the closed loop;
 with it the plan is exact for the continuous-time loop. The transient is solved analytically
-(:func:`switch_transient`). The q̈1 source is one function, :func:`slider_acceleration`, in
-the numpy kernel, and one marked block in the numba kernel: a later controller model (issue 7:
-force held over each control period) replaces those. Note that under a held force q̈1 also
-depends on q2 (through f1, g11), so that model has to integrate the full 4-state loop.
+(:func:`transient_coefficients`, :func:`transient_at`). The q̈1 source is one function,
+:func:`slider_acceleration`, in the numpy kernel, and one marked block in the numba kernel: a
+later controller model (issue 7: force held over each control period) replaces those. Note
+that under a held force q̈1 also depends on q2 (through f1, g11), so that model has to
+integrate the full 4-state loop (:mod:`.replan`).
 
 Integration
 -----------
@@ -44,6 +45,10 @@ and the switch transient. Two kernels compute the same thing: a numba one
 (:func:`passive_end_states`, the fast path, ≈ 8 µs per candidate at 40 steps) and a plain numpy
 one on a uniform grid (:func:`passive_end_states_numpy`, the independent reference and the
 fallback without numba). The tests check both against solve_ivp of the full 4-state model.
+Both are built from the same definitions: eq. (4)-(7) of :mod:`.sech_trajectory`
+(``sech_reference``; in pulse form ``pulse_phase`` and ``sech_pulse``, which also give the
+stage grid's φ'') and the transient functions here; the numba kernel is the plain function
+``_py_kernel`` compiled by :func:`pr_robot_model.jit.kernel`, so it calls those very functions.
 """
 
 from __future__ import annotations
@@ -54,15 +59,9 @@ import time
 
 import numpy as np
 import numpy.typing as npt
+from pr_robot_model.jit import HAVE_NUMBA, kernel
 
-from pr_robot_planner.sech_trajectory import sech_reference, THETA_HALF
-
-try:  # numba is optional: without it the numpy kernel is used (same results, slower)
-    import numba
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover - exercised only where numba is missing
-    numba = None
-    HAVE_NUMBA = False
+from pr_robot_planner.sech_trajectory import pulse_phase, sech_pulse, sech_reference, THETA_HALF
 
 FloatArray = npt.NDArray[np.float64]
 TWO_PI = 2.0 * math.pi
@@ -90,6 +89,30 @@ def transient_coefficients(e0: float, de0: float, p2: float, d2: float):
     return 2, sigma, omega, c1, e0 - c1
 
 
+def transient_at(t, kind: int, sigma: float, omega: float, c1, c2, p2: float, d2: float):
+    """
+    Return (e, ė, ë) at time(s) ``t`` (s) of the closed form of :func:`transient_coefficients`.
+
+    ë = −D2 ė − P2 e. Arguments broadcast (numpy arrays or plain floats: the kernel compiles
+    this function).
+    """
+    if kind == 1:
+        decay = np.exp(-sigma * t)
+        e = decay * (c1 + c2 * t)
+        de = decay * (c2 - sigma * (c1 + c2 * t))
+    elif kind == 0:
+        decay = np.exp(-sigma * t)
+        cs, sn = np.cos(omega * t), np.sin(omega * t)
+        e = decay * (c1 * cs + c2 * sn)
+        de = decay * ((c2 * omega - sigma * c1) * cs - (c1 * omega + sigma * c2) * sn)
+    else:
+        r1, r2 = -sigma + omega, -sigma - omega
+        ea, eb = np.exp(r1 * t), np.exp(r2 * t)
+        e = c1 * ea + c2 * eb
+        de = r1 * c1 * ea + r2 * c2 * eb
+    return e, de, -d2 * de - p2 * e
+
+
 def switch_transient(t, e0: float, de0: float, p2: float, d2: float):
     """
     Return (e, ė, ë) of the stage-2 tracking error at time(s) ``t`` (s), solved analytically.
@@ -100,27 +123,7 @@ def switch_transient(t, e0: float, de0: float, p2: float, d2: float):
     t = np.asarray(t, dtype=float)
     e0 = np.asarray(e0, dtype=float)
     de0 = np.asarray(de0, dtype=float)
-    sigma = 0.5 * d2
-    disc = sigma * sigma - p2
-    decay = np.exp(-sigma * t)
-    if abs(disc) <= 1e-12 * max(1.0, p2):
-        c1, c2 = e0, de0 + sigma * e0
-        e = decay * (c1 + c2 * t)
-        de = decay * (c2 - sigma * (c1 + c2 * t))
-    elif disc < 0.0:
-        omega = math.sqrt(-disc)
-        c1, c2 = e0, (de0 + sigma * e0) / omega
-        cs, sn = np.cos(omega * t), np.sin(omega * t)
-        e = decay * (c1 * cs + c2 * sn)
-        de = decay * ((c2 * omega - sigma * c1) * cs - (c1 * omega + sigma * c2) * sn)
-    else:
-        omega = math.sqrt(disc)
-        r1, r2 = -sigma + omega, -sigma - omega
-        c1 = (de0 - r2 * e0) / (r1 - r2)
-        c2 = e0 - c1
-        e = c1 * np.exp(r1 * t) + c2 * np.exp(r2 * t)
-        de = r1 * c1 * np.exp(r1 * t) + r2 * c2 * np.exp(r2 * t)
-    return e, de, -d2 * de - p2 * e
+    return transient_at(t, *transient_coefficients(e0, de0, p2, d2), p2, d2)
 
 
 def initial_error(x_start: FloatArray, q1d: float, b1, b2, tm, tf):
@@ -197,104 +200,72 @@ def stage_grid(n_steps: int, beta: float):
         du = beta * np.cosh(z) / math.sinh(beta)
     else:
         u, du = s, np.ones_like(s)
-    th = THETA_HALF * (2.0 * u - 1.0)
-    sech, tanh = 1.0 / np.cosh(th), np.tanh(th)
-    return u, du, sech * (tanh ** 2 - sech ** 2)
+    return u, du, sech_pulse(pulse_phase(u, 0.0, 1.0))[2]
 
 
-if HAVE_NUMBA:
-    @numba.njit(cache=True)
-    def _tail(th):
-        # φ''(θ) = sech θ (tanh² θ − sech² θ) = sech θ (1 − 2 sech² θ), via exp(−|θ|) so
-        # that the far tails neither overflow nor cost a cosh; |φ''| < 5e-16 beyond |θ| = 36
-        a = abs(th)
-        if a > 36.0:
-            return 0.0
-        z = math.exp(-a)
-        zz = z * z
-        sech = 2.0 * z / (1.0 + zz)
-        return sech * (1.0 - 2.0 * sech * sech)
+def _tail(th):
+    """φ''(θ) of :func:`sech_pulse` of another pulse's phase: 0 beyond |θ| = 36 (< 5e-16)."""
+    return 0.0 if abs(th) > 36.0 else sech_pulse(th)[2]
 
-    @numba.njit(cache=True, nogil=True)   # nogil: planner threads run in parallel
-    def _kernel(q20, dq20, q1_0, dq1_0, q1d, b1, b2, tm, tf, coupling, kind, sigma, omega, p2,
-                d2, u, du, phi, out_q, out_v):
-        # One candidate after the other: e(0), ė(0) of the switch transient, then RK4 in s over
-        # the B1 pulse (seg 0, duration wa = tm) and the B2 pulse (seg 1, wb = tf − tm) on the
-        # shared stage grid u(s); state q = q2, v = q̇2 (d/dt), derivatives taken in s.
-        n = b1.shape[0]
-        m = u.shape[0]          # 2 n_steps + 1
-        nst = (m - 1) // 2
-        hs = 1.0 / nst
-        for i in range(n):
-            wa, wb = tm[i], tf[i] - tm[i]
-            ka, kb = 2.0 * THETA_HALF / wa, 2.0 * THETA_HALF / wb
-            th1_0 = THETA_HALF * (-tm[i] - tf[i]) / wb
-            s2, s1 = 1.0 / math.cosh(THETA_HALF), 1.0 / math.cosh(th1_0)
-            tr0 = q1d + b1[i] * s2 + b2[i] * s1
-            dtr0 = -ka * b1[i] * s2 * math.tanh(-THETA_HALF) - kb * b2[i] * s1 * math.tanh(th1_0)
-            e0, de0 = q1_0 - tr0, dq1_0 - dtr0
-            if kind == 0:
-                c1, c2 = e0, (de0 + sigma * e0) / omega
-            elif kind == 1:
-                c1, c2 = e0, de0 + sigma * e0
-            else:
-                c1 = (de0 + (sigma + omega) * e0) / (2.0 * omega)
-                c2 = e0 - c1
-            q, v = q20, dq20
-            a0 = 0.0
-            am = 0.0
-            for seg in range(2):
-                w = wa if seg == 0 else wb
-                own = (b1[i] * ka * ka) if seg == 0 else (b2[i] * kb * kb)
-                other = (b2[i] * kb * kb) if seg == 0 else (b1[i] * ka * ka)
-                ratio = wa / wb if seg == 0 else wb / wa
-                t0 = 0.0 if seg == 0 else wa
-                for j in range(m):
-                    if seg == 1 and j == 0:
-                        continue
-                    t = t0 + w * u[j]
-                    if seg == 0:
-                        tho = -THETA_HALF - 2.0 * THETA_HALF * ratio * (1.0 - u[j])
-                    else:
-                        tho = THETA_HALF + 2.0 * THETA_HALF * ratio * u[j]
-                    if kind == 0:
-                        dec = math.exp(-sigma * t)
-                        cs, sn = math.cos(omega * t), math.sin(omega * t)
-                        e = dec * (c1 * cs + c2 * sn)
-                        de = dec * ((c2 * omega - sigma * c1) * cs
-                                    - (c1 * omega + sigma * c2) * sn)
-                    elif kind == 1:
-                        dec = math.exp(-sigma * t)
-                        e = dec * (c1 + c2 * t)
-                        de = dec * (c2 - sigma * (c1 + c2 * t))
-                    else:
-                        ea, eb = math.exp((-sigma + omega) * t), math.exp((-sigma - omega) * t)
-                        e = c1 * ea + c2 * eb
-                        de = (-sigma + omega) * c1 * ea + (-sigma - omega) * c2 * eb
-                    # --- q̈1 source (same as slider_acceleration): T̈r + ë, times c ---
-                    a = coupling * (own * phi[j] + other * _tail(tho) - d2 * de - p2 * e)
-                    if seg == 0 and j == 0:
-                        a0 = a
-                        continue
-                    if j % 2 == 1:
-                        am = a
-                        continue
-                    # one RK4 step in s over [s - hs, s]; dq/ds = v dt/ds, dv/ds = a sin q
-                    ta, tmid, tb = w * du[j - 2], w * du[j - 1], w * du[j]
-                    k1q, k1v = v * ta, math.sin(q) * a0 * ta
-                    v2 = v + 0.5 * hs * k1v
-                    k2q, k2v = v2 * tmid, math.sin(q + 0.5 * hs * k1q) * am * tmid
-                    v3 = v + 0.5 * hs * k2v
-                    k3q, k3v = v3 * tmid, math.sin(q + 0.5 * hs * k2q) * am * tmid
-                    v4 = v + hs * k3v
-                    k4q, k4v = v4 * tb, math.sin(q + hs * k3q) * a * tb
-                    q = q + hs / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
-                    v = v + hs / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+
+def _py_kernel(q20, dq20, q1_0, dq1_0, q1d, b1, b2, tm, tf, coupling, p2, d2, u, du, phi,
+               out_q, out_v):
+    # One candidate after the other: e(0), ė(0) of the switch transient, then RK4 in s over
+    # the B1 pulse (seg 0, duration wa = tm) and the B2 pulse (seg 1, wb = tf − tm) on the
+    # shared stage grid u(s); state q = q2, v = q̇2 (d/dt), derivatives taken in s. T̈r is
+    # eq. (7) in pulse form: B θ̇² φ''(θ) of the pulse in progress (φ'' on the grid, ``phi``)
+    # plus the other pulse's tail at its own phase (eq. 5).
+    n = b1.shape[0]
+    m = u.shape[0]          # 2 n_steps + 1
+    nst = (m - 1) // 2
+    hs = 1.0 / nst
+    for i in range(n):
+        wa, wb = tm[i], tf[i] - tm[i]
+        ka, kb = 2.0 * THETA_HALF / wa, 2.0 * THETA_HALF / wb
+        tr0, dtr0, _ = sech_reference(0.0, q1d, b1[i], b2[i], tm[i], tf[i])
+        kind, sigma, omega, c1, c2 = transient_coefficients(q1_0 - tr0, dq1_0 - dtr0, p2, d2)
+        q, v = q20, dq20
+        a0 = 0.0
+        am = 0.0
+        for seg in range(2):
+            w = wa if seg == 0 else wb
+            own = (b1[i] * ka * ka) if seg == 0 else (b2[i] * kb * kb)
+            other = (b2[i] * kb * kb) if seg == 0 else (b1[i] * ka * ka)
+            t0 = 0.0 if seg == 0 else wa
+            for j in range(m):
+                if seg == 1 and j == 0:
+                    continue
+                t = t0 + w * u[j]
+                if seg == 0:
+                    tho = pulse_phase(t, wa, tf[i])
+                else:
+                    tho = pulse_phase(t, 0.0, wa)
+                _, _, edd = transient_at(t, kind, sigma, omega, c1, c2, p2, d2)
+                # --- q̈1 source (same as slider_acceleration): T̈r + ë, times c ---
+                a = coupling * (own * phi[j] + other * _tail(tho) + edd)
+                if seg == 0 and j == 0:
                     a0 = a
-            out_q[i] = q
-            out_v[i] = v
+                    continue
+                if j % 2 == 1:
+                    am = a
+                    continue
+                # one RK4 step in s over [s - hs, s]; dq/ds = v dt/ds, dv/ds = a sin q
+                ta, tmid, tb = w * du[j - 2], w * du[j - 1], w * du[j]
+                k1q, k1v = v * ta, math.sin(q) * a0 * ta
+                v2 = v + 0.5 * hs * k1v
+                k2q, k2v = v2 * tmid, math.sin(q + 0.5 * hs * k1q) * am * tmid
+                v3 = v + 0.5 * hs * k2v
+                k3q, k3v = v3 * tmid, math.sin(q + 0.5 * hs * k2q) * am * tmid
+                v4 = v + hs * k3v
+                k4q, k4v = v4 * tb, math.sin(q + hs * k3q) * a * tb
+                q = q + hs / 6.0 * (k1q + 2.0 * k2q + 2.0 * k3q + k4q)
+                v = v + hs / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+                a0 = a
+        out_q[i] = q
+        out_v[i] = v
 
 
+_kernel = kernel(_py_kernel)   # nogil: planner threads run in parallel
 _WARM = []
 
 
@@ -330,15 +301,14 @@ class PassiveEndStates:
         x_start = np.asarray(x_start, dtype=float).reshape(4)
         self._consts = (float(x_start[1]), float(x_start[3]), float(x_start[0]),
                         float(x_start[2]), float(q1d))
-        kind, sigma, omega, _, _ = transient_coefficients(0.0, 0.0, p2, d2)
-        self._gains = (float(coupling), kind, sigma, omega, float(p2), float(d2))
+        self._gains = (float(coupling), float(p2), float(d2))
         self._x_start, self._q1d = x_start, float(q1d)
         self._grid_beta = float(grid_beta)
 
     def __call__(self, b1, b2, tm, tf, n_steps: int):
         """Return (q2(tf), q̇2(tf)) for 1-D float arrays b1, b2 (m), tm, tf (s)."""
         if not HAVE_NUMBA:  # pragma: no cover - exercised only where numba is missing
-            coupling, _, _, _, p2, d2 = self._gains
+            coupling, p2, d2 = self._gains
             return passive_end_states_numpy(self._x_start, self._q1d, b1, b2, tm, tf,
                                             coupling, p2, d2, 4 * n_steps)
         b1, b2, tm, tf = (np.ascontiguousarray(a, dtype=float) for a in (b1, b2, tm, tf))
