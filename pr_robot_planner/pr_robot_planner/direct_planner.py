@@ -54,9 +54,12 @@ Two models
    The reported duration, effort (Σ τ1² Δt), peak force and cost are of this loop.
    ``control_period_s = 0`` checks the continuous law instead.
 
-The numba kernels repeat the arithmetic of :func:`pr_robot_model.dynamics.drift_and_gain` and
-:func:`pr_robot_control.laws.stage2_force` (numba cannot call them); the unit tests compare them
-with :func:`pr_robot_model.dynamics.rk4_step` under the stage-2 law.
+The shooting kernel is plain Python compiled by :func:`pr_robot_model.jit.kernel`: it calls the
+single definitions of the model (eq. 9-10, :func:`pr_robot_model.dynamics.derivative`) and of
+the law (eq. 21, :func:`pr_robot_model.feedback.stage2_tau`, which
+:func:`pr_robot_control.laws.stage2_force` applies too) through
+:func:`pr_robot_planner.closed_loop.loop_step`; the unit tests compare it with
+:func:`pr_robot_model.dynamics.rk4_step` under the stage-2 law.
 
 Bad input never raises: :func:`plan_direct` returns ``success=False`` with a specific
 ``reason`` (non-finite state, an unknown objective, a start at rest with sin q2 = 0 from which
@@ -75,18 +78,14 @@ from typing import Any, Optional
 import numpy as np
 import numpy.typing as npt
 from scipy.optimize import minimize
-
-from pr_robot_planner.spline_trajectory import (
-    CLAMPED, FAMILY, MAX_SPANS, span_basis, span_coefficients, SplineTrajectory)
-from pr_robot_planner.de_planner import differential_evolution
+from pr_robot_model.feedback import stage2_tau
+from pr_robot_model.jit import kernel
 from pr_robot_model.params import from_section, load_section, RobotParams
 
-try:  # numba is optional, as in .cost (same results, much slower without)
-    import numba
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover
-    numba = None
-    HAVE_NUMBA = False
+from pr_robot_planner.closed_loop import loop_step, UNUSED_REFERENCE
+from pr_robot_planner.de_planner import differential_evolution
+from pr_robot_planner.spline_trajectory import (
+    CLAMPED, FAMILY, MAX_SPANS, span_basis, span_coefficients, SplineTrajectory)
 
 FloatArray = npt.NDArray[np.float64]
 OBJECTIVES = ('min_time', 'min_effort')
@@ -216,7 +215,7 @@ def reference_from_parameters(family: str, parameters) -> SplineTrajectory:
 
 
 # ------------------------------------------------------------------------------- kernels
-def _py_reference(coef, tf, q1s, q1d, t):
+def _spline_reference(coef, tf, q1s, q1d, t):
     """(Tr, Ṫr, T̈r) of the spline (module :mod:`.spline_trajectory`) with the hold contract."""
     if t > tf:
         return q1d, 0.0, 0.0
@@ -234,24 +233,6 @@ def _py_reference(coef, tf, q1s, q1d, t):
     return pos, vel * k, acc * k * k
 
 
-def _py_force(q1, q2, dq1, dq2, pos, vel, acc, p2, d2, m1, m2, l2, j2):
-    """Return (τ1, f1, f2, g11, g21): eq. (21) with the model of eq. (10) (drift_and_gain)."""
-    s, c = math.sin(q2), math.cos(q2)
-    inertia = m2 * l2 * l2 + j2
-    ml = m2 * l2
-    det = (m1 + m2) * inertia - (ml * s) ** 2
-    centrifugal = ml * c * dq2 * dq2
-    f1, f2 = inertia * centrifugal / det, ml * s * centrifugal / det
-    g11, g21 = inertia / det, ml * s / det
-    u = acc - p2 * (q1 - pos) - d2 * (dq1 - vel)
-    return (u - f1) / g11, f1, f2, g11, g21
-
-
-# The loop calls these two names; with numba they are rebound to the compiled kernels below,
-# so the one loop body is both the pure-Python fallback and (compiled) the numba kernel.
-_reference, _force = _py_reference, _py_force
-
-
 def _py_loop(coef, tf, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, forces):
     """
     Integrate the stage-2 loop over [0, tf] in n RK4 steps; return (q1, q2, q̇1, q̇2, effort).
@@ -259,88 +240,50 @@ def _py_loop(coef, tf, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, forces):
     ``held`` = 0: the law inside every RK4 stage (continuous), ``forces[k]`` the force at node
     k (k = 0..n), effort by the trapezoid rule; ``held`` = 1: the force of node k held over
     step k (zero-order hold, one step per control tick), effort Σ τ_k² h, ``forces[n]`` = 0.
+    The law is eq. (21) (:func:`pr_robot_model.feedback.stage2_tau`, unsaturated), the step
+    :func:`pr_robot_planner.closed_loop.loop_step`; the model is the plant.
     """
     h = tf / n
+    model = (m1, m2, l2, j2)
+    hold = held == 1
     x0_, x1, x2, x3 = x0[0], x0[1], x0[2], x0[3]
     effort = 0.0
     for k in range(n):
         t = k * h
-        pos, vel, acc = _reference(coef, tf, q1s, q1d, t)
-        tau, f1, f2, g11, g21 = _force(x0_, x1, x2, x3, pos, vel, acc, p2, d2, m1, m2, l2,
-                                          j2)
+        pos, vel, acc = _spline_reference(coef, tf, q1s, q1d, t)
+        tau = stage2_tau(x0_, x1, x2, x3, pos, vel, acc, p2, d2, 0.0, m1, m2, l2, j2)
         forces[k] = tau
-        a0, a1, a2, a3 = x2, x3, f1 + g11 * tau, f2 + g21 * tau
-        y0, y1 = x0_ + 0.5 * h * a0, x1 + 0.5 * h * a1
-        y2, y3 = x2 + 0.5 * h * a2, x3 + 0.5 * h * a3
-        if held == 0:
-            pos, vel, acc = _reference(coef, tf, q1s, q1d, t + 0.5 * h)
-            tau, f1, f2, g11, g21 = _force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
-                                              l2, j2)
-        else:
-            _, f1, f2, g11, g21 = _force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2, l2,
-                                            j2)
-        b0, b1, b2, b3 = y2, y3, f1 + g11 * tau, f2 + g21 * tau
-        y0, y1 = x0_ + 0.5 * h * b0, x1 + 0.5 * h * b1
-        y2, y3 = x2 + 0.5 * h * b2, x3 + 0.5 * h * b3
-        if held == 0:
-            tau, f1, f2, g11, g21 = _force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
-                                              l2, j2)
-        else:
-            _, f1, f2, g11, g21 = _force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2, l2,
-                                            j2)
-        c0, c1, c2, c3 = y2, y3, f1 + g11 * tau, f2 + g21 * tau
-        y0, y1, y2, y3 = x0_ + h * c0, x1 + h * c1, x2 + h * c2, x3 + h * c3
-        if held == 0:
-            pos, vel, acc = _reference(coef, tf, q1s, q1d, t + h)
-            tau, f1, f2, g11, g21 = _force(y0, y1, y2, y3, pos, vel, acc, p2, d2, m1, m2,
-                                              l2, j2)
-        else:
-            _, f1, f2, g11, g21 = _force(y0, y1, y2, y3, 0.0, 0.0, 0.0, 0.0, 0.0, m1, m2, l2,
-                                            j2)
-        d0, d1, d2_, d3 = y2, y3, f1 + g11 * tau, f2 + g21 * tau
-        w = h / 6.0
-        x0_ = x0_ + w * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
-        x1 = x1 + w * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
-        x2 = x2 + w * (a2 + 2.0 * b2 + 2.0 * c2 + d2_)
-        x3 = x3 + w * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
-        if held == 1:
+        mid = end = UNUSED_REFERENCE
+        if not hold:
+            mid = _spline_reference(coef, tf, q1s, q1d, t + 0.5 * h)
+            end = _spline_reference(coef, tf, q1s, q1d, t + h)
+        x0_, x1, x2, x3 = loop_step(x0_, x1, x2, x3, h, tau, hold, mid, end, p2, d2, 0.0,
+                                    model, model)
+        if hold:
             effort += forces[k] * forces[k] * h
-    if held == 0:
-        pos, vel, acc = _reference(coef, tf, q1s, q1d, tf)
-        forces[n] = _force(x0_, x1, x2, x3, pos, vel, acc, p2, d2, m1, m2, l2, j2)[0]
+    if hold:
+        forces[n] = 0.0
+    else:
+        pos, vel, acc = _spline_reference(coef, tf, q1s, q1d, tf)
+        forces[n] = stage2_tau(x0_, x1, x2, x3, pos, vel, acc, p2, d2, 0.0, m1, m2, l2, j2)
         for k in range(n + 1):
             wk = 0.5 * h if (k == 0 or k == n) else h
             effort += wk * forces[k] * forces[k]
-    else:
-        forces[n] = 0.0
     return x0_, x1, x2, x3, effort
 
 
-if HAVE_NUMBA:
-    _reference = numba.njit(cache=True, nogil=True)(_py_reference)
-    _force = numba.njit(cache=True, nogil=True)(_py_force)
+def _py_batch(coefs, tfs, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, ends, forces,
+              efforts):
+    """One :func:`_py_loop` run per variant v (coefs[v], tfs[v]): a base and its FD steps."""
+    for v in range(coefs.shape[0]):
+        out = _loop(coefs[v], tfs[v], q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held,
+                    forces[v])
+        ends[v, 0], ends[v, 1], ends[v, 2], ends[v, 3] = out[0], out[1], out[2], out[3]
+        efforts[v] = out[4]
 
-    _loop = numba.njit(cache=True, nogil=True)(_py_loop)
 
-    @numba.njit(cache=True, nogil=True)
-    def _batch(coefs, tfs, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, ends, forces,
-               efforts):
-        # one run per variant v (coefs[v], tfs[v]): the base and its finite-difference steps
-        for v in range(coefs.shape[0]):
-            out = _loop(coefs[v], tfs[v], q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held,
-                        forces[v])
-            ends[v, 0], ends[v, 1], ends[v, 2], ends[v, 3] = out[0], out[1], out[2], out[3]
-            efforts[v] = out[4]
-else:  # pragma: no cover
-    _loop = _py_loop
-
-    def _batch(coefs, tfs, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, ends, forces,
-               efforts):
-        for v in range(coefs.shape[0]):
-            out = _loop(coefs[v], tfs[v], q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held,
-                        forces[v])
-            ends[v] = out[:4]
-            efforts[v] = out[4]
+_loop = kernel(_py_loop)
+_batch = kernel(_py_batch)
 
 
 def warm_up() -> float:

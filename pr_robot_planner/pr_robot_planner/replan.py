@@ -8,7 +8,9 @@ the whole state (q2, q̇2 through f1, g11, eq. 10), so this module integrates th
 closed loop**: the model of eq. (1) (RK4, steps ≤ dt) under the stage-2 law of eq. (21)
 evaluated once per control tick and held (or, with ``period = 0``, evaluated inside every RK4
 stage: the continuous law). :func:`closed_loop_end_states` is that shooting integrator
-(numba, one call for a batch of parameter sets); :func:`refine_trajectory` solves
+(numba, one call for a batch of parameter sets: the plain loop ``_py_loop`` over the single
+definitions of eq. 4-7, 9-10 and 21, compiled by :func:`pr_robot_model.jit.kernel`);
+:func:`refine_trajectory` solves
 
     r(p) = [q2(tf) − q2_goal, q̇2(tf)] = 0                                          (eq. 8)
 
@@ -30,73 +32,32 @@ from typing import Optional, Sequence
 
 import numpy as np
 import numpy.typing as npt
-
-from pr_robot_planner.sech_trajectory import SechTrajectory, THETA_HALF
+from pr_robot_model.feedback import stage2_tau
+from pr_robot_model.jit import kernel
 from pr_robot_model.params import RobotParams
 
-try:  # numba is optional, as in .cost
-    import numba
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover
-    numba = None
-    HAVE_NUMBA = False
+from pr_robot_planner.closed_loop import loop_step, UNUSED_REFERENCE
+from pr_robot_planner.sech_trajectory import sech_sample, SechTrajectory
 
 FloatArray = npt.NDArray[np.float64]
 #: Parameter names of a trajectory in the order of the parameter vector p.
 PARAM_NAMES = ('b1', 'b2', 'tm', 'tf')
 
 
-def _py_reference(t, q1d, b1, b2, tm, tf):
-    """(Tr, Ṫr, T̈r) of eq. (4), (6), (7) with the :class:`SechTrajectory` clamping."""
-    if t > tf:
-        return q1d, 0.0, 0.0
-    hold = False
-    if t < 0.0:
-        t, hold = 0.0, True
-    k2, k1 = 2.0 * THETA_HALF / tm, 2.0 * THETA_HALF / (tf - tm)
-    th2 = THETA_HALF * (2.0 * t - tm) / tm
-    th1 = THETA_HALF * (2.0 * t - tm - tf) / (tf - tm)
-    s2, s1 = 1.0 / math.cosh(th2), 1.0 / math.cosh(th1)
-    h2, h1 = math.tanh(th2), math.tanh(th1)
-    pos = q1d + b1 * s2 + b2 * s1
-    if hold:
-        return pos, 0.0, 0.0
-    vel = -k2 * b1 * s2 * h2 - k1 * b2 * s1 * h1
-    acc = k2 * k2 * b1 * (s2 * h2 * h2 - s2 ** 3) + k1 * k1 * b2 * (s1 * h1 * h1 - s1 ** 3)
-    return pos, vel, acc
-
-
-def _py_force(x0, x1, x2, x3, t, traj, m1, m2, l2, j2, p2, d2, max_effort):
-    """τ1 (N) of eq. (21) at (t, x) with the drift of eq. (10) cancelled, saturated."""
-    pos, vel, acc = _reference(t, traj[0], traj[1], traj[2], traj[3], traj[4])
-    s, c = math.sin(x1), math.cos(x1)
-    inertia = m2 * l2 * l2 + j2
-    ml = m2 * l2
-    det = (m1 + m2) * inertia - (ml * s) ** 2
-    f1 = inertia * ml * c * x3 * x3 / det
-    g11 = inertia / det
-    u = acc - p2 * (x0 - pos) - d2 * (x2 - vel)
-    tau = (u - f1) / g11
-    if max_effort > 0.0:
-        tau = min(max(tau, -max_effort), max_effort)
-    return tau
-
-
-def _py_deriv(x0, x1, x2, x3, tau, m1, m2, l2, j2):
-    """ẋ of eq. (9) (returns dq1, dq2, ddq1, ddq2)."""
-    s, c = math.sin(x1), math.cos(x1)
-    inertia = m2 * l2 * l2 + j2
-    ml = m2 * l2
-    det = (m1 + m2) * inertia - (ml * s) ** 2
-    cen = ml * c * x3 * x3
-    return (x2, x3, (inertia * cen + inertia * tau) / det, (ml * s * cen + ml * s * tau) / det)
-
-
 def _py_loop(x_start, t_start, t_apply, old, new, model, plant, gains, period, dt, out):
-    """Integrate the closed loop for each row of ``new`` from (t_start, x_start) to its tf."""
-    m1, m2, l2, j2 = model[0], model[1], model[2], model[3]
-    n1, n2, k2, i2 = plant[0], plant[1], plant[2], plant[3]
+    """
+    Integrate the closed loop for each row of ``new`` from (t_start, x_start) to its tf.
+
+    Per control tick the law of eq. (21) (:func:`pr_robot_model.feedback.stage2_tau`, the
+    model parameters) at the tick's start along the sech reference of eq. (4)
+    (:func:`pr_robot_planner.sech_trajectory.sech_sample`), then RK4 steps ≤ dt of the plant
+    (:func:`pr_robot_planner.closed_loop.loop_step`), the force held (``period`` > 0) or the
+    law inside every stage (``period`` = 0). ``out[i]`` = (x(tf), peak, effort).
+    """
+    law = (model[0], model[1], model[2], model[3])
+    sim = (plant[0], plant[1], plant[2], plant[3])
     p2, d2, max_effort = gains[0], gains[1], gains[2]
+    held = period > 0.0
     for i in range(new.shape[0]):
         tf = new[i, 4]
         x0, x1, x2, x3 = x_start[0], x_start[1], x_start[2], x_start[3]
@@ -107,49 +68,24 @@ def _py_loop(x_start, t_start, t_apply, old, new, model, plant, gains, period, d
         while t < tf - 1e-12:
             using_old = t < t_apply - 1e-12
             tr = old if using_old else new[i]
-            t_next = t_start + (tick + 1) * period if period > 0.0 else t + dt
+            t_next = t_start + (tick + 1) * period if held else t + dt
             t_next = min(t_next, tf)
-            if period > 0.0 and using_old:
+            if held and using_old:
                 t_next = min(t_next, max(t_apply, t + 1e-12))
-            tau = _force(x0, x1, x2, x3, t, tr, m1, m2, l2, j2, p2, d2, max_effort)
+            pos, vel, acc = sech_sample(t, tr[0], tr[1], tr[2], tr[3], tr[4])
+            tau = stage2_tau(x0, x1, x2, x3, pos, vel, acc, p2, d2, max_effort, law[0], law[1],
+                             law[2], law[3])
             if not using_old:   # peak and effort of the new parameters only (the past is fixed)
                 peak = max(peak, abs(tau))
                 effort += tau * tau * (t_next - t)
-            while t < t_next - 1e-12:
+            while t < t_next - 1e-12:   # held: the steps of one tick; else one step
                 h = min(dt, t_next - t)
-                if period > 0.0:
-                    ta = tb = tc = tau
-                    a1 = _deriv(x0, x1, x2, x3, ta, n1, n2, k2, i2)
-                    y0, y1 = x0 + 0.5 * h * a1[0], x1 + 0.5 * h * a1[1]
-                    y2, y3 = x2 + 0.5 * h * a1[2], x3 + 0.5 * h * a1[3]
-                    a2 = _deriv(y0, y1, y2, y3, tb, n1, n2, k2, i2)
-                    y0, y1 = x0 + 0.5 * h * a2[0], x1 + 0.5 * h * a2[1]
-                    y2, y3 = x2 + 0.5 * h * a2[2], x3 + 0.5 * h * a2[3]
-                    a3 = _deriv(y0, y1, y2, y3, tb, n1, n2, k2, i2)
-                    y0, y1 = x0 + h * a3[0], x1 + h * a3[1]
-                    y2, y3 = x2 + h * a3[2], x3 + h * a3[3]
-                    a4 = _deriv(y0, y1, y2, y3, tc, n1, n2, k2, i2)
-                else:  # continuous law: evaluated at every RK4 stage
-                    ta = _force(x0, x1, x2, x3, t, tr, m1, m2, l2, j2, p2, d2, max_effort)
-                    a1 = _deriv(x0, x1, x2, x3, ta, n1, n2, k2, i2)
-                    y0, y1 = x0 + 0.5 * h * a1[0], x1 + 0.5 * h * a1[1]
-                    y2, y3 = x2 + 0.5 * h * a1[2], x3 + 0.5 * h * a1[3]
-                    tb = _force(y0, y1, y2, y3, t + 0.5 * h, tr, m1, m2, l2, j2, p2, d2,
-                                max_effort)
-                    a2 = _deriv(y0, y1, y2, y3, tb, n1, n2, k2, i2)
-                    y0, y1 = x0 + 0.5 * h * a2[0], x1 + 0.5 * h * a2[1]
-                    y2, y3 = x2 + 0.5 * h * a2[2], x3 + 0.5 * h * a2[3]
-                    tb = _force(y0, y1, y2, y3, t + 0.5 * h, tr, m1, m2, l2, j2, p2, d2,
-                                max_effort)
-                    a3 = _deriv(y0, y1, y2, y3, tb, n1, n2, k2, i2)
-                    y0, y1 = x0 + h * a3[0], x1 + h * a3[1]
-                    y2, y3 = x2 + h * a3[2], x3 + h * a3[3]
-                    tc = _force(y0, y1, y2, y3, t + h, tr, m1, m2, l2, j2, p2, d2, max_effort)
-                    a4 = _deriv(y0, y1, y2, y3, tc, n1, n2, k2, i2)
-                x0 += h / 6.0 * (a1[0] + 2.0 * a2[0] + 2.0 * a3[0] + a4[0])
-                x1 += h / 6.0 * (a1[1] + 2.0 * a2[1] + 2.0 * a3[1] + a4[1])
-                x2 += h / 6.0 * (a1[2] + 2.0 * a2[2] + 2.0 * a3[2] + a4[2])
-                x3 += h / 6.0 * (a1[3] + 2.0 * a2[3] + 2.0 * a3[3] + a4[3])
+                mid = end = UNUSED_REFERENCE
+                if not held:
+                    mid = sech_sample(t + 0.5 * h, tr[0], tr[1], tr[2], tr[3], tr[4])
+                    end = sech_sample(t + h, tr[0], tr[1], tr[2], tr[3], tr[4])
+                x0, x1, x2, x3 = loop_step(x0, x1, x2, x3, h, tau, held, mid, end, p2, d2,
+                                           max_effort, law, sim)
                 t += h
             t = t_next
             tick += 1
@@ -157,13 +93,7 @@ def _py_loop(x_start, t_start, t_apply, old, new, model, plant, gains, period, d
         out[i, 5] = effort
 
 
-if HAVE_NUMBA:
-    _reference = numba.njit(cache=True, nogil=True)(_py_reference)
-    _force = numba.njit(cache=True, nogil=True)(_py_force)
-    _deriv = numba.njit(cache=True, nogil=True)(_py_deriv)
-    _loop = numba.njit(cache=True, nogil=True)(_py_loop)
-else:  # pragma: no cover
-    _reference, _force, _deriv, _loop = _py_reference, _py_force, _py_deriv, _py_loop
+_loop = kernel(_py_loop)
 
 
 def closed_loop_end_states(x_start, t_start: float, trajectories, robot: RobotParams,
