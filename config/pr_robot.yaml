@@ -52,6 +52,15 @@ pr_controller:
       hold_s: 10.0       # s, hold q1 at q1d after tf, then report DONE
       stage1_timeout_s: 60.0  # s (sim; offline: run time), stage 1 not ending (eq. 19) ->
                               # FAILED with the miss; 0 = never (graph only)
+    # What counts as arrival (issue 13; schema GoalTolerance; docs/nodes.md "MoveTo result"):
+    # a move succeeds only if it reaches DONE with every final error (at the end of the hold,
+    # the result's final_error) within these; a MoveTo goal's goal_tolerance entries > 0
+    # override them. pr-robot simulate / sweep judge their offline runs with these keys too.
+    tolerance:
+      q1_m: 0.001        # m, |q1 - q1_target|
+      q2_rad: 0.001      # rad, |q2 - q2_goal|
+      dq1_mps: 0.001     # m/s, |q1_dot|
+      dq2_radps: 0.001   # rad/s, |q2_dot|
     # Stage-2 correction (issue 7, correction.py, docs/robustness.md). Schema: CorrectionParams.
     correction:
       mode: paper                # paper: open loop as published; corrected: re-plan in stage 2

@@ -12,8 +12,15 @@ def human_summary(summary: dict[str, Any], reason: str) -> str:
     def fmt(values: Optional[list[float]]) -> str:
         return '-' if values is None else '[' + ', '.join(f'{v:+.5f}' for v in values) + ']'
     s1, plan, s2 = summary['stage1'], summary['plan'], summary['stage2']
+    name = summary.get('error_name')
+    if summary['success']:
+        verdict = 'ARRIVED' if name else 'DONE'
+    elif name == 'GOAL_TOLERANCE_VIOLATED':
+        verdict = 'MISSED: ' + (summary.get('error_string') or reason)
+    else:
+        verdict = 'FAILED: ' + (summary.get('error_string') or reason)
     lines = [f"{summary['case']}: x0={fmt(summary['x0'])} target={fmt(summary['target'])} "
-             f"-> {'DONE' if summary['success'] else 'FAILED: ' + reason}"]
+             f"-> {verdict}"]
     if s1['end_s'] is not None and s1['max_abs_force'] is not None:
         lines.append(f"  stage 1 ends {s1['end_s']:.3f} s at {fmt(s1['state'])}, "
                      f"max |tau1| {s1['max_abs_force']:.3f} N")
@@ -38,4 +45,24 @@ def human_summary(summary: dict[str, Any], reason: str) -> str:
     if summary['hold']['state'] is not None:
         lines.append(f"  after {summary['hold']['duration_s']:.2f} s hold: "
                      f"{fmt(summary['hold']['state'])}")
+    lines.append(arrival_line(summary))
     return '\n'.join(lines)
+
+
+def arrival_line(summary: dict[str, Any]) -> str:
+    """
+    Return the one line of the verdict: the error code and the errors at the end of the move
+    against the tolerances (issue 13), e.g. ``  result SUCCESSFUL (0): end errors q1 ...``.
+    """
+    arrival = summary.get('arrival') or {}
+    err, tol = arrival.get('error') or {}, arrival.get('tolerance') or {}
+    units = {'q1': 'm', 'q2': 'rad', 'dq1': 'm/s', 'dq2': 'rad/s'}
+
+    def one(k: str) -> str:
+        e = err.get(k)
+        text = '-' if e is None else f'{e:+.2e}'
+        return f"{k} {text} {units[k]} (tol {tol.get(k, float('nan')):g})"
+    t_s = arrival.get('t_s')
+    at = '' if t_s is None else f' at {t_s:.3f} s'
+    return (f"  result {summary.get('error_name', '?')} ({summary.get('error_code', '?')}):"
+            f" errors{at} " + ', '.join(one(k) for k in units))

@@ -66,7 +66,8 @@ from pr_robot_msgs.msg import ControllerStatus, PlanOptions
 from pr_robot_msgs.srv import PlanMove
 from pr_robot_planner.ros_io import DIRECT_OBJECTIVES, OBJECTIVE_CODES, OBJECTIVE_NAMES
 from pr_robot_model.params import (
-    declare_aliases, flat, FORCE_KEY, ForceLimit, from_section, LOOP_MODES, RobotParams)
+    declare_aliases, flat, FORCE_KEY, ForceLimit, from_section, GoalTolerance, LOOP_MODES,
+    RobotParams, TOLERANCE_PREFIX)
 from pr_robot_runtime.ros_io import (
     declare_schema,
     effort_command_cdr,
@@ -91,11 +92,15 @@ from std_msgs.msg import Float64MultiArray
 from pr_robot_control import ros_io
 from pr_robot_control.correction import corrected_gains, CorrectionParams, Corrector
 from pr_robot_control.laws import ControlGains
-from pr_robot_control.stages import ACTIVE_STAGES, Stage, TwoStageController
+from pr_robot_control.outcome import ErrorCode, Outcome, preempted
+from pr_robot_control.stages import ACTIVE_STAGES, plan_refused, Stage, TwoStageController
 
 MODES = LOOP_MODES   # ('lockstep', 'realtime'), defined once in pr_robot_model.params
 #: Stages after which a goal is finished.
 TERMINAL_STAGES = frozenset({Stage.DONE, Stage.FAILED, Stage.SAFE})
+#: The verdict of a goal that ended by a cancel or a pre-emption, whatever the core's stage
+#: (a goal cancelled before its first sample finds the previous move's DONE there).
+_OUTCOMES = {'cancelled': Outcome(ErrorCode.CANCELED, 'cancelled'), 'preempted': preempted()}
 
 
 @dataclass(frozen=True)
@@ -160,6 +165,8 @@ class ControllerNode(Node):
         own = declare_schema(self, ControllerNodeParams, 'node')
         spin = declare_schema(self, SpinSettings, 'spin')
         limit = declare_schema(self, ForceLimit, 'limits')
+        # what counts as arrival (issue 13): a goal's goal_tolerance entries > 0 override it
+        self.tolerance = declare_schema(self, GoalTolerance, TOLERANCE_PREFIX)
         # Stage-2 correction (issue 7): the same Corrector as `pr-robot simulate --mode corrected`.
         correction = declare_schema(self, CorrectionParams, 'correction')
         # one definition per value (issue 12): the force bound limits.max_effort_n saturates the
@@ -207,7 +214,8 @@ class ControllerNode(Node):
         self._last_rx = time.monotonic()       # wall time of the last sample received
         self._tau = 0.0
         self._held: Optional[tuple[float, np.ndarray]] = None  # lockstep: answer withheld
-        self._start: Optional[tuple[float, float, PlanOptions]] = None  # move to begin
+        self._start: Optional[tuple[float, float, PlanOptions, GoalTolerance]] = None
+        self._tol = self.tolerance              # the tolerance of the move under way
         self._start_wall = -math.inf  # realtime: a move begins on a sample received after this
         self._options = PlanOptions()
         self._direct = False                    # the move under way is a direct one
@@ -245,7 +253,8 @@ class ControllerNode(Node):
         if p.start_on_launch:
             if not all(math.isfinite(v) for v in (p.q1_target, p.q2_target)):
                 raise ValueError('start_on_launch needs finite node.q1_target, node.q2_target')
-            self._start = (p.q1_target, p.q2_target, self._goal_options(MoveTo.Goal()))
+            self._start = (p.q1_target, p.q2_target, self._goal_options(MoveTo.Goal()),
+                           self.tolerance)
         self.get_logger().info(f'{p.mode} controller ready ({self.objective})'
                                + (f' (move to {p.q1_target}, {p.q2_target} on the first '
                                   'sample)' if p.start_on_launch else ''))
@@ -292,7 +301,7 @@ class ControllerNode(Node):
         """One control step at sample (t s, x): stage machine, planner I/O, force out."""
         core = self.core
         if self._start is not None:
-            q1d, q2d, self._options = self._start
+            q1d, q2d, self._options, self._tol = self._start
             self._start = None
             self._direct = self._options.objective in DIRECT_OBJECTIVES
             if self._direct:
@@ -431,7 +440,7 @@ class ControllerNode(Node):
             t0 = max(t0, self._t + max(0.0, time.monotonic() - self._last_rx))
         if traj is None:
             self.get_logger().error(f'plan rejected: {why}')
-            self.core.reject_plan(why)
+            self.core.reject_plan(why, refused=plan_refused(resp))
         else:
             self.core.accept_trajectory(traj, q2_goal, t0)
         if self._held is not None:
@@ -499,8 +508,13 @@ class ControllerNode(Node):
                                       f'{goal.options.max_effort_n} N exceeds the force bound '
                                       f'limits.max_effort_n = {bound} N')
             return GoalResponse.REJECT
+        try:
+            tolerance = self.tolerance.overridden(goal.goal_tolerance)
+        except ValueError as exc:
+            self.get_logger().warning(f'move_to goal rejected: {exc}')
+            return GoalResponse.REJECT
         self._start = (float(goal.q1_target), float(goal.q2_target),
-                       self._goal_options(goal))
+                       self._goal_options(goal), tolerance)
         self._start_wall = time.monotonic()
         self._held = None
         return GoalResponse.ACCEPT
@@ -569,11 +583,14 @@ class ControllerNode(Node):
             plan_msg = copy.copy(plan_msg)
             plan_msg.b1, plan_msg.b2, plan_msg.tm, plan_msg.tf = (
                 traj.b1, traj.b2, traj.tm, traj.tf)
-        result = ros_io.result_msg(self.core, self._last_state(), plan_msg, self._t_start)
-        if outcome == 'preempted':
-            result.success, result.reason = False, 'preempted by a new goal'
+        result = ros_io.result_msg(self.core, self._last_state(), plan_msg, self._t_start,
+                                   self._tol,
+                                   outcome=_OUTCOMES.get(outcome))
         if self._replan_pool is not None and not self._direct:
             result.reason = '; '.join(filter(None, (result.reason, self._runahead_summary())))
+        if not result.success:
+            self.get_logger().warning(f'move_to result {result.error_code}: '
+                                      f'{result.error_string}')
         self._results[id(handle)] = (outcome, result)
         self._action.notify_execute(handle, self._result_of)
 
@@ -584,6 +601,13 @@ class ControllerNode(Node):
             goal_handle.abort()
             return MoveTo.Result(reason='no result')
         if outcome == 'cancelled':
+            goal_handle.canceled()
+        elif outcome == 'preempted':
+            # a pre-empted goal ends CANCELED, as ros2_control's joint_trajectory_controller
+            # ends one: EXECUTING -> CANCELING -> CANCELED (the action server's own cancel
+            # path makes the same private call; rclpy has no public one for a server-side
+            # cancel)
+            goal_handle._update_state(_rclpy.GoalEvent.CANCEL_GOAL)
             goal_handle.canceled()
         elif outcome == 'ended' and result.success:
             goal_handle.succeed()

@@ -44,10 +44,11 @@ import numpy as np
 import numpy.typing as npt
 from pr_robot_planner.sech_trajectory import sech_reference
 from pr_robot_model.dynamics import rk4_step
-from pr_robot_model.params import OBJECTIVES, RobotParams
+from pr_robot_model.params import GoalTolerance, OBJECTIVES, RobotParams
 
 from pr_robot_control.laws import ControlGains
-from pr_robot_control.stages import Stage, TwoStageController
+from pr_robot_control.outcome import COMPONENTS, judge, Outcome
+from pr_robot_control.stages import Failure, Stage, TwoStageController
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -103,11 +104,60 @@ class SimResult:
     replans: list = field(default_factory=list)
     #: 'paper_k' (two-stage method) or the direct planner's 'min_time' / 'min_effort'
     objective: str = 'paper_k'
+    #: why a FAILED / SAFE run ended (the core's :attr:`TwoStageController.failure`)
+    failure: Failure = Failure.NONE
+    #: the goal tolerances the run is judged with (issue 13; None: the schema's defaults)
+    tolerance: Optional[GoalTolerance] = None
+    #: a verdict made elsewhere and the state it judged, (t s, [4 floats]) at the end of the
+    #: move: ``pr-robot launch`` passes the controller node's MoveTo result (its error_code,
+    #: error_string, final_state), so the graph's summary reports what the node decided
+    given_outcome: Optional[Outcome] = None
+    given_end: Optional[tuple[float, list[float]]] = None
+
+    @property
+    def end_t_s(self) -> Optional[float]:
+        """Time (s) of the end of the move: the sample at which it reached DONE (the end of
+        the hold) or FAILED / SAFE; the state there is what :attr:`outcome` judges."""
+        if self.given_end is not None:
+            return self.given_end[0]
+        return float(self.t[-1]) if len(self.t) else None
+
+    @property
+    def end_state(self) -> Optional[list[float]]:
+        """The state [q1, q2, q1_dot, q2_dot] at :attr:`end_t_s` (the MoveTo final_state)."""
+        if self.given_end is not None:
+            return [float(v) for v in self.given_end[1]]
+        return [float(v) for v in self.x[-1]] if len(self.x) else None
+
+    @property
+    def end_error(self) -> list[float]:
+        """[q1 - q1d, q2 - q2_goal, q1_dot, q2_dot] at the end (the MoveTo final_error)."""
+        x = self.end_state
+        if x is None:
+            return [math.nan] * 4
+        return [x[0] - self.target[0], x[1] - self.q2_goal, x[2], x[3]]
+
+    @property
+    def goal_tolerance(self) -> GoalTolerance:
+        """The tolerances judged against (the run's, else the schema's defaults)."""
+        return self.tolerance if self.tolerance is not None else GoalTolerance()
+
+    @property
+    def outcome(self) -> Outcome:
+        """
+        The run's error code and error string, judged exactly as the controller node judges
+        a MoveTo goal (:func:`pr_robot_control.outcome.judge` of the final stage and the
+        error at the end of the move), unless :attr:`given_outcome` carries the node's.
+        """
+        if self.given_outcome is not None:
+            return self.given_outcome
+        return judge(self.final_stage, self.failure, self.reason, self.end_error,
+                     self.goal_tolerance)
 
     @property
     def success(self) -> bool:
-        """True when the move went through stage 2 and the hold and reported DONE."""
-        return self.final_stage is Stage.DONE
+        """True only when the move reached DONE with every final error within tolerance."""
+        return self.outcome.success
 
     def _index_at(self, time_s: float) -> int:
         return int(np.argmin(np.abs(self.t - time_s)))
@@ -185,7 +235,10 @@ class SimResult:
 
         "final" is the state at tf with errors against q1d and the plan's q2_goal; "hold" is
         the state at the end of the hold; "correction" (corrected mode only) the re-plans.
-        Entries that do not exist for a failed run are None.
+        "success" is true only for error_code 0 (issue 13): "error_code" / "error_name" /
+        "error_string" are the MoveTo result's, judged on "arrival" (the state at the end of
+        the move, its errors and the tolerances). Entries that do not exist for a failed run
+        are None.
         """
         q1d = self.target[0]
         switch = self.switch_s
@@ -205,6 +258,7 @@ class SimResult:
             error = {'q1': None, 'q2': None, 'dq1': None, 'dq2': None}
         hold_start = self.stage_times.get(Stage.HOLD)
         hold_end = self.stage_times.get(Stage.DONE)
+        outcome = self.outcome
         out = {
             'case': self.case,
             'x0': [float(v) for v in self.x0],
@@ -220,6 +274,15 @@ class SimResult:
         }
         out['objective'] = self.objective
         out.update(self.maneuver())
+        # issue 13: what the move means (the MoveTo result's error_code, error_string and
+        # final_error against goal_tolerance, judged at the end of the move)
+        out['error_code'] = int(outcome.code)
+        out['error_name'] = outcome.code.name
+        out['error_string'] = outcome.error_string
+        out['arrival'] = {
+            't_s': _number(self.end_t_s), 'state': self.end_state,
+            'error': {k: _number(v) for k, v in zip(COMPONENTS, self.end_error)},
+            'tolerance': dict(zip(COMPONENTS, self.goal_tolerance.as_list()))}
         if self.objective != 'paper_k' and plan is not None:
             out['plan']['family'] = getattr(plan, 'family', None)
             out['plan']['parameters'] = [float(v) for v in getattr(plan, 'parameters', ())]
@@ -244,7 +307,8 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
              plant: Optional[RobotParams] = None, noise_std: float = 0.0,
              noise_seed: int = 0, objective: str = 'paper_k', direct_params: Any = None,
              max_effort_n: Optional[float] = None,
-             duration_s: Optional[float] = None) -> SimResult:
+             duration_s: Optional[float] = None,
+             tolerance: Optional[GoalTolerance] = None) -> SimResult:
     """
     Run one whole move from ``x0`` to ``target`` = (q1d, q2d) and return its :class:`SimResult`.
 
@@ -295,6 +359,9 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
     direct_params, max_effort_n, duration_s
         The direct planner's ``DirectParams`` (default: the parameters file's), force bound
         (N) and min_effort duration (s); None takes the planner's defaults.
+    tolerance : GoalTolerance or None
+        What counts as arrival (``tolerance.*`` of the parameters file, as the controller
+        node reads it); None: the schema's defaults (1e-3 each, the file's values too).
 
     """
     wall0 = time.perf_counter()
@@ -423,4 +490,5 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
         stage=np.array(stages, dtype=int), plan=plan, stage_times=ctl.stage_times,
         final_stage=ctl.stage, reason=ctl.reason, q2_goal=ctl.q2_goal, hold_s=ctl.hold_s,
         control_period=control_period, dt=dt, wall_s=time.perf_counter() - wall0, mode=mode,
-        trajectory=ctl.trajectory, replans=list(corrector.history), objective=objective)
+        trajectory=ctl.trajectory, replans=list(corrector.history), objective=objective,
+        failure=ctl.failure, tolerance=tolerance)

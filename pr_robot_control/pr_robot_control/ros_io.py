@@ -16,8 +16,10 @@ from pr_robot_msgs.msg import ControllerStatus, Plan, PlanOptions
 from pr_robot_msgs.srv import PlanMove
 from pr_robot_planner.plan_reference import reference_from_plan
 from pr_robot_planner.ros_io import RESPONSE_FIELDS
+from pr_robot_model.params import GoalTolerance
 from pr_robot_runtime.ros_io import NS_PER_S, time_msg
 
+from pr_robot_control.outcome import judge, Outcome
 from pr_robot_control.stages import PlanRequest, Stage, TwoStageController
 
 #: ``ControllerStatus.stage_name`` per stage (the message's constant names).
@@ -105,19 +107,31 @@ def feedback_msg(core: TwoStageController, t: float, x) -> MoveTo.Feedback:
     return fb
 
 
-def result_msg(core: TwoStageController, x, plan: Plan, t_start: float) -> MoveTo.Result:
+def result_msg(core: TwoStageController, x, plan: Plan, t_start: float,
+               tolerance: GoalTolerance | None = None,
+               outcome: Optional[Outcome] = None) -> MoveTo.Result:
     """
     Return the MoveTo result of the move that started at ``t_start`` (s) with final state ``x``.
 
-    ``final_error`` is [q1 − q1_target, q2 − q2_goal, q̇1, q̇2]; stage end times are seconds
-    since the start (0 for a stage that did not end).
+    ``final_error`` is [q1 − q1_target, q2 − q2_goal, q̇1, q̇2] of ``x``; ``error_code`` /
+    ``error_string`` / ``success`` are :func:`pr_robot_control.outcome.judge` of the core's
+    stage and that error against ``tolerance`` (default: the schema's, 1e-3 each), unless
+    ``outcome`` is given (a pre-emption); ``success`` is true only for SUCCESSFUL. Stage end
+    times are seconds since the start (0 for a stage that did not end).
     """
     res = MoveTo.Result()
-    res.success = core.stage is Stage.DONE
-    res.reason = '' if res.success else (core.reason or STAGE_NAMES[core.stage])
+    tolerance = tolerance if tolerance is not None else GoalTolerance()
     res.final_state = _finite_or_nan(x)
     res.final_error = [float(x[0] - core.q1d), float(x[1] - core.q2_goal), float(x[2]),
                        float(x[3])]
+    if outcome is None:
+        outcome = judge(core.stage, core.failure, core.reason or STAGE_NAMES[core.stage],
+                        res.final_error, tolerance)
+    res.goal_tolerance = tolerance.as_list()
+    res.error_code = int(outcome.code)
+    res.error_string = outcome.error_string
+    res.success = outcome.success
+    res.reason = outcome.error_string
     res.q2_goal = float(core.q2_goal)
     times = core.stage_times
     if Stage.AWAIT_PLAN in times:

@@ -100,6 +100,18 @@ def predict_held_state(x: FloatArray, q1d: float, lead_s: float, gains: ControlG
     return x
 
 
+def plan_refused(result: Any) -> bool:
+    """
+    True for a failed plan (a ``PlanResult``, ``DirectPlan`` or ``PlanMove`` response) that
+    the planner refused before any evaluation: ``evaluations == 0`` (outside its request
+    limits, an unreachable q2 target), i.e. the goal was invalid rather than the plan failed.
+    """
+    if getattr(result, 'success', False):
+        return False
+    evaluations = getattr(result, 'evaluations', None)
+    return evaluations is not None and int(evaluations) == 0
+
+
 class Stage(enum.IntEnum):
     """The controller's stage; the values are the ``ControllerStatus`` message constants."""
 
@@ -111,6 +123,17 @@ class Stage(enum.IntEnum):
     DONE = 5
     FAILED = 6
     SAFE = 7
+
+
+class Failure(str, enum.Enum):
+    """Why a move ended in FAILED or SAFE (:attr:`TwoStageController.failure`; issue 13)."""
+
+    NONE = ''
+    PLAN = 'plan'                      # reject_plan(): the planner failed or no plan came
+    REFUSED = 'refused'                # reject_plan(refused=True): request refused as invalid
+    STAGE1_TIMEOUT = 'stage1_timeout'  # eq. (19) not met within stage1_timeout_s
+    FAULT = 'fault'                    # go_safe(): lost input, non-finite state
+    CANCELLED = 'cancelled'            # cancel()
 
 
 #: Stages in which a move is under way (start() has been called and nothing ended it).
@@ -197,6 +220,7 @@ class TwoStageController:
         """Forget any move and return to IDLE (zero force)."""
         self._stage = Stage.IDLE
         self._reason = ''
+        self._failure = Failure.NONE
         self._stage_times: dict[Stage, float] = {}
         self._q1d = math.nan
         self._q2d = math.nan
@@ -219,6 +243,11 @@ class TwoStageController:
     def reason(self) -> str:
         """Why the controller is FAILED or SAFE ('' otherwise)."""
         return self._reason
+
+    @property
+    def failure(self) -> Failure:
+        """Why the controller is FAILED or SAFE (:class:`Failure`; NONE otherwise)."""
+        return self._failure
 
     @property
     def stage_times(self) -> dict[Stage, float]:
@@ -349,6 +378,7 @@ class TwoStageController:
                     f'|q1 - q1d| = {abs(x[Q1] - self._q1d):.3g} m, |q1_dot| = '
                     f'{abs(x[DQ1]):.3g} m/s (eq. 19 needs <= {self.gains.e1:g} m, '
                     f'{self.gains.e2:g} m/s)')
+                self._failure = Failure.STAGE1_TIMEOUT
                 self._enter(Stage.FAILED, float(t))
         elif self._stage is Stage.AWAIT_PLAN and self._switch is None and self._direct:
             self._record_direct_start(t)
@@ -415,7 +445,8 @@ class TwoStageController:
         if not self.wants_plan():
             return False
         if not getattr(result, 'success', False):
-            self.reject_plan(getattr(result, 'reason', '') or 'planner failed')
+            self.reject_plan(getattr(result, 'reason', '') or 'planner failed',
+                             refused=plan_refused(result))
             return False
         reference = getattr(result, 'reference', None)
         if reference is None:
@@ -465,15 +496,22 @@ class TwoStageController:
         self._trajectory = trajectory
         return True
 
-    def reject_plan(self, reason: str) -> None:
-        """End the move as FAILED with ``reason``; the stage-1 law keeps holding q1 at q1d."""
+    def reject_plan(self, reason: str, refused: bool = False) -> None:
+        """
+        End the move as FAILED with ``reason``; the stage-1 law keeps holding q1 at q1d.
+
+        ``refused``: the planner refused the request as invalid before planning (failure
+        REFUSED, reported as INVALID_GOAL), else the plan failed (PLAN).
+        """
         if self._stage in ACTIVE_STAGES:
             self._reason = reason or 'plan rejected'
+            self._failure = Failure.REFUSED if refused else Failure.PLAN
             self._enter(Stage.FAILED, self._now())
 
     def go_safe(self, reason: str) -> None:
         """Enter SAFE with ``reason``: zero force from now on (lost input, fault)."""
         self._reason = reason or 'safe stop'
+        self._failure = Failure.FAULT
         self._enter(Stage.SAFE, self._now())
 
     def cancel(self) -> None:
@@ -488,6 +526,7 @@ class TwoStageController:
         if self._last_x is not None:
             self._hold_target = self._last_x[Q1]
         self._reason = 'cancelled'
+        self._failure = Failure.CANCELLED
         self._enter(Stage.FAILED, self._now())
 
     def _now(self) -> float:

@@ -241,6 +241,59 @@ class TrackingGains:
         'range': (1e-6, 1e4)})
 
 
+#: The section and key prefix of :class:`GoalTolerance` (the controller node's section; the
+#: offline run reads the same keys).
+TOLERANCE_SECTION = 'pr_controller'
+TOLERANCE_PREFIX = 'tolerance'
+
+
+@dataclass(frozen=True)
+class GoalTolerance:
+    """
+    What counts as arrival: the largest final errors of a move that succeeds (issue 13).
+
+    YAML keys ``tolerance.<field>`` in the ``pr_controller`` section; the controller node
+    judges every MoveTo goal with them (a goal's ``goal_tolerance`` entries > 0 override them)
+    and ``pr-robot simulate`` / ``sweep`` judge their offline runs with the very same keys and
+    defaults. The errors judged are the move's final error [q1 - q1d, q2 - q2_goal, q1_dot,
+    q2_dot] at its end (the end of the hold, the state the MoveTo result reports).
+    """
+
+    q1_m: float = field(default=1e-3, metadata={
+        'doc': 'm, largest |q1 - q1_target| at the end of a successful move',
+        'range': (0.0, 1e6)})
+    q2_rad: float = field(default=1e-3, metadata={
+        'doc': 'rad, largest |q2 - q2_goal| at the end of a successful move',
+        'range': (0.0, 1e6)})
+    dq1_mps: float = field(default=1e-3, metadata={
+        'doc': 'm/s, largest |q1_dot| at the end of a successful move', 'range': (0.0, 1e6)})
+    dq2_radps: float = field(default=1e-3, metadata={
+        'doc': 'rad/s, largest |q2_dot| at the end of a successful move',
+        'range': (0.0, 1e6)})
+
+    def as_list(self) -> list[float]:
+        """[q1 m, q2 rad, q1_dot m/s, q2_dot rad/s], the order of MoveTo's goal_tolerance."""
+        return [self.q1_m, self.q2_rad, self.dq1_mps, self.dq2_radps]
+
+    def overridden(self, per_goal) -> 'GoalTolerance':
+        """
+        Return these tolerances with the entries of ``per_goal`` (4 numbers, the MoveTo
+        goal's ``goal_tolerance``) that are > 0 in their place (0 / negative = configured).
+        ValueError for a NaN entry (+inf is allowed: that component is not judged).
+        """
+        values = [float(v) for v in per_goal]
+        if len(values) != 4 or any(math.isnan(v) for v in values):
+            raise ValueError(f'goal_tolerance needs 4 numbers (not NaN), got {values}')
+        mine = self.as_list()
+        return GoalTolerance(*[v if v > 0.0 else c for v, c in zip(values, mine)])
+
+
+def load_tolerance(path: str | os.PathLike | None = None) -> GoalTolerance:
+    """Return the goal tolerances of ``config/pr_robot.yaml`` (``pr_controller`` →
+    ``tolerance.*``)."""
+    return from_section(GoalTolerance, load_section(TOLERANCE_SECTION, path), TOLERANCE_PREFIX)
+
+
 #: The fields of ``pr_robot_runtime.ros_io.SpinSettings`` (``spin.*``), which were ``sim.*``
 #: on pr_sim and ``node.*`` on pr_controller before issue 12.
 SPIN_FIELDS = ('executor', 'loop', 'busy_wait_s', 'rt_priority', 'cpu', 'lock_memory',

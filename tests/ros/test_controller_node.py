@@ -19,6 +19,11 @@ DT = 0.01
 # q1 starts at its target: stage 1 ends at once and the move is mostly stage 2
 X0 = [0.1, 0.6, 0.0, 0.0]
 TARGET = (0.1, 1.0)
+#: The goal tolerance of these graphs (tolerance.*): the coarse 10 ms step and the short hold
+#: do not give the paper's accuracy (q1 ends ~1e-2 m off here), and these tests check the
+#: action's mechanics, not the accuracy; the arrival tests give each goal its own tolerance.
+COARSE_TOLERANCE = {'tolerance.q1_m': 0.05, 'tolerance.q2_rad': 0.05,
+                    'tolerance.dq1_mps': 0.05, 'tolerance.dq2_radps': 0.05}
 
 
 def _config(node_name, **extra):
@@ -46,7 +51,7 @@ class Graph:
 
         sim = {'sim.dt_s': DT, 'sim.x0': X0, 'sim.resend_period_s': 0.05}
         sim.update(sim_extra or {})
-        ctl = {'controller.hold_s': 0.5, 'node.plan_seed': 3}
+        ctl = {'controller.hold_s': 0.5, 'node.plan_seed': 3, **COARSE_TOLERANCE}
         ctl.update(controller_extra or {})
         self.sim = SimNode(context=context, parameter_overrides=_config('pr_sim', **sim))
         self.planner = (planner_cls or PlannerNode)(context=context,
@@ -88,11 +93,11 @@ def graph(ros_context, request):
         g.close()
 
 
-def _send_goal(graph, spin_until, feedback):
+def _send_goal(graph, spin_until, feedback, **fields):
     from pr_robot_msgs.action import MoveTo
 
     assert graph.action.wait_for_server(timeout_sec=WAIT_S)
-    goal = MoveTo.Goal(q1_target=TARGET[0], q2_target=TARGET[1])
+    goal = MoveTo.Goal(q1_target=TARGET[0], q2_target=TARGET[1], **fields)
     future = graph.action.send_goal_async(goal, feedback_callback=feedback.append)
     assert spin_until(graph.executor, future.done, WAIT_S)
     handle = future.result()
@@ -114,6 +119,10 @@ def test_move_to_runs_both_stages_with_feedback_and_plans_from_the_measured_stat
     result = wrapped.result
     assert wrapped.status == GoalStatus.STATUS_SUCCEEDED, result.reason
     assert result.success and result.reason == ''
+    assert result.error_code == result.SUCCESSFUL and result.error_string == ''
+    # a goal without goal_tolerance is judged with the configured tolerance.*
+    assert list(result.goal_tolerance) == [0.05] * 4
+    assert all(abs(e) <= 0.05 for e in result.final_error)
     assert graph.stages()[-5:] == [S.STAGE_1, S.STAGE_AWAIT_PLAN, S.STAGE_2, S.STAGE_HOLD,
                                    S.STAGE_DONE]
     fb_stages = {fb.feedback.stage for fb in feedback}
@@ -151,6 +160,8 @@ def test_cancel_holds_q1_and_reports(graph, spin_until):
     wrapped = result_future.result()
     assert wrapped.status == GoalStatus.STATUS_CANCELED
     assert wrapped.result.reason == 'cancelled' and not wrapped.result.success
+    assert wrapped.result.error_code == wrapped.result.CANCELED
+    assert wrapped.result.error_string == 'cancelled'
     failed = [m for m in graph.status if m.stage == S.STAGE_FAILED]
     assert failed and failed[0].reason == 'cancelled'
     q1_at_cancel = failed[0].state[0]
@@ -281,6 +292,155 @@ def test_direct_objective_moves_without_stage_1_and_a_goal_may_choose_the_paper(
     # a goal asking for the paper's method gets stage 1 and a sech plan
     graph.status.clear()
     wrapped = move(PlanOptions(objective=PlanOptions.OBJECTIVE_PAPER_K))
-    assert wrapped.status == GoalStatus.STATUS_SUCCEEDED, wrapped.result.reason
+    # it reaches DONE; from the min_time move's end state, with this graph's 10 ms tick and
+    # 0.5 s hold, it ends ~1 rad off q2 (measured: q2 +1.26 rad, dq2 +0.33 rad/s), which the
+    # result must say: GOAL_TOLERANCE_VIOLATED, aborted (issue 13), unless it does arrive
+    res = wrapped.result
+    assert graph.status[-1].stage == S.STAGE_DONE, res.reason
+    within = all(abs(e) <= t for e, t in zip(res.final_error, res.goal_tolerance))
+    assert res.success is within and (res.error_code == res.SUCCESSFUL) is within
+    assert res.error_code in (res.SUCCESSFUL, res.GOAL_TOLERANCE_VIOLATED), res.error_string
+    assert wrapped.status == (GoalStatus.STATUS_SUCCEEDED if within
+                              else GoalStatus.STATUS_ABORTED)
     assert S.STAGE_1 in [m.stage for m in graph.status]
     assert wrapped.result.plan.family == 'sech2'
+
+
+# ------------------------------------------------------------ issue 13: results that mean arrival
+def _result(graph, spin_until, handle, wait_s=WAIT_S):
+    future = handle.get_result_async()
+    assert spin_until(graph.executor, future.done, wait_s)
+    return future.result()
+
+
+def test_a_move_outside_its_goal_tolerance_is_aborted_with_the_miss(graph, spin_until):
+    """The same move as the success test, with a goal tolerance it cannot meet."""
+    from action_msgs.msg import GoalStatus
+    from pr_robot_msgs.action import MoveTo
+    from pr_robot_msgs.msg import ControllerStatus as S
+
+    tight = [1e-9, -1.0, 0.0, 1e-9]   # q2: negative, q1_dot: zero = the configured 0.05
+    handle = _send_goal(graph, spin_until, [], goal_tolerance=tight)
+    wrapped = _result(graph, spin_until, handle)
+    res = wrapped.result
+    assert graph.stages()[-1] == S.STAGE_DONE   # the stage machine did finish ...
+    assert wrapped.status == GoalStatus.STATUS_ABORTED   # ... but the move did not arrive
+    assert res.error_code == MoveTo.Result.GOAL_TOLERANCE_VIOLATED and not res.success
+    assert list(res.goal_tolerance) == [1e-9, 0.05, 0.05, 1e-9]
+    assert 'goal tolerance violated' in res.error_string and 'q1 |' in res.error_string
+    assert res.reason == res.error_string
+    assert abs(res.final_error[0]) > 1e-9
+
+
+@pytest.mark.parametrize('graph', [{'controller_extra': {'node.joint_state_timeout_s': 0.3}}],
+                         indirect=True)
+def test_a_fault_ends_the_goal_aborted_with_fault(graph, spin_until):
+    from action_msgs.msg import GoalStatus
+    from pr_robot_msgs.action import MoveTo
+    from pr_robot_msgs.msg import ControllerStatus as S
+    from std_srvs.srv import SetBool
+
+    feedback = []
+    handle = _send_goal(graph, spin_until, feedback)
+    assert spin_until(graph.executor, lambda: S.STAGE_2 in graph.stages(), WAIT_S)
+    pause = graph.probe.create_client(SetBool, '/pr_sim/pause')
+    assert pause.wait_for_service(timeout_sec=WAIT_S)
+    pause.call_async(SetBool.Request(data=True))   # the sim goes silent: SAFE
+    wrapped = _result(graph, spin_until, handle)
+    assert wrapped.status == GoalStatus.STATUS_ABORTED
+    assert wrapped.result.error_code == MoveTo.Result.FAULT and not wrapped.result.success
+    assert 'joint_states lost' in wrapped.result.error_string
+
+
+@pytest.mark.parametrize('graph', [{'controller_extra': {'controller.stage1_timeout_s': 0.5}}],
+                         indirect=True)
+def test_a_stage_1_that_does_not_end_is_a_stage1_timeout(graph, spin_until):
+    from action_msgs.msg import GoalStatus
+    from pr_robot_msgs.action import MoveTo
+
+    assert graph.action.wait_for_server(timeout_sec=WAIT_S)
+    # 1 m from X0's q1: eq. (19) cannot hold within 0.5 s
+    future = graph.action.send_goal_async(MoveTo.Goal(q1_target=1.1, q2_target=TARGET[1]))
+    assert spin_until(graph.executor, future.done, WAIT_S) and future.result().accepted
+    wrapped = _result(graph, spin_until, future.result())
+    assert wrapped.status == GoalStatus.STATUS_ABORTED
+    assert wrapped.result.error_code == MoveTo.Result.STAGE1_TIMEOUT
+    assert 'stage 1 did not end' in wrapped.result.error_string
+
+
+def _failing_planner_cls(evaluations):
+    """A planner that answers every request with a failure after ``evaluations``."""
+    from pr_robot_planner.planner_node import PlannerNode
+
+    class FailingPlanner(PlannerNode):
+        async def _on_plan_move(self, request, response):
+            response.success = False
+            response.reason = f'test planner: no plan ({evaluations} evaluations)'
+            response.evaluations = evaluations
+            response.q2_goal = math.nan
+            return response
+    return FailingPlanner
+
+
+@pytest.mark.parametrize('graph', [{'planner_cls': _failing_planner_cls(17)}], indirect=True)
+def test_a_planner_failure_is_plan_failed(graph, spin_until):
+    from action_msgs.msg import GoalStatus
+    from pr_robot_msgs.action import MoveTo
+
+    wrapped = _result(graph, spin_until, _send_goal(graph, spin_until, []))
+    assert wrapped.status == GoalStatus.STATUS_ABORTED
+    assert wrapped.result.error_code == MoveTo.Result.PLAN_FAILED
+    assert 'test planner: no plan' in wrapped.result.error_string
+    assert not wrapped.result.success
+
+
+def test_a_request_the_planner_refuses_is_an_invalid_goal(graph, spin_until):
+    """The real planner refuses a time budget above limits.max_time_budget_s before planning."""
+    from action_msgs.msg import GoalStatus
+    from pr_robot_msgs.action import MoveTo
+    from pr_robot_msgs.msg import PlanOptions
+
+    handle = _send_goal(graph, spin_until, [], options=PlanOptions(time_budget_s=1e4))
+    wrapped = _result(graph, spin_until, handle)
+    assert wrapped.status == GoalStatus.STATUS_ABORTED
+    assert wrapped.result.error_code == MoveTo.Result.INVALID_GOAL, wrapped.result.error_string
+    assert 'time_budget_s' in wrapped.result.error_string and not wrapped.result.success
+
+
+def test_a_preempted_goal_ends_canceled(graph, spin_until):
+    from action_msgs.msg import GoalStatus
+    from pr_robot_msgs.action import MoveTo
+    from pr_robot_msgs.msg import ControllerStatus as S
+
+    feedback = []
+    first = _send_goal(graph, spin_until, feedback)
+    assert spin_until(graph.executor, lambda: any(
+        f.feedback.stage == S.STAGE_2 for f in feedback), WAIT_S)
+    second = _send_goal(graph, spin_until, [])
+    wrapped = _result(graph, spin_until, first)
+    assert wrapped.status == GoalStatus.STATUS_CANCELED
+    assert wrapped.result.error_code == MoveTo.Result.CANCELED and not wrapped.result.success
+    assert wrapped.result.error_string == 'preempted by a new goal'
+    # the new goal runs and arrives (the configured coarse tolerance)
+    later = _result(graph, spin_until, second)
+    assert later.status == GoalStatus.STATUS_SUCCEEDED, later.result.error_string
+    assert later.result.error_code == MoveTo.Result.SUCCESSFUL
+
+
+def test_a_goal_with_a_nan_tolerance_is_rejected(graph, spin_until):
+    from pr_robot_msgs.action import MoveTo
+
+    assert graph.action.wait_for_server(timeout_sec=WAIT_S)
+    goal = MoveTo.Goal(q1_target=TARGET[0], q2_target=TARGET[1],
+                       goal_tolerance=[math.nan, 0.0, 0.0, 0.0])
+    future = graph.action.send_goal_async(goal)
+    assert spin_until(graph.executor, future.done, WAIT_S)
+    assert not future.result().accepted
+
+
+def test_error_codes_are_the_message_constants():
+    from pr_robot_control.outcome import ErrorCode
+    from pr_robot_msgs.action import MoveTo
+
+    for code in ErrorCode:
+        assert getattr(MoveTo.Result, code.name) == code.value

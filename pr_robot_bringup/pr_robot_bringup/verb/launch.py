@@ -19,8 +19,12 @@ simulate``, built from the messages the graph carried (joint_states, controller/
 in the action result), plus ``"wall_s"`` and ``"mode"``. ``--robots N`` runs N
 simulator+controller pairs in namespaces ``/r1`` … ``/rN`` against one planner.
 
-Exit codes: 0 every move reached DONE; 1 a move failed (planner failure, fault, timeout) or a
-process died; 2 bad usage.
+Exit codes: 0 every move arrived (reached DONE within its goal tolerance, the controller's
+``tolerance.*``: the MoveTo result's error_code SUCCESSFUL); 1 a move missed its tolerance
+(GOAL_TOLERANCE_VIOLATED) or failed (planner failure, fault, timeout) or a process died; 2 bad
+usage. The summary carries the node's ``error_code`` / ``error_name`` / ``error_string`` and
+``arrival`` (the final state and errors at the end of the move, and the tolerances); with
+``--json`` the verdict line (code and final errors) also goes to stderr.
 """
 
 from __future__ import annotations
@@ -39,7 +43,7 @@ from typing import Any, Optional
 
 from pr_robot_bringup.graph import NODES, Graph, find_executable, write_params
 from pr_robot_bringup.move_args import add_move_arguments, default_duration, resolve_move
-from pr_robot_bringup.report import human_summary
+from pr_robot_bringup.report import arrival_line, human_summary
 from pr_robot_bringup.trace import joint_trace, stage_changes
 from pr_robot_model.params import CORRECTION_MODES, LOOP_MODES as MODES, OBJECTIVES
 
@@ -238,6 +242,8 @@ def run_launch(args: argparse.Namespace) -> int:
         'robots': summaries, 'success': all(s['success'] for s in summaries), 'wall_s': wall,
         'mode': args.mode}
     if args.json:
+        for s in summaries:   # the verdict, readable (make demo shows it)
+            print((s.get('robot') or s['case']) + arrival_line(s), file=sys.stderr)
         sys.stdout.write(json.dumps(out) + '\n')
     else:
         for s in summaries:
@@ -451,6 +457,10 @@ def summary_from_graph(case: str, x0, target, seed: int, states: list, status: l
     and the stages go into :class:`pr_robot_control.offline.SimResult`, whose ``summary()``
     makes the JSON, so both commands report the same quantities the same way.
 
+    ``success``, ``error_code``, ``error_name``, ``error_string`` and ``arrival`` are the
+    controller node's verdict (the MoveTo result: its final_state at the end of the move,
+    judged against its goal_tolerance), not re-judged here; no result is a FAULT.
+
     ``final`` is the state at tf. The simulator steps on a fixed grid and tf falls between two
     samples; like ``pr-robot simulate`` (which shortens that one step), the state at tf is
     the last sample before tf advanced by the core's ``rk4_step`` over the remaining
@@ -464,7 +474,9 @@ def summary_from_graph(case: str, x0, target, seed: int, states: list, status: l
     """
     import numpy as np
     from pr_robot_control.offline import SimResult
+    from pr_robot_control.outcome import ErrorCode, Outcome
     from pr_robot_control.stages import TIME_EPS_S, Stage
+    from pr_robot_model.params import GoalTolerance
     from pr_robot_model.dynamics import rk4_step
     from pr_robot_planner.ros_io import OBJECTIVE_NAMES
     from pr_robot_runtime.ros_io import stamp_ns
@@ -517,13 +529,23 @@ def summary_from_graph(case: str, x0, target, seed: int, states: list, status: l
             tau = np.insert(tau, k + 1, tau[k])
             stage = np.insert(stage, k + 1, int(Stage.HOLD))
             source = 'substep'
+    # the verdict is the controller node's (its MoveTo result, judged at the end of the move
+    # against the goal's tolerance), with the state it judged; no result: a FAULT
+    if result is not None:
+        given = Outcome(ErrorCode(int(result.error_code)), result.error_string)
+        end_t = stage_times.get(final_stage, float(t[-1]) if len(t) else math.nan)
+        end = (end_t, [float(v) for v in result.final_state])
+        tolerance = GoalTolerance(*[float(v) for v in result.goal_tolerance])
+    else:
+        given, end, tolerance = Outcome(ErrorCode.FAULT, 'no result'), None, None
     run = SimResult(
         case=case, x0=[float(v) for v in x0], target=[float(v) for v in target], seed=seed,
         t=t, x=x, tau1=tau, stage=stage, plan=plan if plan is not None and plan.success
         else None, stage_times=stage_times, final_stage=final_stage,
         reason=result.reason if result is not None else 'no result',
         q2_goal=float(result.q2_goal) if result is not None else math.nan, hold_s=hold_s,
-        control_period=dt, dt=dt, objective=objective)
+        control_period=dt, dt=dt, objective=objective, tolerance=tolerance,
+        given_outcome=given, given_end=end)
     summary = run.summary()
     summary['final']['source'] = source
     summary['reason'] = run.reason

@@ -20,9 +20,13 @@ the start state (no stage 1; docs/direct.md). The summary's ``objective``, ``dur
 Units: x0 = [q1, q2, q1_dot, q2_dot] in m, rad, m/s, rad/s; target = [q1d, q2d] in m, rad;
 times in s. With ``--json`` exactly one JSON object (the summary of
 :meth:`pr_robot_control.offline.SimResult.summary`) goes to stdout; logs go to stderr.
-Exit 0 when the move reached DONE, 1 when it failed (the reason is logged), 2 on bad usage.
-"success" says the move went through stage 2 and the hold; its accuracy is "final.error"
-(a warning is logged when an error exceeds 1e-3).
+Exit 0 when the move arrived, 1 when it failed or missed (the reason is logged), 2 on bad
+usage. "success" is true only when the move reached DONE *and* its errors at the end of the
+move ("arrival": the end of the hold, the state a MoveTo result reports) are within the
+goal tolerances ``tolerance.*`` of the parameters file (default 1e-3 m, rad, m/s, rad/s),
+judged as the controller node judges a goal; "error_code" / "error_name" / "error_string"
+are the MoveTo result's (SUCCESSFUL 0, GOAL_TOLERANCE_VIOLATED -5, PLAN_FAILED -10, ...;
+docs/nodes.md). "final.error" stays the error at tf.
 """
 
 from __future__ import annotations
@@ -39,11 +43,6 @@ from pr_robot_bringup.report import human_summary
 from pr_robot_model.params import CORRECTION_MODES, OBJECTIVES
 
 LOG = logging.getLogger('pr-robot.simulate')
-
-
-#: A finished move whose errors at tf exceed this (m, rad, m/s, rad/s) is logged as a warning;
-#: "success" itself only says the move went through stage 2 and the hold to DONE.
-ACCURACY_WARN = 1e-3
 
 
 def register(subparsers: Any) -> None:
@@ -131,10 +130,11 @@ def run(args: argparse.Namespace) -> int:
     from pr_robot_control.correction import load_correction
     from pr_robot_control.laws import load_gains
     from pr_robot_control.offline import simulate
-    from pr_robot_model.params import load_robot
+    from pr_robot_model.params import load_robot, load_tolerance
     from pr_robot_planner.de_planner import load_planner_params
     try:
         robot = load_robot(args.params)
+        tolerance = load_tolerance(args.params)
         gains = load_gains(args.params)
         planner_params = load_planner_params(args.params)
         correction = load_correction(args.params)
@@ -164,16 +164,14 @@ def run(args: argparse.Namespace) -> int:
                       mode=mode, correction=correction, plant=plant, noise_std=args.noise,
                       noise_seed=args.noise_seed, objective=args.objective,
                       direct_params=direct_params, max_effort_n=args.max_effort,
-                      duration_s=args.duration)
+                      duration_s=args.duration, tolerance=tolerance)
     summary = result.summary()
-    if result.success:
-        LOG.info('%s: done in %.3f s wall time', case, result.wall_s)
-        worst = max(abs(v) for v in summary['final']['error'].values())
-        if worst > ACCURACY_WARN:
-            LOG.warning('%s: final error at tf up to %.2e (> %g): see final.error', case, worst,
-                        ACCURACY_WARN)
+    outcome = result.outcome
+    if outcome.success:
+        LOG.info('%s: arrived in %.3f s wall time', case, result.wall_s)
     else:
-        LOG.error('%s: move failed: %s', case, result.reason)
+        LOG.error('%s: move failed (%s %d): %s', case, outcome.code.name, int(outcome.code),
+                  outcome.error_string)
     if args.plot:
         from pr_robot_bringup.plotting import plot_run
         mode = ('continuous law' if args.control_period is None
@@ -188,5 +186,5 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         sys.stdout.write(json.dumps(summary) + '\n')
     else:
-        print(human_summary(summary, result.reason))
+        print(human_summary(summary, outcome.error_string))
     return 0 if result.success else 1

@@ -32,7 +32,13 @@ Example::
     pr-robot sweep --cases case1 case2 --errors 0.05 0.1 --seeds 10 --workers 2 --out sweep.json
     pr-robot sweep --cases case1 case2 --errors 0.05 0.1 --seeds 10 --scheduler tcp://10.0.0.1:8786
 
-Exit 0 when every run reached DONE, 1 otherwise or when the cluster cannot run the sweep
+Each record carries the verdict of the run as the controller node would give it (issue 13):
+``success`` (true only when the move reached DONE with its errors at the end of the move
+within the goal tolerances ``tolerance.*``), ``error_code`` / ``error_name`` /
+``error_string`` and ``arrival`` (state, errors, tolerances at the end); the table's "done"
+counts the runs that succeeded.
+
+Exit 0 when every run arrived (success), 1 otherwise or when the cluster cannot run the sweep
 (scheduler unreachable, no worker, the scheduler or a worker with other software, a run failed),
 2 on bad usage (a malformed scheduler address included), 130 on Ctrl-C (pending runs cancelled,
 no --out written).
@@ -160,7 +166,7 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
     from pr_robot_control.correction import load_correction
     from pr_robot_control.laws import load_gains
     from pr_robot_control.offline import simulate
-    from pr_robot_model.params import load_cases, load_robot
+    from pr_robot_model.params import load_cases, load_robot, load_tolerance
     from pr_robot_planner.de_planner import load_planner_params
     path = job.get('params_file')
     robot = load_robot(path)
@@ -178,7 +184,7 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
                    control_period=job['control_period'], hold_s=job['hold'], case=job['case'],
                    mode=job['mode'], correction=correction,
                    plant=robot.scaled(**job['factors']), noise_std=job['noise'],
-                   noise_seed=job['noise_seed'])
+                   noise_seed=job['noise_seed'], tolerance=load_tolerance(path))
     summary = res.summary()
     err = summary['final']['error']
     return {**{k: job[k] for k in ('case', 'mode', 'label', 'factors', 'noise', 'noise_seed')},
@@ -194,11 +200,16 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
             'replan_max_cpu_s': max((r.cpu_s for _, r in res.replans), default=None),
             'replan_max_sims': max((r.simulations for _, r in res.replans), default=None),
             'replan_first_sims': res.replans[0][1].simulations if res.replans else None,
-            'latency_s': job.get('latency')}
+            'latency_s': job.get('latency'),
+            # issue 13: the verdict, as the controller node gives it ('success' is true only
+            # for SUCCESSFUL: DONE with the errors at the end of the move within tolerance.*)
+            'error_code': summary['error_code'], 'error_name': summary['error_name'],
+            'error_string': summary['error_string'], 'arrival': summary['arrival']}
 
 
 def table(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Group records by (case, label, mode): median and worst |q2 error|, |q̇2|, successes."""
+    """Group records by (case, label, mode): median and worst |q2 error|, |q̇2| at tf, and
+    'done', the runs that succeeded (arrived within tolerance: ``success``)."""
     groups: dict[tuple, list] = {}
     for rec in records:
         groups.setdefault((rec['case'], rec['label'], rec['mode']), []).append(rec)
