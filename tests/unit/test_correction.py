@@ -7,6 +7,8 @@ from pr_robot_bringup.verb.simulate import parse_factors
 from pr_robot_control.correction import CorrectionParams, Corrector, load_correction
 from pr_robot_control.laws import load_gains
 from pr_robot_control.offline import simulate
+from pr_robot_control.outcome import ErrorCode
+from pr_robot_model.params import GoalTolerance
 from pr_robot_control.stages import Stage, TwoStageController
 from pr_robot_model.params import load_cases, load_robot
 from pr_robot_planner.de_planner import load_planner_params
@@ -49,8 +51,11 @@ def test_corrected_mode_removes_the_hold_error(case2_runs):
     paper, corrected = case2_runs
     e_p = paper.summary()['final']['error']
     e_c = corrected.summary()['final']['error']
-    assert paper.success and corrected.success
-    assert abs(e_p['q2']) > 1e-3          # the plain method under a 1 ms hold
+    # the plain method under a 1 ms hold misses (issue 13: its result says so), the
+    # corrected one arrives
+    assert paper.outcome.code is ErrorCode.GOAL_TOLERANCE_VIOLATED and not paper.success
+    assert corrected.success, corrected.outcome
+    assert abs(e_p['q2']) > 1e-3
     assert abs(e_c['q2']) <= 1e-3 and abs(e_c['dq2']) <= 1e-3
     assert corrected.replans and corrected.replans[0][1].k < 1e-5
     assert corrected.summary()['correction']['mode'] == 'corrected'
@@ -60,9 +65,11 @@ def test_corrected_mode_removes_the_hold_error(case2_runs):
 @pytest.mark.parametrize('case, factors, noise', [('case2', {'m2': 1.1}, 0.0),
                                                   ('case3', {}, 1e-3)])
 def test_corrected_mode_with_model_error_or_noise(case, factors, noise):
-    run = _run(case, 'corrected', plant=ROBOT.scaled(**factors), noise_std=noise, noise_seed=1)
+    # the bound this test is about, 5e-3, is the goal tolerance of the run (issue 13)
+    run = _run(case, 'corrected', plant=ROBOT.scaled(**factors), noise_std=noise, noise_seed=1,
+               tolerance=GoalTolerance(5e-3, 5e-3, 5e-3, 5e-3))
     err = run.summary()['final']['error']
-    assert run.success
+    assert run.success, run.outcome
     assert abs(err['q2']) <= 5e-3 and abs(err['dq2']) <= 5e-3
 
 

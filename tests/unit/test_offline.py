@@ -12,8 +12,9 @@ from multiprocessing import get_context
 
 import numpy as np
 from pr_robot_control.laws import ControlGains, load_gains
+from pr_robot_control.outcome import ErrorCode
 from pr_robot_control.stages import Stage
-from pr_robot_model.params import RobotParams, load_cases, load_robot
+from pr_robot_model.params import GoalTolerance, RobotParams, load_cases, load_robot
 from pr_robot_planner.de_planner import load_planner_params
 from pr_robot_planner.sech_trajectory import SechTrajectory
 import pytest
@@ -83,7 +84,10 @@ def test_run_with_a_hand_made_plan():
     x0, target = [0.2, -0.1, 0.0, 0.0], [-0.3, 0.3]
     res = offline.simulate(x0, target, ROBOT, ControlGains(), None, seed=5, hold_s=3.0,
                            case='hand', plan_fn=hand_planner(calls))
-    assert res.success and res.final_stage is Stage.DONE
+    # a fixed plan does not aim at q2d: DONE, but a miss, and the run says so (issue 13)
+    assert res.final_stage is Stage.DONE and not res.success
+    assert res.outcome.code is ErrorCode.GOAL_TOLERANCE_VIOLATED
+    assert res.summary()['error_code'] == -5 and 'q2 |' in res.summary()['error_string']
     # The planner was asked once, with the state measured at the switch.
     assert len(calls) == 1
     x_start, q1d, q2d, p2, d2, seed = calls[0]
@@ -125,7 +129,7 @@ def test_held_force_mode_is_a_zero_order_hold():
                             plan_fn=hand_planner(calls))
     held = offline.simulate(x0, target, ROBOT, ControlGains(), None, seed=0, hold_s=1.0,
                             control_period=0.004, plan_fn=hand_planner(calls))
-    assert held.success
+    assert held.final_stage is Stage.DONE   # (a hand plan: not at q2d, issue 13's miss)
     # Within a control period the recorded force is constant.
     stage1 = held.t < held.switch_s
     taus = held.tau1[stage1]
@@ -236,6 +240,9 @@ def test_arbitrary_moves_succeed_or_fail_clearly():
         if res.success:
             err = s['final']['error']
             assert abs(err['q1']) <= TOL and abs(err['q2']) <= TOL
+            assert all(abs(v) <= TOL for v in s['arrival']['error'].values())
+        elif res.outcome.code is ErrorCode.GOAL_TOLERANCE_VIOLATED:   # issue 13: a miss
+            assert any(abs(v) > TOL for v in s['arrival']['error'].values())
         else:
             assert "not reachable within the planner's bounds" in res.reason, res.reason
         outcomes.append(res.success)
@@ -273,7 +280,7 @@ def test_planning_latency_holds_then_starts_from_the_predicted_state(predict):
     res = offline.simulate([1.0, -math.pi / 4, 0.0, 0.0], [0.1, 7 * math.pi / 6], ROBOT,
                            ControlGains(), None, seed=0, hold_s=0.5, plan_latency_s=0.3,
                            predict=predict, plan_fn=hand_planner(calls))
-    assert res.success
+    assert res.final_stage is Stage.DONE   # (a hand plan: not at q2d, issue 13's miss)
     t0 = res.stage_times[Stage.STAGE2]
     assert t0 == pytest.approx(res.switch_s + 0.3, abs=1e-12)
     k0 = int(np.argmin(np.abs(res.t - t0)))
@@ -288,3 +295,46 @@ def test_planning_latency_holds_then_starts_from_the_predicted_state(predict):
     else:         # ... or the switch state, which the coasting link has left behind
         assert abs(res.x[k0, 1] - x_start[1]) > 0.1
     assert [label for _, label in res.events()][:3] == ['stage 1', 'plan', 'stage 2']
+
+
+# ------------------------------------------------------------ issue 13: results that mean arrival
+def test_success_is_judged_at_the_end_of_the_move_with_the_tolerance():
+    x0, target = [0.2, -0.1, 0.0, 0.0], [-0.3, 0.3]
+    loose = offline.simulate(x0, target, ROBOT, ControlGains(), None, seed=0, hold_s=0.5,
+                             plan_fn=hand_planner([]), tolerance=GoalTolerance(*[10.0] * 4))
+    s = loose.summary()
+    assert loose.success and s['success'] and s['error_code'] == 0 and s['error_string'] == ''
+    assert s['error_name'] == 'SUCCESSFUL'
+    # judged on the state at the end of the move (the DONE sample, the end of the hold)
+    assert s['arrival']['t_s'] == pytest.approx(loose.t[-1]) and s['arrival']['state'] == \
+        s['hold']['state']
+    assert s['arrival']['error']['q2'] == pytest.approx(loose.x[-1, 1] - loose.q2_goal)
+    assert s['arrival']['tolerance'] == {'q1': 10.0, 'q2': 10.0, 'dq1': 10.0, 'dq2': 10.0}
+    tight = offline.simulate(x0, target, ROBOT, ControlGains(), None, seed=0, hold_s=0.5,
+                             plan_fn=hand_planner([]))   # the schema's 1e-3 defaults
+    s = tight.summary()
+    assert not tight.success and s['success'] is False and s['error_code'] == -5
+    assert s['error_name'] == 'GOAL_TOLERANCE_VIOLATED' and 'q2 |' in s['error_string']
+    assert s['arrival']['tolerance']['q2'] == 1e-3
+
+
+def test_the_schema_defaults_are_the_files_tolerance():
+    from pr_robot_model.params import load_tolerance
+    assert load_tolerance() == GoalTolerance() == GoalTolerance(1e-3, 1e-3, 1e-3, 1e-3)
+    assert GoalTolerance().overridden([0.0, -1.0, 0.5, 0.0]).as_list() == [1e-3, 1e-3, 0.5,
+                                                                            1e-3]
+    with pytest.raises(ValueError):
+        GoalTolerance().overridden([math.nan, 0.0, 0.0, 0.0])
+
+
+def test_a_failed_plan_run_has_the_plan_code():
+    def refuse(*args, **kwargs):
+        return HandPlan(success=False, reason='no plan', evaluations=12)
+
+    def refuse_at_once(*args, **kwargs):
+        return HandPlan(success=False, reason='outside the limits', evaluations=0)
+    for fn, code in ((refuse, ErrorCode.PLAN_FAILED), (refuse_at_once, ErrorCode.INVALID_GOAL)):
+        res = offline.simulate([0.0, 0.5, 0.0, 0.0], [0.0, 1.0], ROBOT, ControlGains(), None,
+                               seed=0, plan_fn=fn, tolerance=GoalTolerance(*[10.0] * 4))
+        assert res.outcome.code is code and not res.success
+        assert res.summary()['error_code'] == int(code)

@@ -53,4 +53,6 @@ def test_sweep_bounds_only_the_corrected_mode_and_passes_the_latency():
     assert corrected['success'] and corrected['stage2_max_force'] <= 10.0
     assert corrected['latency_s'] == 0.5 and corrected['replan_max_sims'] >= 1
     paper = run_one({**job, 'mode': 'paper'})      # the published method, unbounded
-    assert paper['success'] and paper['stage2_max_force'] > 10.0
+    # reaches DONE but misses q2 at 1 ms (issue 13: -2.0e-2 rad at tf, the end here)
+    assert paper['error_name'] == 'GOAL_TOLERANCE_VIOLATED' and not paper['success']
+    assert paper['stage2_max_force'] > 10.0
