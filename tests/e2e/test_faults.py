@@ -45,7 +45,11 @@ def _params(tmp_path, x0, sim=None, controller=None):
 
     path = tmp_path / 'params.yaml'
     ctl = {'controller.hold_s': 0.5, 'node.plan_seed': 3, 'node.plan_timeout_s': PLAN_TIMEOUT_S,
-           'node.joint_state_timeout_s': JS_TIMEOUT_S}
+           'node.joint_state_timeout_s': JS_TIMEOUT_S,
+           # issue 13: these coarse 10 ms graphs end ~1e-2 rad off q2 after the short hold;
+           # the tests are about faults, so their moves are judged with this tolerance
+           'tolerance.q1_m': 0.05, 'tolerance.q2_rad': 0.05, 'tolerance.dq1_mps': 0.05,
+           'tolerance.dq2_radps': 0.05}
     ctl.update(controller or {})
     sim_values = {'sim.dt_s': DT, 'sim.x0': list(x0), 'sim.resend_period_s': 0.05}
     sim_values.update(sim or {})

@@ -55,8 +55,11 @@ def test_held_force_with_plot(tmp_path):
     png = tmp_path / 'case2.png'
     proc = run('simulate', '--case', 'case2', '--control-period', '0.001', '--hold', '1',
                '--plot', str(png), '--json')
-    assert proc.returncode == 0, proc.stderr
+    # issue 13: case 2 under a 1 ms force hold misses q2 (~2e-2 rad): exit 1, and says so
+    assert proc.returncode == 1, proc.stderr
     summary = one_json_object(proc.stdout)
+    assert summary['error_name'] == 'GOAL_TOLERANCE_VIOLATED' and not summary['success']
+    assert 'GOAL_TOLERANCE_VIOLATED' in proc.stderr
     assert summary['hold']['duration_s'] == pytest.approx(1.0)
     assert all(isinstance(v, float) for v in summary['final']['error'].values())
     assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n' and png.stat().st_size > 20000

@@ -168,7 +168,7 @@ def run(args: argparse.Namespace) -> int:
     summary = result.summary()
     outcome = result.outcome
     if outcome.success:
-        LOG.info('%s: arrived in %.3f s wall time', case, result.wall_s)
+        LOG.info('%s: done, arrived in %.3f s wall time', case, result.wall_s)
     else:
         LOG.error('%s: move failed (%s %d): %s', case, outcome.code.name, int(outcome.code),
                   outcome.error_string)
