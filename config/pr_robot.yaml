@@ -162,6 +162,7 @@ pr_planner:
       max_pulse_s: 100.0       # s, options.pulse_min_s / pulse_max_s at most
       max_duration_s: 600.0    # s, options.duration_s (direct objectives) at most
       max_control_period_s: 0.1  # s, options.control_period_s (direct) at most
+      max_stage2_gain: 10000.0  # 1/s^2, 1/s: options.p2 / options.d2 at most
 
 pr_record:
   ros__parameters:

@@ -44,8 +44,8 @@ that never meets eq. (19) within ``controller.stage1_timeout_s`` → FAILED with
 miss (docs/reliability.md). The force bound ``limits.max_effort_n`` (shared ``/**`` section)
 saturates the law and goes into every plan request (``options.max_effort_n``, unless the goal
 gives a lower one; a goal asking for more is rejected). The stage-2 gains ``controller.p2`` /
-``controller.d2`` are in ``/**`` too: the planner reads them there (PlanMove has no field for
-them), so give them there, not in this node's section, or the plans are made for other gains.
+``controller.d2`` are in ``/**`` too, and this node sends the ones it runs with every plan
+request (``PlanOptions.p2`` / ``d2``), so its plans are made for them.
 
 Executor: the EventsExecutor (1-argument callbacks only), which also runs the action server.
 """

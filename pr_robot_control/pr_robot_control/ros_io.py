@@ -40,10 +40,8 @@ def plan_request_msg(req: PlanRequest, options: Optional[PlanOptions] = None
     Return the PlanMove request for the core's :class:`PlanRequest` (the measured switch state).
 
     ``stamp`` is the switch sample's time, so the returned plan's clock starts there.
-    ``req.p2`` / ``req.d2`` have no field in PlanMove (its interface is frozen): the planner
-    plans for the stage-2 gains of the shared ``/**`` section (``controller.p2`` /
-    ``controller.d2``), which this controller runs when both nodes read the same file; a
-    ``PlanOptions.p2`` / ``d2`` pair would carry them per request.
+    ``options.p2`` / ``options.d2`` carry ``req.p2`` / ``req.d2``, the stage-2 gains that will
+    execute the plan, so the planner plans for them (issue 12).
     """
     msg = PlanMove.Request()
     msg.stamp = time_msg(round(req.t_s * NS_PER_S))
@@ -52,6 +50,7 @@ def plan_request_msg(req: PlanRequest, options: Optional[PlanOptions] = None
     msg.q2_target = float(req.q2d)
     if options is not None:
         msg.options = options
+    msg.options.p2, msg.options.d2 = float(req.p2), float(req.d2)
     return msg
 
 

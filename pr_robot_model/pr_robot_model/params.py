@@ -230,7 +230,8 @@ class TrackingGains:
     """
     The stage-2 gains of eq. (21), the loop that executes every plan: the controller runs
     them and the planner plans for them. YAML keys ``controller.p2``, ``controller.d2`` in the
-    ``/**`` section (PlanMove has no field for them, so both nodes read the shared value).
+    ``/**`` section; the controller also sends them with every plan request (PlanOptions.p2/d2),
+    so a plan is made for the gains that execute it even when the nodes' files differ.
     """
 
     p2: float = field(default=1.0, metadata={

@@ -35,3 +35,9 @@ float64 control_period_s 0.0
 # OBJECTIVE_MIN_EFFORT the duration at which the effort is minimised, for OBJECTIVE_MIN_TIME an
 # upper bound on it. 0: the configured duration (pr_planner direct.*). Ignored by the paper's k.
 float64 duration_s 0.0
+
+# Stage-2 gains of eq. (21) of the loop that will execute the plan (the controller sends its own
+# with every request, so the plan is made for the gains that track it): P2 in 1/s^2, D2 in 1/s.
+# 0: the configured controller.p2 / controller.d2 (pr_robot.yaml, /**).
+float64 p2 0.0
+float64 d2 0.0

@@ -6,7 +6,8 @@ Interfaces (relative names)
 * service ``plan_move`` (pr_robot_msgs/PlanMove): runs
   :func:`pr_robot_planner.de_planner.plan_move` from the request's measured state towards its
   target, for the stage-2 gains ``controller.p2`` / ``controller.d2`` of the shared ``/**``
-  section (the ones the controller runs; PlanMove has no field for them) and within the force
+  section, or the ones a request carries (``options.p2`` / ``d2``: the controller sends the gains
+  it runs), and within the force
   bound ``limits.max_effort_n``; the trajectory parameters (B1, B2, tm, tf) come back relative
   to the request's ``stamp``. A bad request (NaN state, unsupported option, ...) gets
   ``success=false`` and a reason; no exception escapes to the caller.

@@ -70,6 +70,8 @@ class RequestLimits(ForceLimit):
         'doc': 's, options.pulse_max_s at most this', 'range': (1e-3, 1e3)})
     max_duration_s: float = field(default=600.0, metadata={
         'doc': 's, options.duration_s (direct objectives) at most this', 'range': (1e-3, 1e5)})
+    max_stage2_gain: float = field(default=1e4, metadata={
+        'doc': '1/s^2 (P2), 1/s (D2): options.p2 / options.d2 at most this', 'range': (0.0, 1e6)})
     max_control_period_s: float = field(default=0.1, metadata={
         'doc': 's, options.control_period_s (direct objectives) at most this',
         'range': (1e-6, 1.0)})
@@ -129,6 +131,11 @@ def check_request(request: PlanMove.Request, limits: RequestLimits, epsilon: flo
         value = float(getattr(opts, name))
         if math.isfinite(value) and value > top:
             return f'options.{name} = {value} exceeds its limit {top}'
+    for name in ('p2', 'd2'):
+        value = float(getattr(opts, name))
+        if math.isfinite(value) and value > lim.max_stage2_gain:
+            return (f'options.{name} = {value} exceeds limits.max_stage2_gain = '
+                    f'{lim.max_stage2_gain}')
     effort = float(opts.max_effort_n)
     if math.isfinite(effort) and effort > (lim.max_effort_n or MAX_EFFORT_RANGE):
         return (f'options.max_effort_n = {effort} N exceeds the force bound limits.max_effort_n'
@@ -158,7 +165,7 @@ class PlanJob:
     objectives use ``direct`` (a ``DirectParams``), ``max_effort_n`` (N), ``duration_s`` (s;
     min_effort: the duration, min_time: the longest allowed) and ``control_period_s`` (s).
     ``p2``, ``d2`` are the stage-2 gains of the loop that will execute the plan (the
-    configured ``controller.p2`` / ``controller.d2``: PlanMove has no field for them).
+    request's ``options.p2`` / ``d2``, else the configured ``controller.p2`` / ``d2``).
     """
 
     x_start: tuple[float, float, float, float]
@@ -198,16 +205,21 @@ def job_from_request(request: PlanMove.Request, params: PlannerParams,
     pulse bounds for a direct move) are refused with a reason rather than silently ignored.
     With ``limits`` the request is also checked by :func:`check_request` (ranges, rest,
     reachability); the planners repeat the finiteness checks of the state and target.
-    ``gains`` (the configured stage-2 gains) go into the job: every plan is made for them.
+    The job's stage-2 gains are the request's ``options.p2`` / ``options.d2`` (the controller
+    sends the gains that will execute the plan), else ``gains`` (the configured ones).
     """
     opts = request.options
+    # the stage-2 gains the plan is made for: the request's (the executing controller's), else
+    # the configured ones
+    gains = TrackingGains(p2=float(opts.p2) if opts.p2 > 0.0 else float(gains.p2),
+                          d2=float(opts.d2) if opts.d2 > 0.0 else float(gains.d2))
     if opts.objective not in SUPPORTED_OBJECTIVES:
         return None, (f'objective {opts.objective} is not supported (PlanOptions: '
                       'OBJECTIVE_DEFAULT, _PAPER_K, _MIN_TIME or _MIN_EFFORT)')
     objective = int(opts.objective) or int(default_objective)
     is_direct = objective in DIRECT_OBJECTIVES
     for name in ('time_budget_s', 'b_max_m', 'pulse_min_s', 'pulse_max_s', 'max_effort_n',
-                 'control_period_s', 'duration_s'):
+                 'control_period_s', 'duration_s', 'p2', 'd2'):
         value = float(getattr(opts, name))
         if not math.isfinite(value) or value < 0.0:
             return None, f'options.{name} = {value} must be finite and >= 0 (0 = configured)'
@@ -306,8 +318,9 @@ def direct_answer(plan: Any, job: PlanJob) -> Answer:
 
 
 #: PlanOptions fields, in the order :func:`request_key` reads them.
-OPTION_FIELDS = ('seed', 'time_budget_s', 'objective', 'b_max_m', 'pulse_min_s', 'pulse_max_s',
-                 'max_effort_n', 'control_period_s', 'duration_s')
+#: Every PlanOptions field, read from the interface itself (a field added there is part of the
+#: question at once: a hand-kept list missed the stage-2 gains p2 / d2).
+OPTION_FIELDS = tuple(PlanOptions.get_fields_and_field_types())
 
 
 def request_key(request: PlanMove.Request) -> tuple:

@@ -159,7 +159,7 @@ def test_a_plan_made_for_non_default_gains_lands_as_well_as_one_for_the_defaults
     """
     Issue 12: the stage-2 gains that execute a plan must be the ones it was made for.
 
-    PlanMove has no field for P2, D2, so the planner reads the shared ``controller.p2`` /
+    Here the gains come from the planner's own file: the shared ``controller.p2`` /
     ``controller.d2`` (``/**``, which the controller runs too). From a start the request
     limits allow (q1 3 cm off its target, still moving at 4 cm/s) the switch transient
     e = q1 - Tr obeys e'' + D2 e' + P2 e = 0, so the plan depends on the gains: made for the
@@ -200,3 +200,56 @@ def test_a_plan_made_for_non_default_gains_lands_as_well_as_one_for_the_defaults
                                                    resp.tf]], robot, p2, d2, period=0.0)[0]
         misses[p2, d2] = abs(end[1] - resp.q2_goal) + abs(end[3])
     assert max(misses.values()) <= 4e-4, misses   # planner.epsilon: both land
+
+
+def test_the_gains_sent_with_a_request_are_the_ones_planned_for(ros_context, spin_until):
+    """
+    Issue 12: P2/D2 travel with every plan request (PlanOptions.p2/d2, filled by the
+    controller's plan_request_msg) and the planner plans for them, whatever its own file says.
+    One planner with the configured gains (1.0, 1.8) answers two requests from the start of the
+    test above, one per pair of gains: each plan lands when executed with the gains it was
+    requested for; the plan for the defaults, executed with (0.25, 0.9), does not.
+    """
+    from pr_robot_control.ros_io import plan_request_msg
+    from pr_robot_control.stages import PlanRequest
+    from pr_robot_msgs.srv import PlanMove
+    from pr_robot_planner.planner_node import PlannerNode
+    from pr_robot_planner.replan import closed_loop_end_states
+    from pr_robot_model.params import load_robot
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    start, target = [0.13, 0.6, 0.04, 0.0], (0.1, 1.0)
+    robot = load_robot()
+    node = PlannerNode(context=ros_context, parameter_overrides=config_overrides('pr_planner'))
+    probe = rclpy.create_node('gains_request_probe', context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    executor.add_node(probe)
+    plans = {}
+    try:
+        client = probe.create_client(PlanMove, 'plan_move')
+        assert client.wait_for_service(timeout_sec=WAIT_S)
+        for p2, d2 in ((1.0, 1.8), (0.25, 0.9)):
+            req = plan_request_msg(PlanRequest(x_start=start, t_s=9.5, q1d=target[0],
+                                               q2d=target[1], p2=p2, d2=d2))
+            assert (req.options.p2, req.options.d2) == (p2, d2)
+            req.options.seed, req.options.time_budget_s = 0, 10.0
+            future = client.call_async(req)
+            assert spin_until(executor, future.done, WAIT_S)
+            resp = future.result()
+            assert resp.success, resp.reason
+            plans[p2, d2] = resp
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        node.destroy_node()
+
+    def miss(resp, p2, d2) -> float:
+        end = closed_loop_end_states(start, 0.0, [[target[0], resp.b1, resp.b2, resp.tm,
+                                                   resp.tf]], robot, p2, d2, period=0.0)[0]
+        return abs(end[1] - resp.q2_goal) + abs(end[3])
+
+    assert miss(plans[1.0, 1.8], 1.0, 1.8) <= 4e-4
+    assert miss(plans[0.25, 0.9], 0.25, 0.9) <= 4e-4     # planned for the requested gains
+    assert miss(plans[1.0, 1.8], 0.25, 0.9) > 1e-2       # the gains matter for this start
