@@ -256,8 +256,9 @@ class SimResult:
                      'dq1': final_state[2], 'dq2': final_state[3]}
         else:
             error = {'q1': None, 'q2': None, 'dq1': None, 'dq2': None}
-        hold_start = self.stage_times.get(Stage.HOLD)
         hold_end = self.stage_times.get(Stage.DONE)
+        # no HOLD stage seen (hold_s = 0: a graph reports STAGE2 -> DONE in one tick): none held
+        hold_start = self.stage_times.get(Stage.HOLD, hold_end)
         outcome = self.outcome
         out = {
             'case': self.case,

@@ -21,12 +21,17 @@ def test_realtime_launched_corrected_move_reaches_the_goal(ros_env, tmp_path):
     # the realtime move itself takes ~30 s wall (plus start-up); --timeout bounds the graph
     argv = [str(BIN / 'pr-robot'), 'launch', '--case', 'case1', '--seed', '0', '--mode',
             'realtime', '--correction', 'corrected', '--json', '--no-record', '--timeout',
-            '200', '--log-dir', str(tmp_path / 'logs')]
+            '200', '--log-dir', str(tmp_path / 'logs'),
+            # arrival is judged at the end of the move: with no hold that is tf, the end of the
+            # corrected stage 2 this test is about (during a hold the passive link coasts on its
+            # small q2_dot at tf: 4.9e-3 rad after the default hold, measured)
+            '--hold', '0']
     proc = subprocess.run(argv, env=ros_env, capture_output=True, text=True, timeout=240,
                           stdin=subprocess.DEVNULL)
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = json.loads(proc.stdout)
     assert out['success'] and out['mode'] == 'realtime', out
+    assert out['error_name'] == 'SUCCESSFUL', out
     match = re.search(r'run-ahead re-plans: (\d+) in time, (\d+) late \(latency 0\.500 s\)',
                       out['reason'])
     assert match, out['reason']
