@@ -24,7 +24,12 @@ from pr_robot_model.params import RobotParams
 from pr_robot_planner import closed_loop, cost, replan, sech_trajectory
 from pr_robot_planner.sech_trajectory import SechTrajectory
 
-pytestmark = pytest.mark.skipif(not jit.HAVE_NUMBA, reason='needs numba')
+# numba is a runtime requirement (requirements.txt, installed by make setup): without it these
+# tests fail rather than skip, so a venv that lost it cannot pass as green
+
+
+def test_numba_is_installed():
+    assert jit.HAVE_NUMBA, 'numba is missing: run make setup'
 
 RNG = np.random.default_rng(12)
 ROBOT = RobotParams(m1=1.3, m2=0.7, l2=0.37, J2=0.05)
