@@ -27,7 +27,7 @@ from pr_robot_bag import info as bag_info
 from pr_robot_bag import reader as bag_reader
 from pr_robot_bag import recover as bag_recover
 
-import rosbags  # noqa: E402  (a dev requirement, installed by make setup: missing = a failure)
+# rosbags is a dev requirement, installed by make setup: missing = an import error, a failure
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, Writer  # noqa: E402
 from rosbags.rosbag2.writer import StoragePlugin  # noqa: E402
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore  # noqa: E402
