@@ -64,6 +64,39 @@ def split_type(type_name: str) -> tuple[str, str, str]:
     raise ValueError(f'not a ROS interface type name: {type_name!r}')
 
 
+def installed_interfaces(pkg: str, search_prefixes: Iterable[str] | None = None
+                         ) -> frozenset[str]:
+    """
+    The interfaces (``msg/Type``, ``srv/Type``, ``action/Type``) the ament index lists for
+    ``pkg`` (``share/ament_index/resource_index/rosidl_interfaces/<pkg>``, written by
+    rosidl for every generated interface package), in every searched prefix; empty if none.
+    """
+    if not re.fullmatch(_ROS_NAME, pkg):
+        return frozenset()
+    out: set[str] = set()
+    for share in share_dirs(search_prefixes):
+        index = share / 'ament_index' / 'resource_index' / 'rosidl_interfaces' / pkg
+        try:
+            text = index.read_text(encoding='utf-8')
+        except (OSError, UnicodeDecodeError):
+            continue
+        for line in text.splitlines():
+            name, _, ext = line.strip().rpartition('.')
+            if name and ext in ('msg', 'srv', 'action', 'idl'):
+                out.add(name)
+    return frozenset(out)
+
+
+def is_installed_interface(type_name: str, search_prefixes: Iterable[str] | None = None
+                           ) -> bool:
+    """True if ``pkg/ns/Type`` is an interface of an installed ROS interface package."""
+    try:
+        pkg, ns, name = split_type(type_name)
+    except ValueError:
+        return False
+    return f'{ns}/{name}' in installed_interfaces(pkg, search_prefixes)
+
+
 def find_interface_file(type_name: str, ext: str,
                         search_prefixes: Iterable[str] | None = None) -> Path | None:
     """Return ``share/<pkg>/<ns>/<Type><ext>`` from the first prefix that has it, or None."""

@@ -26,7 +26,14 @@ from mcap.records import (
 from pr_robot_bag.bag import as_bag
 from pr_robot_bag.definitions import is_service_event, service_name, service_type
 from pr_robot_bag.metadata import parse_metadata_records, parse_qos_profiles
-from pr_robot_bag.reader import ScanResult, open_indexed, read_messages, scan_records
+from pr_robot_bag.reader import (
+    CorruptBag,
+    ScanResult,
+    open_indexed,
+    read_messages,
+    scan_records,
+    verify_chunks,
+)
 
 # ----------------------------------------------------------------------------------------------
 # bag info
@@ -45,10 +52,21 @@ def _channel_time_span(f: BinaryIO, summary: Any, channel_id: int) -> tuple[int,
         # of order; widen with the chunk's own bounds below
         f.seek(c.message_index_offsets[channel_id])
         head = f.read(9)
+        if len(head) < 9:
+            raise CorruptBag(f'message index offset {c.message_index_offsets[channel_id]} '
+                             'past the end of the file')
         opcode, length = struct.unpack('<BQ', head)
         if opcode != Opcode.MESSAGE_INDEX:
-            return None
-        mi = MessageIndex.read(ReadDataStream(io.BytesIO(f.read(length))))
+            raise CorruptBag(f'no message index at {c.message_index_offsets[channel_id]}')
+        body = f.read(length) if length <= os.fstat(f.fileno()).st_size else b''
+        if len(body) < length:
+            raise CorruptBag(f'message index at {c.message_index_offsets[channel_id]} '
+                             'overruns the file')
+        try:
+            mi = MessageIndex.read(ReadDataStream(io.BytesIO(body)))
+        except Exception as exc:
+            raise CorruptBag(f'damaged message index at '
+                             f'{c.message_index_offsets[channel_id]}: {exc}') from None
         times.extend(t for t, _ in mi.records)
     if not times:
         return None
@@ -145,10 +163,26 @@ def _rate(count: int, span: tuple[int, int] | None) -> float:
 
 
 def _file_info(path: Path) -> dict[str, Any]:
-    """One MCAP file's part of :func:`bag_info` (topics carry ``_span`` = first/last time)."""
+    """
+    One MCAP file's part of :func:`bag_info` (topics carry ``_span`` = first/last time).
+
+    Every chunk is checked (:func:`pr_robot_bag.reader.verify_chunks`: CRCs, sizes) and the
+    summary (:func:`open_indexed`); anything corrupt raises :class:`CorruptBag` (``bag recover``
+    is the salvage); a file cut short is reported (``complete``, ``truncated_bytes``).
+    """
+    try:
+        return _checked_file_info(path)
+    except CorruptBag as exc:
+        text = str(exc)
+        raise CorruptBag(text if text.startswith(str(path)) else f'{path}: {text}') from None
+
+
+def _checked_file_info(path: Path) -> dict[str, Any]:
     out: dict[str, Any] = {'path': str(path), 'size_bytes': path.stat().st_size}
     with open(path, 'rb') as f:
         reader, summary = open_indexed(f)
+        if summary is not None:
+            verify_chunks(f, summary)
         if summary is not None and summary.statistics is not None:
             header = reader.get_header()
             st = summary.statistics
@@ -194,6 +228,10 @@ def _file_info(path: Path) -> dict[str, Any]:
                        message_count=sum(counts.values()), chunk_count=res.chunks,
                        compression=[], complete=res.complete,
                        truncated_bytes=res.truncated_bytes, scan_error=res.error)
+            if res.corrupt:
+                more = f' (and {len(res.corrupt) - 1} more)' if len(res.corrupt) > 1 else ''
+                raise CorruptBag(f'{path}: {res.corrupt[0]}{more}; `pr-robot bag recover` '
+                                 'salvages the intact chunks')
             topics = [_topic_entry(ch, schemas.get(ch.schema_id), counts.get(cid, 0),
                                    (first[cid], last[cid]) if cid in first else None)
                       for cid, ch in sorted(channels.items())]

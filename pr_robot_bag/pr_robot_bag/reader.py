@@ -10,6 +10,7 @@ import io
 import os
 import struct
 from typing import Any, BinaryIO, Callable, Iterable, Iterator, NamedTuple
+import zlib
 
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
@@ -25,9 +26,8 @@ from mcap.records import (
     Metadata,
     Schema,
 )
-from mcap.stream_reader import breakup_chunk
 
-from pr_robot_bag.bag import MCAP_MAGIC, as_bag
+from pr_robot_bag.bag import MCAP_MAGIC, BagError, as_bag
 
 # ----------------------------------------------------------------------------------------------
 # Tolerant record scanner (truncated files) and readers
@@ -40,6 +40,16 @@ _RECORD_READERS: dict[int, Any] = {
 }
 
 
+#: Largest chunk (uncompressed bytes) believed; rosbag2 writes <= 4 MiB, this suite 64 KiB.
+MAX_CHUNK_BYTES = 1 << 30
+_FOOTER_LEN = 9 + 8 + 8 + 4          # opcode + length + summary_start + offset_start + crc
+_DATA_END_LEN = 9 + 4
+
+
+class CorruptBag(BagError):
+    """A record of the file fails its CRC or its structure; ``str()`` is one line."""
+
+
 @dataclass
 class ScanResult:
     """Counters filled while :func:`scan_records` walks a file."""
@@ -50,6 +60,114 @@ class ScanResult:
     truncated_bytes: int = 0      # bytes after the last complete record
     end_offset: int = 0           # offset just after the last complete record
     error: str = ''
+    finished_file: bool = False   # the file ends in the MCAP magic (was finished)
+    corrupt: list = None          # one line per corrupt part (bad chunk, CRC, structure)
+
+    def __post_init__(self) -> None:
+        if self.corrupt is None:
+            self.corrupt = []
+
+    def note(self, what: str) -> None:
+        """Record one corrupt part (the first one is also ``error``)."""
+        self.corrupt.append(what)
+        self.error = self.error or what
+
+
+def chunk_data(chunk: Chunk, where: str = '') -> bytes:
+    """
+    The decompressed records of ``chunk``, checked: sizes within bounds (nothing allocated
+    beyond :data:`MAX_CHUNK_BYTES` or what the chunk claims), the CRC when the writer stored
+    one. Anything wrong raises :class:`CorruptBag` (one line naming ``where``).
+    """
+    size = int(chunk.uncompressed_size)
+    at = f' at {where}' if where else ''
+    if size > MAX_CHUNK_BYTES:
+        raise CorruptBag(f'corrupt chunk{at}: claims {size} bytes uncompressed')
+    try:
+        if chunk.compression == 'zstd':
+            import zstandard
+
+            claimed = zstandard.frame_content_size(chunk.data)
+            if claimed not in (-1, size):
+                raise CorruptBag(f'corrupt chunk{at}: zstd frame of {claimed} bytes, chunk '
+                                 f'says {size}')
+            data = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=size)
+        elif chunk.compression == 'lz4':
+            import lz4.frame
+
+            data = lz4.frame.LZ4FrameDecompressor().decompress(chunk.data, max_length=size)
+        elif chunk.compression == '':
+            data = chunk.data
+        else:
+            raise CorruptBag(f'chunk{at}: unsupported compression {chunk.compression!r}')
+    except CorruptBag:
+        raise
+    except Exception as exc:  # zstandard.ZstdError, lz4's RuntimeError, ...
+        raise CorruptBag(f'corrupt chunk{at}: {chunk.compression} data does not decompress '
+                         f'({_one_line(exc)})') from None
+    if len(data) != size:
+        raise CorruptBag(f'corrupt chunk{at}: {len(data)} bytes decompressed, chunk says {size}')
+    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+        raise CorruptBag(f'corrupt chunk{at}: CRC mismatch')
+    return data
+
+
+def _one_line(exc: BaseException) -> str:
+    text = ' '.join(str(exc).split()) or type(exc).__name__
+    return text[:200]
+
+
+def chunk_records(data: bytes, where: str = '') -> Iterator[tuple[int, int, int]]:
+    """``(opcode, body start, body end)`` of each record in a chunk's data, bounds checked."""
+    pos, end = 0, len(data)
+    while pos < end:
+        if pos + 9 > end:
+            raise CorruptBag(f'corrupt chunk at {where}: record header cut at {pos}')
+        op = data[pos]
+        rec_len = int.from_bytes(data[pos + 1:pos + 9], 'little')
+        body = pos + 9
+        if rec_len > end - body:
+            raise CorruptBag(f'corrupt chunk at {where}: record of {rec_len} bytes at {pos} '
+                             f'overruns the chunk ({end} bytes)')
+        yield op, body, body + rec_len
+        pos = body + rec_len
+
+
+def _parse(opcode: int, body: bytes) -> Any:
+    rds = ReadDataStream(io.BytesIO(body))
+    if opcode == Opcode.MESSAGE:
+        return Message.read(rds, len(body))
+    return _RECORD_READERS[opcode].read(rds)
+
+
+def _chunk_inner(chunk: Chunk, where: str) -> list[Any]:
+    data = chunk_data(chunk, where)
+    out = []
+    for op, a, b in chunk_records(data, where):
+        if op in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE):
+            try:
+                out.append(_parse(op, data[a:b]))
+            except Exception as exc:
+                raise CorruptBag(f'corrupt chunk at {where}: malformed record (opcode {op}): '
+                                 f'{_one_line(exc)}') from None
+    return out
+
+
+def _file_size(stream: BinaryIO) -> int | None:
+    try:
+        return os.fstat(stream.fileno()).st_size
+    except (AttributeError, OSError, io.UnsupportedOperation):
+        return None
+
+
+def _ends_in_magic(stream: BinaryIO, size: int | None) -> bool:
+    if size is None or size < 2 * len(MCAP_MAGIC):
+        return False
+    pos = stream.tell()
+    stream.seek(size - len(MCAP_MAGIC))
+    tail = stream.read(len(MCAP_MAGIC))
+    stream.seek(pos)
+    return tail == MCAP_MAGIC
 
 
 def scan_records(stream: BinaryIO, result: ScanResult | None = None) -> Iterator[Any]:
@@ -57,44 +175,62 @@ def scan_records(stream: BinaryIO, result: ScanResult | None = None) -> Iterator
     Yield MCAP records in file order, tolerating a file cut off anywhere.
 
     Walks opcode + length prefixes; a record whose bytes are not all there ends the walk (the
-    rest counts as ``truncated_bytes``). Chunks are checked (CRC when present) and broken up
-    into their schema/channel/message records; a corrupt chunk is skipped and counted. Index
-    and summary records are not yielded (schemas/channels repeated in the summary are).
+    rest counts as ``truncated_bytes``; no length is believed beyond the file's size). Chunks
+    are checked (:func:`chunk_data`: sizes, decompression, CRC when present) and broken up into
+    their schema/channel/message records; a corrupt chunk is skipped, counted and noted in
+    ``result.corrupt``, as is a data-section CRC mismatch (when the writer stored one) and a
+    finished file (one ending in the magic) whose walk stops before its footer. Index and
+    summary records are not yielded (schemas/channels repeated in the summary are). This is
+    the salvage walk: readers that must not skip (:func:`read_messages`) raise
+    :class:`CorruptBag` when ``result.corrupt`` is not empty.
     """
     res = result if result is not None else ScanResult()
+    size = _file_size(stream)
+    res.finished_file = _ends_in_magic(stream, size)
     magic = stream.read(len(MCAP_MAGIC))
     if magic != MCAP_MAGIC:
         res.error = 'not an MCAP file (bad magic)'
         raise ValueError(res.error)
     offset = len(MCAP_MAGIC)
     res.end_offset = offset
+    crc = zlib.crc32(magic)
     while True:
         head = stream.read(9)
         if len(head) < 9:
             res.truncated_bytes = len(head)
             break
         opcode, length = struct.unpack('<BQ', head)
-        body = stream.read(length) if length < (1 << 40) else b''
+        left = (size - offset - 9) if size is not None else (1 << 40)
+        body = stream.read(length) if length <= left else b''
         if len(body) < length:
-            res.truncated_bytes = 9 + len(body)
+            res.truncated_bytes = 9 + len(body) if length <= left else max(0, size - offset)
             break
+        start = offset
         offset += 9 + length
         res.end_offset = offset
+        if opcode == Opcode.DATA_END:
+            try:
+                (want,) = struct.unpack('<I', body[:4])
+            except struct.error:
+                want = 0
+            if want and want != crc:
+                res.note(f'data section CRC mismatch (DataEnd at {start})')
+        else:
+            crc = zlib.crc32(body, zlib.crc32(head, crc))
         cls = _RECORD_READERS.get(opcode)
         if cls is None and opcode != Opcode.MESSAGE:
             continue
         try:
-            rds = ReadDataStream(io.BytesIO(body))
-            rec = Message.read(rds, length) if opcode == Opcode.MESSAGE else cls.read(rds)
+            rec = _parse(opcode, body)
         except Exception as exc:  # a malformed record ends the useful part of the file
-            res.error = f'malformed record (opcode {opcode}) at {offset - 9 - length}: {exc}'
+            res.note(f'malformed record (opcode {opcode}) at {start}: {_one_line(exc)}')
             break
         if isinstance(rec, Chunk):
             try:
-                inner = breakup_chunk(rec, validate_crc=True)
-            except Exception as exc:  # bad compression data or CRC: skip this chunk only
+                inner = _chunk_inner(rec, f'offset {start}')
+            except CorruptBag as exc:  # bad compression data, CRC or structure: this chunk
                 res.bad_chunks += 1
-                res.error = f'bad chunk at {offset - 9 - length}: {exc}'
+                res.note(str(exc))
                 continue
             res.chunks += 1
             yield from inner
@@ -104,6 +240,9 @@ def scan_records(stream: BinaryIO, result: ScanResult | None = None) -> Iterator
             break
         else:
             yield rec
+    if res.finished_file and not res.complete and not res.corrupt:
+        res.note(f'damaged file: a finished MCAP file, but its records end at offset '
+                 f'{res.end_offset} of {size}')
 
 
 class BagMessage(NamedTuple):
@@ -117,16 +256,130 @@ class BagMessage(NamedTuple):
 
 
 def open_indexed(f: BinaryIO):
-    """Return ``(reader, summary)`` if ``f`` is a finished MCAP, else ``(None, None)``."""
-    try:
-        reader = make_reader(f)
-        summary = reader.get_summary()
-        if summary is None:
-            return None, None
-        return reader, summary
-    except Exception:  # truncated or not indexed: callers fall back to scan_records
+    """
+    Return ``(reader, summary)`` if ``f`` is a finished, indexed MCAP, else ``(None, None)``
+    (a file cut short or without a summary: callers scan it with :func:`scan_records`).
+
+    A finished file's footer and summary are checked before mcap reads them: the footer's
+    offsets within the file, the summary CRC when the writer stored one, every summary
+    record's length within the summary; a failure raises :class:`CorruptBag`.
+    """
+    size = _file_size(f)
+    if not _ends_in_magic(f, size) or size < len(MCAP_MAGIC) * 2 + _FOOTER_LEN:
         f.seek(0)
         return None, None
+    footer_at = size - len(MCAP_MAGIC) - _FOOTER_LEN
+    f.seek(footer_at)
+    op, length, summary_start, offsets_start, summary_crc = struct.unpack(
+        '<BQQQI', f.read(_FOOTER_LEN))
+    if op != Opcode.FOOTER or length != _FOOTER_LEN - 9:
+        raise CorruptBag(f'damaged file: no footer record before the closing magic of {size} '
+                         'bytes')
+    if summary_start == 0:
+        f.seek(0)
+        return None, None  # finished but unindexed: scanned
+    if not len(MCAP_MAGIC) <= summary_start <= footer_at or (
+            offsets_start and not summary_start <= offsets_start <= footer_at):
+        raise CorruptBag(f'damaged footer: summary offset {summary_start} outside the file '
+                         f'({size} bytes)')
+    f.seek(summary_start)
+    summary = f.read(footer_at - summary_start)
+    if summary_crc:
+        got = zlib.crc32(struct.pack('<BQQQ', op, length, summary_start, offsets_start),
+                         zlib.crc32(summary))
+        if got != summary_crc:
+            raise CorruptBag('damaged summary: CRC mismatch')
+    pos = 0
+    while pos < len(summary):
+        if pos + 9 > len(summary):
+            raise CorruptBag(f'damaged summary: record header cut at {summary_start + pos}')
+        rec_len = int.from_bytes(summary[pos + 1:pos + 9], 'little')
+        if rec_len > len(summary) - pos - 9:
+            raise CorruptBag(f'damaged summary: record of {rec_len} bytes at '
+                             f'{summary_start + pos} overruns it')
+        pos += 9 + rec_len
+    f.seek(0)
+    try:
+        reader = make_reader(f)
+        got = reader.get_summary()
+    except Exception as exc:
+        raise CorruptBag(f'damaged summary: {_one_line(exc)}') from None
+    if got is None:
+        f.seek(0)
+        return None, None
+    return reader, got
+
+
+def check_data_crc(f: BinaryIO, summary_start: int | None = None) -> None:
+    """
+    Check the data-section CRC of a finished file (its DataEnd record) when the writer stored
+    one (non-zero); raise :class:`CorruptBag` on a mismatch. Reads the whole data section.
+    """
+    size = _file_size(f)
+    if summary_start is None:
+        if size is None or size < len(MCAP_MAGIC) * 2 + _FOOTER_LEN:
+            return
+        f.seek(size - len(MCAP_MAGIC) - _FOOTER_LEN + 9)
+        summary_start = struct.unpack('<Q', f.read(8))[0]
+    at = summary_start - _DATA_END_LEN
+    if summary_start == 0 or at < len(MCAP_MAGIC):
+        return
+    f.seek(at)
+    op, length, want = struct.unpack('<BQI', f.read(_DATA_END_LEN))
+    if op != Opcode.DATA_END or length != 4 or want == 0:
+        return
+    f.seek(0)
+    crc, left = 0, at
+    while left > 0:
+        block = f.read(min(left, 1 << 20))
+        if not block:
+            break
+        crc = zlib.crc32(block, crc)
+        left -= len(block)
+    if crc != want:
+        raise CorruptBag('damaged data section: CRC mismatch (DataEnd)')
+
+
+def verify_chunks(f: BinaryIO, summary: Any) -> int:
+    """
+    Check every chunk of an indexed file (:func:`chunk_data`, :func:`chunk_records`) and its
+    data-section CRC; raise :class:`CorruptBag` at the first bad one. Returns the chunk count.
+    """
+    n = 0
+    size = _file_size(f)
+    for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+        where = f'offset {ci.chunk_start_offset}'
+        chunk = _read_chunk(f, ci.chunk_start_offset, size, where)
+        for _ in chunk_records(chunk_data(chunk, where), where):
+            pass
+        n += 1
+    check_data_crc(f)
+    return n
+
+
+def _read_chunk(f: BinaryIO, offset: int, size: int | None, where: str) -> Chunk:
+    if size is not None and offset + 9 > size:
+        raise CorruptBag(f'chunk index points past the end of the file ({where})')
+    f.seek(offset)
+    opcode, length = struct.unpack('<BQ', f.read(9))
+    if opcode != Opcode.CHUNK:
+        raise CorruptBag(f'no chunk at {where}')
+    if size is not None and length > size - offset - 9:
+        raise CorruptBag(f'corrupt chunk at {where}: {length} bytes overrun the file')
+    try:
+        return Chunk.read(ReadDataStream(io.BytesIO(f.read(length))))
+    except Exception as exc:
+        raise CorruptBag(f'corrupt chunk at {where}: {_one_line(exc)}') from None
+
+
+def _checked_scan(f: BinaryIO, path: Any, result: ScanResult | None = None) -> Iterator[Any]:
+    """:func:`scan_records`, raising :class:`CorruptBag` at the end if anything was corrupt."""
+    res = result if result is not None else ScanResult()
+    yield from scan_records(f, res)
+    if res.corrupt:
+        more = f' (and {len(res.corrupt) - 1} more)' if len(res.corrupt) > 1 else ''
+        raise CorruptBag(f'{path}: {res.corrupt[0]}{more}; `pr-robot bag recover` salvages '
+                         'the intact chunks')
 
 
 def _scan_messages(f: BinaryIO, topics: set[str] | None,
@@ -134,7 +387,7 @@ def _scan_messages(f: BinaryIO, topics: set[str] | None,
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     out: list[BagMessage] = []
-    for rec in scan_records(f, result):
+    for rec in _checked_scan(f, getattr(f, 'name', ''), result):
         if isinstance(rec, Schema):
             schemas[rec.id] = rec
         elif isinstance(rec, Channel):
@@ -183,11 +436,21 @@ def read_messages(bag: Any, topics: Iterable[str] | None = None,
 def _file_messages(path: str | os.PathLike, wanted: set[str] | None,
                    progress: Callable[[int], None]) -> list[BagMessage]:
     with open(path, 'rb') as f:
-        reader, summary = open_indexed(f)
+        try:
+            reader, summary = open_indexed(f)
+        except CorruptBag as exc:
+            raise CorruptBag(f'{path}: {exc}') from None
         if reader is None:
             return _scan_messages(f, wanted)
-        if summary.chunk_indexes:
-            return list(_indexed_chunk_messages(f, summary, wanted, progress))
+        try:
+            if summary.chunk_indexes:
+                msgs = list(_indexed_chunk_messages(f, summary, wanted, progress))
+                check_data_crc(f)
+                return msgs
+            check_data_crc(f)
+        except CorruptBag as exc:
+            raise CorruptBag(f'{path}: {exc}; `pr-robot bag recover` salvages the intact '
+                             'chunks') from None
         # unchunked file: mcap's reader walks it
         return [BagMessage(ch.topic, sch.name if sch else '', msg.log_time, msg.publish_time,
                            msg.data)
@@ -213,44 +476,26 @@ def _indexed_chunk_messages(f: BinaryIO, summary: Any, wanted: set[str] | None,
     types = {cid: (summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas
                    else '') for cid, ch in chans.items()}
     msg_op = int(Opcode.MESSAGE)
+    size = _file_size(f)
     for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
         if ci.message_index_offsets and not (set(ci.message_index_offsets) & set(chans)):
             continue  # indexed and none of the wanted channels in it
         if progress is not None:
             progress(ci.chunk_start_offset)
-        f.seek(ci.chunk_start_offset)
-        opcode, length = struct.unpack('<BQ', f.read(9))
-        if opcode != Opcode.CHUNK:
-            raise ValueError(f'no chunk at offset {ci.chunk_start_offset}')
-        chunk = Chunk.read(ReadDataStream(io.BytesIO(f.read(length))))
-        data = _decompress(chunk)
+        where = f'offset {ci.chunk_start_offset}'
+        data = chunk_data(_read_chunk(f, ci.chunk_start_offset, size, where), where)
         view = memoryview(data)
-        pos, end = 0, len(data)
-        while pos + 9 <= end:
-            op = data[pos]
-            rec_len = int.from_bytes(data[pos + 1:pos + 9], 'little')
-            body = pos + 9
-            if op == msg_op:
-                cid, _, log_t, pub_t = _MESSAGE_HEAD.unpack_from(data, body)
-                ch = chans.get(cid)
-                if ch is not None:
-                    yield BagMessage(ch.topic, types[cid], log_t, pub_t,
-                                     bytes(view[body + 22:body + rec_len]))
-            pos = body + rec_len
-
-
-def _decompress(chunk: Chunk) -> bytes:
-    if chunk.compression == 'zstd':
-        import zstandard
-
-        return zstandard.decompress(chunk.data, chunk.uncompressed_size)
-    if chunk.compression == 'lz4':
-        import lz4.frame
-
-        return lz4.frame.decompress(chunk.data)
-    if chunk.compression == '':
-        return chunk.data
-    raise ValueError(f'unsupported chunk compression {chunk.compression!r}')
+        for op, body, end in chunk_records(data, where):
+            if op != msg_op:
+                continue
+            if end - body < _MESSAGE_HEAD.size:
+                raise CorruptBag(f'corrupt chunk at {where}: message record of '
+                                 f'{end - body} bytes')
+            cid, _, log_t, pub_t = _MESSAGE_HEAD.unpack_from(data, body)
+            ch = chans.get(cid)
+            if ch is not None:
+                yield BagMessage(ch.topic, types[cid], log_t, pub_t,
+                                 bytes(view[body + _MESSAGE_HEAD.size:end]))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -337,14 +582,17 @@ def schemas_by_topic(bag: Any) -> dict[str, tuple[Schema | None, str]]:
     out: dict[str, tuple[Schema | None, str]] = {}
     for path in as_bag(bag).mcap_files():
         with open(path, 'rb') as f:
-            reader, summary = open_indexed(f)
+            try:
+                reader, summary = open_indexed(f)
+            except CorruptBag as exc:
+                raise CorruptBag(f'{path}: {exc}') from None
             if summary is not None:
                 for ch in summary.channels.values():
                     out.setdefault(ch.topic, (summary.schemas.get(ch.schema_id),
                                               ch.message_encoding))
                 continue
             schemas: dict[int, Schema] = {}
-            for rec in scan_records(f):
+            for rec in _checked_scan(f, path):
                 if isinstance(rec, Schema):
                     schemas[rec.id] = rec
                 elif isinstance(rec, Channel):

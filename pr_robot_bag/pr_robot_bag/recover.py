@@ -26,6 +26,7 @@ from pr_robot_bag.metadata import (
     parse_qos_profiles,
     serialized_metadata,
 )
+from pr_robot_bag.outputs import atomic_dir, atomic_file, check_output
 from pr_robot_bag.reader import ScanResult, scan_records
 from pr_robot_bag.writer import DEFAULT_CHUNK_SIZE, LIBRARY, UnbufferedFile
 
@@ -35,7 +36,7 @@ from pr_robot_bag.writer import DEFAULT_CHUNK_SIZE, LIBRARY, UnbufferedFile
 
 
 def recover(src: str | os.PathLike, dst: str | os.PathLike,
-            chunk_size: int = DEFAULT_CHUNK_SIZE) -> dict[str, Any]:
+            chunk_size: int = DEFAULT_CHUNK_SIZE, overwrite: bool = False) -> dict[str, Any]:
     """
     Rewrite ``src`` (e.g. cut short by a crash) into a finished, indexed MCAP ``dst``.
 
@@ -43,16 +44,23 @@ def recover(src: str | os.PathLike, dst: str | os.PathLike,
     metadata record in a complete chunk or record is copied in file order; the ``rosbag2``
     record is rewritten with the recovered counts (its other fields, such as ``custom_data``,
     are kept). Returns ``{messages, chunks, bad_chunks, truncated_bytes, complete, topics}``.
+
+    ``dst`` is never ``src`` (by inode: a hard link or symlink to it is refused too) and an
+    existing ``dst`` is replaced only if ``overwrite``; it is written to a temporary file beside
+    it and moved into place when finished (:mod:`pr_robot_bag.outputs`).
     """
     src, dst = Path(src), Path(dst)
-    if src.resolve() == dst.resolve():
-        raise ValueError('recover needs a different output file')
-    if dst.exists():
-        raise FileExistsError(f'{dst} exists; a bag is never overwritten')
+    check_output(dst, [src], overwrite)
+    with atomic_file(dst, overwrite) as tmp:
+        os.unlink(tmp)  # UnbufferedFile creates it exclusively
+        return _recover_into(src, tmp, dst.name, chunk_size)
+
+
+def _recover_into(src: Path, tmp: Path, name: str, chunk_size: int) -> dict[str, Any]:
     res = ScanResult()
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    out_file = UnbufferedFile(dst)
-    w = Writer(out_file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+    out_file = UnbufferedFile(tmp)
+    w = Writer(out_file, chunk_size=chunk_size, compression=CompressionType.ZSTD,
+               enable_data_crcs=True)
     schema_map: dict[int, int] = {}
     channel_map: dict[int, int] = {}
     schemas: dict[int, Schema] = {}
@@ -122,7 +130,7 @@ def recover(src: str | os.PathLike, dst: str | os.PathLike,
                                           ch.metadata.get('topic_type_hash', ''),
                                           counts.get(cid, 0)))
             old = rosbag2_meta if isinstance(rosbag2_meta, dict) else {}
-            meta = bag_metadata(topics, dst.name, t0 or 0, t1, old.get('custom_data') or {},
+            meta = bag_metadata(topics, name, t0 or 0, t1, old.get('custom_data') or {},
                                 old.get('ros_distro'))
             data = serialized_metadata(meta)
             data.update(rosbag2_extra)
@@ -139,19 +147,19 @@ def recover(src: str | os.PathLike, dst: str | os.PathLike,
 
 
 def recover_bag(bag: Any, dst: str | os.PathLike | None = None,
-                chunk_size: int = DEFAULT_CHUNK_SIZE) -> dict[str, Any]:
+                chunk_size: int = DEFAULT_CHUNK_SIZE, overwrite: bool = False
+                ) -> dict[str, Any]:
     """
     :func:`recover` a whole bag (:func:`pr_robot_bag.bag.open_bag`'s input).
 
     A single ``.mcap`` file goes to ``dst`` (default ``<stem>.recovered.mcap`` beside it); a bag
     directory or split bag to the bag directory ``dst`` (default ``<name>.recovered`` beside it),
     each file recovered under its own name, with a new ``metadata.yaml`` (custom_data kept).
-    Nothing existing is overwritten (``FileExistsError``). Returns :func:`recover`'s counts
-    summed over the files, plus ``output`` and ``files``.
+    An existing output is replaced only if ``overwrite``, an input never (by inode), and the
+    output appears only when complete (:mod:`pr_robot_bag.outputs`). Returns
+    :func:`recover`'s counts summed over the files, plus ``output`` and ``files``.
     """
     from pr_robot_bag.bag import as_bag
-    from pr_robot_bag.info import bag_info
-    from pr_robot_bag.writer import write_metadata_file
 
     b = as_bag(bag)
     sources = b.mcap_files()
@@ -161,16 +169,24 @@ def recover_bag(bag: Any, dst: str | os.PathLike | None = None,
         stem = src.name[:-len('.zstd')] if src.name.endswith('.zstd') else src.name
         stem = stem[:-len('.mcap')] if stem.endswith('.mcap') else Path(stem).stem
         out = Path(dst) if dst is not None else src.with_name(stem + '.recovered.mcap')
-        if out.exists():
-            raise FileExistsError(f'{out} exists; a bag is never overwritten')
-        res = recover(sources[0], out, chunk_size)
+        check_output(out, [*b.files, *sources], overwrite)
+        res = recover(sources[0], out, chunk_size, overwrite)
         res.update(output=str(out), files=[str(out)])
         return res
     base = b.directory if b.directory is not None else b.files[0].parent / b.files[0].stem
     out = Path(dst) if dst is not None else base.with_name(base.name + '.recovered')
-    if out.exists():
-        raise FileExistsError(f'{out} exists; a bag is never overwritten')
-    out.mkdir(parents=True)
+    inputs = [*b.files, *sources] + ([b.directory] if b.directory is not None else [])
+    check_output(out, inputs, overwrite, directory=True)
+    with atomic_dir(out, overwrite) as tmp:
+        total = _recover_files(b, sources, tmp, chunk_size)
+    total.update(output=str(out), files=[str(out / Path(f).name) for f in total['files']])
+    return total
+
+
+def _recover_files(b: Any, sources: list[Path], out: Path, chunk_size: int) -> dict[str, Any]:
+    from pr_robot_bag.info import bag_info
+    from pr_robot_bag.writer import write_metadata_file
+
     total: dict[str, Any] = {'messages': 0, 'chunks': 0, 'bad_chunks': 0, 'truncated_bytes': 0,
                              'complete': True, 'error': '', 'topics': {}}
     written = []
@@ -204,5 +220,5 @@ def recover_bag(bag: Any, dst: str | os.PathLike | None = None,
                          if fi['message_count'] else 0},
             'message_count': int(fi['message_count'])})
     write_metadata_file(out, meta)
-    total.update(output=str(out), files=[str(w) for w in written])
+    total['files'] = [str(w) for w in written]
     return total

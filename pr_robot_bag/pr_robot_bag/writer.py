@@ -22,7 +22,8 @@ can open it:
 - a ``rosbag2`` metadata record whose ``serialized_metadata`` is the YAML of rosbag2's
   BagMetadata (version 9, ``custom_data`` holds the run's parameters), written at open and again
   at :meth:`BagWriter.finish`;
-- zstd chunks with message indexes, a chunk index, Statistics and summary offsets.
+- zstd chunks with message indexes, a chunk index, Statistics and summary offsets; CRCs of
+  every chunk, of the data section (DataEnd) and of the summary, checked on read.
 
 Crash loss is bounded: a chunk is closed and handed to the OS when it holds
 :data:`DEFAULT_CHUNK_SIZE` bytes of records or when :data:`DEFAULT_FLUSH_PERIOD_S` of wall time has
@@ -159,7 +160,8 @@ class BagWriter:
         self._monotonic = monotonic
         comp = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
                 '': CompressionType.NONE, 'none': CompressionType.NONE}[compression]
-        self._writer = Writer(self._file, chunk_size=self.chunk_size, compression=comp)
+        self._writer = Writer(self._file, chunk_size=self.chunk_size, compression=comp,
+                              enable_data_crcs=True)
         self._writer.start(profile='ros2', library=LIBRARY)
         self._schemas: dict[str, int] = {}
         self.topics: dict[str, TopicRecord] = {}

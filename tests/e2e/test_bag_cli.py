@@ -523,7 +523,7 @@ def test_bad_input_one_line_no_traceback(move_bag, tmp_path):
          'no topic /nope in the bag'),
         (('info', str(tmp_path / 'missing')), 1, 'no such file or directory'),
         (('info', path, path + '.x'), 1, 'no such file or directory'),
-        (('recover', path, '-o', path), 1, 'exists; a bag is never overwritten'),
+        (('recover', path, '-o', path), 1, '(same file); refusing to write over the input'),
     ]
     for args, code, words in cases:
         res = _cli(*args)

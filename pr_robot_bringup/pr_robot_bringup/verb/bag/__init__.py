@@ -24,6 +24,7 @@ import time
 from typing import Any, Callable
 
 from pr_robot_bag.bag import Bag, BagError, open_bag
+from pr_robot_bag.outputs import OutputError
 
 #: The sub-verbs, in ``--help`` order.
 VERBS = ('info', 'play', 'plot', 'export', 'recover')
@@ -85,7 +86,7 @@ def guarded(main: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Nam
             devnull = os.open(os.devnull, os.O_WRONLY)
             os.dup2(devnull, sys.stdout.fileno())
             return 0
-        except BagError as exc:
+        except (BagError, OutputError) as exc:
             return fail(str(exc))
         except FileExistsError as exc:
             return fail(str(exc))

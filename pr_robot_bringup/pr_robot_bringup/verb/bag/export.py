@@ -20,6 +20,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_bag_argument(p)
     p.add_argument('--csv', required=True, metavar='DIR', help='output directory')
     p.add_argument('--topics', nargs='+', default=None)
+    p.add_argument('--overwrite', action='store_true',
+                   help='replace CSV files that exist in DIR (never a file of the bag)')
 
 
 def main(args: argparse.Namespace) -> int:
@@ -35,7 +37,8 @@ def main(args: argparse.Namespace) -> int:
             return fail(f'no topic {", ".join(missing)} in the bag '
                         f'(it has: {", ".join(sorted(names)) or "none"})')
     progress = Progress('exporting')
-    res = bag_export.export_csv(bag, args.csv, topics, progress=progress)
+    res = bag_export.export_csv(bag, args.csv, topics, progress=progress,
+                                overwrite=args.overwrite)
     progress.finish()
     kinds = {t['name']: 'service events' if t.get('service_event') else 'rows'
              for t in info['topics']}

@@ -10,12 +10,13 @@ import argparse
 import math
 from typing import Any
 
+from pr_robot_bag.bag import as_bag
+from pr_robot_bag.outputs import atomic_file, check_output
 from pr_robot_bag.typesupport import rclpy_decoder
 from pr_robot_planner.plan_reference import reference_from_plan
 
 from pr_robot_bag import info as bag_info
 from pr_robot_bag import reader as bag_reader
-from pr_robot_bag.bag import as_bag
 from pr_robot_bringup.trace import joint_trace, stage_changes
 from pr_robot_bringup.verb.bag import Progress, add_bag_argument, fail, load_bag
 
@@ -27,6 +28,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the verb's arguments."""
     add_bag_argument(p)
     p.add_argument('-o', '--output', required=True, metavar='FIG.png')
+    p.add_argument('--overwrite', action='store_true',
+                   help='replace an existing FIG (never a file of the bag)')
     p.add_argument('--title', default=None)
 
 
@@ -153,6 +156,8 @@ def _stage_label(name: str, stage: int) -> str:
 def main(args: argparse.Namespace) -> int:
     """``bag plot BAG -o FIG.png``."""
     bag = load_bag(args.file)
+    inputs = [*bag.files] + ([bag.directory] if bag.directory is not None else [])
+    check_output(args.output, inputs, args.overwrite)   # before the bag is read
     progress = Progress('reading')
     try:
         arr = run_arrays(bag, progress)
@@ -171,9 +176,11 @@ def main(args: argparse.Namespace) -> int:
             title += f' — {custom["case"]}'
         if custom.get('seed'):
             title += f' (seed {custom["seed"]})'
-    out = plot_run(arr['t'], arr['x'], arr['tau1'], arr['events'], reference=arr['reference'],
-                   path=args.output, title=title, q1d=arr['q1d'], q2d=arr['q2d'],
-                   q2_goal=arr['q2_goal'])
+    with atomic_file(check_output(args.output, inputs, args.overwrite), args.overwrite,
+                     keep_suffix=True) as tmp:
+        plot_run(arr['t'], arr['x'], arr['tau1'], arr['events'], reference=arr['reference'],
+                 path=tmp, title=title, q1d=arr['q1d'], q2d=arr['q2d'], q2_goal=arr['q2_goal'])
+    out = args.output
     print(f'wrote {out} ({len(arr["t"])} samples, {len(arr["events"])} stage switches, '
           f'plan {"overlaid" if arr["reference"] is not None else "not found"})')
     for topic, reason in sorted(arr['unknown'].items()):

@@ -19,14 +19,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_bag_argument(p)
     p.add_argument('-o', '--output', default=None,
                    help='output (default: FILE.recovered.mcap, or DIR.recovered for a bag '
-                        'directory); never overwritten')
+                        'directory); an existing one only with --overwrite, an input never')
+    p.add_argument('--overwrite', action='store_true',
+                   help='replace an existing output (never the input itself, by inode)')
 
 
 def main(args: argparse.Namespace) -> int:
     """``bag recover``."""
     bag = load_bag(args.file)
     try:
-        res = bag_recover.recover_bag(bag, args.output)
+        res = bag_recover.recover_bag(bag, args.output, overwrite=args.overwrite)
     except ValueError as exc:
         return fail(str(exc))
     state = 'was complete' if res['complete'] else (
