@@ -47,12 +47,14 @@ def _stamp(t_ns: int) -> dict:
 
 
 def write_move_bag(path: str | Path, result=None, case: str = 'case1', seed: int = 0,
-                   status_every: int = 20, t0_ns: int = 0, every: int = 1) -> dict:
+                   status_every: int = 20, t0_ns: int = 0, every: int = 1,
+                   **writer_kwargs) -> dict:
     """
     Write ``path``; return ``{'result', 'counts', 'path', 'samples'}``.
 
     ``every`` > 1 keeps every ``every``-th sample plus the samples where the stage changes and
     the last one (``samples`` = their indices), as if the loop ran that much slower.
+    ``writer_kwargs`` go to :class:`BagWriter` (``chunk_size``, ``compression``).
     """
     result = result if result is not None else offline_run(case, seed)
     enc = {}
@@ -62,7 +64,7 @@ def write_move_bag(path: str | Path, result=None, case: str = 'case1', seed: int
     custom = {'case': result.case, 'seed': str(seed), 'source': 'offline simulator'}
     counts = {t: 0 for t in TYPES}
     q1d, q2d = (float(v) for v in result.target)
-    with bag_writer.BagWriter(path, custom_data=custom) as w:
+    with bag_writer.BagWriter(path, custom_data=custom, **writer_kwargs) as w:
         for topic, type_name in TYPES.items():
             w.add_topic(topic, type_name, [bag_metadata.qos_profile()])
 
