@@ -23,6 +23,7 @@ from mcap.records import (
     Schema,
 )
 
+from pr_robot_bag import loss as bag_loss
 from pr_robot_bag.bag import as_bag
 from pr_robot_bag.definitions import is_service_event, service_name, service_type
 from pr_robot_bag.metadata import parse_metadata_records, parse_qos_profiles
@@ -90,7 +91,9 @@ def bag_info(bag: Any, sizes: bool = False) -> dict[str, Any]:
     the bag's metadata.yaml when it has one). Each topic also has ``service_event`` (True for a
     service's event channel). Only the summary is read for an indexed file (plus two message
     indexes per topic for ``rate_hz`` = (count - 1) / (last - first log time)); with ``sizes``
-    every message is read for each topic's ``size_bytes`` (``--verbose``).
+    every message is read for each topic's ``size_bytes`` (``--verbose``). ``loss`` is what
+    the recorder counted as missing (:func:`pr_robot_bag.loss.bag_loss`: ``{lost: {topic: n},
+    total, method, checked}``), or None for a bag recorded without loss accounting.
     """
     b = as_bag(bag)
     parts = [_file_info(f) for f in b.mcap_files()]
@@ -153,6 +156,7 @@ def bag_info(bag: Any, sizes: bool = False) -> dict[str, Any]:
     out['services'] = [{'name': service_name(t['name']), 'type': service_type(t['type']),
                         'topic': t['name'], 'count': t['count']}
                        for t in out['topics'] if t['service_event']]
+    out['loss'] = bag_loss.bag_loss(out)
     return out
 
 
@@ -335,6 +339,9 @@ def format_info(info: dict[str, Any], sort: str = 'name', verbose: bool = False)
                     else '   (NOT FINISHED: scanned, run `bag recover`)'))
     lines.append(f'Chunks:            {info.get("chunk_count", 0)} '
                  f'({", ".join(c or "none" for c in info.get("compression", [])) or "-"})')
+    loss = info.get('loss')
+    if loss is not None:
+        lines.append(f'Lost:              {bag_loss.summary_line(loss)}')
     rb = info['metadata'].get('rosbag2', {})
     custom = rb.get('custom_data') if isinstance(rb, dict) else None
     if isinstance(custom, dict) and custom:

@@ -80,6 +80,10 @@ class RecordParams:
     poll_period_s: float = field(default=0.5, metadata={'doc': 's between graph polls'})
     drain_s: float = field(default=3.0, metadata={
         'doc': 's (wall) at most, after SIGINT/SIGTERM, to write messages still queued'})
+    lockstep: bool = field(default=False, metadata={
+        'doc': 'the graph runs in lockstep: count lost messages by pairing (one command per '
+               'joint_states stamp) and write the counts into the bag (per-run; launch sets '
+               'it)'})
 
 
 _ROS_TYPES = {str: ParameterType.PARAMETER_STRING, bool: ParameterType.PARAMETER_BOOL,
@@ -161,7 +165,7 @@ def main(args: list[str] | None = None) -> int:
                             custom_data=run_custom_data(p), poll_period_s=p.poll_period_s,
                             qos_depth=p.qos_depth, topic_types=SUITE_TYPES,
                             chunk_size=p.chunk_size,
-                            flush_period_s=p.flush_period_s)
+                            flush_period_s=p.flush_period_s, lockstep_pairing=p.lockstep)
         node.get_logger().info(
             f'recording to {recorder.path} (topics {list(p.topics)}, regex {p.regex!r}, '
             f'all {p.all}; chunk {p.chunk_size} B / {p.flush_period_s} s)')
@@ -184,6 +188,8 @@ def main(args: list[str] | None = None) -> int:
                   f'{len(recorder.recorded_topics)} topics'
                   + (f', {recorder.dropped_before_clock} before the first /clock'
                      if recorder.dropped_before_clock else '')
+                  + (f'; lost (lockstep pairing): {recorder.lost or "none"}'
+                     if recorder.lost is not None else '')
                   + (f' (stopped by {stop_signal()})' if stop_signal() else ''),
                   flush=True)
         node.destroy_node()

@@ -20,6 +20,10 @@ Topics are found by polling the graph every ``poll_period_s`` (default 0.5 s): a
 appears later in the run is attached when it is first seen, with the QoS adapted to its
 publishers as rosbag2 does (reliable only if every publisher is, transient-local only if every
 publisher is) and its publishers' offered profiles written to the channel metadata.
+
+With ``lockstep_pairing`` (the graph runs in lockstep) the recorder counts what the bag is
+missing (:mod:`pr_robot_bag.loss`: one command per distinct joint_states stamp) and writes it
+into the bag at :meth:`Recorder.close` (custom_data ``recording.*`` and an MCAP metadata record).
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from pr_robot_bag import loss as bag_loss
 from pr_robot_bag import metadata as bag_metadata
 from pr_robot_bag import writer as bag_writer
 from pr_robot_bag.typesupport import message_class
@@ -122,6 +127,9 @@ class Recorder:
         ``{name: type}``: named topics whose name is, or ends with ``/`` + , a key are
         subscribed to at once, before any publisher exists (``joint_states`` matches
         ``/r1/joint_states``); the graph poll still adapts the QoS to the publishers.
+    lockstep_pairing
+        Count the messages the bag misses by lockstep pairing (:mod:`pr_robot_bag.loss`) and
+        write the figures into it at close; only meaningful when the graph runs in lockstep.
     writer_kwargs
         Passed to :class:`bag_writer.BagWriter` (``chunk_size``, ``flush_period_s``, ...).
 
@@ -134,8 +142,10 @@ class Recorder:
                  all_topics: bool = False, exclude: str | None = None,
                  custom_data: dict[str, Any] | None = None, poll_period_s: float = 0.5,
                  qos_depth: int = DEFAULT_QOS_DEPTH,
-                 topic_types: dict[str, str] | None = None, **writer_kwargs: Any) -> None:
+                 topic_types: dict[str, str] | None = None, lockstep_pairing: bool = False,
+                 **writer_kwargs: Any) -> None:
         self._node = node
+        self._pairing = bag_loss.LockstepPairing() if lockstep_pairing else None
         self._topics = {node.resolve_topic_name(t) for t in (topics or [])}
         self._regex = re.compile(regex) if regex else None
         self._all = bool(all_topics)
@@ -253,6 +263,7 @@ class Recorder:
         # builds a Time object); the node, hence the clock, outlives the subscription
         clock_handle = self._node.get_clock().handle
         sim = self._sim_time
+        pairing = self._pairing
 
         def on_message(data: bytes) -> None:  # one argument: EventsExecutor-safe
             if self._closed:
@@ -265,6 +276,8 @@ class Recorder:
             if topic not in writer.topics:
                 self._register(topic)  # pre-subscribed topic: first message before a poll
             writer.write(topic, data, t, t)
+            if pairing is not None:
+                pairing.observe(topic, data)
 
         return on_message
 
@@ -298,6 +311,19 @@ class Recorder:
         """Messages written so far."""
         return self.writer.message_count
 
+    @property
+    def lost(self) -> dict[str, int] | None:
+        """``{topic: messages missing}`` by lockstep pairing so far (None: not counted)."""
+        return self._pairing.lost() if self._pairing is not None else None
+
+    def _write_loss(self) -> None:
+        if self._pairing is None or self.writer.finished:
+            return
+        keys = bag_loss.custom_data(self._pairing.lost(), bag_loss.METHOD,
+                                    self._pairing.checked(), self.dropped_before_clock)
+        self.writer.custom_data.update(keys)
+        self.writer.add_metadata(bag_loss.RECORD_NAME, keys)
+
     def close(self) -> None:
         """Stop recording, destroy the subscriptions and finish the file. Idempotent."""
         if self._closed:
@@ -313,7 +339,10 @@ class Recorder:
             except Exception:  # node or context already gone: the file still gets finished
                 pass
         finally:
-            self.writer.finish()
+            try:
+                self._write_loss()
+            finally:
+                self.writer.finish()
 
     def __enter__(self) -> 'Recorder':
         return self

@@ -218,6 +218,12 @@ class BagWriter:
         self._pending += 1
         self.maybe_flush()
 
+    def add_metadata(self, name: str, data: dict[str, Any]) -> None:
+        """Write an MCAP metadata record ``name`` (a string map) now."""
+        if self._finished:
+            raise RuntimeError('writer is finished')
+        self._writer.add_metadata(name, {str(k): str(v) for k, v in data.items()})
+
     def maybe_flush(self) -> bool:
         """Close the open chunk if it is older than ``flush_period_s``; return True if it did."""
         if self._finished or not self._pending:

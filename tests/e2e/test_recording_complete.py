@@ -1,6 +1,7 @@
 """
 A recorded lockstep move loses no command: with a CPU-bound process beside the graph, the bag has
-exactly one effort command per joint_states sample (in lockstep each sample is answered once).
+exactly one effort command per joint_states sample (in lockstep each sample is answered once),
+and the launch summary and the bag's own loss accounting agree with the counts.
 """
 
 import json
@@ -31,5 +32,10 @@ def test_a_loaded_launch_records_one_command_per_sample(ros_env, tmp_path):
     counts = {t['name']: t['count'] for t in json.loads(info.stdout)['topics']}
     samples = counts['/joint_states']
     assert samples >= summary['trace']['samples'] > 20000, (counts, summary['trace'])
+    # loss is never silent: the summary and the bag report what the bag misses (none here)
+    missing = samples - counts['/effort_controller/commands']
+    want = {'/effort_controller/commands': missing} if missing > 0 else {}
+    assert summary['record_loss']['lost'] == want, summary['record_loss']
+    assert json.loads(info.stdout)['loss']['lost'] == want
     assert counts['/effort_controller/commands'] == samples, counts
     assert counts['/controller/status'] > 10, counts

@@ -240,6 +240,7 @@ def run_launch(args: argparse.Namespace) -> int:
             print(f'pr-robot launch: processes exited with {bad}\n{graph.tail()}',
                   file=sys.stderr)
         wall = time.perf_counter() - wall0
+    _add_record_loss(summaries)
     for s in summaries:
         s['wall_s'] = wall
         s['mode'] = args.mode
@@ -329,6 +330,8 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
                     '-p', f'use_sim_time:={"false" if multi else "true"}']
         if args.params:
             rec_args += ['-p', f'params_file:={args.params}']
+        if args.mode == 'lockstep':   # one command per sample: the recorder counts what it lost
+            rec_args += ['-p', 'lockstep:=true']
         if find_executable(*NODES['record']) is not None:
             graph.start('record', *NODES['record'], rec_args)
         else:
@@ -445,6 +448,48 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
         summaries.append(s)
     code = 0 if all(s['success'] for s in summaries) else 1
     return code, summaries
+
+
+def _add_record_loss(summaries: list[dict[str, Any]]) -> None:
+    """
+    Once the recorder has finished: ``record_loss`` of each robot's summary from the bag's own
+    loss accounting (:mod:`pr_robot_bag.loss`; ``{'lost': {topic: n}, 'total', 'method'}``,
+    that robot's topics only; None if the bag has none), and one stderr line per robot whose
+    recording lost messages.
+    """
+    from pr_robot_bag.bag import BagError
+
+    from pr_robot_bag import info as bag_info
+    from pr_robot_bag import loss as bag_loss
+
+    cache: dict[str, Any] = {}
+    for s in summaries:
+        path = s.get('record')
+        if not path:
+            continue
+        if path not in cache:
+            try:
+                cache[path] = bag_loss.bag_loss(bag_info.bag_info(path))
+            except (BagError, OSError) as exc:
+                cache[path] = {'lost': {}, 'total': None, 'method': '',
+                               'error': f'cannot read the recording: {exc}'}
+        loss = cache[path]
+        if loss is None:
+            s['record_loss'] = None
+            continue
+        ns = s.get('robot', '')
+        mine = {t: n for t, n in loss['lost'].items()
+                if not ns or t.startswith(ns + '/')}
+        s['record_loss'] = {'lost': mine, 'total': sum(mine.values())
+                            if loss['total'] is not None else None,
+                            'method': loss['method'], **({'error': loss['error']}
+                                                        if 'error' in loss else {})}
+        if 'error' in loss:
+            print(f'pr-robot launch: {path}: {loss["error"]}', file=sys.stderr)
+        elif mine:
+            what = ', '.join(f'{n} on {t}' for t, n in sorted(mine.items()))
+            print(f'pr-robot launch: the recording {path} lost {sum(mine.values())} messages: '
+                  f'{what} (counted by lockstep pairing)', file=sys.stderr)
 
 
 def _default_record_path(case: str) -> str:
