@@ -107,10 +107,16 @@ def custom_data(lost: dict[str, int], method: str, checked: list[str],
 
 
 def from_custom_data(custom: dict[str, Any] | None) -> dict[str, Any] | None:
-    """``{'lost': {topic: n}, 'total', 'method', 'checked'}`` from ``custom_data``, or None
-    when the bag carries no loss accounting."""
-    if not isinstance(custom, dict) or 'recording.lost_total' not in custom:
+    """``{'lost': {topic: n}, 'total', 'method', 'checked', 'salvage'}`` from ``custom_data``
+    (``salvage``: what ``bag recover`` dropped, ``{corrupt_chunks_skipped, truncated_bytes}``),
+    or None when the bag carries neither; ``total`` None: recorded without accounting."""
+    if not isinstance(custom, dict):
         return None
+    salvage = {k[len('recover.'):]: str(v) for k, v in custom.items()
+               if str(k) in ('recover.corrupt_chunks_skipped', 'recover.truncated_bytes')}
+    if 'recording.lost_total' not in custom:
+        return {'lost': {}, 'total': None, 'method': '', 'checked': '',
+                'salvage': salvage} if salvage else None
     lost = {}
     for key, value in custom.items():
         if str(key).startswith('recording.lost.'):
@@ -123,7 +129,7 @@ def from_custom_data(custom: dict[str, Any] | None) -> dict[str, Any] | None:
     except ValueError:
         total = sum(lost.values())
     return {'lost': lost, 'total': total, 'method': str(custom.get('recording.loss_method', '')),
-            'checked': str(custom.get('recording.loss_checked', ''))}
+            'checked': str(custom.get('recording.loss_checked', '')), 'salvage': salvage}
 
 
 def bag_loss(info: dict[str, Any]) -> dict[str, Any] | None:
@@ -139,7 +145,16 @@ def summary_line(loss: dict[str, Any] | None) -> str:
     """One line for ``bag info`` / the launcher: what was lost, or that nothing was."""
     if loss is None:
         return 'not accounted (recorded without loss accounting)'
-    if not loss['total']:
-        return f'none detected (checked: {loss["checked"]}; lockstep pairing)'
-    parts = ', '.join(f'{n} on {t}' for t, n in sorted(loss['lost'].items()))
-    return f'{loss["total"]} messages lost: {parts} (lockstep pairing)'
+    if loss['total'] is None:
+        text = 'not accounted (recorded without loss accounting)'
+    elif not loss['total']:
+        text = f'none detected (checked: {loss["checked"]}; lockstep pairing)'
+    else:
+        parts = ', '.join(f'{n} on {t}' for t, n in sorted(loss['lost'].items()))
+        text = f'{loss["total"]} messages lost: {parts} (lockstep pairing)'
+    salvage = loss.get('salvage') or {}
+    if salvage:
+        names = {'corrupt_chunks_skipped': 'corrupt chunks', 'truncated_bytes': 'trailing bytes'}
+        text += '; bag recover dropped ' + ', '.join(
+            f'{v} {names.get(k, k)}' for k, v in sorted(salvage.items()))
+    return text

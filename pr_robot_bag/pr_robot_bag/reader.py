@@ -342,16 +342,19 @@ def check_data_crc(f: BinaryIO, summary_start: int | None = None) -> None:
 
 def verify_chunks(f: BinaryIO, summary: Any) -> int:
     """
-    Check every chunk of an indexed file (:func:`chunk_data`, :func:`chunk_records`) and its
-    data-section CRC; raise :class:`CorruptBag` at the first bad one. Returns the chunk count.
+    Check every chunk of an indexed file (:func:`chunk_data`: sizes, decompression, CRC; the
+    record structure, :func:`chunk_records`, of chunks without a CRC) and the data-section CRC;
+    raise :class:`CorruptBag` at the first bad one. Returns the chunk count.
     """
     n = 0
     size = _file_size(f)
     for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
         where = f'offset {ci.chunk_start_offset}'
         chunk = _read_chunk(f, ci.chunk_start_offset, size, where)
-        for _ in chunk_records(chunk_data(chunk, where), where):
-            pass
+        data = chunk_data(chunk, where)
+        if not chunk.uncompressed_crc:   # no CRC (rosbag2's default): check the structure
+            for _ in chunk_records(data, where):
+                pass
         n += 1
     check_data_crc(f)
     return n

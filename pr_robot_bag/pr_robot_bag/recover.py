@@ -130,7 +130,9 @@ def _recover_into(src: Path, tmp: Path, name: str, chunk_size: int) -> dict[str,
                                           ch.metadata.get('topic_type_hash', ''),
                                           counts.get(cid, 0)))
             old = rosbag2_meta if isinstance(rosbag2_meta, dict) else {}
-            meta = bag_metadata(topics, name, t0 or 0, t1, old.get('custom_data') or {},
+            meta = bag_metadata(topics, name, t0 or 0, t1,
+                                salvage_custom_data(old.get('custom_data'), res.bad_chunks,
+                                                    res.truncated_bytes),
                                 old.get('ros_distro'))
             data = serialized_metadata(meta)
             data.update(rosbag2_extra)
@@ -144,6 +146,20 @@ def _recover_into(src: Path, tmp: Path, name: str, chunk_size: int) -> dict[str,
             'topics': {ch.topic: counts.get(cid, 0) for cid, ch in channels.items()}}
 
 
+
+
+def salvage_custom_data(custom: Any, bad_chunks: int, truncated_bytes: int) -> dict[str, Any]:
+    """
+    ``custom`` (the source's custom_data) plus what the salvage dropped, so the loss is in the
+    recovered bag too: ``recover.corrupt_chunks_skipped`` and ``recover.truncated_bytes`` when
+    non-zero (``bag info``'s ``Lost:`` line shows them).
+    """
+    out = dict(custom) if isinstance(custom, dict) else {}
+    if bad_chunks:
+        out['recover.corrupt_chunks_skipped'] = str(int(bad_chunks))
+    if truncated_bytes:
+        out['recover.truncated_bytes'] = str(int(truncated_bytes))
+    return out
 
 
 def recover_bag(bag: Any, dst: str | os.PathLike | None = None,
@@ -208,7 +224,9 @@ def _recover_files(b: Any, sources: list[Path], out: Path, chunk_size: int) -> d
     topics = [TopicRecord(t['name'], t['type'], 0, t.get('offered_qos_profiles') or [],
                           t['type_hash'], t['count']) for t in info['topics']]
     meta = bag_metadata(topics, written[0].name, info['start_ns'], info['end_ns'],
-                        old.get('custom_data') or {}, old.get('ros_distro'))
+                        salvage_custom_data(old.get('custom_data'), total['bad_chunks'],
+                                            total['truncated_bytes']),
+                        old.get('ros_distro'))
     meta['relative_file_paths'] = [w.name for w in written]
     meta['files'] = []
     for w in written:

@@ -151,6 +151,9 @@ def test_a_flipped_chunk_is_an_error_except_for_recover(tmp_path, capsys, compre
     assert not (tmp_path / 'x.png').exists()
     res = bag_recover.recover(bad, tmp_path / 'r.mcap')   # the salvage skips and counts it
     assert res['bad_chunks'] == 1 and 0 < res['messages'] < 400
+    info = bag_info.bag_info(tmp_path / 'r.mcap')   # and the recovered bag says so
+    assert info['loss']['salvage'] == {'corrupt_chunks_skipped': '1'}
+    assert 'bag recover dropped 1 corrupt chunks' in bag_info.format_info(info)
 
 
 def test_damaged_lengths_and_summary_are_one_line_errors(tmp_path, capsys):
