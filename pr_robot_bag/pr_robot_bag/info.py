@@ -30,6 +30,7 @@ from pr_robot_bag.metadata import parse_metadata_records, parse_qos_profiles
 from pr_robot_bag.reader import (
     CorruptBag,
     ScanResult,
+    damaged_as_error,
     open_indexed,
     read_messages,
     scan_records,
@@ -174,11 +175,8 @@ def _file_info(path: Path) -> dict[str, Any]:
     summary (:func:`open_indexed`); anything corrupt raises :class:`CorruptBag` (``bag recover``
     is the salvage); a file cut short is reported (``complete``, ``truncated_bytes``).
     """
-    try:
+    with damaged_as_error(path):
         return _checked_file_info(path)
-    except CorruptBag as exc:
-        text = str(exc)
-        raise CorruptBag(text if text.startswith(str(path)) else f'{path}: {text}') from None
 
 
 def _checked_file_info(path: Path) -> dict[str, Any]:

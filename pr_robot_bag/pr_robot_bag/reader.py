@@ -5,6 +5,7 @@ order, and decoding from the schema text (mcap-ros2-support); no ROS import.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 import io
 import os
@@ -375,6 +376,25 @@ def _read_chunk(f: BinaryIO, offset: int, size: int | None, where: str) -> Chunk
         raise CorruptBag(f'corrupt chunk at {where}: {_one_line(exc)}') from None
 
 
+@contextlib.contextmanager
+def damaged_as_error(path: Any) -> Iterator[None]:
+    """
+    Turn any error that parsing ``path`` raises (mcap's, ``UnicodeDecodeError``,
+    ``struct.error``, ...) into :class:`CorruptBag` naming the file: bytes of the file decide
+    what fails, so every failure is a damaged file, said in one line. OS errors pass.
+    """
+    try:
+        yield
+    except CorruptBag as exc:
+        text = str(exc)
+        raise CorruptBag(text if text.startswith(str(path)) else f'{path}: {text}') from None
+    except (BagError, OSError):
+        raise
+    except Exception as exc:
+        raise CorruptBag(f'{path}: damaged file ({type(exc).__name__}: {_one_line(exc)})') \
+            from None
+
+
 def _checked_scan(f: BinaryIO, path: Any, result: ScanResult | None = None) -> Iterator[Any]:
     """:func:`scan_records`, raising :class:`CorruptBag` at the end if anything was corrupt."""
     res = result if result is not None else ScanResult()
@@ -438,6 +458,12 @@ def read_messages(bag: Any, topics: Iterable[str] | None = None,
 
 def _file_messages(path: str | os.PathLike, wanted: set[str] | None,
                    progress: Callable[[int], None]) -> list[BagMessage]:
+    with damaged_as_error(path):
+        return _file_messages_of(path, wanted, progress)
+
+
+def _file_messages_of(path: str | os.PathLike, wanted: set[str] | None,
+                      progress: Callable[[int], None]) -> list[BagMessage]:
     with open(path, 'rb') as f:
         try:
             reader, summary = open_indexed(f)
@@ -454,12 +480,9 @@ def _file_messages(path: str | os.PathLike, wanted: set[str] | None,
         except CorruptBag as exc:
             raise CorruptBag(f'{path}: {exc}; `pr-robot bag recover` salvages the intact '
                              'chunks') from None
-        # unchunked file: mcap's reader walks it
-        return [BagMessage(ch.topic, sch.name if sch else '', msg.log_time, msg.publish_time,
-                           msg.data)
-                for sch, ch, msg in reader.iter_messages(
-                    topics=sorted(wanted) if wanted is not None else None,
-                    log_time_order=False)]
+        # unchunked file: walked record by record, every length checked
+        f.seek(0)
+        return _scan_messages(f, wanted)
 
 
 _MESSAGE_HEAD = struct.Struct('<HIQQ')  # channel id, sequence, log time, publish time
@@ -584,11 +607,8 @@ def schemas_by_topic(bag: Any) -> dict[str, tuple[Schema | None, str]]:
     """``{topic: (schema, message encoding)}`` of every file of a bag (first file wins)."""
     out: dict[str, tuple[Schema | None, str]] = {}
     for path in as_bag(bag).mcap_files():
-        with open(path, 'rb') as f:
-            try:
-                reader, summary = open_indexed(f)
-            except CorruptBag as exc:
-                raise CorruptBag(f'{path}: {exc}') from None
+        with damaged_as_error(path), open(path, 'rb') as f:
+            reader, summary = open_indexed(f)
             if summary is not None:
                 for ch in summary.channels.values():
                     out.setdefault(ch.topic, (summary.schemas.get(ch.schema_id),

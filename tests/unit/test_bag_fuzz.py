@@ -1,7 +1,9 @@
 """
 Bag fuzz (issue 16.6, the bag part): generated corruptions of a small recorded move (truncated,
 bits flipped, byte ranges spliced in, moved or overwritten) through ``bag info``, ``export``,
-``plot`` and ``recover`` in-process, each asserting:
+``plot`` and ``recover`` in-process — the suite's own file, the same move written as rosbag2
+writes by default (no CRCs, no compression), and a bag directory's ``metadata.yaml`` — each
+asserting:
 
 - no exception escapes the verb (no traceback) and the exit code is 0 or 1;
 - each run ends within :data:`BOUND_S` (SIGALRM; a hang fails the example);
@@ -74,6 +76,39 @@ def clean(tmp_path_factory):
     assert code == 0
     csv = {p.name: p.read_bytes() for p in (root / 'csv').iterdir()}
     return Clean(data=path.read_bytes(), info=info, csv=csv)
+
+
+@pytest.fixture(scope='module')
+def plain(tmp_path_factory):
+    """The same move as rosbag2 writes it by default: no CRCs at all, no compression (a flip
+    in message data cannot be detected there; the verbs must still not crash)."""
+    import mcap.writer
+
+    from pr_robot_bag import writer as bag_writer
+
+    root = tmp_path_factory.mktemp('fuzz_plain')
+    path = root / 'plain.mcap'
+
+    def no_crc(*args, **kwargs):
+        return mcap.writer.Writer(*args, **{**kwargs, 'enable_crcs': False,
+                                            'enable_data_crcs': False})
+    old = bag_writer.Writer
+    bag_writer.Writer = no_crc
+    try:
+        bagsynth.write_move_bag(path, _fake_move(), chunk_size=4096, compression='')
+    finally:
+        bag_writer.Writer = old
+    assert _verb('info', str(path))[0] == 0
+    return Clean(data=path.read_bytes())
+
+
+@pytest.fixture(scope='module')
+def directory(tmp_path_factory):
+    """A bag directory: its metadata.yaml is what gets damaged."""
+    root = tmp_path_factory.mktemp('fuzz_dir')
+    bagsynth.write_move_bag(root / 'move', _fake_move(), chunk_size=4096)
+    return Clean(data=(root / 'move' / 'metadata.yaml').read_bytes(),
+                 mcap=(root / 'move' / 'move_0.mcap').read_bytes())
 
 
 class Clean(dict):
@@ -204,3 +239,31 @@ def test_recover(clean, tmp_path, data):
     if code == 0:   # what recover writes is a clean bag: every verb reads it
         code, _, err = _verb('info', str(out))
         assert code == 0, err
+
+
+@FUZZ
+@given(data=st.data())
+def test_bags_without_crcs(plain, tmp_path, data):
+    path, _ = _damaged(tmp_path, plain, data.draw(corruption(len(plain['data']))))
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    for argv in (['info', str(path)], ['export', str(path), '--csv', str(tmp_path / 'csv'),
+                                       '--overwrite'],
+                 ['recover', str(path), '-o', str(tmp_path / 'r.mcap'), '--overwrite']):
+        code, _, err = _verb(*argv)
+        _check(code, err, path, digest)
+
+
+@FUZZ
+@given(data=st.data())
+def test_damaged_metadata_yaml(directory, tmp_path, data):
+    kind, fn = data.draw(corruption(len(directory['data'])))
+    bag = tmp_path / 'move'
+    bag.mkdir(exist_ok=True)
+    (bag / 'move_0.mcap').write_bytes(directory['mcap'])
+    meta = bag / 'metadata.yaml'
+    meta.write_bytes(fn(directory['data']))
+    digest = hashlib.sha256(meta.read_bytes()).hexdigest()
+    for argv in (['info', str(bag)], ['export', str(bag), '--csv', str(tmp_path / 'csv'),
+                                      '--overwrite']):
+        code, _, err = _verb(*argv)
+        _check(code, err, meta, digest)
