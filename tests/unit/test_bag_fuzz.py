@@ -10,7 +10,9 @@ asserting:
 - the input file is unchanged (SHA-256 before and after);
 - no silently wrong answer: after bit flips (the file keeps its size) a verb that exits 0
   gives exactly the clean bag's answer (info's counts and times, export's CSV files), because
-  every byte of a file this suite writes is under a CRC (chunks, data section, summary).
+  every byte of a file this suite writes is under a CRC (chunks, data section, summary) —
+  unless ``bag info`` says the file is cut short (a flipped length plus a flipped closing
+  magic look like a crash: the file is read up to there and reported NOT FINISHED).
 
 Fixed seed (``derandomize``), no example database; ``PR_ROBOT_FUZZ_EXAMPLES`` (default 25 per
 verb, ~15 s for the file) sets the examples per verb for a longer run::
@@ -176,12 +178,23 @@ def corruption(draw, size: int):
         (b[:src] + b[src + n:])[at:]
 
 
-def _damaged(tmp_path: Path, clean: dict, damage) -> tuple[Path, str]:
-    kind, fn = damage
+def _damaged(tmp_path: Path, clean: dict, data, *outputs: str) -> tuple[Path, str, str]:
+    """Write a drawn corruption of the clean bag; ``(path, kind, its SHA-256)``. The named
+    outputs of an earlier example are removed."""
+    kind, fn = data.draw(corruption(len(clean['data'])))
+    for name in outputs:
+        (tmp_path / name).unlink(missing_ok=True)
     path = tmp_path / 'bad.mcap'
-    path.unlink(missing_ok=True)
     path.write_bytes(fn(clean['data']))
-    return path, kind
+    return path, kind, hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _finished(path: Path) -> bool:
+    """False if ``bag info`` reports the file as cut short (flips that hit a record length
+    and the closing magic make a file look like a crashed one: read, and said to be
+    NOT FINISHED, not silently wrong)."""
+    code, out, _ = _verb('info', str(path), '--json')
+    return code == 0 and json.loads(out).get('complete', True)
 
 
 def _check(code: int, err: str, path: Path, digest: str) -> None:
@@ -195,57 +208,42 @@ def _check(code: int, err: str, path: Path, digest: str) -> None:
 @FUZZ
 @given(data=st.data())
 def test_info(clean, tmp_path, data):
-    path, kind = _damaged(tmp_path, clean, data.draw(corruption(len(clean['data']))))
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    path, kind, digest = _damaged(tmp_path, clean, data)
     code, out, err = _verb('info', str(path), '--json')
     _check(code, err, path, digest)
-    if code == 0 and kind == 'flip':
+    if code == 0 and kind == 'flip' and _finished(path):
         assert _info_key(json.loads(out)) == clean['info']
 
 
 @FUZZ
 @given(data=st.data())
 def test_export(clean, tmp_path, data):
-    path, kind = _damaged(tmp_path, clean, data.draw(corruption(len(clean['data']))))
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    path, kind, digest = _damaged(tmp_path, clean, data)
     out_dir = tmp_path / 'csv'
     code, _, err = _verb('export', str(path), '--csv', str(out_dir), '--overwrite')
     _check(code, err, path, digest)
-    if code == 0 and kind == 'flip':
+    if code == 0 and kind == 'flip' and _finished(path):
         assert {p.name: p.read_bytes() for p in out_dir.iterdir()} == clean['csv']
 
 
+@pytest.mark.parametrize('verb', ['plot', 'recover'])
 @FUZZ
 @given(data=st.data())
-def test_plot(clean, tmp_path, data):
-    path, _ = _damaged(tmp_path, clean, data.draw(corruption(len(clean['data']))))
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()
-    fig = tmp_path / 'fig.png'
-    fig.unlink(missing_ok=True)
-    code, _, err = _verb('plot', str(path), '-o', str(fig))
+def test_plot_and_recover(clean, tmp_path, data, verb):
+    name = 'fig.png' if verb == 'plot' else 'rec.mcap'
+    path, _, digest = _damaged(tmp_path, clean, data, name)
+    code, _, err = _verb(verb, str(path), '-o', str(tmp_path / name))
     _check(code, err, path, digest)
-    assert fig.exists() == (code == 0)
-
-
-@FUZZ
-@given(data=st.data())
-def test_recover(clean, tmp_path, data):
-    path, _ = _damaged(tmp_path, clean, data.draw(corruption(len(clean['data']))))
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()
-    out = tmp_path / 'rec.mcap'
-    out.unlink(missing_ok=True)
-    code, _, err = _verb('recover', str(path), '-o', str(out))
-    _check(code, err, path, digest)
-    if code == 0:   # what recover writes is a clean bag: every verb reads it
-        code, _, err = _verb('info', str(out))
+    assert (tmp_path / name).exists() == (code == 0)   # nothing half-written on a failure
+    if code == 0 and verb == 'recover':   # what recover writes is a clean bag
+        code, _, err = _verb('info', str(tmp_path / name))
         assert code == 0, err
 
 
 @FUZZ
 @given(data=st.data())
 def test_bags_without_crcs(plain, tmp_path, data):
-    path, _ = _damaged(tmp_path, plain, data.draw(corruption(len(plain['data']))))
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    path, _, digest = _damaged(tmp_path, plain, data)
     for argv in (['info', str(path)], ['export', str(path), '--csv', str(tmp_path / 'csv'),
                                        '--overwrite'],
                  ['recover', str(path), '-o', str(tmp_path / 'r.mcap'), '--overwrite']):
