@@ -14,6 +14,9 @@
       J2: 0.0833     # kg m^2, inertia of link 2 about its centre of mass
       L1: 1.0        # m, length of link 1 (drawing only)
       L2: 1.0        # m, length of link 2 (drawing only)
+      # The actuator limit, a plant property (not in Table 2; issue 16): pr_sim applies at most
+      # this |tau1| and counts a stronger command on sim/status. The paper's cases need <= 38 N.
+      max_force_n: 200.0  # N
     # Stage-2 gains (eq. 21): pr_controller runs them and pr_planner plans every move for them
     # (PlanMove has no field for them). Schema: TrackingGains. Set them here, not per node.
     controller:
@@ -25,6 +28,23 @@
     limits:
       max_effort_n: 0.0  # N; 0.0 = none (the paper has none; a min_time move then needs a
                          # request bound: pr-robot ... --max-effort N)
+      # What a move may ask (schema GoalLimits; issue 16): pr_controller checks every MoveTo
+      # goal against these before anything moves, pr_planner every plan_move request. Every
+      # PlanOptions field > 0 (0 = configured) must lie in its range.
+      q1_min: -2.0             # m, slider range: targets, plan starts, planned positions
+      q1_max: 2.0              # m
+      max_abs_q2: 100.0        # rad, |q2|, |q2_target| at most
+      max_time_budget_s: 60.0  # s, options.time_budget_s at most
+      max_b_m: 10.0            # m, options.b_max_m at most
+      min_pulse_s: 0.1         # s, options.pulse_min_s / pulse_max_s (when given) at least
+      max_pulse_s: 100.0       # s, options.pulse_min_s / pulse_max_s at most
+      max_duration_s: 600.0    # s, options.duration_s (direct objectives) at most
+      min_control_period_s: 0.0001  # s, options.control_period_s (direct) at least
+      max_control_period_s: 0.1     # s, options.control_period_s (direct) at most
+      max_control_ticks: 1000000    # duration / control period of a direct plan at most
+      min_effort_n: 0.01       # N, options.max_effort_n (when given) at least
+      min_stage2_gain: 1.0e-06  # 1/s^2, 1/s: options.p2 / options.d2 (when given) at least
+      max_stage2_gain: 10000.0  # 1/s^2, 1/s: options.p2 / options.d2 at most
     # How pr_sim and pr_controller spin (pr_robot_runtime.ros_io.SpinSettings; docs/nodes.md
     # "Real-time loops"; bench/README.md); other nodes ignore them. Per node with -p or a node
     # section (pr-robot launch --rt-priority / --cpu S C / --lock-memory / --idle-poll).
@@ -146,23 +166,13 @@ pr_planner:
       answer_cache: 256      # answers kept for re-sent requests (same stamp and fields)
       objective: paper_k     # objective of OBJECTIVE_DEFAULT requests (or min_time, min_effort)
       control_period_s: 0.001  # s, force hold of direct plans (and of the effort figures)
-    # What a plan_move request may ask (planner ros_io.RequestLimits, docs/reliability.md); a
-    # request outside gets success=false with the reason, before any DE run. Its force bound,
-    # options.max_effort_n <= limits.max_effort_n, is the shared one in /**.
+    # Where a plan_move request may start (planner ros_io.RequestLimits, docs/reliability.md); a
+    # request outside gets success=false with the reason, before any DE run. The slider range
+    # and the option ranges are the shared limits.* in /** (GoalLimits).
     limits:
-      q1_min: -2.0             # m, slider range for the start q1 and q1_target
-      q1_max: 2.0              # m
-      max_abs_q2: 100.0        # rad, |q2|, |q2_target| at most
       max_start_offset: 0.05   # m, |q1 - q1_target| at the start (stage 1 ended there, eq. 19)
       max_start_q1_speed: 0.05 # m/s, |q1_dot| at the start (slider at rest, eq. 19)
       max_start_q2_speed: 20.0 # rad/s, |q2_dot| at the start
-      max_time_budget_s: 60.0  # s, options.time_budget_s at most
-      max_b_m: 10.0            # m, options.b_max_m at most
-      min_pulse_s: 0.1         # s, options.pulse_min_s / pulse_max_s (when given) at least
-      max_pulse_s: 100.0       # s, options.pulse_min_s / pulse_max_s at most
-      max_duration_s: 600.0    # s, options.duration_s (direct objectives) at most
-      max_control_period_s: 0.1  # s, options.control_period_s (direct) at most
-      max_stage2_gain: 10000.0  # 1/s^2, 1/s: options.p2 / options.d2 at most
 
 pr_record:
   ros__parameters:

@@ -141,6 +141,11 @@ class RobotParams:
                                              'range': (0.0, 1e2)})
     L2: float = field(default=1.0, metadata={'doc': 'm, link-2 length (drawing only)',
                                              'range': (0.0, 1e2)})
+    max_force_n: float = field(default=200.0, metadata={
+        'doc': 'N, actuator limit of the slider drive: the plant applies at most this |tau1| '
+               '(pr_sim saturates a stronger command, counts and reports it; issue 16). Not '
+               "the controller's design bound limits.max_effort_n (0 = none), which must not "
+               'exceed it to be executed as planned', 'range': (1e-3, 1e6)})
 
     @property
     def passive_inertia(self) -> float:
@@ -223,6 +228,60 @@ class ForceLimit:
                'and re-plans keep their peak within it, a request may ask no more (its '
                'options.max_effort_n; 0 there = this); 0 = none (the paper has none)',
         'range': (0.0, 1e6)})
+
+
+@dataclass(frozen=True)
+class GoalLimits(ForceLimit):
+    """
+    What a move may ask, one definition for the controller and the planner (issue 16); YAML
+    keys ``limits.<field>`` in the ``/**`` section (the keys were ``pr_planner``'s before, same
+    names; a ``pr_planner`` section that still sets one overrides it for the planner only).
+
+    The controller checks every MoveTo goal against them when it arrives (before anything
+    moves), the planner every PlanMove request (``pr_robot_planner.ros_io.check_request``).
+    Every ``PlanOptions`` field has its range here: a value > 0 (0 = the configured one) must
+    lie in [lower, upper]. SI units: m, rad, s, N, 1/s^2, 1/s.
+    """
+
+    q1_min: float = field(default=-2.0, metadata={
+        'doc': 'm, lower end of the slider range: goal and plan targets, plan starts, and '
+               'every planned slider position', 'range': (-1e3, 1e3)})
+    q1_max: float = field(default=2.0, metadata={
+        'doc': 'm, upper end of the slider range', 'range': (-1e3, 1e3)})
+    max_abs_q2: float = field(default=100.0, metadata={
+        'doc': 'rad, |q2| and |q2_target| at most this (angles count modulo 2 pi anyway)',
+        'range': (1.0, 1e6)})
+    max_time_budget_s: float = field(default=60.0, metadata={
+        'doc': 's, options.time_budget_s at most this', 'range': (1e-3, 3600.0)})
+    max_b_m: float = field(default=10.0, metadata={
+        'doc': 'm, options.b_max_m at most this', 'range': (1e-3, 1e3)})
+    min_pulse_s: float = field(default=0.1, metadata={
+        'doc': 's, options.pulse_min_s / pulse_max_s (when given) at least this',
+        'range': (1e-3, 1e3)})
+    max_pulse_s: float = field(default=100.0, metadata={
+        'doc': 's, options.pulse_min_s / pulse_max_s at most this', 'range': (1e-3, 1e3)})
+    max_duration_s: float = field(default=600.0, metadata={
+        'doc': 's, options.duration_s (direct objectives) at most this', 'range': (1e-3, 1e5)})
+    min_control_period_s: float = field(default=1e-4, metadata={
+        'doc': 's, options.control_period_s (direct objectives, when given) at least this: '
+               'the plan simulates duration / period ticks (1e-6 s took 77 s and 3.75 GB)',
+        'range': (1e-6, 1.0)})
+    max_control_period_s: float = field(default=0.1, metadata={
+        'doc': 's, options.control_period_s (direct objectives) at most this',
+        'range': (1e-6, 1.0)})
+    max_control_ticks: int = field(default=1_000_000, metadata={
+        'doc': 'longest plan a request may ask, in control ticks: options.duration_s (else '
+               'the configured duration) / control period at most this (memory per request)',
+        'range': (1000, 100_000_000)})
+    min_effort_n: float = field(default=0.01, metadata={
+        'doc': 'N, options.max_effort_n (when given) at least this (a 1e-5 N min_time '
+               'request took 141 s)', 'range': (0.0, 1e6)})
+    max_stage2_gain: float = field(default=1e4, metadata={
+        'doc': '1/s^2 (P2), 1/s (D2): options.p2 / options.d2 at most this',
+        'range': (0.0, 1e6)})
+    min_stage2_gain: float = field(default=1e-6, metadata={
+        'doc': '1/s^2 (P2), 1/s (D2): options.p2 / options.d2 (when given) at least this '
+               '(the range of controller.p2 / d2)', 'range': (0.0, 1e6)})
 
 
 @dataclass(frozen=True)

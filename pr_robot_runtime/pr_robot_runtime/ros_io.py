@@ -31,6 +31,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from rclpy.serialization import deserialize_message
+
 from pr_robot_model.params import from_section
 
 #: Joint names of the robot, in state order (ros2_control joint_state_broadcaster style).
@@ -647,6 +649,20 @@ def joint_state_from_cdr(buf) -> Optional[tuple[int, np.ndarray, float]]:
     x = np.array([position[i1], position[i2], velocity[i1], velocity[i2]], dtype=float)
     tau = effort[i1] if len(effort) == count else math.nan
     return sec * NS_PER_S + nanosec, x, tau
+
+
+def deserialize_or_none(buf, msg_type):
+    """
+    rclpy's ``deserialize_message(buf, msg_type)``, or None for a payload that is not one.
+
+    For raw subscriptions: any peer may publish any bytes on a topic, and rclpy raises
+    ``RMWError`` for malformed CDR, which in a callback ends the node (issue 16: one
+    ``b'\\x00\\x01\\x00'`` killed pr_sim). The caller counts and drops what this refuses.
+    """
+    try:
+        return deserialize_message(bytes(buf), msg_type)
+    except Exception:  # noqa: BLE001 - RMWError, TypeError, MemoryError: not a message
+        return None
 
 
 def effort_from_cdr(buf) -> Optional[tuple[Optional[float], str]]:

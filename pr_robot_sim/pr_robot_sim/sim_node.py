@@ -12,8 +12,12 @@ Interfaces (relative names, so ``-r __ns:=/r1`` namespaces a robot; only ``/cloc
   position, velocity, effort = the force applied over the step that led to the sample; stamped
   in simulated time) and, with ``sim.publish_clock``, ``/clock`` (before each state);
 * subscribes ``effort_controller/commands`` (std_msgs/Float64MultiArray, ``data=[tau1]``); a
-  wrong length or a non-finite value is rejected with a throttled warning and counted on
-  ``sim/status`` (pr_robot_msgs/SimStatus);
+  wrong length, a non-finite value or a payload that is not a Float64MultiArray at all
+  (malformed CDR) is rejected with a throttled warning and counted on ``sim/status``
+  (pr_robot_msgs/SimStatus); a force beyond the actuator limit ``robot.max_force_n`` is
+  applied saturated and counted there too. A step that would make the state non-finite or
+  larger than ``sim.state_bound`` is refused: the robot is stopped (zero velocities, zero
+  force until ``~/reset``) and the fault reported (issue 16);
 * services ``~/reset`` (pr_robot_msgs/ResetState: set the state) and ``~/pause``
   (std_srvs/SetBool: ``data=true`` pauses, ``false`` resumes).
 
@@ -28,7 +32,9 @@ Modes (``sim.mode``)
   answer (the next command) arrives; then the step is integrated with it and step k+1 is
   published. A run is deterministic and as fast as the two processes can exchange messages.
   An unanswered state is re-sent every ``resend_period_s`` (wall) so a controller that starts
-  later still picks it up (the controller answers each stamp once).
+  later still picks it up (the controller answers each stamp once). A state left without a
+  valid answer for ``answer_timeout_s`` (wall) while a controller is matched is stepped with
+  zero force and reported, so the wait is bounded.
 
 Executor: the EventsExecutor (rclpy.experimental), measured 1.3-4x faster round trips than the
 SingleThreadedExecutor here (``bench/graph_bench.py``, ``docs/nodes.md``); all callbacks take
@@ -38,6 +44,8 @@ one argument, as it requires.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+import math
+import time
 
 import numpy as np
 from pr_robot_msgs.msg import SimStatus
@@ -45,7 +53,6 @@ from pr_robot_msgs.srv import ResetState
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
-from rclpy.serialization import deserialize_message
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
@@ -100,6 +107,16 @@ class SimNodeParams:
     status_period_s: float = field(default=0.5, metadata={
         'doc': 's (wall), period of sim/status (also sent on every change)',
         'range': (1e-3, 60.0)})
+    answer_timeout_s: float = field(default=60.0, metadata={
+        'doc': 's (wall), lockstep: a state left without a valid answer this long while a '
+               'command publisher is matched is stepped with zero force (reported); longer '
+               "than the controller's longest withheld answer (node.plan_timeout_s); "
+               '0 = wait for ever', 'range': (0.0, 3600.0)})
+    state_bound: float = field(default=1e6, metadata={
+        'doc': 'm, rad, m/s, rad/s: a step whose result is non-finite or has a component '
+               'beyond this is refused: the sim stops the robot (velocities zero, zero force) '
+               'and reports the fault until ~/reset; x0 and resets must be within it',
+        'range': (1.0, 1e12)})
 
 
 @dataclass(frozen=True)
@@ -120,8 +137,9 @@ class SimNode(Node):
                             'spin')   # old keys sim.executor, sim.rt_priority, ... still read
         self.params = p = SimRunParams(**asdict(own), **asdict(spin))
         x0 = np.asarray(p.x0, dtype=float)
-        if x0.shape != (4,) or not np.all(np.isfinite(x0)):
-            raise ValueError(f'sim.x0 must be 4 finite numbers, got {p.x0!r}')
+        why = self._bad_state(x0)
+        if why:
+            raise ValueError(f'sim.x0 {why}')
         self.lockstep = p.mode == 'lockstep'
         self._x = x0
         self._k = 0                 # step index: simulated time t = k dt
@@ -132,6 +150,11 @@ class SimNode(Node):
         self._last_cmd_k = 0
         self._rejected = 0
         self._reject_reason = ''
+        self.malformed = 0          # payloads that are not a Float64MultiArray (dropped)
+        self.saturated = 0          # commands beyond robot.max_force_n (applied saturated)
+        self._fault = ''            # why the plant was stopped ('' = none; ~/reset clears)
+        self._wait_since = time.monotonic()   # lockstep: wall time the current state went out
+        self._cmd_sub = None
         self._paused = p.start_paused
         self._resent_k = 0
         self._clock_every = max(1, round(p.clock_period_s / p.dt_s))
@@ -155,8 +178,8 @@ class SimNode(Node):
             # gives no public handle on a node's TimeSource; detach_node() is its public API.
             self._time_source.detach_node()
             self._own_clock = self.get_clock()
-        self.create_subscription(Float64MultiArray, 'effort_controller/commands',
-                                 self._on_command, qos, raw=True)
+        self._cmd_sub = self.create_subscription(
+            Float64MultiArray, 'effort_controller/commands', self._on_command, qos, raw=True)
         self.create_service(ResetState, '~/reset', self._on_reset)
         self.create_service(SetBool, '~/pause', self._on_pause)
         wall = Clock(clock_type=ClockType.STEADY_TIME)  # never the sim clock we drive
@@ -201,13 +224,59 @@ class SimNode(Node):
                 raise
             # shutting down (SIGINT): a command that arrived meanwhile has nowhere to go
 
+    def _bad_state(self, x: np.ndarray) -> str:
+        """'' for a state the model may start from, else why not (shape, finite, bound)."""
+        bound = self.params.state_bound
+        if x.shape != (4,) or not np.all(np.isfinite(x)):
+            return f'must be 4 finite numbers, got {x.tolist()}'
+        if np.max(np.abs(x)) > bound:
+            return f'has a component beyond sim.state_bound = {bound:g}: {x.tolist()}'
+        return ''
+
+    def _reject(self, why: str) -> None:
+        self._rejected += 1
+        self._reject_reason = why
+        self.get_logger().warning(f'rejected effort command: {why}', throttle_duration_sec=1.0)
+        self._publish_status()
+
     def _step(self, tau1: float) -> None:
+        """
+        One RK4 step with tau1 held, the actuator limit applied (``robot.max_force_n``).
+
+        A step that would leave the model's domain (non-finite, an overflow, a component
+        beyond ``sim.state_bound``) is refused: the robot is stopped where it was (velocities
+        zero) and driven with zero force until ``~/reset``, the fault reported on sim/status.
+        Time advances either way, so a lockstep controller always gets its next sample.
+        """
+        limit = self.robot.max_force_n
+        if self._fault:
+            tau1 = 0.0
+        elif abs(tau1) > limit:
+            self.saturated += 1
+            self._reject(f'effort {tau1:.6g} N beyond the actuator limit robot.max_force_n = '
+                         f'{limit:g} N: applied as {math.copysign(limit, tau1):g} N')
+            tau1 = math.copysign(limit, tau1)
         t = self._k * self.params.dt_s
-        self._x = rk4_step(self._x, t, self.params.dt_s, tau1, self.robot)
+        try:
+            x = rk4_step(self._x, t, self.params.dt_s, tau1, self.robot)
+            why = self._bad_state(x)
+        except (OverflowError, ValueError, ZeroDivisionError) as exc:
+            why = f'{type(exc).__name__}: {exc}'
+        if why:
+            self._fault = (f'step at t={t:.6g} s refused (state {why}); robot stopped, zero '
+                           'force until ~/reset')
+            self.get_logger().error(self._fault)
+            self._reject_reason = self._fault
+            x = np.array([self._x[0], self._x[1], 0.0, 0.0])
+            tau1 = 0.0
+        self._x = x
         self._k += 1
         self._steps += 1
         self._tau_applied = tau1
+        self._wait_since = time.monotonic()
         self._publish_state()
+        if why:
+            self._publish_status()
 
     def _publish_status(self) -> None:
         age = 0.0
@@ -224,14 +293,15 @@ class SimNode(Node):
         # raw subscription: the lockstep hot path reads the one number from the CDR bytes
         parsed = ros_io.effort_from_cdr(raw)
         if parsed is None:
-            parsed = ros_io.effort_from_command(deserialize_message(raw, Float64MultiArray))
+            msg = ros_io.deserialize_or_none(raw, Float64MultiArray)
+            if msg is None:   # not a Float64MultiArray: dropped, counted, nothing stepped
+                self.malformed += 1
+                self._reject(f'malformed CDR payload ({len(raw)} bytes) dropped')
+                return
+            parsed = ros_io.effort_from_command(msg)
         tau1, why = parsed
         if tau1 is None:
-            self._rejected += 1
-            self._reject_reason = why
-            self.get_logger().warning(f'rejected effort command: {why}',
-                                      throttle_duration_sec=1.0)
-            self._publish_status()
+            self._reject(why)
             return
         self._last_cmd, self._last_cmd_k = tau1, self._k
         if self.lockstep:
@@ -252,18 +322,39 @@ class SimNode(Node):
         self._step(tau1)
 
     def _on_resend(self) -> None:
-        """Lockstep: re-publish a state nobody has answered since the last check."""
-        if not self._paused and self._k == self._resent_k:
-            self._publish_state()
+        """
+        Lockstep: re-publish a state nobody has answered since the last check; after
+        ``sim.answer_timeout_s`` (wall) without a valid answer while a controller is matched,
+        step with zero force (reported), so no wait lasts for ever.
+        """
+        if self._paused:
+            self._wait_since = time.monotonic()
+        elif self._k == self._resent_k:
+            timeout = self.params.answer_timeout_s
+            waited = time.monotonic() - self._wait_since
+            if timeout > 0.0 and waited > timeout and self._cmd_sub is not None \
+                    and self._cmd_sub.get_publisher_count() > 0:
+                self._reject_reason = (f'no valid answer to the state at t={self.now_ns * 1e-9:.6g}'
+                                       f' s within sim.answer_timeout_s = {timeout:g} s (wall): '
+                                       'stepped with zero force')
+                self.get_logger().warning(self._reject_reason, throttle_duration_sec=1.0)
+                self._answer = None
+                self._step(0.0)
+                self._publish_status()
+            else:
+                self._publish_state()
         self._resent_k = self._k
 
     def _on_reset(self, request: ResetState.Request,
                   response: ResetState.Response) -> ResetState.Response:
         x = np.asarray(request.state, dtype=float)
-        if x.shape != (4,) or not np.all(np.isfinite(x)):
+        why = self._bad_state(x)
+        if why:
             response.success = False
-            response.reason = f'state must be 4 finite numbers, got {list(request.state)}'
+            response.reason = f'state {why}'
             return response
+        self._fault = ''
+        self._wait_since = time.monotonic()
         # time never runs backwards (/clock): the new state is the sample one step later
         self._x = x
         self._k += 1
@@ -279,6 +370,7 @@ class SimNode(Node):
 
     def _on_pause(self, request: SetBool.Request, response: SetBool.Response):
         self._paused = bool(request.data)
+        self._wait_since = time.monotonic()
         if not self._paused and self.lockstep:
             if self._answer is not None:
                 tau1, self._answer = self._answer, None
