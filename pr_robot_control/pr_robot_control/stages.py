@@ -59,6 +59,7 @@ from typing import Any, Optional
 
 import numpy as np
 import numpy.typing as npt
+from pr_robot_planner.plan_reference import BUSY_REASON
 from pr_robot_planner.sech_trajectory import SechTrajectory
 from pr_robot_model.dynamics import DQ1, DQ2, Q1, Q2, rk4_step
 from pr_robot_model.params import RobotParams
@@ -108,6 +109,8 @@ def plan_refused(result: Any) -> bool:
     """
     if getattr(result, 'success', False):
         return False
+    if str(getattr(result, 'reason', '')).startswith(BUSY_REASON):
+        return False   # a full planner queue says nothing about the goal
     evaluations = getattr(result, 'evaluations', None)
     return evaluations is not None and int(evaluations) == 0
 

@@ -18,16 +18,43 @@ from pr_robot_planner.sech_trajectory import SechTrajectory
 
 #: ``family`` of the paper's plans (eq. 4-7).
 SECH_FAMILY = 'sech2'
+#: How a planner's "busy" failure begins (a full queue: try again, not an invalid goal).
+BUSY_REASON = 'planner busy'
+#: Samples over [0, tf] at which :func:`range_violation` checks a reference's slider position.
+RANGE_SAMPLES = 501
 
 
-def reference_from_plan(plan: Any, q1d: float) -> tuple[Optional[Any], float, str]:
+def range_violation(ref: Any, q1_min: float, q1_max: float) -> str:
+    """
+    '' when the reference's slider position stays in [q1_min, q1_max] m, else the reason.
+
+    Checked at :data:`RANGE_SAMPLES` times over [0, tf] (and at both ends): a plan that drives
+    the slider off its rail is refused by the planner and by the controller (issue 16).
+    """
+    tf = float(ref.tf)
+    n = RANGE_SAMPLES
+    lo, hi = math.inf, -math.inf
+    for k in range(n):
+        pos = float(ref.sample(tf * k / (n - 1))[0])
+        if not math.isfinite(pos):
+            return f'the plan\'s slider reference is not finite at t = {tf * k / (n - 1):.3g} s'
+        lo, hi = min(lo, pos), max(hi, pos)
+    if lo < q1_min or hi > q1_max:
+        return (f'the plan leaves the slider range: its q1 reference spans [{lo:.4g}, {hi:.4g}] m, '
+                f'the range is [{q1_min}, {q1_max}] m (limits.q1_min/q1_max)')
+    return ''
+
+
+def reference_from_plan(plan: Any, q1d: float, q1_range: Optional[tuple[float, float]] = None
+                        ) -> tuple[Optional[Any], float, str]:
     """
     Return ``(reference, q2_goal, '')`` for a usable plan, ``(None, nan, reason)`` otherwise.
 
     ``reference`` has ``sample(t) -> (Tr, Ṫr, T̈r)`` (m, m/s, m/s²) and ``tf`` (s). A plan
     claiming success with parameters that do not make a trajectory (non-finite, tm ≥ tf, an
     unknown family, an end point other than ``q1d`` m) is a failure too: nothing tracks or
-    draws a broken plan.
+    draws a broken plan. With ``q1_range`` (m, m) a reference that leaves it is one too
+    (:func:`range_violation`).
     """
     if not plan.success:
         return None, math.nan, str(plan.reason) or 'planner failed'
@@ -45,4 +72,8 @@ def reference_from_plan(plan: Any, q1d: float) -> tuple[Optional[Any], float, st
         return None, math.nan, f'planner returned an unusable plan: {exc}'
     if not math.isfinite(plan.q2_goal):
         return None, math.nan, 'planner returned a non-finite q2_goal'
+    if q1_range is not None:
+        why = range_violation(ref, *q1_range)
+        if why:
+            return None, math.nan, why
     return ref, float(plan.q2_goal), ''

@@ -34,6 +34,7 @@ import itertools
 import math
 import threading
 import time
+from types import SimpleNamespace
 from typing import Optional
 
 from pr_robot_msgs.msg import Plan
@@ -44,10 +45,11 @@ from pr_robot_model.params import (
 from pr_robot_runtime.ros_io import declare_schema, run_node
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile
 from rclpy.task import Future
 
 from pr_robot_planner import direct_planner, plan_metrics, ros_io
+from pr_robot_planner.plan_reference import reference_from_plan
 from pr_robot_planner.de_planner import PlannerParams, plan_move
 from pr_robot_planner.direct_planner import DirectParams, plan_direct
 
@@ -74,6 +76,10 @@ class PlannerNodeParams:
         'doc': 's, control period (force hold) a direct plan assumes when the request gives '
                "none (the controller's tick); also the tick of the paper plans' effort figures",
         'range': (1e-6, 0.1)})
+    max_queue: int = field(default=64, metadata={
+        'doc': 'plans at most in each lane (running + waiting): a request beyond it gets an '
+               'immediate failure "planner busy" with the reason instead of waiting (or being '
+               'lost in the request queue)', 'range': (1, 100000)})
     answer_cache: int = field(default=256, metadata={
         'doc': 'answers kept for re-sent requests (PlanMove attempt > 0, same stamp and '
                'fields): a re-send is answered from them, or joins the run in progress',
@@ -111,10 +117,16 @@ class PlannerNode(Node):
         self.limits = replace(self.limits, max_effort_n=bound)
         self.planner_params = replace(self.planner_params, max_effort=bound)
         self.direct_params = replace(self.direct_params, max_effort_n=bound)
+        # two lanes (issue 16): a request asking more time than the configured budget runs in
+        # the long lane (one worker), so a flood of long requests never takes every worker
+        # from the default-budget ones a controller sends
         self._pool = cf.ThreadPoolExecutor(max_workers=self.node_params.workers,
                                            thread_name_prefix='de')
+        self._long_pool = cf.ThreadPoolExecutor(max_workers=1, thread_name_prefix='de_long')
+        self._lane_load = {False: 0, True: 0}   # plans per lane (running or waiting)
+        self.busy = 0               # requests answered "busy" (lane full)
         self._ids = itertools.count(1)
-        self.running = 0            # plans in the pool (running or queued)
+        self.running = 0            # plans in the pools (running or queued)
         # identical requests (a client's re-sends, or two robots in the same state): one run,
         # every copy answered from it (request_key -> waiting futures / the answer)
         self._lock = threading.Lock()
@@ -129,7 +141,8 @@ class PlannerNode(Node):
             QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         # reentrant: a request awaiting its DE run must not keep the next one from being taken
         self.create_service(PlanMove, 'plan_move', self._on_plan_move,
-                            qos_profile=QoSProfile(depth=self.node_params.request_depth),
+                            qos_profile=QoSProfile(depth=self.node_params.request_depth,
+                                                   history=HistoryPolicy.KEEP_ALL),
                             callback_group=ReentrantCallbackGroup())
         self.get_logger().info(f'plan_move ready ({self.node_params.workers} plans at once)')
 
@@ -171,10 +184,27 @@ class PlannerNode(Node):
             start = key is None or key not in self._inflight
             if key is not None:
                 self._inflight.setdefault(key, []).append(done)
+        long = self._is_long(job)
+        if start and self._lane_load[long] >= self.node_params.max_queue:
+            with self._lock:
+                if key is not None:
+                    waiting = self._inflight.pop(key, [])
+                    waiting.remove(done)
+                    if waiting:        # others wait for the same question: keep theirs
+                        self._inflight[key] = waiting
+            self.busy += 1
+            self.get_logger().warning(
+                f'plan {plan_id}: planner busy, answered at once ({self.busy} so far)',
+                throttle_duration_sec=1.0)
+            return ros_io.Answer(ros_io.failure_result(
+                f'planner busy: {self._lane_load[long]} plans running or waiting in the '
+                f'{"long" if long else "default"}-budget lane (node.max_queue = '
+                f'{self.node_params.max_queue}); try again later', job.seed), job.objective)
         if start:
             def finished(worker: cf.Future) -> None:
                 result = worker.result()
                 with self._lock:
+                    self._lane_load[long] -= 1
                     waiters = self._inflight.pop(key, [done]) if key is not None else [done]
                     if key is not None:
                         self._remember(self._answers, key, result)
@@ -183,10 +213,15 @@ class PlannerNode(Node):
                 executor.wake()  # the executor does not wake on a Future set from a thread
 
             self.running += 1
+            with self._lock:
+                self._lane_load[long] += 1
             try:
-                self._pool.submit(self._run, plan_id, job).add_done_callback(finished)
+                pool = self._long_pool if long else self._pool
+                pool.submit(self._run, plan_id, job).add_done_callback(finished)
             except RuntimeError:  # pool shut down (node ending)
                 self.running -= 1
+                with self._lock:
+                    self._lane_load[long] -= 1
                 with self._lock:
                     if key is not None:
                         self._inflight.pop(key, None)
@@ -198,9 +233,16 @@ class PlannerNode(Node):
                 self.running -= 1
         return await done
 
+    def _is_long(self, job: ros_io.PlanJob) -> bool:
+        """True for a job asking more wall time than the configured budget of its planner."""
+        if job.objective in ros_io.DIRECT_OBJECTIVES:
+            return job.time_budget_s > self.direct_params.time_budget_s
+        return job.time_budget_s > self.planner_params.time_budget_s
+
     def destroy_node(self) -> None:
         """Stop taking work and let running plans finish before the node goes away."""
         self._pool.shutdown(wait=True, cancel_futures=True)
+        self._long_pool.shutdown(wait=True, cancel_futures=True)
         super().destroy_node()
 
     def _progress(self, plan_id: int):
@@ -233,7 +275,7 @@ class PlannerNode(Node):
                                    time_budget_s=job.time_budget_s,
                                    progress=self._direct_progress(plan_id, name),
                                    p2=job.p2, d2=job.d2)
-                return ros_io.direct_answer(plan, job)
+                return self._in_range(ros_io.direct_answer(plan, job), job)
             result = plan_move(job.x_start, job.q1d, job.q2d, self.robot, job.params,
                                p2=job.p2, d2=job.d2, seed=job.seed,
                                time_budget_s=job.time_budget_s,
@@ -244,10 +286,27 @@ class PlannerNode(Node):
                     job.x_start, job.q1d, result.b1, result.b2, result.tm, result.tf,
                     self.robot, p2=job.p2, d2=job.d2,
                     period=self.node_params.control_period_s)
-            return ros_io.sech_answer(result, job, effort, peak)
+            return self._in_range(ros_io.sech_answer(result, job, effort, peak), job)
         except Exception as exc:  # noqa: BLE001 - reported to the caller, not swallowed
             return ros_io.Answer(ros_io.failure_result(
                 f'planner error: {type(exc).__name__}: {exc}', job.seed), job.objective)
+
+    def _in_range(self, answer: ros_io.Answer, job: ros_io.PlanJob) -> ros_io.Answer:
+        """The answer, or a failure when its slider reference leaves limits.q1_min/q1_max."""
+        if not answer.result.success:
+            return answer
+        fields = SimpleNamespace(success=True, reason='', family=answer.family,
+                                 parameters=answer.parameters, q2_goal=answer.result.q2_goal,
+                                 b1=answer.result.b1 if answer.family == ros_io.SECH_FAMILY
+                                 else math.nan,
+                                 b2=getattr(answer.result, 'b2', math.nan),
+                                 tm=getattr(answer.result, 'tm', math.nan),
+                                 tf=getattr(answer.result, 'tf', math.nan))
+        _, _, why = reference_from_plan(fields, job.q1d, (self.limits.q1_min,
+                                                           self.limits.q1_max))
+        if not why:
+            return answer
+        return ros_io.Answer(replace(answer.result, success=False, reason=why), job.objective)
 
     async def _on_plan_move(self, request: PlanMove.Request,
                             response: PlanMove.Response) -> PlanMove.Response:

@@ -13,7 +13,7 @@ import math
 from typing import Any, Optional
 
 from pr_robot_model.params import (
-    DIRECT_OBJECTIVES as DIRECT_NAMES, ForceLimit, OBJECTIVES, TrackingGains)
+    DIRECT_OBJECTIVES as DIRECT_NAMES, ForceLimit, GoalLimits, OBJECTIVES, TrackingGains)
 from pr_robot_msgs.msg import Plan, PlanOptions
 from pr_robot_msgs.srv import PlanMove
 
@@ -33,9 +33,11 @@ DIRECT_OBJECTIVES = tuple(OBJECTIVE_CODES[name] for name in DIRECT_NAMES)
 
 
 @dataclass(frozen=True)
-class RequestLimits(ForceLimit):
+class RequestLimits(GoalLimits):
     """
-    What a PlanMove request may ask; YAML keys ``limits.<field>`` in the ``pr_planner`` section.
+    What a PlanMove request may ask: the shared :class:`~pr_robot_model.params.GoalLimits`
+    (slider range, option ranges, the force bound; ``limits.*`` in ``/**``) and the start
+    state of a plan, ``limits.max_start_*`` in the ``pr_planner`` section.
 
     A request outside these gets ``success=false`` with a reason naming the field, before any
     DE run (docs/reliability.md). SI units: m, rad, m/s, rad/s, s. ``max_effort_n`` is the
@@ -43,15 +45,6 @@ class RequestLimits(ForceLimit):
     ``options.max_effort_n`` may not exceed it (when it is 0, none: at most its range).
     """
 
-    q1_min: float = field(default=-2.0, metadata={
-        'doc': 'm, lower end of the slider range (start state q1 and q1_target)',
-        'range': (-1e3, 1e3)})
-    q1_max: float = field(default=2.0, metadata={
-        'doc': 'm, upper end of the slider range (start state q1 and q1_target)',
-        'range': (-1e3, 1e3)})
-    max_abs_q2: float = field(default=100.0, metadata={
-        'doc': 'rad, |q2| and |q2_target| at most this (angles count modulo 2 pi anyway)',
-        'range': (1.0, 1e6)})
     max_start_offset: float = field(default=0.05, metadata={
         'doc': 'm, |q1 - q1_target| of the start state at most this: the plan starts where '
                'stage 1 ended (eq. 19: q1 at q1d)', 'range': (0.0, 1e3)})
@@ -60,21 +53,6 @@ class RequestLimits(ForceLimit):
                'end of stage 1 (eq. 19)', 'range': (0.0, 1e3)})
     max_start_q2_speed: float = field(default=20.0, metadata={
         'doc': 'rad/s, |q2_dot| of the start state at most this', 'range': (0.0, 1e6)})
-    max_time_budget_s: float = field(default=60.0, metadata={
-        'doc': 's, options.time_budget_s at most this', 'range': (1e-3, 3600.0)})
-    max_b_m: float = field(default=10.0, metadata={
-        'doc': 'm, options.b_max_m at most this', 'range': (1e-3, 1e3)})
-    min_pulse_s: float = field(default=0.1, metadata={
-        'doc': 's, options.pulse_min_s (when given) at least this', 'range': (1e-3, 1e3)})
-    max_pulse_s: float = field(default=100.0, metadata={
-        'doc': 's, options.pulse_max_s at most this', 'range': (1e-3, 1e3)})
-    max_duration_s: float = field(default=600.0, metadata={
-        'doc': 's, options.duration_s (direct objectives) at most this', 'range': (1e-3, 1e5)})
-    max_stage2_gain: float = field(default=1e4, metadata={
-        'doc': '1/s^2 (P2), 1/s (D2): options.p2 / options.d2 at most this', 'range': (0.0, 1e6)})
-    max_control_period_s: float = field(default=0.1, metadata={
-        'doc': 's, options.control_period_s (direct objectives) at most this',
-        'range': (1e-6, 1.0)})
 
 
 #: N, what options.max_effort_n may be when no force bound is configured (the key's range).
@@ -86,16 +64,100 @@ MAX_EFFORT_RANGE = float(next(f for f in fields(ForceLimit)
 STUCK_TOL = 1e-9
 
 
+#: The float fields of PlanOptions (every one: finite and >= 0, 0 = the configured value).
+FLOAT_OPTIONS = ('time_budget_s', 'b_max_m', 'pulse_min_s', 'pulse_max_s', 'max_effort_n',
+                 'control_period_s', 'duration_s', 'p2', 'd2')
+#: Options of the paper's sech pulses, refused for a direct objective (and the other way round).
+SECH_OPTIONS = ('b_max_m', 'pulse_min_s', 'pulse_max_s')
+DIRECT_OPTIONS = ('control_period_s', 'duration_s')
+
+
+def check_target(q1d: float, q2d: float, limits: GoalLimits) -> str:
+    """'' for a target (m, rad) inside the slider range and the q2 bound, else the reason."""
+    for name, value in (('q1_target', q1d), ('q2_target', q2d)):
+        if not math.isfinite(value):
+            return f'{name} = {value} is not finite'
+    if not limits.q1_min <= q1d <= limits.q1_max:
+        return (f'q1_target = {q1d} m is outside the slider range '
+                f'[{limits.q1_min}, {limits.q1_max}] m (limits.q1_min/q1_max)')
+    if abs(q2d) > limits.max_abs_q2:
+        return f'|q2_target| = {abs(q2d)} rad exceeds limits.max_abs_q2 = {limits.max_abs_q2}'
+    return ''
+
+
+def check_options(opts: PlanOptions, limits: GoalLimits, objective: int,
+                  duration_s: Optional[float] = None,
+                  control_period_s: Optional[float] = None) -> str:
+    """
+    Return '' for PlanOptions inside their ranges (:class:`GoalLimits`), else the reason.
+
+    The one statement of the option rules, used by the planner for every request and by the
+    controller for every MoveTo goal before anything moves (issue 16). ``objective`` is the
+    resolved PlanOptions constant (not DEFAULT). Every float field must be finite and >= 0
+    (0 = configured); a value > 0 must lie within its range; options the objective does not
+    use are refused. For a direct objective the plan's length in control ticks (the
+    request's duration, else ``duration_s``, over its period, else ``control_period_s``) is
+    bounded by ``limits.max_control_ticks`` when both are known.
+    """
+    values = {}
+    for name in FLOAT_OPTIONS:
+        value = float(getattr(opts, name))
+        if not math.isfinite(value) or value < 0.0:
+            return f'options.{name} = {value} must be finite and >= 0 (0 = configured)'
+        values[name] = value
+    lim = limits
+    bound = lim.max_effort_n or MAX_EFFORT_RANGE
+    ranges = {'time_budget_s': (0.0, lim.max_time_budget_s, 'max_time_budget_s'),
+              'b_max_m': (0.0, lim.max_b_m, 'max_b_m'),
+              'pulse_min_s': (lim.min_pulse_s, lim.max_pulse_s, 'min_pulse_s/max_pulse_s'),
+              'pulse_max_s': (lim.min_pulse_s, lim.max_pulse_s, 'min_pulse_s/max_pulse_s'),
+              'duration_s': (0.0, lim.max_duration_s, 'max_duration_s'),
+              'control_period_s': (lim.min_control_period_s, lim.max_control_period_s,
+                                   'min_control_period_s/max_control_period_s'),
+              'p2': (lim.min_stage2_gain, lim.max_stage2_gain, 'min/max_stage2_gain'),
+              'd2': (lim.min_stage2_gain, lim.max_stage2_gain, 'min/max_stage2_gain')}
+    for name, (lo, hi, key) in ranges.items():
+        value = values[name]
+        if value > hi:
+            return f'options.{name} = {value} exceeds its limit {hi} (limits.{key})'
+        if 0.0 < value < lo:
+            return f'options.{name} = {value} is below its limit {lo} (limits.{key})'
+    effort = values['max_effort_n']
+    if effort > bound:
+        return (f'options.max_effort_n = {effort} N exceeds the force bound limits.max_effort_n'
+                f' = {bound:g} N' + ('' if lim.max_effort_n else ' (none configured: its range)'))
+    if 0.0 < effort < lim.min_effort_n:
+        return (f'options.max_effort_n = {effort} N is below limits.min_effort_n = '
+                f'{lim.min_effort_n} N')
+    direct = objective in DIRECT_OBJECTIVES
+    name = OBJECTIVE_NAMES.get(objective, str(objective))
+    for field_name in (SECH_OPTIONS if direct else DIRECT_OPTIONS):
+        if values[field_name] > 0.0:
+            return (f"options.{field_name} is a bound of the paper's sech pulses, not used by "
+                    f'the {name} objective' if direct else
+                    f'options.{field_name} is not supported by the paper_k objective '
+                    '(used by min_time / min_effort only)')
+    if direct:
+        duration = values['duration_s'] or duration_s
+        period = values['control_period_s'] or control_period_s
+        if duration and period and duration / period > lim.max_control_ticks:
+            return (f'plan too long: {duration:g} s at a control period of {period:g} s is '
+                    f'{duration / period:.3g} ticks > limits.max_control_ticks = '
+                    f'{lim.max_control_ticks}')
+    return ''
+
+
 def check_request(request: PlanMove.Request, limits: RequestLimits, epsilon: float,
                   direct: bool = False) -> str:
     """
-    Return '' for a request inside ``limits``, else the specific reason it is refused.
+    Return '' for a request's state and target inside ``limits``, else the specific reason.
 
-    Checks every numeric field for NaN/inf, the slider range, the start state (at rest at
-    q1_target, as the end of stage 1 leaves it; ``direct``: at rest anywhere in the range,
-    the direct move starts from it), the option bounds, and the one unreachable case the
-    physics decides at once: q2 on sin q2 = 0 with q2_dot = 0 stays there whatever the slider
-    does (eq. 3), so any other goal (modulo 2 pi, ``epsilon`` rad) cannot be reached.
+    Checks every state field for NaN/inf, the target (:func:`check_target`), the slider range
+    of the start, the start state (at rest at q1_target, as the end of stage 1 leaves it;
+    ``direct``: at rest anywhere in the range, the direct move starts from it), and the one
+    unreachable case the physics decides at once: q2 on sin q2 = 0 with q2_dot = 0 stays
+    there whatever the slider does (eq. 3), so any other goal (modulo 2 pi, ``epsilon`` rad)
+    cannot be reached. The options are :func:`check_options`' (``job_from_request``).
     """
     state = [float(v) for v in request.state]
     names = ('q1', 'q2', 'q1_dot', 'q2_dot')
@@ -103,17 +165,15 @@ def check_request(request: PlanMove.Request, limits: RequestLimits, epsilon: flo
         if not math.isfinite(value):
             return f'state.{name} = {value} is not finite'
     q1d, q2d = float(request.q1_target), float(request.q2_target)
-    for name, value in (('q1_target', q1d), ('q2_target', q2d)):
-        if not math.isfinite(value):
-            return f'{name} = {value} is not finite'
     lim = limits
-    for name, value in (('state.q1', state[0]), ('q1_target', q1d)):
-        if not lim.q1_min <= value <= lim.q1_max:
-            return (f'{name} = {value} m is outside the slider range '
-                    f'[{lim.q1_min}, {lim.q1_max}] m (limits.q1_min/q1_max)')
-    for name, value in (('state.q2', state[1]), ('q2_target', q2d)):
-        if abs(value) > lim.max_abs_q2:
-            return f'|{name}| = {abs(value)} rad exceeds limits.max_abs_q2 = {lim.max_abs_q2}'
+    if not lim.q1_min <= state[0] <= lim.q1_max:
+        return (f'state.q1 = {state[0]} m is outside the slider range '
+                f'[{lim.q1_min}, {lim.q1_max}] m (limits.q1_min/q1_max)')
+    why = check_target(q1d, q2d, lim)
+    if why:
+        return why
+    if abs(state[1]) > lim.max_abs_q2:
+        return f'|state.q2| = {abs(state[1])} rad exceeds limits.max_abs_q2 = {lim.max_abs_q2}'
     if not direct and abs(state[0] - q1d) > lim.max_start_offset:
         return (f'start state not at the end of stage 1: |q1 - q1_target| = '
                 f'{abs(state[0] - q1d):.3g} m > limits.max_start_offset = {lim.max_start_offset}')
@@ -123,28 +183,6 @@ def check_request(request: PlanMove.Request, limits: RequestLimits, epsilon: flo
     if abs(state[3]) > lim.max_start_q2_speed:
         return (f'|q2_dot| = {abs(state[3]):.3g} rad/s > limits.max_start_q2_speed = '
                 f'{lim.max_start_q2_speed}')
-    opts = request.options
-    for name, top in (('time_budget_s', lim.max_time_budget_s), ('b_max_m', lim.max_b_m),
-                      ('pulse_min_s', lim.max_pulse_s), ('pulse_max_s', lim.max_pulse_s),
-                      ('duration_s', lim.max_duration_s),
-                      ('control_period_s', lim.max_control_period_s)):
-        value = float(getattr(opts, name))
-        if math.isfinite(value) and value > top:
-            return f'options.{name} = {value} exceeds its limit {top}'
-    for name in ('p2', 'd2'):
-        value = float(getattr(opts, name))
-        if math.isfinite(value) and value > lim.max_stage2_gain:
-            return (f'options.{name} = {value} exceeds limits.max_stage2_gain = '
-                    f'{lim.max_stage2_gain}')
-    effort = float(opts.max_effort_n)
-    if math.isfinite(effort) and effort > (lim.max_effort_n or MAX_EFFORT_RANGE):
-        return (f'options.max_effort_n = {effort} N exceeds the force bound limits.max_effort_n'
-                f' = {lim.max_effort_n or MAX_EFFORT_RANGE:g} N' + (
-                    '' if lim.max_effort_n else ' (none configured: its range)'))
-    for name in ('pulse_min_s', 'pulse_max_s'):
-        value = float(getattr(opts, name))
-        if 0.0 < value < lim.min_pulse_s:
-            return f'options.{name} = {value} s is below limits.min_pulse_s = {lim.min_pulse_s}'
     if math.isfinite(epsilon) and abs(math.sin(state[1])) < STUCK_TOL \
             and abs(state[3]) < STUCK_TOL:
         gap = abs(math.remainder(q2d - state[1], 2.0 * math.pi))
@@ -218,16 +256,22 @@ def job_from_request(request: PlanMove.Request, params: PlannerParams,
                       'OBJECTIVE_DEFAULT, _PAPER_K, _MIN_TIME or _MIN_EFFORT)')
     objective = int(opts.objective) or int(default_objective)
     is_direct = objective in DIRECT_OBJECTIVES
-    for name in ('time_budget_s', 'b_max_m', 'pulse_min_s', 'pulse_max_s', 'max_effort_n',
-                 'control_period_s', 'duration_s', 'p2', 'd2'):
-        value = float(getattr(opts, name))
-        if not math.isfinite(value) or value < 0.0:
-            return None, f'options.{name} = {value} must be finite and >= 0 (0 = configured)'
     if limits is not None:
         eps = direct.accept_cost if (is_direct and direct is not None) else params.epsilon
         why = check_request(request, limits, eps, direct=is_direct)
+        if not why:
+            duration = None
+            if is_direct and direct is not None:
+                duration = (direct.duration_s if objective == PlanOptions.OBJECTIVE_MIN_EFFORT
+                            else direct.max_duration_s)
+            why = check_options(opts, limits, objective, duration, control_period_s)
         if why:
             return None, why
+    else:
+        for name in FLOAT_OPTIONS:
+            value = float(getattr(opts, name))
+            if not math.isfinite(value) or value < 0.0:
+                return None, f'options.{name} = {value} must be finite and >= 0 (0 = configured)'
     x = tuple(float(v) for v in request.state)
     q1d, q2d = float(request.q1_target), float(request.q2_target)
     if is_direct:
