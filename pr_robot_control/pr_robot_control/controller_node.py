@@ -36,6 +36,14 @@ Timing (``node.mode``)
   t + ``correction.latency_s`` (must be > 0), dropped if not done by then; the counts are
   logged at the end of the move and appended to the result's reason.
 
+Hostile input (issue 16): a goal outside the shared limits (``limits.*``: slider range, option
+ranges; the planner's own rules, ``pr_robot_planner.ros_io.check_options``) is rejected when it
+arrives, before anything moves; a malformed joint_states payload is counted and dropped; during
+a move an implausible measurement (``node.max_*``), a clock jump (``node.max_stamp_step_s``), a
+non-finite force (never published) or a lockstep simulator that only re-sends an answered
+state (``node.stall_timeout_s``) is a fault: SAFE, zero force, the goal aborted with FAULT; a
+plan whose slider reference leaves the range is refused (PLAN_FAILED).
+
 Safety: during a move, no joint_states for ``node.joint_state_timeout_s`` (wall) → SAFE stage,
 zero force published, reported on status and as the goal's result (realtime: detected at the
 next control tick; lockstep: by the watchdog, every min(0.1, timeout/4) s); no plan within
@@ -52,8 +60,8 @@ Executor: the EventsExecutor (1-argument callbacks only), which also runs the ac
 
 from __future__ import annotations
 
-import copy
 from concurrent.futures import ThreadPoolExecutor
+import copy
 from dataclasses import asdict, dataclass, field, replace
 import math
 import os
@@ -61,40 +69,56 @@ import time
 from typing import Optional
 
 import numpy as np
+from pr_robot_model.params import (
+    FORCE_KEY,
+    LOOP_MODES,
+    TOLERANCE_PREFIX,
+    ForceLimit,
+    GoalLimits,
+    GoalTolerance,
+    RobotParams,
+    declare_aliases,
+    flat,
+    from_section,
+)
 from pr_robot_msgs.action import MoveTo
 from pr_robot_msgs.msg import ControllerStatus, PlanOptions
 from pr_robot_msgs.srv import PlanMove
-from pr_robot_planner.ros_io import DIRECT_OBJECTIVES, OBJECTIVE_CODES, OBJECTIVE_NAMES
-from pr_robot_model.params import (
-    declare_aliases, flat, FORCE_KEY, ForceLimit, from_section, GoalTolerance, LOOP_MODES,
-    RobotParams, TOLERANCE_PREFIX)
+from pr_robot_planner.ros_io import (
+    DIRECT_OBJECTIVES,
+    OBJECTIVE_CODES,
+    OBJECTIVE_NAMES,
+    check_options,
+    check_target,
+)
 from pr_robot_runtime.ros_io import (
+    TRACED_TOPIC_DEPTH,
+    SpinSettings,
     declare_schema,
+    deserialize_or_none,
     effort_command_cdr,
     effort_command_msg,
     joint_state_from_cdr,
     run_node,
     spin_node,
-    SpinSettings,
     stamp_ns,
     state_from_joint_state,
-    TRACED_TOPIC_DEPTH,
 )
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.clock import Clock, ClockType
+
 # GoalEvent for the one private call in _on_accepted (rclpy 7.1.6 exports it nowhere else)
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from pr_robot_control import ros_io
-from pr_robot_control.correction import corrected_gains, CorrectionParams, Corrector
-from pr_robot_control.laws import ControlGains
+from pr_robot_control.correction import CorrectionParams, Corrector, corrected_gains
+from pr_robot_control.laws import ControlGains, is_finite_state
 from pr_robot_control.outcome import ErrorCode, Outcome, preempted
-from pr_robot_control.stages import ACTIVE_STAGES, plan_refused, Stage, TwoStageController
+from pr_robot_control.stages import ACTIVE_STAGES, Stage, TwoStageController, plan_refused
 
 MODES = LOOP_MODES   # ('lockstep', 'realtime'), defined once in pr_robot_model.params
 #: Stages after which a goal is finished.
@@ -143,6 +167,26 @@ class ControllerNodeParams:
     plan_time_budget_s: float = field(default=0.0, metadata={
         'doc': "s, planner wall budget sent with each request; 0 = the planner's",
         'range': (0.0, 3600.0)})
+    max_q1_excursion_m: float = field(default=1.0, metadata={
+        'doc': 'm, during a move a measured q1 more than this outside the slider range '
+               '(limits.q1_min/q1_max) is a fault: SAFE, zero force (issue 16)',
+        'range': (0.0, 1e6)})
+    max_speed_mps: float = field(default=100.0, metadata={
+        'doc': 'm/s, during a move a measured |q1_dot| above this is a fault (SAFE)',
+        'range': (1e-3, 1e9)})
+    max_rate_radps: float = field(default=1000.0, metadata={
+        'doc': 'rad/s, during a move a measured |q2_dot| above this is a fault (SAFE)',
+        'range': (1e-3, 1e9)})
+    max_abs_q2_rad: float = field(default=1e4, metadata={
+        'doc': 'rad, during a move a measured |q2| above this is a fault (SAFE)',
+        'range': (1.0, 1e12)})
+    stall_timeout_s: float = field(default=10.0, metadata={
+        'doc': 's (wall), lockstep, during a move: the simulator only re-sends the state '
+               'already answered (no new sample) this long -> SAFE, zero force (the answer '
+               'was refused or lost; issue 16: this hung the graph)', 'range': (1e-3, 3600.0)})
+    max_stamp_step_s: float = field(default=5.0, metadata={
+        'doc': 's (sim), during a move a joint_states stamp more than this after the previous '
+               'one, or before it, is a fault (SAFE): the clock jumped', 'range': (1e-6, 1e6)})
 
 
 @dataclass(frozen=True)
@@ -165,7 +209,8 @@ class ControllerNode(Node):
         gains = declare_schema(self, ControlGains, 'controller')
         own = declare_schema(self, ControllerNodeParams, 'node')
         spin = declare_schema(self, SpinSettings, 'spin')
-        limit = declare_schema(self, ForceLimit, 'limits')
+        # the force bound and what a goal may ask (slider range, option ranges; issue 16)
+        limit = self.limits = declare_schema(self, GoalLimits, 'limits')
         # what counts as arrival (issue 13): a goal's goal_tolerance entries > 0 override it
         self.tolerance = declare_schema(self, GoalTolerance, TOLERANCE_PREFIX)
         # Stage-2 correction (issue 7): the same Corrector as `pr-robot simulate --mode corrected`.
@@ -186,6 +231,10 @@ class ControllerNode(Node):
         self.correction = replace(correction, max_effort=bound)
         spin = from_section(SpinSettings, one, 'spin')
         self.params = p = ControllerRunParams(**asdict(own), **asdict(spin))
+        self.limits = replace(self.limits, max_effort_n=bound)
+        if not self.limits.q1_min < self.limits.q1_max:
+            raise ValueError(f'limits.q1_min = {self.limits.q1_min} must be below limits.q1_max'
+                             f' = {self.limits.q1_max}')
         self._replan_pool: Optional[ThreadPoolExecutor] = None
         if self.correction.mode == 'corrected' and p.mode != 'lockstep':
             # a re-plan takes 25-200 ms of CPU (bench/replan_bench.py), not a 1 ms tick: it runs
@@ -213,6 +262,11 @@ class ControllerNode(Node):
         self._t = math.nan
         self._last_ns: Optional[int] = None    # stamp of the last sample answered
         self._last_rx = time.monotonic()       # wall time of the last sample received
+        self._last_new_rx = self._last_rx      # ... of the last sample with a new stamp
+        self._prev_ns: Optional[int] = None    # stamp of the previous new sample
+        self.malformed = 0                     # joint_states payloads dropped (not CDR)
+        self.rejected_goals = 0                # move_to goals refused at arrival
+        self.last_goal_rejection = ''          # why the last one was
         self._tau = 0.0
         self._held: Optional[tuple[float, np.ndarray]] = None  # lockstep: answer withheld
         self._start: Optional[tuple[float, float, PlanOptions, GoalTolerance]] = None
@@ -253,8 +307,9 @@ class ControllerNode(Node):
         self.create_timer(min(0.1, p.joint_state_timeout_s / 4.0), self._on_watchdog,
                           clock=self._wall)
         if p.start_on_launch:
-            if not all(math.isfinite(v) for v in (p.q1_target, p.q2_target)):
-                raise ValueError('start_on_launch needs finite node.q1_target, node.q2_target')
+            why = check_target(p.q1_target, p.q2_target, self.limits)
+            if why:
+                raise ValueError(f'start_on_launch: node.{why}')
             self._start = (p.q1_target, p.q2_target, self._goal_options(MoveTo.Goal()),
                            self.tolerance)
         self.get_logger().info(f'{p.mode} controller ready ({self.objective})'
@@ -267,7 +322,13 @@ class ControllerNode(Node):
         # hot path); anything unusual goes through rclpy's deserializer
         fast = joint_state_from_cdr(raw)
         if fast is None:
-            msg = deserialize_message(raw, JointState)
+            msg = deserialize_or_none(raw, JointState)
+            if msg is None:   # not a JointState: counted and dropped (issue 16)
+                self.malformed += 1
+                self.get_logger().warning(f'malformed joint_states payload ({len(raw)} bytes) '
+                                          f'dropped ({self.malformed} so far)',
+                                          throttle_duration_sec=1.0)
+                return
             x = state_from_joint_state(msg)
             if x is None:
                 self.get_logger().warning('joint_states without prismatic_joint/revolute_joint '
@@ -280,6 +341,16 @@ class ControllerNode(Node):
         self._last_rx = time.monotonic()  # a re-sent sample still proves the sim is alive
         if ns == self._last_ns:
             return  # a re-sent sample we already answered (lockstep)
+        if ns != self._prev_ns:
+            self._last_new_rx = self._last_rx
+        # a non-finite state is the core's fault ('non-finite state measured'), not a jump
+        why = self._clock_jump(ns) if is_finite_state(x) else ''
+        self._prev_ns = ns
+        if why:
+            self._x, self._t = x, ns * 1e-9
+            self._last_ns = ns
+            self._fault(why)
+            return
         self._x, self._t = x, ns * 1e-9
         if self.lockstep:
             if self._held is not None:
@@ -318,6 +389,11 @@ class ControllerNode(Node):
             self._next_status = self._next_feedback = -math.inf
             # STAGE_1 is reported even when eq. (19) already holds at this very sample
             self._report(t, x, Stage.IDLE)
+        if core.stage in ACTIVE_STAGES:
+            why = self._implausible(x)
+            if why:
+                self._fault(why)
+                return
         before = core.stage
         core.update(t, x)
         if core.wants_plan():
@@ -335,8 +411,70 @@ class ControllerNode(Node):
             self._corrector.step(core, t, x)
         self._answer(t, x, before)
 
+    def _clock_jump(self, ns: int) -> str:
+        """
+        During a move: why a sample stamped ``ns`` cannot follow the previous one, or ''.
+        A jump of more than node.max_stamp_step_s, or backwards, is a fault (issue 16: a +1e6 s
+        jump in stage 2 ended DONE 0.3 rad off).
+        """
+        if self.core.stage not in ACTIVE_STAGES or self._start is not None \
+                or self._prev_ns is None:
+            return ''
+        step = (ns - self._prev_ns) * 1e-9
+        limit = self.params.max_stamp_step_s
+        if step < 0.0 or step > limit:
+            return (f'joint_states clock jumped by {step:+.6g} s (allowed 0 to '
+                    f'node.max_stamp_step_s = {limit:g} s)')
+        return ''
+
+    def _implausible(self, x: np.ndarray) -> str:
+        """
+        Why the state ``x`` cannot be a measurement of this robot, or '': finite but absurd
+        values (far off the slider range, speeds beyond node.max_*) are faults as a non-finite
+        state is (the core's check; issue 16: q1 = 1e300 gave a -1.8e300 N command).
+        """
+        p, lim = self.params, self.limits
+        if not is_finite_state(x):
+            return ''
+        q1, q2, dq1, dq2 = (float(v) for v in x)
+        margin = p.max_q1_excursion_m
+        for ok, what in ((lim.q1_min - margin <= q1 <= lim.q1_max + margin,
+                          f'q1 = {q1:.6g} m is more than node.max_q1_excursion_m = {margin:g} m '
+                          f'outside the slider range [{lim.q1_min}, {lim.q1_max}] m'),
+                         (abs(dq1) <= p.max_speed_mps,
+                          f'|q1_dot| = {abs(dq1):.6g} m/s > node.max_speed_mps = '
+                          f'{p.max_speed_mps:g}'),
+                         (abs(dq2) <= p.max_rate_radps,
+                          f'|q2_dot| = {abs(dq2):.6g} rad/s > node.max_rate_radps = '
+                          f'{p.max_rate_radps:g}'),
+                         (abs(q2) <= p.max_abs_q2_rad,
+                          f'|q2| = {abs(q2):.6g} rad > node.max_abs_q2_rad = '
+                          f'{p.max_abs_q2_rad:g}')):
+            if not ok:
+                return f'implausible measurement: {what}'
+        return ''
+
+    def _fault(self, reason: str) -> None:
+        """SAFE with ``reason``: zero force published at once, reported (status, result)."""
+        core = self.core
+        before = core.stage
+        if before not in ACTIVE_STAGES:
+            return
+        core.go_safe(reason)
+        self.get_logger().error(f'fault: {reason}')
+        self._held = None
+        self._forget_plan()
+        self._tau = 0.0
+        self._cmd_pub.publish(effort_command_cdr(0.0))
+        self._report(self._t, self._last_state(), before)
+
     def _answer(self, t: float, x: np.ndarray, before: Stage) -> None:
-        self._tau = self.core.force(t, x)
+        tau = self.core.force(t, x)
+        if not math.isfinite(tau):
+            # never sent: a non-finite command left a lockstep simulator waiting (issue 16)
+            self._fault(f'non-finite force {tau!r} N computed at t={t:.6g} s')
+            return
+        self._tau = tau
         # serialized directly (~1 us; building and serializing the message costs ~30 us)
         self._cmd_pub.publish(effort_command_cdr(self._tau))
         self._report(t, x, before)
@@ -432,7 +570,8 @@ class ControllerNode(Node):
         self._plan_sent = math.nan
         resp = future.result()
         self._plan_msg = ros_io.plan_msg_from(self._plan_request, resp)
-        traj, q2_goal, why = ros_io.trajectory_from_response(resp, self.core.q1d)
+        traj, q2_goal, why = ros_io.trajectory_from_response(
+            resp, self.core.q1d, (self.limits.q1_min, self.limits.q1_max))
         t0 = self.core.plan_request().t_s   # the plan's clock starts at the switch sample
         if self._direct and not self.lockstep and math.isfinite(self._t):
             # realtime: time ran on while the direct planner worked (seconds, not the paper's
@@ -465,7 +604,17 @@ class ControllerNode(Node):
         if core.stage not in ACTIVE_STAGES:
             return
         before = core.stage
-        silent = time.monotonic() - self._last_rx
+        now = time.monotonic()
+        silent = now - self._last_rx
+        stalled = now - self._last_new_rx
+        if (self.lockstep and self._held is None and self._start is None
+                and stalled > self.params.stall_timeout_s
+                and silent <= self.params.joint_state_timeout_s):
+            # the simulator only re-sends a state we answered: our answer was refused or lost,
+            # and no new sample will come (issue 16: a +inf command hung the graph this way)
+            self._fault(f'joint_states stalled: no new sample for {stalled:.3f} s, only '
+                        f're-sends (node.stall_timeout_s = {self.params.stall_timeout_s} s)')
+            return
         if silent > self.params.joint_state_timeout_s:
             core.go_safe(f'joint_states lost for {silent:.3f} s '
                          f'(timeout {self.params.joint_state_timeout_s} s)')
@@ -492,29 +641,45 @@ class ControllerNode(Node):
         return self._x if self._x is not None else np.full(4, math.nan)
 
     # ----------------------------------------------------------------------------- action
-    def _on_goal(self, goal: MoveTo.Goal) -> GoalResponse:
-        """Accept a finite target; the move starts at the next sample after this answer."""
-        if not (math.isfinite(goal.q1_target) and math.isfinite(goal.q2_target)):
-            self.get_logger().warning('move_to goal rejected: non-finite target')
-            return GoalResponse.REJECT
-        # set here, before the acceptance is sent (execute runs later): a client that resumes
-        # a paused simulator on acceptance must see the move begin at the very next sample
+    def _goal_problem(self, goal: MoveTo.Goal) -> tuple[str, Optional[GoalTolerance]]:
+        """('', tolerance) for a goal this controller can run, else (the reason, None)."""
+        q1d, q2d = float(goal.q1_target), float(goal.q2_target)
+        why = check_target(q1d, q2d, self.limits)
+        if why:
+            return why, None
         if goal.options.objective not in (0, *OBJECTIVE_NAMES):
-            self.get_logger().warning(f'move_to goal rejected: unknown options.objective '
-                                      f'{goal.options.objective}')
-            return GoalResponse.REJECT
+            return f'unknown options.objective {goal.options.objective}', None
         bound = self.gains.max_effort
         if bound > 0.0 and not goal.options.max_effort_n <= bound:
             # a plan stronger than the saturation would not be executed as planned
-            self.get_logger().warning(f'move_to goal rejected: options.max_effort_n = '
-                                      f'{goal.options.max_effort_n} N exceeds the force bound '
-                                      f'limits.max_effort_n = {bound} N')
-            return GoalResponse.REJECT
+            return (f'options.max_effort_n = {goal.options.max_effort_n} N exceeds the force '
+                    f'bound limits.max_effort_n = {bound} N'), None
         try:
             tolerance = self.tolerance.overridden(goal.goal_tolerance)
         except ValueError as exc:
-            self.get_logger().warning(f'move_to goal rejected: {exc}')
+            return str(exc), None
+        # the options as they will be sent (the node's defaults filled in), by the planner's
+        # own rules (pr_robot_planner.ros_io.check_options): refused here, before stage 1
+        opts = self._goal_options(copy.deepcopy(goal))
+        objective = int(opts.objective) or PlanOptions.OBJECTIVE_PAPER_K
+        why = check_options(opts, self.limits, objective)
+        return why, (tolerance if not why else None)
+
+    def _on_goal(self, goal: MoveTo.Goal) -> GoalResponse:
+        """
+        Accept a goal inside the limits (target in the slider range, options in their ranges,
+        tolerances); the move starts at the next sample after this answer. Anything else is
+        rejected before anything moves, the reason logged (issue 16).
+        """
+        why, tolerance = self._goal_problem(goal)
+        if why:
+            self.rejected_goals += 1
+            self.last_goal_rejection = why
+            self.get_logger().warning(f'move_to goal rejected: {why}',
+                                      throttle_duration_sec=1.0)
             return GoalResponse.REJECT
+        # set here, before the acceptance is sent (execute runs later): a client that resumes
+        # a paused simulator on acceptance must see the move begin at the very next sample
         self._start = (float(goal.q1_target), float(goal.q2_target),
                        self._goal_options(goal), tolerance)
         self._start_wall = time.monotonic()

@@ -11,15 +11,15 @@ from __future__ import annotations
 import math
 from typing import Any, Optional
 
+from pr_robot_model.params import GoalTolerance
 from pr_robot_msgs.action import MoveTo
 from pr_robot_msgs.msg import ControllerStatus, Plan, PlanOptions
 from pr_robot_msgs.srv import PlanMove
 from pr_robot_planner.plan_reference import reference_from_plan
 from pr_robot_planner.ros_io import RESPONSE_FIELDS
-from pr_robot_model.params import GoalTolerance
 from pr_robot_runtime.ros_io import NS_PER_S, time_msg
 
-from pr_robot_control.outcome import judge, Outcome
+from pr_robot_control.outcome import Outcome, judge
 from pr_robot_control.stages import PlanRequest, Stage, TwoStageController
 
 #: ``ControllerStatus.stage_name`` per stage (the message's constant names).
@@ -54,10 +54,12 @@ def plan_request_msg(req: PlanRequest, options: Optional[PlanOptions] = None
     return msg
 
 
-def trajectory_from_response(resp: PlanMove.Response, q1d: float
+def trajectory_from_response(resp: PlanMove.Response, q1d: float,
+                             q1_range: Optional[tuple[float, float]] = None
                              ) -> tuple[Optional[Any], float, str]:
-    """A PlanMove response's reference: ``plan_reference.reference_from_plan``."""
-    return reference_from_plan(resp, q1d)
+    """A PlanMove response's reference: ``plan_reference.reference_from_plan`` (a reference
+    leaving ``q1_range``, m, is refused)."""
+    return reference_from_plan(resp, q1d, q1_range)
 
 
 def plan_msg_from(request: PlanMove.Request, resp: Optional[PlanMove.Response]) -> Plan:

@@ -59,10 +59,10 @@ from typing import Any, Optional
 
 import numpy as np
 import numpy.typing as npt
-from pr_robot_planner.plan_reference import BUSY_REASON
-from pr_robot_planner.sech_trajectory import SechTrajectory
 from pr_robot_model.dynamics import DQ1, DQ2, Q1, Q2, rk4_step
 from pr_robot_model.params import RobotParams
+from pr_robot_planner.plan_reference import BUSY_REASON
+from pr_robot_planner.sech_trajectory import SechTrajectory
 
 from pr_robot_control.laws import (
     ControlGains,

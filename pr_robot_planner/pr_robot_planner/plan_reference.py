@@ -37,10 +37,11 @@ def range_violation(ref: Any, q1_min: float, q1_max: float) -> str:
     for k in range(n):
         pos = float(ref.sample(tf * k / (n - 1))[0])
         if not math.isfinite(pos):
-            return f'the plan\'s slider reference is not finite at t = {tf * k / (n - 1):.3g} s'
+            return f"the plan's slider reference is not finite at t = {tf * k / (n - 1):.3g} s"
         lo, hi = min(lo, pos), max(hi, pos)
     if lo < q1_min or hi > q1_max:
-        return (f'the plan leaves the slider range: its q1 reference spans [{lo:.4g}, {hi:.4g}] m, '
+        return (f'the plan leaves the slider range: its q1 reference spans [{lo:.4g}, '
+                f'{hi:.4g}] m, '
                 f'the range is [{q1_min}, {q1_max}] m (limits.q1_min/q1_max)')
     return ''
 

@@ -37,11 +37,18 @@ import time
 from types import SimpleNamespace
 from typing import Optional
 
+from pr_robot_model.params import (
+    FORCE_KEY,
+    OBJECTIVES,
+    ForceLimit,
+    RobotParams,
+    TrackingGains,
+    declare_aliases,
+    flat,
+    from_section,
+)
 from pr_robot_msgs.msg import Plan
 from pr_robot_msgs.srv import PlanMove
-from pr_robot_model.params import (
-    declare_aliases, flat, FORCE_KEY, ForceLimit, from_section, OBJECTIVES, RobotParams,
-    TrackingGains)
 from pr_robot_runtime.ros_io import declare_schema, run_node
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
@@ -49,9 +56,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile
 from rclpy.task import Future
 
 from pr_robot_planner import direct_planner, plan_metrics, ros_io
-from pr_robot_planner.plan_reference import reference_from_plan
 from pr_robot_planner.de_planner import PlannerParams, plan_move
 from pr_robot_planner.direct_planner import DirectParams, plan_direct
+from pr_robot_planner.plan_reference import reference_from_plan
 
 
 @dataclass(frozen=True)

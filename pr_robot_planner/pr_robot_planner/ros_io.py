@@ -12,8 +12,8 @@ from dataclasses import dataclass, field, fields, replace
 import math
 from typing import Any, Optional
 
-from pr_robot_model.params import (
-    DIRECT_OBJECTIVES as DIRECT_NAMES, ForceLimit, GoalLimits, OBJECTIVES, TrackingGains)
+from pr_robot_model.params import DIRECT_OBJECTIVES as DIRECT_NAMES
+from pr_robot_model.params import OBJECTIVES, ForceLimit, GoalLimits, TrackingGains
 from pr_robot_msgs.msg import Plan, PlanOptions
 from pr_robot_msgs.srv import PlanMove
 
@@ -280,7 +280,7 @@ def job_from_request(request: PlanMove.Request, params: PlannerParams,
             return None, f'objective {name} is not available in this planner'
         for field_name in ('b_max_m', 'pulse_min_s', 'pulse_max_s'):
             if float(getattr(opts, field_name)) > 0.0:
-                return None, (f'options.{field_name} is a bound of the paper\'s sech pulses, '
+                return None, (f"options.{field_name} is a bound of the paper's sech pulses, "
                               f'not used by the {name} objective')
         seed = int(opts.seed) if opts.seed >= 0 else int(direct.seed)
         budget = float(opts.time_budget_s) if opts.time_budget_s > 0.0 \

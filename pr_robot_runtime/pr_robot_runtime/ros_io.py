@@ -27,11 +27,10 @@ from typing import Any, Callable, Optional
 from builtin_interfaces.msg import Time
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
-
-from rclpy.serialization import deserialize_message
 
 from pr_robot_model.params import from_section
 

@@ -48,6 +48,8 @@ import math
 import time
 
 import numpy as np
+from pr_robot_model.dynamics import rk4_step
+from pr_robot_model.params import LOOP_MODES, RobotParams, declare_aliases, flat, from_section
 from pr_robot_msgs.msg import SimStatus
 from pr_robot_msgs.srv import ResetState
 from rclpy.clock import Clock, ClockType
@@ -60,9 +62,6 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
 from pr_robot_runtime import ros_io
-from pr_robot_model.dynamics import rk4_step
-from pr_robot_model.params import (
-    declare_aliases, flat, from_section, LOOP_MODES, RobotParams)
 
 MODES = LOOP_MODES   # ('lockstep', 'realtime'), defined once in pr_robot_model.params
 #: Keys given per run, deliberately not in config/pr_robot.yaml (a node section of a params
@@ -334,7 +333,8 @@ class SimNode(Node):
             waited = time.monotonic() - self._wait_since
             if timeout > 0.0 and waited > timeout and self._cmd_sub is not None \
                     and self._cmd_sub.get_publisher_count() > 0:
-                self._reject_reason = (f'no valid answer to the state at t={self.now_ns * 1e-9:.6g}'
+                self._reject_reason = (f'no valid answer to the state at t='
+                                       f'{self.now_ns * 1e-9:.6g}'
                                        f' s within sim.answer_timeout_s = {timeout:g} s (wall): '
                                        'stepped with zero force')
                 self.get_logger().warning(self._reject_reason, throttle_duration_sec=1.0)

@@ -261,18 +261,24 @@ def test_planner_refusal_and_stage1_timeout_fail_the_goal_with_the_reason(
 
     args = _params(tmp_path, MOVE_X0, controller={'node.stage1_timeout_s': 2.0})
     _start(processes, args, 'pr_planner', 'pr_sim', 'pr_controller')
-    # a plan the planner refuses: the goal fails with the planner's reason, q1 held at q1d
+    # options outside the shared limits (limits.max_b_m): rejected when the goal arrives,
+    # before anything moves (issue 16; it used to fail only after stage 1)
     assert client.action.wait_for_server(timeout_sec=WAIT_S)
     sent = client.action.send_goal_async(MoveTo.Goal(
-        q1_target=TARGET[0], q2_target=TARGET[1],
-        options=PlanOptions(b_max_m=1e6)))
+        q1_target=TARGET[0], q2_target=TARGET[1], options=PlanOptions(b_max_m=1e6)))
+    assert client.spin_until(sent.done, WAIT_S) and not sent.result().accepted
+    # a plan the planner refuses (pulse_min_s above its configured planner.w_max): the goal
+    # fails with the planner's reason, q1 held at q1d
+    sent = client.action.send_goal_async(MoveTo.Goal(
+        q1_target=TARGET[0], q2_target=TARGET[1], options=PlanOptions(pulse_min_s=9.0)))
     assert client.spin_until(sent.done, WAIT_S) and sent.result().accepted
     result = sent.result().get_result_async()
     assert client.spin_until(result.done, WAIT_S)
     res = result.result().result
-    assert not res.success and 'options.b_max_m = 1000000.0 exceeds' in res.reason, res.reason
-    assert not res.plan.success and 'b_max_m' in res.plan.reason
-    assert client.spin_until(lambda: any(m.stage == S.STAGE_FAILED and 'b_max_m' in m.reason
+    assert not res.success and 'pulse bounds empty' in res.reason, res.reason
+    assert not res.plan.success and 'pulse bounds empty' in res.plan.reason
+    assert client.spin_until(lambda: any(m.stage == S.STAGE_FAILED
+                                         and 'pulse bounds empty' in m.reason
                                          for m in client.status), 5.0), 'FAILED not reported'
     assert abs(res.final_state[0] - TARGET[0]) < 1e-3 and abs(res.final_state[2]) < 1e-3
     # a valid goal after it succeeds

@@ -395,16 +395,21 @@ def test_a_planner_failure_is_plan_failed(graph, spin_until):
 
 
 def test_a_request_the_planner_refuses_is_an_invalid_goal(graph, spin_until):
-    """The real planner refuses a time budget above limits.max_time_budget_s before planning."""
+    """
+    The real planner refuses a pulse range left empty by its configured bound (pulse_min_s 9 s
+    above planner.w_max 8 s) before planning. (Options outside the shared limits, e.g. a time
+    budget above limits.max_time_budget_s, no longer get this far: the controller rejects
+    the goal when it arrives, tests/ros/test_hardening_controller.py.)
+    """
     from action_msgs.msg import GoalStatus
     from pr_robot_msgs.action import MoveTo
     from pr_robot_msgs.msg import PlanOptions
 
-    handle = _send_goal(graph, spin_until, [], options=PlanOptions(time_budget_s=1e4))
+    handle = _send_goal(graph, spin_until, [], options=PlanOptions(pulse_min_s=9.0))
     wrapped = _result(graph, spin_until, handle)
     assert wrapped.status == GoalStatus.STATUS_ABORTED
     assert wrapped.result.error_code == MoveTo.Result.INVALID_GOAL, wrapped.result.error_string
-    assert 'time_budget_s' in wrapped.result.error_string and not wrapped.result.success
+    assert 'pulse bounds empty' in wrapped.result.error_string and not wrapped.result.success
 
 
 def test_a_preempted_goal_ends_canceled(graph, spin_until):

@@ -158,7 +158,8 @@ def test_a_plan_leaving_the_slider_range_is_a_failure(planner, client):
 
 
 def test_generated_direct_requests_are_each_answered(planner, client):
-    from hypothesis import given, HealthCheck, Phase, settings, strategies as st
+    from hypothesis import HealthCheck, Phase, given, settings
+    from hypothesis import strategies as st
 
     wild = st.one_of(st.floats(), st.sampled_from([0.0, 1e-300, 5e-324, 1e-6, 1e-5, 1e308]))
     counts = {'success': 0, 'failure': 0}

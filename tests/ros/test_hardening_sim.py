@@ -115,7 +115,8 @@ def _finite(msg, bound=math.inf):
 
 
 def test_malformed_payloads_are_counted_and_dropped(sim, probe):
-    from hypothesis import given, HealthCheck, Phase, settings, strategies as st
+    from hypothesis import HealthCheck, Phase, given, settings
+    from hypothesis import strategies as st
 
     rejected0 = probe.last().rejected_commands
     sent = [b'\x00\x01\x00']
