@@ -166,7 +166,8 @@ def test_planner_killed_during_a_plan_fails_the_goal_then_a_restart_serves(
     assert not res.success and f'no plan within {PLAN_TIMEOUT_S} s' in res.reason, res.reason
     assert waited <= PLAN_TIMEOUT_S + 2.0, waited
     assert client.spin_until(lambda: any(m.stage == S.STAGE_FAILED and 'no plan' in m.reason
-                                         for m in client.status), 5.0), 'FAILED not reported'
+                                         for m in client.status), WAIT_S), \
+        ('FAILED not reported', [(m.stage, m.reason) for m in client.status[-3:]])
     assert abs(res.final_state[0] - SLOW_X0[0]) < 1e-3   # q1 held where stage 1 left it
     # a restarted planner serves the very next goal: a request lost while the controller's
     # client still matched the dead server (or not yet the new one) is sent again
@@ -279,7 +280,8 @@ def test_planner_refusal_and_stage1_timeout_fail_the_goal_with_the_reason(
     assert not res.plan.success and 'pulse bounds empty' in res.plan.reason
     assert client.spin_until(lambda: any(m.stage == S.STAGE_FAILED
                                          and 'pulse bounds empty' in m.reason
-                                         for m in client.status), 5.0), 'FAILED not reported'
+                                         for m in client.status), WAIT_S), \
+        ('FAILED not reported', [(m.stage, m.reason) for m in client.status[-3:]])
     assert abs(res.final_state[0] - TARGET[0]) < 1e-3 and abs(res.final_state[2]) < 1e-3
     # a valid goal after it succeeds
     result = client.send_goal()
