@@ -136,17 +136,17 @@ def bench_planner(context, params: str, n: int, hostile: int, log_dir: Path) -> 
             req.options.time_budget_s = 60.0
             req.options.pulse_min_s, req.options.pulse_max_s = 0.1, 0.11
             long.append(client.call_async(req))
-        executor.spin_once(timeout_sec=0.5)
-        busy = sum(f.done() and 'planner busy' in f.result().reason for f in long)
         valid = plan_request(7)
         valid.stamp.sec, valid.options.time_budget_s = 200_000, 0.0   # the configured 2 s
         t1 = time.perf_counter()
         ok, = call_all(executor, client, [valid], timeout_s=120.0)
         latency = time.perf_counter() - t1
+        # the hostile ones beyond the long lane's node.max_queue were answered "busy" at once
+        busy = sum(f.done() and 'planner busy' in f.result().reason for f in long)
         return {'requests': n, 'answered': answered, 'succeeded': successes,
                 'mixed_wall_s': round(mixed_s, 1),
                 'rss_mb': [(k, round(v, 1)) for k, v in samples],
-                'rss_growth_mb': round(samples[-1][1] - samples[1][1], 1),
+                'rss_growth_mb': round(samples[-1][1] - samples[min(1, len(samples) - 1)][1], 1),
                 'hostile_queued': hostile, 'hostile_busy_at_once': busy,
                 'valid_latency_s': round(latency, 3),
                 'valid_success': bool(ok is not None and ok.success),
@@ -204,7 +204,7 @@ def bench_controller(context, params: str, n: int, log_dir: Path) -> dict:
         return {'goals': n, 'accepted': accepted, 'rejected': rejected,
                 'wall_s': round(time.perf_counter() - t0, 1),
                 'rss_mb': [(k, round(v, 1)) for k, v in samples],
-                'rss_growth_mb': round(samples[-1][1] - samples[1][1], 1),
+                'rss_growth_mb': round(samples[-1][1] - samples[min(1, len(samples) - 1)][1], 1),
                 'alive': ctl.poll() is None and sim.poll() is None}
     finally:
         executor.shutdown()
