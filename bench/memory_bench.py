@@ -102,11 +102,10 @@ def stop(proc) -> None:
 
 
 def bench_planner(context, params: str, n: int, hostile: int, log_dir: Path) -> dict:
+    from pr_robot_msgs.srv import PlanMove
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile
-
-    from pr_robot_msgs.srv import PlanMove
 
     proc = start('pr_planner', ['--params-file', params, '-p', 'node.progress_every:=0'],
                  log_dir / 'planner.log')
@@ -158,11 +157,10 @@ def bench_planner(context, params: str, n: int, hostile: int, log_dir: Path) -> 
 
 
 def bench_controller(context, params: str, n: int, log_dir: Path) -> dict:
+    from pr_robot_msgs.action import MoveTo
     import rclpy
     from rclpy.action import ActionClient
     from rclpy.executors import SingleThreadedExecutor
-
-    from pr_robot_msgs.action import MoveTo
 
     sim = start('pr_sim', ['--params-file', params, '-p', 'sim.x0:=[0.1, 0.6, 0.0, 0.0]'],
                 log_dir / 'sim.log')
@@ -232,10 +230,9 @@ def main(argv=None) -> int:
         domain_id, _lock = reserve_domain_id()
         os.environ['ROS_DOMAIN_ID'] = str(domain_id)
 
+    from pr_robot_model.params import config_dir
     import rclpy
     from rclpy.context import Context
-
-    from pr_robot_model.params import config_dir
     params = str(Path(config_dir()) / 'pr_robot.yaml')
     log_dir = Path(tempfile.mkdtemp(prefix='memory_bench_'))
     context = Context()
