@@ -20,6 +20,8 @@ import os
 import sys
 from typing import Optional
 
+from pr_robot_bringup.inputs import NEGATIVE_NUMBER, UsageError
+
 #: The verb modules (``pr_robot_bringup.verb.<name>``), in the order ``--help`` lists them.
 VERBS = ('simulate', 'bag', 'run', 'launch', 'plan', 'sweep')
 
@@ -29,6 +31,11 @@ class OneLineErrorParser(argparse.ArgumentParser):
 
     Every sub-parser (``pr-robot launch``, ``pr-robot bag info``, ...) is of this class too.
     """
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        # -1e3, -inf, -.5 are values wherever a number is expected, not unknown options
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message: str):
         self.exit(2, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
@@ -53,6 +60,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
+    except UsageError as exc:   # a verb's bad input found after parsing: one line, exit 2
+        print(f'pr-robot {args.command}: error: {exc}', file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f'pr-robot {args.command}: interrupted', file=sys.stderr)
         return 130

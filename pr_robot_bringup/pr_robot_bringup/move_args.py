@@ -8,16 +8,22 @@ from __future__ import annotations
 import argparse
 from typing import Optional
 
+from pr_robot_bringup.inputs import UsageError, check_move, ranged, slider_limits
+
 
 def add_move_arguments(parser: argparse.ArgumentParser, case_help: str) -> None:
     """Add ``--case | --x0``, ``--target``, ``--seed``, ``--params``, ``--cases``."""
     where = parser.add_mutually_exclusive_group()
     where.add_argument('--case', help=case_help)
     where.add_argument('--x0', nargs=4, type=float, metavar=('Q1', 'Q2', 'DQ1', 'DQ2'),
-                       help='initial state (m, rad, m/s, rad/s); needs --target')
+                       help='initial state (m, rad, m/s, rad/s); needs --target. Allowed: q1 '
+                            'in the slider range limits.q1_min..q1_max of pr_planner (-2..2 m '
+                            'shipped), |q2| <= limits.max_abs_q2 (100 rad), |dq1| <= 10 m/s, '
+                            '|dq2| <= 100 rad/s')
     parser.add_argument('--target', nargs=2, type=float, metavar=('Q1D', 'Q2D'),
-                        help='target (m, rad); with --x0 (or to override a case target)')
-    parser.add_argument('--seed', type=int, default=0, help='planner seed (default 0)')
+                        help='target (m, rad); with --x0 (or to override a case target); '
+                             'in the same ranges as x0')
+    ranged(parser.add_argument('--seed', type=int, default=0, help='planner seed (default 0)'))
     parser.add_argument('--params', metavar='FILE',
                         help='parameters file (default: config/pr_robot.yaml)')
     parser.add_argument('--cases', metavar='FILE', help='cases file (default: config/cases.yaml)')
@@ -34,7 +40,10 @@ def resolve_move(args: argparse.Namespace, default_case: Optional[str] = None
         args.case = default_case
     if args.case is not None:
         from pr_robot_model.params import load_cases
-        cases = load_cases(args.cases)
+        try:
+            cases = load_cases(args.cases)
+        except OSError as exc:
+            raise UsageError(f'cases file {args.cases}: {exc.strerror or exc}') from None
         if args.case not in cases:
             raise ValueError(f'unknown case {args.case!r} (known: {", ".join(sorted(cases))})')
         case = cases[args.case]
@@ -60,3 +69,31 @@ def default_duration(args: argparse.Namespace, case: str) -> Optional[float]:
     paper = (load_cases(args.cases).get(case) or {}).get('paper') or {}
     final = paper.get('final_s')
     return float(final) if final is not None else None
+
+
+def check_move_args(args: argparse.Namespace, case: str, x0, target) -> None:
+    """``UsageError`` (one line) unless the parameters file gives every value of the offline
+    core's schemas (robot, tolerances, gains, planner, correction, direct planner, request
+    limits) inside its range, and the move is inside the configured ranges
+    (:func:`pr_robot_bringup.inputs.check_move`, limits of ``--params``)."""
+    try:
+        from pr_robot_control.correction import load_correction
+        from pr_robot_control.laws import load_gains
+        from pr_robot_model.params import load_robot, load_tolerance
+        from pr_robot_planner.de_planner import load_planner_params
+        from pr_robot_planner.direct_planner import load_direct_params
+        for load in (load_robot, load_tolerance, load_gains, load_planner_params,
+                     load_correction, load_direct_params):
+            load(args.params)
+        limits = slider_limits(args.params)
+    except (ValueError, OSError) as exc:
+        raise UsageError(params_error(args.params, exc)) from None
+    check_move(x0, target, limits, '' if case == 'custom' else f'case {case}: ')
+
+
+def params_error(path: Optional[str], exc: BaseException) -> str:
+    """One line for a parameters file that cannot be used."""
+    text = str(exc) if not isinstance(exc, OSError) else (
+        f'{exc.strerror or exc}: {exc.filename or path}')
+    return text if text.startswith('parameters file') else (
+        f'bad parameters file {path or "(default)"}: {text}')

@@ -16,7 +16,7 @@ as aliases (:data:`ALIASES`, :func:`resolve_aliases`). No ROS import here.
 from __future__ import annotations
 
 import ast
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 import math
 import os
 from pathlib import Path
@@ -72,6 +72,26 @@ def _flatten(prefix: str, tree: dict[str, Any], out: dict[str, Any]) -> None:
             out[name] = value
 
 
+def _read_yaml(path: Path, what: str) -> Any:
+    """Return the YAML document of ``path``; ValueError (one line) if it cannot be read."""
+    try:
+        with open(path, encoding='utf-8') as stream:
+            return yaml.safe_load(stream)
+    except FileNotFoundError:
+        raise
+    except IsADirectoryError:
+        raise ValueError(f'{what} {path}: is a directory, not a YAML file') from None
+    except OSError as exc:
+        raise ValueError(f'{what} {path}: {exc.strerror or exc}') from None
+    except UnicodeDecodeError:
+        raise ValueError(f'{what} {path}: not a text (UTF-8) file') from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        where = f' (line {mark.line + 1}, column {mark.column + 1})' if mark else ''
+        problem = getattr(exc, 'problem', None) or type(exc).__name__
+        raise ValueError(f'{what} {path}: not valid YAML{where}: {problem}') from None
+
+
 def load_section(node_name: str, path: str | os.PathLike | None = None) -> dict[str, Any]:
     """
     Return the flattened ``ros__parameters`` of ``node_name`` merged over ``/**``.
@@ -79,14 +99,27 @@ def load_section(node_name: str, path: str | os.PathLike | None = None) -> dict[
     Keys are dotted as ROS flattens nested parameters (``robot.m1``). A missing node section
     is not an error: the node then runs on the shared section and its schema defaults. Old
     keys of the node (:data:`ALIASES`) come back as the key that replaced them
-    (:func:`resolve_aliases`).
+    (:func:`resolve_aliases`). A file that is not a params file (not YAML, not a mapping of
+    sections with a ``ros__parameters`` mapping each) raises ``ValueError`` naming it.
     """
     path = Path(path) if path is not None else config_dir() / 'pr_robot.yaml'
-    with open(path, encoding='utf-8') as stream:
-        doc = yaml.safe_load(stream) or {}
+    doc = _read_yaml(path, 'parameters file')
+    if doc is None:
+        doc = {}
+    if not isinstance(doc, dict):
+        raise ValueError(f'parameters file {path}: a {type(doc).__name__}, not a mapping of '
+                         "node sections ('/**:', 'pr_sim:', ... each with 'ros__parameters:')")
     out: dict[str, Any] = {}
     for section in ('/**', node_name, '/' + node_name.lstrip('/')):
-        params = (doc.get(section) or {}).get('ros__parameters') or {}
+        body = doc.get(section)
+        if body is None:
+            continue
+        params = body.get('ros__parameters') if isinstance(body, dict) else None
+        if params is None and isinstance(body, dict) and 'ros__parameters' not in body:
+            continue
+        if not isinstance(params, dict):
+            raise ValueError(f'parameters file {path}: section {section!r} needs '
+                             "'ros__parameters:' with a mapping of parameters")
         _flatten('', params, out)
     return resolve_aliases(out, node_name)
 
@@ -94,33 +127,118 @@ def load_section(node_name: str, path: str | os.PathLike | None = None) -> dict[
 _PI_NAMES = {'pi': math.pi}
 
 
-def eval_number(value: Any) -> float:
-    """Evaluate a YAML number or a small expression of ``pi`` (``-pi/4``, ``7*pi/6``)."""
-    if isinstance(value, (int, float)):
+#: Longest expression :func:`eval_number` evaluates (characters).
+MAX_EXPRESSION = 200
+
+_BINARY = {ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b,
+           ast.Mult: lambda a, b: a * b, ast.Div: lambda a, b: a / b,
+           ast.Pow: lambda a, b: a ** b}
+
+
+def _evaluate(node: ast.AST, text: str) -> float:
+    """Float arithmetic over the parsed expression (so ``9**9**9`` overflows at once)."""
+    if isinstance(node, ast.Expression):
+        return _evaluate(node.body, text)
+    if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) \
+            and not isinstance(node.value, bool):
+        return float(node.value)
+    if isinstance(node, ast.Name) and node.id in _PI_NAMES:
+        return _PI_NAMES[node.id]
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+        value = _evaluate(node.operand, text)
+        return -value if isinstance(node.op, ast.USub) else value
+    if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
+        left, right = _evaluate(node.left, text), _evaluate(node.right, text)
+        try:
+            value = _BINARY[type(node.op)](left, right)
+        except OverflowError:
+            raise ValueError(f'{text!r} overflows (not a finite number)') from None
+        except ZeroDivisionError:
+            raise ValueError(f'{text!r} divides by zero') from None
+        if isinstance(value, complex):
+            raise ValueError(f'{text!r} is not a real number')
+        return value
+    raise ValueError(f'not a number or an expression of pi: {text!r}')
+
+
+def _float(value: Any) -> float:
+    """``float(value)``; an int beyond the float range gives inf (then refused as such)."""
+    try:
         return float(value)
-    tree = ast.parse(str(value), mode='eval')
-    allowed = (ast.Expression, ast.BinOp, ast.UnaryOp, ast.Constant, ast.Name, ast.Load,
-               ast.Add, ast.Sub, ast.Mult, ast.Div, ast.USub, ast.UAdd, ast.Pow)
-    for node in ast.walk(tree):
-        if not isinstance(node, allowed) or (isinstance(node, ast.Name)
-                                             and node.id not in _PI_NAMES):
-            raise ValueError(f'not a number or an expression of pi: {value!r}')
-    return float(eval(compile(tree, '<number>', 'eval'), {'__builtins__': {}}, _PI_NAMES))
+    except OverflowError:
+        return math.inf
+
+
+def eval_number(value: Any) -> float:
+    """
+    Evaluate a YAML number or a small expression of ``pi`` (``-pi/4``, ``7*pi/6``).
+
+    Float arithmetic (``+ - * / **``, unary ``-``) on numbers and ``pi`` only, at most
+    :data:`MAX_EXPRESSION` characters; anything else, or a result that is not finite (``1e308*10``,
+    ``9**9**9``), raises ``ValueError``.
+    """
+    if isinstance(value, bool):
+        raise ValueError(f'not a number: {value!r}')
+    if isinstance(value, (int, float)):
+        out = _float(value)
+    else:
+        text = str(value)
+        if len(text) > MAX_EXPRESSION:
+            raise ValueError(f'expression longer than {MAX_EXPRESSION} characters: '
+                             f'{text[:40]!r}...')
+        try:
+            tree = ast.parse(text, mode='eval')
+        except (SyntaxError, ValueError, RecursionError, MemoryError):
+            raise ValueError(f'not a number or an expression of pi: {text!r}') from None
+        out = _evaluate(tree, text)
+    if not math.isfinite(out):
+        raise ValueError(f'not a finite number: {_short(value)}')
+    return out
 
 
 def load_cases(path: str | os.PathLike | None = None) -> dict[str, dict[str, Any]]:
-    """Return ``{name: {'x0': [4 floats], 'target': [2 floats], 'paper': {...}}}``."""
+    """
+    Return ``{name: {'x0': [4 floats], 'target': [2 floats], 'paper': {...}}}``.
+
+    ``ValueError`` naming the file, the case and the entry for anything else (not YAML, not a
+    mapping of cases, x0 not 4 numbers, target not 2, a value that is no finite number).
+    """
     path = Path(path) if path is not None else config_dir() / 'cases.yaml'
-    with open(path, encoding='utf-8') as stream:
-        doc = yaml.safe_load(stream) or {}
+    doc = _read_yaml(path, 'cases file')
+    if doc is None:
+        doc = {}
+    if not isinstance(doc, dict):
+        raise ValueError(f'cases file {path}: a {type(doc).__name__}, not a mapping of cases '
+                         "('case1: {x0: [...], target: [...]}')")
     cases = {}
     for name, case in doc.items():
-        cases[name] = {
-            'x0': [eval_number(v) for v in case['x0']],
-            'target': [eval_number(v) for v in case['target']],
-            'paper': {k: eval_number(v) for k, v in (case.get('paper') or {}).items()},
-        }
+        where = f'cases file {path}: case {name!r}'
+        if not isinstance(case, dict):
+            raise ValueError(f'{where}: not a mapping with x0 and target')
+        entry: dict[str, Any] = {}
+        for key, size in (('x0', 4), ('target', 2)):
+            values = case.get(key)
+            if not isinstance(values, list) or len(values) != size:
+                raise ValueError(f'{where}: {key} must be a list of {size} numbers, got '
+                                 f'{_short(values)}')
+            try:
+                entry[key] = [eval_number(v) for v in values]
+            except ValueError as exc:
+                raise ValueError(f'{where}: {key}: {exc}') from None
+        paper = case.get('paper') or {}
+        if not isinstance(paper, dict):
+            raise ValueError(f'{where}: paper must be a mapping of numbers')
+        try:
+            entry['paper'] = {str(k): eval_number(v) for k, v in paper.items()}
+        except ValueError as exc:
+            raise ValueError(f'{where}: paper: {exc}') from None
+        cases[str(name)] = entry
     return cases
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + '...'
 
 
 @dataclass(frozen=True)
@@ -181,17 +299,57 @@ def from_section(cls, section: dict[str, Any], prefix: str):
         one = f.metadata.get('value_of')
         if one is not None and one in section and f.name not in kwargs:
             kwargs[f.name] = section[one]
+    for f in fields(cls):
+        if f.name in kwargs:
+            kwargs[f.name] = _typed(f, kwargs[f.name], f'{prefix}.{f.name}')
     obj = cls(**kwargs)
     for f in fields(cls):
         lo_hi = f.metadata.get('range')
         value = getattr(obj, f.name)
         if lo_hi is not None and isinstance(value, (int, float)):
             if not (lo_hi[0] <= value <= lo_hi[1]) or not math.isfinite(value):
-                raise ValueError(f'{prefix}.{f.name} = {value!r} outside {lo_hi}')
+                raise ValueError(f'{prefix}.{f.name} = {value!r} is outside the allowed '
+                                 f'{lo_hi[0]:g}..{lo_hi[1]:g}')
         choices = f.metadata.get('choices')
         if choices and value not in choices:
             raise ValueError(f'{prefix}.{f.name} = {value!r} is not one of {choices}')
     return obj
+
+
+def _typed(f, value: Any, key: str) -> Any:
+    """``value`` as the type of ``f``'s default (an int for a float is fine); ``ValueError``
+    naming ``key`` when it is of another type (``robot.m1: heavy``)."""
+    default = f.default if f.default is not MISSING else (
+        f.default_factory() if f.default_factory is not MISSING else None)
+    if default is None:
+        return value
+    if isinstance(default, bool):
+        ok = isinstance(value, bool)
+    elif isinstance(default, int):
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif isinstance(default, float):
+        if isinstance(value, str):   # '1.0e308': a number to ROS's parser, a string to PyYAML
+            try:
+                value = float(value)
+            except ValueError:
+                pass
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if ok:
+            value = _float(value)
+    elif isinstance(default, str):
+        ok = isinstance(value, str)
+    elif isinstance(default, tuple):
+        ok = isinstance(value, (list, tuple)) and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+        if ok:
+            value = tuple(float(v) for v in value)
+    else:
+        return value
+    if not ok:
+        kind = {bool: 'true or false', int: 'an integer', float: 'a number', str: 'a string',
+                tuple: 'a list of numbers'}[type(default)]
+        raise ValueError(f'{key} = {_short(value)} is not {kind}')
+    return value
 
 
 def load_robot(path: str | os.PathLike | None = None) -> RobotParams:

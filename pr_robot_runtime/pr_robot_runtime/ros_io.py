@@ -17,6 +17,7 @@ from array import array
 from dataclasses import dataclass, field, fields, MISSING
 import math
 import os
+import re
 import signal
 import struct
 import sys
@@ -289,13 +290,19 @@ def run_node(name: str, make_node: Callable[[], Any], executor_kind: Optional[st
     ``executor_kind`` (default: the node's ``params.executor``) with the node added, then
     ``spin(node, executor)`` (default :func:`spin_until_shutdown`) until a signal or shutdown;
     the node is destroyed and rclpy shut down in any case. A bad parameter (``ValueError`` from
-    the schema, rclpy's out-of-range ``InvalidParameterValueException``) is printed as
-    ``<name>: <message>`` and the process exits with 2.
+    the schema, any of rclpy's ``ParameterException``: out of range, of the wrong type as in
+    ``-p sim.dt_s:=abc``) or a bad node name, and arguments rcl cannot parse (a params file
+    that is not YAML) are printed as one line ``<name>: <message>`` and the process exits
+    with 2 (issue 16.5).
     """
     import rclpy
-    from rclpy.exceptions import InvalidParameterValueException
+    from rclpy.exceptions import NameValidationException, ParameterException
     from rclpy.executors import ExternalShutdownException
-    init_ros(args)
+    try:
+        init_ros(args)
+    except Exception as exc:   # noqa: BLE001 - rclpy's RCLError: rcl refused the arguments
+        print(f'{name}: {_one_line(exc)}', file=sys.stderr)
+        sys.exit(2)
     node = None
     try:
         node = make_node()
@@ -308,13 +315,20 @@ def run_node(name: str, make_node: Callable[[], Any], executor_kind: Optional[st
             spin(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, InvalidParameterValueException) as exc:
-        print(f'{name}: {exc}', file=sys.stderr)
+    except (ValueError, ParameterException, NameValidationException) as exc:
+        print(f'{name}: {_one_line(exc)}', file=sys.stderr)
         sys.exit(2)
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def _one_line(exc: BaseException) -> str:
+    """The exception's message on one line, without rcl's source locations (``, at
+    /…/parser.c:123``)."""
+    text = ' '.join(str(exc).split())
+    return re.sub(r',? at \S+\.(?:c|cpp|h):\d+', '', text) or type(exc).__name__
 
 
 # --------------------------------------------------------------------------------- real time

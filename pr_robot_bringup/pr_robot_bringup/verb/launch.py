@@ -42,7 +42,9 @@ import time
 from typing import Any, Optional
 
 from pr_robot_bringup.graph import NODES, Graph, find_executable, write_params
-from pr_robot_bringup.move_args import add_move_arguments, default_duration, resolve_move
+from pr_robot_bringup.inputs import bound, check_args, ranged_options
+from pr_robot_bringup.move_args import (
+    add_move_arguments, check_move_args, default_duration, resolve_move)
 from pr_robot_bringup.report import arrival_line, human_summary
 from pr_robot_bringup.trace import joint_trace, stage_changes
 from pr_robot_model.params import CORRECTION_MODES, LOOP_MODES as MODES, OBJECTIVES
@@ -114,6 +116,8 @@ def register(subparsers: Any) -> None:
                         help='wall-clock limit of the whole run (default 600 s)')
     launch.add_argument('--log-dir', metavar='DIR',
                         help="keep the nodes' output here (default: a temporary directory)")
+    ranged_options(launch, 'robots', 'rt_priority', 'hold', 'duration', 'max_effort', 'latency',
+                   'timeout')
     launch.set_defaults(func=run_launch, parser=launch)
 
 
@@ -172,33 +176,22 @@ def _exit_on_sigterm(signum, frame) -> None:
 def run_launch(args: argparse.Namespace) -> int:
     """``pr-robot launch``: one move (per robot) through the ROS graph; see the module doc."""
     parser = args.parser
+    check_args(parser, args)   # every numeric option inside its range (pr_robot_bringup.inputs)
     try:
         case, x0, target = resolve_move(args, default_case='case1')
-    except (ValueError, FileNotFoundError) as exc:
+        check_move_args(args, case, x0, target)
+    except (ValueError, OSError) as exc:
         parser.error(str(exc))
-    if not all(math.isfinite(v) for v in list(x0) + list(target)):
-        parser.error('x0 and target must be finite numbers')
-    if not 1 <= args.robots <= 16:
-        parser.error('--robots must be 1..16')
-    if args.rt_priority is not None and not 0 <= args.rt_priority <= 99:
-        parser.error('--rt-priority must be 0..99')
     if args.cpu is not None and (len(args.cpu) > 2 or not all(
             -1 <= c < (os.cpu_count() or 1) for c in args.cpu)):
         parser.error(f'--cpu takes one or two CPUs, each -1..{(os.cpu_count() or 1) - 1}')
     if args.idle_poll and (args.mode != 'realtime' or args.cpu is None or min(args.cpu) < 0):
         parser.error('--idle-poll needs --mode realtime and --cpu (the CPUs to keep awake)')
-    if args.hold is not None and not (math.isfinite(args.hold) and args.hold >= 0.0):
-        parser.error('--hold must be >= 0')
     for name, value in (('--duration', args.duration), ('--max-effort', args.max_effort)):
-        if value is not None and not (math.isfinite(value) and value > 0.0):
-            parser.error(f'{name} must be > 0')
         if value is not None and args.objective in (None, 'paper_k'):
             parser.error(f'{name} needs --objective min_time or min_effort')
     if args.correction == 'corrected' and args.objective not in (None, 'paper_k'):
         parser.error("--correction corrected applies to the paper's method (paper_k) only")
-    if args.latency is not None and not (math.isfinite(args.latency)
-                                         and 0.0 <= args.latency <= 10.0):
-        parser.error('--latency must be 0..10 s')
     if args.latency is not None and args.correction != 'corrected':
         parser.error('--latency needs --correction corrected')
     if args.correction == 'corrected' and args.mode == 'realtime':
@@ -209,7 +202,12 @@ def run_launch(args: argparse.Namespace) -> int:
     if args.record and os.path.lexists(args.record):   # before any node starts
         parser.error(f'--record {args.record}: it exists; a bag is never overwritten '
                      '(give another path)')
-    args.duration_s = default_duration(args, case)
+    try:
+        args.duration_s = default_duration(args, case)
+        if args.duration_s is not None and args.duration is None:
+            bound('duration').check(f'case {case} duration (paper.final_s)', args.duration_s)
+    except (ValueError, OSError) as exc:
+        parser.error(str(exc))
     wall0 = time.perf_counter()
     # SIGTERM ends the launch like Ctrl-C does (nodes stopped in order, bag finished), exit 143
     signal.signal(signal.SIGTERM, _exit_on_sigterm)

@@ -19,13 +19,24 @@ from typing import Any
 
 from pr_robot_model.params import OBJECTIVES
 
+from pr_robot_bringup.inputs import (
+    HelpFormatter,
+    UsageError,
+    check_args,
+    ranged_options,
+    request_bounds,
+)
+
 
 def register(subparsers: Any) -> None:
     """Add ``plan`` to the ``pr-robot`` parser."""
     plan = subparsers.add_parser(
         'plan', help='call the running planner (PlanMove), like ros2 service call',
         description='Exit 0 on a successful plan, 1 on a failure response, 2 if no planner '
-                    'answers.')
+                    'answers (or bad usage). The state and target must be finite and inside '
+                    'the widest limits a planner may be configured with (the ranges of its '
+                    'limits.* parameters); the planner then checks them against its own.',
+        formatter_class=HelpFormatter)
     plan.add_argument('--state', nargs=4, type=float, required=True,
                       metavar=('Q1', 'Q2', 'DQ1', 'DQ2'), help='measured state')
     plan.add_argument('--target', nargs=2, type=float, required=True, metavar=('Q1D', 'Q2D'))
@@ -41,6 +52,10 @@ def register(subparsers: Any) -> None:
                       help='seconds to wait for the service and the answer (default 30; a '
                            'direct plan may use its whole direct.time_budget_s, 10 s)')
     plan.add_argument('--json', action='store_true', help='print the response as JSON')
+    ranged_options(plan, 'wait')
+    for action in plan._actions:   # noqa: SLF001 - PlanOptions fields: 0 / -1 = the planner's
+        if action.dest in ('seed', 'duration', 'max_effort'):
+            action.bound = f'plan_{action.dest}'
     plan.set_defaults(func=run_plan, parser=plan)
 
 
@@ -52,12 +67,31 @@ def run_plan(args: argparse.Namespace) -> int:
     from rclpy.executors import SingleThreadedExecutor
 
     values = list(args.state) + list(args.target)
+    check_args(args.parser, args)
+    try:
+        names = ('state q1', 'state q2', 'state q1_dot', 'state q2_dot', 'target q1', 'target q2')
+        for name, b, value in zip(names, request_bounds(), values):
+            b.check(name, value)
+        from rclpy.exceptions import InvalidServiceNameException
+        from rclpy.validate_topic_name import validate_topic_name
+        try:
+            validate_topic_name(args.service, is_service=True)
+        except InvalidServiceNameException as exc:
+            raise UsageError(f'--service {args.service!r}: '
+                             f'{str(exc).splitlines()[0].rstrip(":")}') from None
+    except UsageError as exc:
+        args.parser.error(str(exc))
     rclpy.init(args=[])
     node = rclpy.create_node(f'pr_robot_plan_{os.getpid()}')
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        client = node.create_client(PlanMove, args.service)
+        try:
+            client = node.create_client(PlanMove, args.service)
+        except Exception as exc:   # noqa: BLE001 - rclpy's name exceptions share no base
+            print(f'pr-robot plan: error: --service {args.service!r}: '
+                  f'{str(exc).splitlines()[0]}', file=sys.stderr)
+            return 2
         if not client.wait_for_service(timeout_sec=args.wait):
             print(f'pr-robot plan: no planner answers on {args.service}', file=sys.stderr)
             return 2

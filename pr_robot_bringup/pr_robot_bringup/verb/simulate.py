@@ -34,11 +34,13 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import math
 import sys
 from typing import Any
 
-from pr_robot_bringup.move_args import add_move_arguments, default_duration, resolve_move
+from pr_robot_bringup.inputs import (
+    bound, check_args, check_steps, HelpFormatter, ranged, UsageError)
+from pr_robot_bringup.move_args import (
+    add_move_arguments, check_move_args, default_duration, params_error, resolve_move)
 from pr_robot_bringup.report import human_summary
 from pr_robot_model.params import CORRECTION_MODES, OBJECTIVES
 
@@ -49,49 +51,50 @@ def register(subparsers: Any) -> None:
     """Add the ``simulate`` subcommand to the ``pr-robot`` parser."""
     parser = subparsers.add_parser(
         'simulate', help='run one two-stage move offline (stage 1, plan, stage 2, hold)',
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+        description=__doc__, formatter_class=HelpFormatter)
     add_move_arguments(parser, 'a case of config/cases.yaml (case1, case2, case3)')
-    parser.add_argument('--json', action='store_true', help='print the summary as one JSON '
-                        'object on stdout')
-    parser.add_argument('--plot', metavar='FILE.png', help='save the paper-style figure')
-    parser.add_argument('--control-period', type=float, metavar='S', default=None,
-                        help='hold tau1 for S seconds (sampled control, as the nodes do); '
-                             'default: the law acts continuously inside each RK4 step')
-    parser.add_argument('--hold', type=float, metavar='S', default=None,
-                        help='hold q1 at q1d for S seconds after tf (default: controller.hold_s)')
-    parser.add_argument('--plan-latency', type=float, metavar='S', default=0.0,
-                        help='start stage 2 S seconds after the switch (q1 held meanwhile), as '
-                             'when the planner runs on a ROS graph (default 0)')
-    parser.add_argument('--no-predict', action='store_true',
-                        help='with --plan-latency: plan from the state measured at the switch '
-                             'instead of the state predicted at the start of stage 2')
-    parser.add_argument('--mode', choices=CORRECTION_MODES, default=None,
-                        help="stage 2: 'paper' open loop, or 'corrected' re-planned from the "
-                             'measured state (issue 7; default: correction.mode of the '
-                             'parameters file)')
-    parser.add_argument('--plant', nargs='*', default=(), metavar='NAME=FACTOR',
-                        help='simulate a robot whose parameters differ from the model the '
-                             'controller and planner use, e.g. --plant m2=1.1')
-    parser.add_argument('--noise', type=float, metavar='SIGMA', default=0.0,
-                        help='sigma (m, rad) of Gaussian noise on the measured q1, q2 '
-                             '(needs --control-period)')
-    parser.add_argument('--noise-seed', type=int, default=0, help='noise RNG seed (default 0)')
-    parser.add_argument('--objective', choices=OBJECTIVES,
-                        default='paper_k',
-                        help="paper_k: the paper's two-stage method (default); min_time / "
-                             'min_effort: the direct planner (issue 7)')
-    parser.add_argument('--max-effort', type=float, metavar='N', default=None,
-                        help='direct objectives: bound on |tau1| (default limits.max_effort_n)')
-    parser.add_argument('--duration', type=float, metavar='S', default=None,
-                        help="min_effort: the move's duration (default: the case's "
-                             'paper.final_s, else direct.duration_s)')
-    parser.add_argument('--dt', type=float, metavar='S', default=1e-3,
-                        help='integration step (default 0.001 s)')
+    arg = parser.add_argument
+    arg('--json', action='store_true', help='print the summary as one JSON object on stdout')
+    arg('--plot', metavar='FILE.png', help='save the paper-style figure (its directory must '
+        'exist)')
+    ranged(arg('--control-period', type=float, metavar='S', default=None,
+               help='hold tau1 for S seconds (sampled control, as the nodes do); default: the '
+                    'law acts continuously inside each RK4 step'))
+    ranged(arg('--hold', type=float, metavar='S', default=None,
+               help='hold q1 at q1d for S seconds after tf (default: controller.hold_s)'))
+    ranged(arg('--plan-latency', type=float, metavar='S', default=0.0,
+               help='start stage 2 S seconds after the switch (q1 held meanwhile), as when the '
+                    'planner runs on a ROS graph (default 0)'))
+    arg('--no-predict', action='store_true',
+        help='with --plan-latency: plan from the state measured at the switch instead of the '
+             'state predicted at the start of stage 2')
+    arg('--mode', choices=CORRECTION_MODES, default=None,
+        help="stage 2: 'paper' open loop, or 'corrected' re-planned from the measured state "
+             '(issue 7; default: correction.mode of the parameters file)')
+    arg('--plant', nargs='*', default=(), metavar='NAME=FACTOR',
+        help='simulate a robot whose parameters differ from the model the controller and '
+             'planner use, e.g. --plant m2=1.1 (FACTOR 1e-3..1e3, the scaled value inside '
+             'the range of robot.NAME)')
+    ranged(arg('--noise', type=float, metavar='SIGMA', default=0.0,
+               help='sigma (m, rad) of Gaussian noise on the measured q1, q2 (needs '
+                    '--control-period)'))
+    ranged(arg('--noise-seed', type=int, default=0, help='noise RNG seed (default 0)'))
+    arg('--objective', choices=OBJECTIVES, default='paper_k',
+        help="paper_k: the paper's two-stage method (default); min_time / min_effort: the "
+             'direct planner (issue 7)')
+    ranged(arg('--max-effort', type=float, metavar='N', default=None,
+               help='direct objectives: bound on |tau1| (default limits.max_effort_n)'))
+    ranged(arg('--duration', type=float, metavar='S', default=None,
+               help="min_effort: the move's duration (default: the case's paper.final_s, else "
+                    'direct.duration_s)'))
+    ranged(arg('--dt', type=float, metavar='S', default=1e-3,
+               help='integration step (default 0.001 s)'))
     parser.set_defaults(func=run, parser=parser)
 
 
 def parse_factors(items) -> dict[str, float]:
-    """Return {'m2': 1.1, ...} from ['m2=1.1', ...]; ValueError on a bad item or name."""
+    """Return {'m2': 1.1, ...} from ['m2=1.1', ...]; ValueError on a bad item or name, or a
+    factor outside 1e-3..1e3 (``inputs.CLI_BOUNDS['factor']``)."""
     from dataclasses import fields
 
     from pr_robot_model.params import RobotParams
@@ -100,37 +103,54 @@ def parse_factors(items) -> dict[str, float]:
     for item in items:
         name, sep, value = item.partition('=')
         if not sep or name not in known:
-            raise ValueError(f'bad --plant item {item!r}: need NAME=FACTOR, NAME in '
+            raise UsageError(f'bad --plant item {item!r}: need NAME=FACTOR, NAME in '
                              f'{sorted(known)}')
-        factor = float(value)
-        if not (math.isfinite(factor) and factor > 0.0):
-            raise ValueError(f'bad --plant factor in {item!r}: need a positive number')
+        try:
+            factor = float(value)
+        except ValueError:
+            raise UsageError(f'bad --plant item {item!r}: {value!r} is not a number') from None
+        bound('factor').check(f'--plant {name} factor', factor)
         out[name] = factor
     return out
+
+
+def work_bound_s(args: argparse.Namespace, gains: Any, planner_params: Any,
+                 direct_params: Any) -> float:
+    """The longest simulated time the move may take (s): stage 1 until its timeout, the plan
+    latency, the longest plan (two pulses of at most planner.w_max; a direct plan at most
+    --duration or direct.max_duration_s) and the hold."""
+    hold = args.hold if args.hold is not None else gains.hold_s
+    if args.objective == 'paper_k':
+        move = gains.stage1_timeout_s + args.plan_latency + 2.0 * planner_params.w_max
+    else:
+        move = max(args.duration or 0.0, direct_params.max_duration_s)
+    return move + hold
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the ``simulate`` subcommand; return the exit code (0 done, 1 failed, 2 bad usage)."""
     logging.basicConfig(stream=sys.stderr, level=logging.INFO, format='%(name)s: %(message)s')
     parser = args.parser
+    check_args(parser, args)
     try:
         case, x0, target = resolve_move(args)
         args.duration = default_duration(args, case)
-    except (ValueError, FileNotFoundError) as exc:
+        if args.duration is not None:
+            bound('duration').check('--duration' if case == 'custom' else
+                                    f'case {case} duration (paper.final_s)', args.duration)
+    except (ValueError, OSError) as exc:
         parser.error(str(exc))
-    numbers = list(x0) + list(target)
-    if not all(math.isfinite(v) for v in numbers):
-        parser.error(f'x0 and target must be finite numbers, got {numbers}')
-    for name in ('control_period', 'hold', 'dt', 'plan_latency', 'max_effort', 'duration'):
-        value = getattr(args, name)
-        if value is not None and not (math.isfinite(value) and value >= 0.0
-                                      and (value > 0.0 or name in ('hold', 'plan_latency'))):
-            parser.error(f'--{name.replace("_", "-")} must be a positive number, got {value}')
+    if args.noise > 0.0 and args.control_period is None:
+        parser.error('--noise needs --control-period (noise is drawn per control tick)')
+    mode = args.mode
+    if args.objective != 'paper_k' and args.mode == 'corrected':
+        parser.error('--mode corrected re-plans the sech reference: use it with '
+                     '--objective paper_k')
 
     from pr_robot_control.correction import load_correction
     from pr_robot_control.laws import load_gains
     from pr_robot_control.offline import simulate
-    from pr_robot_model.params import load_robot, load_tolerance
+    from pr_robot_model.params import flat, from_section, load_robot, load_tolerance
     from pr_robot_planner.de_planner import load_planner_params
     try:
         robot = load_robot(args.params)
@@ -142,20 +162,21 @@ def run(args: argparse.Namespace) -> int:
         if args.objective != 'paper_k':
             from pr_robot_planner.direct_planner import load_direct_params
             direct_params = load_direct_params(args.params)
-    except (ValueError, FileNotFoundError) as exc:
-        parser.error(f'bad parameters file: {exc}')
+    except (ValueError, OSError) as exc:
+        parser.error(params_error(args.params, exc))
     try:
+        check_move_args(args, case, x0, target)
         plant = robot.scaled(**parse_factors(args.plant))
+        from_section(type(plant), flat(plant, 'robot'), 'robot')   # the scaled values' ranges
+        step = min(args.dt, args.control_period or args.dt)
+        check_steps(work_bound_s(args, gains, planner_params, direct_params), step,
+                    'simulate')
     except ValueError as exc:
         parser.error(str(exc))
-    if args.noise < 0.0 or not math.isfinite(args.noise) or (
-            args.noise > 0.0 and args.control_period is None):
-        parser.error('--noise must be >= 0 and needs --control-period')
-    mode = args.mode or correction.mode
+    if args.plot:
+        _check_plot_path(parser, args.plot)
+    mode = mode or correction.mode
     if args.objective != 'paper_k':
-        if args.mode == 'corrected':
-            parser.error('--mode corrected re-plans the sech reference: use it with '
-                         '--objective paper_k')
         mode = 'paper'
 
     result = simulate(x0, target, robot, gains, planner_params, args.seed, dt=args.dt,
@@ -167,6 +188,7 @@ def run(args: argparse.Namespace) -> int:
                       duration_s=args.duration, tolerance=tolerance)
     summary = result.summary()
     outcome = result.outcome
+    plot_failed = False
     if outcome.success:
         LOG.info('%s: done, arrived in %.3f s wall time', case, result.wall_s)
     else:
@@ -179,12 +201,35 @@ def run(args: argparse.Namespace) -> int:
         title = (f'{case}: x0 = [{", ".join(f"{v:.4g}" for v in x0)}] → '
                  f'(q1d, q2d) = ({target[0]:.4g} m, {target[1]:.4g} rad), seed {args.seed}, '
                  f'{mode}')
-        plot_run(result.t, result.x, result.tau1, result.events(), result.reference(),
-                 path=args.plot, title=title, q1d=target[0], q2d=target[1],
-                 q2_goal=result.q2_goal)
-        LOG.info('figure written to %s', args.plot)
+        try:
+            plot_run(result.t, result.x, result.tau1, result.events(), result.reference(),
+                     path=args.plot, title=title, q1d=target[0], q2d=target[1],
+                     q2_goal=result.q2_goal)
+            LOG.info('figure written to %s', args.plot)
+        except (OSError, ValueError) as exc:
+            LOG.error('--plot %s: not written: %s', args.plot, exc)
+            plot_failed = True
     if args.json:
         sys.stdout.write(json.dumps(summary) + '\n')
     else:
         print(human_summary(summary, outcome.error_string))
-    return 0 if result.success else 1
+    return 0 if result.success and not plot_failed else 1
+
+
+def _check_plot_path(parser: argparse.ArgumentParser, path: str) -> None:
+    """Usage error unless ``path`` can take a figure: its directory exists and is writable,
+    its extension a format matplotlib writes (checked before the run, not after it)."""
+    import os
+    folder = os.path.dirname(path) or '.'
+    if not os.path.isdir(folder):
+        parser.error(f'--plot {path}: no such directory {folder}')
+    if not os.access(folder, os.W_OK):
+        parser.error(f'--plot {path}: directory {folder} is not writable')
+    if os.path.isdir(path):
+        parser.error(f'--plot {path}: is a directory')
+    ext = os.path.splitext(path)[1].lstrip('.').lower()
+    from matplotlib.backend_bases import FigureCanvasBase
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if ext and ext not in formats:
+        parser.error(f'--plot {path}: unknown figure format .{ext} (one of '
+                     f'{", ".join(sorted(formats))})')

@@ -59,6 +59,15 @@ from typing import Any, Callable, Optional
 import numpy as np
 from pr_robot_model.params import CORRECTION_MODES
 
+from pr_robot_bringup.inputs import (
+    UsageError,
+    check_args,
+    check_move,
+    check_steps,
+    ranged_options,
+    slider_limits,
+)
+
 #: Record keys that measure the host (wall and CPU time of the re-plans): they differ between
 #: two runs of the same job; every other value of a record is a function of the job alone.
 TIMING_KEYS = ('replan_max_wall_s', 'replan_max_cpu_s')
@@ -97,7 +106,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--seeds', type=int, default=10, help='noise seeds (default 10)')
     parser.add_argument('--modes', nargs='+', choices=CORRECTION_MODES,
                         default=list(CORRECTION_MODES))
-    parser.add_argument('--control-period', type=float, default=1e-3, metavar='S')
+    parser.add_argument('--control-period', type=float, default=1e-3, metavar='S',
+                        help='force hold of every run (default 0.001 s)')
     parser.add_argument('--hold', type=float, default=0.0, metavar='S',
                         help='hold after tf (default 0: the errors are taken at tf)')
     parser.add_argument('--workers', type=int, default=None,
@@ -113,6 +123,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--jsonl', action='store_true', help='print one JSON line per run')
     parser.add_argument('--params-file', metavar='FILE', default=None,
                         help='parameters file (default: config/pr_robot.yaml)')
+    parser.add_argument('--cases-file', metavar='FILE', default=None,
+                        help='cases file (default: config/cases.yaml)')
     parser.add_argument('--no-combined', dest='combined', action='store_false',
                         help='no parameter-error x noise conditions')
     parser.add_argument('--max-effort', type=float, default=None, metavar='N',
@@ -120,6 +132,11 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--latency', type=float, default=None, metavar='S',
                         help='corrected mode: re-plans take effect S s after their state '
                              '(default: correction.latency_s of the config)')
+    ranged_options(parser, 'errors', 'noise', 'seeds', 'control_period', 'hold', 'workers',
+                   'connect_timeout', 'latency')
+    for action in parser._actions:   # noqa: SLF001 - 0 = no bound here, as in the config
+        if action.dest == 'max_effort':
+            action.bound = 'plan_max_effort'
     parser.set_defaults(func=run, parser=parser)
 
 
@@ -151,10 +168,12 @@ def conditions(params, errors, noise: float, seeds: int,
 def make_jobs(cases, params, errors, noise, seeds, modes, control_period, hold,
               params_file: Optional[str] = None, combined: bool = False,
               max_effort: Optional[float] = None,
-              latency: Optional[float] = None) -> list[dict[str, Any]]:
+              latency: Optional[float] = None,
+              cases_file: Optional[str] = None) -> list[dict[str, Any]]:
     """Return the sweep's jobs (the inputs of :func:`run_one`), in the order of its records."""
     return [{'case': case, 'mode': mode, 'control_period': control_period, 'hold': hold,
-             'params_file': params_file, 'max_effort': max_effort, 'latency': latency, **cond}
+             'params_file': params_file, 'max_effort': max_effort, 'latency': latency,
+             **({'cases_file': cases_file} if cases_file else {}), **cond}
             for case in cases for cond in conditions(params, errors, noise, seeds, combined)
             for mode in modes]
 
@@ -239,7 +258,8 @@ def sweep(cases, params, errors, noise, seeds, modes, control_period, hold, work
           params_file: Optional[str] = None, on_record=None, combined: bool = False,
           max_effort: Optional[float] = None, latency: Optional[float] = None,
           scheduler: Optional[str] = None, connect_timeout: float = 10.0,
-          on_progress: Optional[Callable[[int, int], None]] = None) -> list[dict[str, Any]]:
+          on_progress: Optional[Callable[[int, int], None]] = None,
+          cases_file: Optional[str] = None) -> list[dict[str, Any]]:
     """
     Run the whole sweep; return the records (in job order).
 
@@ -249,7 +269,7 @@ def sweep(cases, params, errors, noise, seeds, modes, control_period, hold, work
     :class:`SweepError` when the cluster cannot run them.
     """
     jobs = make_jobs(cases, params, errors, noise, seeds, modes, control_period, hold,
-                     params_file, combined, max_effort, latency)
+                     params_file, combined, max_effort, latency, cases_file)
     records: list[Optional[dict[str, Any]]] = [None] * len(jobs)
     done = 0
 
@@ -386,11 +406,13 @@ def run_remote(job: dict[str, Any], config: dict[str, str],
                         'cases_file': paths['cases.yaml']})
 
 
-def config_texts(params_file: Optional[str]) -> dict[str, str]:
-    """Return the texts of the parameters file (default ``pr_robot.yaml``) and ``cases.yaml``."""
+def config_texts(params_file: Optional[str],
+                 cases_file: Optional[str] = None) -> dict[str, str]:
+    """Return the texts of the parameters file (default ``pr_robot.yaml``) and the cases file
+    (default ``cases.yaml``)."""
     from pr_robot_model.params import config_dir
     sources = {'pr_robot.yaml': params_file or config_dir() / 'pr_robot.yaml',
-               'cases.yaml': config_dir() / 'cases.yaml'}
+               'cases.yaml': cases_file or config_dir() / 'cases.yaml'}
     texts = {}
     for name, path in sources.items():
         with open(path, encoding='utf-8') as stream:
@@ -447,7 +469,8 @@ def _sweep_on_cluster(jobs: list[dict[str, Any]], address: str, timeout: float,
                          '(make setup)') from None
     _probe(address, timeout)
     expected = process_environment()
-    config = config_texts(jobs[0].get('params_file') if jobs else None)
+    config = config_texts(jobs[0].get('params_file') if jobs else None,
+                          jobs[0].get('cases_file') if jobs else None)
     try:
         client = Client(address, timeout=timeout, set_as_default=False)
     except Exception as exc:   # noqa: BLE001 - the scheduler went away after the probe
@@ -547,6 +570,51 @@ def _failure(future: Any) -> str:
     return f'was {future.status} by the cluster (scheduler or workers lost?)'
 
 
+#: Most runs one sweep may have (``pr-robot sweep`` refuses more before starting).
+MAX_RUNS = 100_000
+
+
+def check_sweep_inputs(args: argparse.Namespace) -> None:
+    """``ValueError`` (one line) for inputs the runs could not use: a bad parameters or cases
+    file, an unknown case or plant parameter, a case outside the configured ranges, a plant
+    error that scales a parameter outside its range, a run of too many steps."""
+    from dataclasses import fields, replace
+
+    from pr_robot_control.laws import load_gains
+    from pr_robot_model.params import flat, from_section, load_cases, load_robot
+    from pr_robot_planner.de_planner import load_planner_params
+
+    from pr_robot_bringup.move_args import params_error
+    path = args.params_file
+    try:
+        robot, gains = load_robot(path), load_gains(path)
+        planner, limits = load_planner_params(path), slider_limits(path)
+    except (ValueError, OSError) as exc:
+        raise UsageError(params_error(path, exc)) from None
+    try:
+        known = load_cases(args.cases_file)
+    except OSError as exc:
+        raise UsageError(f'cases file {args.cases_file}: {exc.strerror or exc}') from None
+    for case in args.cases:
+        if case not in known:
+            raise UsageError(f'unknown case {case!r} (known: {", ".join(sorted(known))})')
+        check_move(known[case]['x0'], known[case]['target'], limits, f'case {case}: ')
+    names = {f.name for f in fields(robot)}
+    for name in args.params:
+        if name not in names:
+            raise UsageError(f'--params {name!r}: not a plant parameter (one of '
+                             f'{", ".join(sorted(names))})')
+        for err in args.errors:
+            scaled = replace(robot, **{name: getattr(robot, name) * (1.0 + err)})
+            try:
+                from_section(type(robot), flat(scaled, 'robot'), 'robot')
+            except ValueError as exc:
+                raise UsageError(f'--errors {err:g} on {name}: {exc}') from None
+    latency = args.latency or 0.0
+    check_steps(gains.stage1_timeout_s + latency + 2.0 * planner.w_max + args.hold,
+                args.control_period, 'each run')
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the ``sweep`` subcommand; return the exit code."""
     parser = args.parser
@@ -554,34 +622,16 @@ def run(args: argparse.Namespace) -> int:
         parser.error('--scheduler and --workers are exclusive (the cluster runs as many runs '
                      'at once as its workers have threads)')
     workers = 1 if args.workers is None else args.workers
-    if args.seeds < 1 or workers < 1:
-        parser.error('--seeds and --workers must be >= 1')
-    if not (args.control_period > 0.0 and math.isfinite(args.control_period)):
-        parser.error('--control-period must be > 0')
-    if args.noise < 0.0 or any(not math.isfinite(e) or e <= -1.0 for e in args.errors):
-        parser.error('--noise must be >= 0 and every --errors value > -1')
-    for name in ('max_effort', 'latency'):
-        value = getattr(args, name)
-        if value is not None and not (math.isfinite(value) and value >= 0.0):
-            parser.error(f'--{name.replace("_", "-")} must be >= 0')
-    if not (args.connect_timeout > 0.0 and math.isfinite(args.connect_timeout)):
-        parser.error('--connect-timeout must be > 0')
+    check_args(parser, args)   # every numeric option inside its range (pr_robot_bringup.inputs)
     if args.scheduler is not None:
         try:
             scheduler_address(args.scheduler)
         except ValueError as exc:
             parser.error(str(exc))
-    if args.params_file is not None:
-        try:
-            with open(args.params_file, encoding='utf-8'):
-                pass
-        except OSError as exc:
-            parser.error(f'--params-file: {exc.strerror}: {args.params_file}')
-    from pr_robot_model.params import load_cases
-    known = load_cases()
-    for case in args.cases:
-        if case not in known:
-            parser.error(f'unknown case {case!r} (known: {", ".join(sorted(known))})')
+    try:
+        check_sweep_inputs(args)
+    except (ValueError, OSError) as exc:
+        parser.error(str(exc))
     if args.scheduler is not None:
         _quiet_distributed()
 
@@ -599,12 +649,16 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.flush()
     total = len(make_jobs(args.cases, args.params, args.errors, args.noise, args.seeds,
                           args.modes, args.control_period, args.hold, combined=args.combined))
+    if total > MAX_RUNS:
+        parser.error(f'the sweep is {total:,} runs, more than the {MAX_RUNS:,} allowed (fewer '
+                     '--seeds, --errors or --cases)')
     try:
         records = sweep(args.cases, args.params, args.errors, args.noise, args.seeds,
                         args.modes, args.control_period, args.hold, workers, args.params_file,
                         emit, combined=args.combined, max_effort=args.max_effort,
                         latency=args.latency, scheduler=args.scheduler,
-                        connect_timeout=args.connect_timeout, on_progress=report)
+                        connect_timeout=args.connect_timeout, on_progress=report,
+                        cases_file=args.cases_file)
     except KeyboardInterrupt:
         sys.stderr.write(f'{chr(10) if tty and progress["done"] else ""}pr-robot sweep: '
                          f'interrupted after {progress["done"]}/{total} runs; the pending runs '

@@ -18,19 +18,16 @@ import argparse
 import functools
 import importlib
 import os
-import re
 import sys
 import time
 from typing import Any, Callable
 
 from pr_robot_bag.bag import Bag, BagError, open_bag
 
+from pr_robot_bringup.inputs import NEGATIVE_NUMBER
+
 #: The sub-verbs, in ``--help`` order.
 VERBS = ('info', 'play', 'plot', 'export', 'recover')
-#: argparse takes ``-1``, ``-.5`` for numbers but ``-1e3`` or ``-inf`` for options; this
-#: pattern (any float Python reads) makes every verb take them as values.
-NEGATIVE_NUMBER = re.compile(
-    r'^-(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|inf|infinity|nan)$', re.IGNORECASE)
 
 
 def register(subparsers: Any) -> None:
