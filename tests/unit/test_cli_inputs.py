@@ -10,9 +10,10 @@ Each row below was a traceback or an unbounded hang on main before (issue 16's l
 import argparse
 import time
 
-import pytest
-from pr_robot_bringup import cli, inputs
 from pr_robot_model.params import eval_number, load_cases, load_section
+import pytest
+
+from pr_robot_bringup import cli, inputs
 
 X0 = ['--x0', '0.2', '0.1', '0', '0', '--target', '0', '0.3']
 CASE = ['--case', 'case1', '--hold', '0']
