@@ -137,6 +137,13 @@ CLI_BOUNDS: dict[str, Bound] = {
     'workers': Bound(1, 64, integer=True),
     'errors': Bound(-0.999, 999.0, source='the plant factor 1 + e is 1e-3..1e3'),
     'factor': Bound(1e-3, 1e3),
+    # pr-robot bag play
+    'rate': Bound(1e-3, 1e3),
+    'start_offset': Bound(0.0, 1e9, 's'),
+    'delay': Bound(0.0, 3600.0, 's'),
+    'wait_for_subscribers': Bound(0.0, 3600.0, 's'),
+    'clock': Bound(0.1, 1e4, 'Hz'),
+    'max_loops': Bound(0, 1_000_000, integer=True),
     'q1_dot': Bound(-10.0, 10.0, 'm/s'),
     'q2_dot': Bound(-100.0, 100.0, 'rad/s'),
 }
@@ -192,8 +199,8 @@ def check_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> Non
             continue
         for v in value if isinstance(value, (list, tuple)) else [value]:
             try:
-                bound(name).check(action.option_strings[0] if action.option_strings
-                                  else action.dest, v)
+                bound(name).check(max(action.option_strings, key=len)
+                                  if action.option_strings else action.dest, v)
             except UsageError as exc:
                 parser.error(str(exc))
 

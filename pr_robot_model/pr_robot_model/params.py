@@ -92,6 +92,23 @@ def _read_yaml(path: Path, what: str) -> Any:
         raise ValueError(f'{what} {path}: not valid YAML{where}: {problem}') from None
 
 
+def _read_mapping(path: Path, what: str, of: str) -> dict:
+    """:func:`_read_yaml`, which must be a mapping (an empty file is an empty one)."""
+    doc = _read_yaml(path, what)
+    if doc is None:
+        return {}
+    if not isinstance(doc, dict):
+        raise ValueError(f'{what} {path}: a {type(doc).__name__}, not a mapping of {of}')
+    return doc
+
+
+def read_params_file(path: str | os.PathLike) -> dict:
+    """The document of a ROS params file, a mapping; ``ValueError`` (one line naming the file)
+    when it is not YAML or not a mapping, ``OSError`` when it cannot be read."""
+    return _read_mapping(Path(path), 'parameters file', "node sections ('/**:', 'pr_sim:', "
+                         "... each with 'ros__parameters:')")
+
+
 def load_section(node_name: str, path: str | os.PathLike | None = None) -> dict[str, Any]:
     """
     Return the flattened ``ros__parameters`` of ``node_name`` merged over ``/**``.
@@ -103,12 +120,7 @@ def load_section(node_name: str, path: str | os.PathLike | None = None) -> dict[
     sections with a ``ros__parameters`` mapping each) raises ``ValueError`` naming it.
     """
     path = Path(path) if path is not None else config_dir() / 'pr_robot.yaml'
-    doc = _read_yaml(path, 'parameters file')
-    if doc is None:
-        doc = {}
-    if not isinstance(doc, dict):
-        raise ValueError(f'parameters file {path}: a {type(doc).__name__}, not a mapping of '
-                         "node sections ('/**:', 'pr_sim:', ... each with 'ros__parameters:')")
+    doc = read_params_file(path)
     out: dict[str, Any] = {}
     for section in ('/**', node_name, '/' + node_name.lstrip('/')):
         body = doc.get(section)
@@ -204,12 +216,7 @@ def load_cases(path: str | os.PathLike | None = None) -> dict[str, dict[str, Any
     mapping of cases, x0 not 4 numbers, target not 2, a value that is no finite number).
     """
     path = Path(path) if path is not None else config_dir() / 'cases.yaml'
-    doc = _read_yaml(path, 'cases file')
-    if doc is None:
-        doc = {}
-    if not isinstance(doc, dict):
-        raise ValueError(f'cases file {path}: a {type(doc).__name__}, not a mapping of cases '
-                         "('case1: {x0: [...], target: [...]}')")
+    doc = _read_mapping(path, 'cases file', "cases ('case1: {x0: [...], target: [...]}')")
     cases = {}
     for name, case in doc.items():
         where = f'cases file {path}: case {name!r}'

@@ -32,7 +32,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from pr_robot_model.params import from_section
+from pr_robot_model.params import from_section, read_params_file
 
 #: Joint names of the robot, in state order (ros2_control joint_state_broadcaster style).
 JOINT_NAMES = ('prismatic_joint', 'revolute_joint')
@@ -299,8 +299,16 @@ def run_node(name: str, make_node: Callable[[], Any], executor_kind: Optional[st
     from rclpy.exceptions import NameValidationException, ParameterException
     from rclpy.executors import ExternalShutdownException
     try:
+        # a params file rcl cannot parse: said here in one line (rcl adds an ERROR log line)
+        argv = list(sys.argv if args is None else args)
+        for flag, path in zip(argv, argv[1:]):
+            if flag == '--params-file':
+                try:
+                    read_params_file(path)
+                except OSError as exc:
+                    raise ValueError(f'parameters file {path}: {exc.strerror or exc}') from None
         init_ros(args)
-    except Exception as exc:   # noqa: BLE001 - rclpy's RCLError: rcl refused the arguments
+    except Exception as exc:   # noqa: BLE001 - ValueError, rclpy's RCLError: bad arguments
         print(f'{name}: {_one_line(exc)}', file=sys.stderr)
         sys.exit(2)
     node = None

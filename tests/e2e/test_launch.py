@@ -33,6 +33,17 @@ def test_launched_move_equals_the_offline_simulation(ros_env, tmp_path):
     assert graph['success'] == offline['success']
     assert graph['error_code'] == offline['error_code'] in (0, -5), graph['error_string']
     assert 'result ' + graph['error_name'] in launch.stderr   # the verdict line
+    # issue 14.5: progress on stderr as it happened, one line per stage change (prefixed with
+    # the robot's namespace, '/' here), the plan time at stage 2, then the result
+    lines = [line for line in launch.stderr.splitlines()
+             if line.startswith('pr-robot launch: / ')]
+    stages = {line.split()[5].rstrip(':'): float(line.split()[3][2:]) for line in lines if ' t=' in line}
+    assert list(stages)[0] == 'STAGE_1' and list(stages)[-1] == 'STAGE_DONE', lines
+    assert stages['STAGE_HOLD'] == pytest.approx(graph['stage2']['end_s'], abs=2e-3)
+    assert any('STAGE_2 (planned in ' in line for line in lines), lines
+    results = [line for line in lines if line.startswith('pr-robot launch: / result ')]
+    assert len(results) == 1 and results[0].startswith(
+        f'pr-robot launch: / result {graph["error_name"]}: final error q1 '), lines
     assert graph['mode'] == 'lockstep' and graph['wall_s'] > 0.0
     assert graph['trace']['complete'] and graph['trace']['dt_s'] == pytest.approx(1e-3)
     compared = 0
@@ -66,9 +77,15 @@ def test_plan_cli_exit_codes(ros_env, processes, tmp_path):
     assert resp['success'] and resp['seed'] == 1 and 0.0 < resp['tm'] < resp['tf']
     assert set(resp) >= {'reason', 'b1', 'b2', 'cost', 'evaluations', 'generations',
                          'wall_s', 'q2_goal'}
-    bad = run_pr_robot(['plan', '--state', 'nan', '0', '0', '0', '--target', '0', '1', '--json',
+    # a state the planner refuses (q1 outside its configured slider range): its answer, exit 1
+    bad = run_pr_robot(['plan', '--state', '5', '0', '0', '0', '--target', '5', '1', '--json',
                 '--wait', '30'], ros_env, 60)
     assert bad.returncode == 1 and not json.loads(bad.stdout)['success']
+    assert 'slider range' in json.loads(bad.stdout)['reason']
+    # a NaN is no number the request could carry: refused before any call (issue 16.5), exit 2
+    nan = run_pr_robot(['plan', '--state', 'nan', '0', '0', '0', '--target', '0', '1', '--json',
+                '--wait', '30'], ros_env, 60)
+    assert nan.returncode == 2 and nan.stdout == '' and 'state q1 nan' in nan.stderr
     assert math.isfinite(resp['cost'])
 
 

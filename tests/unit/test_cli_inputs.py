@@ -121,6 +121,12 @@ def refused(capsys, argv, *words):
      ['--errors 999 on l2', 'robot.l2']),
     (['sweep', '--workers', '0'], ['--workers 0']),
     (['bag', 'play', 'x.mcap', '--start-offset', 'nan'], ['--start-offset']),
+    (['bag', 'play', 'x.mcap', '--rate', '1e-300'], ['--rate 1e-300', '0.001..1000']),
+    (['bag', 'play', 'x.mcap', '--rate', '-1e3'], ['--rate -1000']),
+    (['bag', 'play', 'x.mcap', '--delay', '1e300'], ['--delay 1e+300', '0..3600 s']),
+    (['bag', 'play', 'x.mcap', '--wait-for-subscribers', '1e300'], ['--wait-for-subscribers']),
+    (['bag', 'play', 'x.mcap', '--clock', '1e-9'], ['--clock 1e-09', 'Hz']),
+    (['bag', 'play', 'x.mcap', '--max-loops', '-1'], ['--max-loops -1']),
 ])
 def test_bad_arguments_are_refused_in_one_line(capsys, argv, words):
     refused(capsys, argv, *words)

@@ -45,6 +45,7 @@ from pr_robot_bringup.graph import NODES, Graph, find_executable, write_params
 from pr_robot_bringup.inputs import bound, check_args, ranged_options
 from pr_robot_bringup.move_args import (
     add_move_arguments, check_move_args, default_duration, resolve_move)
+from pr_robot_bringup.progress import LaunchProgress
 from pr_robot_bringup.report import arrival_line, human_summary
 from pr_robot_bringup.trace import joint_trace, stage_changes
 from pr_robot_model.params import CORRECTION_MODES, LOOP_MODES as MODES, OBJECTIVES
@@ -116,6 +117,8 @@ def register(subparsers: Any) -> None:
                         help='wall-clock limit of the whole run (default 600 s)')
     launch.add_argument('--log-dir', metavar='DIR',
                         help="keep the nodes' output here (default: a temporary directory)")
+    launch.add_argument('--quiet', action='store_true',
+                        help='no progress lines (stage changes, plan time, result) on stderr')
     ranged_options(launch, 'robots', 'rt_priority', 'hold', 'duration', 'max_effort', 'latency',
                    'timeout')
     launch.set_defaults(func=run_launch, parser=launch)
@@ -339,6 +342,7 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
     node = rclpy.create_node(f'pr_robot_launch_{os.getpid()}')
     executor = make_executor('events')
     executor.add_node(node)
+    progress = LaunchProgress(enabled=not args.quiet)   # stage changes, plan, result: stderr
     try:
         trace_qos = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                                reliability=ReliabilityPolicy.RELIABLE)
@@ -349,7 +353,8 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             node.create_subscription(JointState, r.topic('joint_states'), r.states.append,
                                      trace_qos, raw=True)
             node.create_subscription(ControllerStatus, r.topic('controller/status'),
-                                     r.status.append, trace_qos)
+                                     lambda m, r=r: (r.status.append(m),
+                                                     progress.status(r.ns, m)), trace_qos)
             r.action = ActionClient(node, MoveTo, r.topic('move_to'))
             r.pause = node.create_client(SetBool, r.topic('pr_sim/pause'))
         deadline_s = 120.0
@@ -402,6 +407,8 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             # the move is over when its result comes: pause that simulator at once, so sim
             # time (and the recording) stops at the end of the move, not seconds later
             r.result_future.add_done_callback(lambda _f, r=r: _pause(r))
+            r.result_future.add_done_callback(
+                lambda f, r=r: progress.result(r.ns, f.result().result if f.result() else None))
         # the goals are in: start time (the sims start paused, so the move begins at t = 0)
         resumes = [r.pause.call_async(SetBool.Request(data=False)) for r in robots]
         move_wall0 = time.perf_counter()

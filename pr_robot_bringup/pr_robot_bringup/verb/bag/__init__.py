@@ -24,8 +24,10 @@ from typing import Any, Callable
 
 from pr_robot_bag.bag import Bag, BagError, open_bag
 
-from pr_robot_bringup.inputs import NEGATIVE_NUMBER
+from pr_robot_bringup.inputs import NEGATIVE_NUMBER, check_args, ranged_options
 
+#: The options whose ranges pr_robot_bringup.inputs checks (issue 16.5; those a verb has).
+BAG_RANGED = ('rate', 'start_offset', 'delay', 'wait_for_subscribers', 'clock', 'max_loops')
 #: The sub-verbs, in ``--help`` order.
 VERBS = ('info', 'play', 'plot', 'export', 'recover')
 
@@ -41,7 +43,8 @@ def register(subparsers: Any) -> None:
         p = sub.add_parser(name, help=verb.HELP, description=verb.__doc__.strip())
         p._negative_number_matcher = NEGATIVE_NUMBER  # noqa: SLF001 (argparse has no API)
         verb.add_arguments(p)
-        p.set_defaults(func=guarded(verb.main))
+        ranged_options(p, *BAG_RANGED)
+        p.set_defaults(func=guarded(verb.main), parser=p)
 
 
 def add_bag_argument(p: argparse.ArgumentParser) -> None:
@@ -73,6 +76,8 @@ def guarded(main: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Nam
 
     @functools.wraps(main)
     def run(args: argparse.Namespace) -> int:
+        if getattr(args, 'parser', None) is not None:
+            check_args(args.parser, args)   # ranges: one line, exit 2
         try:
             code = main(args)
             sys.stdout.flush()
