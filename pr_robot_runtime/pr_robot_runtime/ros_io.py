@@ -17,6 +17,7 @@ from array import array
 from dataclasses import dataclass, field, fields, MISSING
 import math
 import os
+import re
 import signal
 import struct
 import sys
@@ -32,7 +33,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from pr_robot_model.params import from_section
+from pr_robot_model.params import from_section, read_params_file
 
 #: Joint names of the robot, in state order (ros2_control joint_state_broadcaster style).
 JOINT_NAMES = ('prismatic_joint', 'revolute_joint')
@@ -290,13 +291,27 @@ def run_node(name: str, make_node: Callable[[], Any], executor_kind: Optional[st
     ``executor_kind`` (default: the node's ``params.executor``) with the node added, then
     ``spin(node, executor)`` (default :func:`spin_until_shutdown`) until a signal or shutdown;
     the node is destroyed and rclpy shut down in any case. A bad parameter (``ValueError`` from
-    the schema, rclpy's out-of-range ``InvalidParameterValueException``) is printed as
-    ``<name>: <message>`` and the process exits with 2.
+    the schema, any of rclpy's ``ParameterException``: out of range, of the wrong type as in
+    ``-p sim.dt_s:=abc``) or a bad node name, and arguments rcl cannot parse (a params file
+    that is not YAML) are printed as one line ``<name>: <message>`` and the process exits
+    with 2 (issue 16.5).
     """
     import rclpy
-    from rclpy.exceptions import InvalidParameterValueException
+    from rclpy.exceptions import NameValidationException, ParameterException
     from rclpy.executors import ExternalShutdownException
-    init_ros(args)
+    try:
+        # a params file rcl cannot parse: said here in one line (rcl adds an ERROR log line)
+        argv = list(sys.argv if args is None else args)
+        for flag, path in zip(argv, argv[1:]):
+            if flag == '--params-file':
+                try:
+                    read_params_file(path)
+                except OSError as exc:
+                    raise ValueError(f'parameters file {path}: {exc.strerror or exc}') from None
+        init_ros(args)
+    except Exception as exc:   # noqa: BLE001 - ValueError, rclpy's RCLError: bad arguments
+        print(f'{name}: {_one_line(exc)}', file=sys.stderr)
+        sys.exit(2)
     node = None
     try:
         node = make_node()
@@ -309,13 +324,20 @@ def run_node(name: str, make_node: Callable[[], Any], executor_kind: Optional[st
             spin(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, InvalidParameterValueException) as exc:
-        print(f'{name}: {exc}', file=sys.stderr)
+    except (ValueError, ParameterException, NameValidationException) as exc:
+        print(f'{name}: {_one_line(exc)}', file=sys.stderr)
         sys.exit(2)
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def _one_line(exc: BaseException) -> str:
+    """The exception's message on one line, without rcl's source locations (``, at
+    /…/parser.c:123``)."""
+    text = ' '.join(str(exc).split())
+    return re.sub(r',? at \S+\.(?:c|cpp|h):\d+', '', text) or type(exc).__name__
 
 
 # --------------------------------------------------------------------------------- real time

@@ -42,7 +42,10 @@ import time
 from typing import Any, Optional
 
 from pr_robot_bringup.graph import NODES, Graph, find_executable, write_params
-from pr_robot_bringup.move_args import add_move_arguments, default_duration, resolve_move
+from pr_robot_bringup.inputs import bound, check_args, ranged_options
+from pr_robot_bringup.move_args import (
+    add_move_arguments, check_move_args, default_duration, resolve_move)
+from pr_robot_bringup.progress import LaunchProgress
 from pr_robot_bringup.report import arrival_line, human_summary
 from pr_robot_bringup.trace import joint_trace, stage_changes
 from pr_robot_model.params import CORRECTION_MODES, LOOP_MODES as MODES, OBJECTIVES
@@ -114,6 +117,10 @@ def register(subparsers: Any) -> None:
                         help='wall-clock limit of the whole run (default 600 s)')
     launch.add_argument('--log-dir', metavar='DIR',
                         help="keep the nodes' output here (default: a temporary directory)")
+    launch.add_argument('--quiet', action='store_true',
+                        help='no progress lines (stage changes, plan time, result) on stderr')
+    ranged_options(launch, 'robots', 'rt_priority', 'hold', 'duration', 'max_effort', 'latency',
+                   'timeout')
     launch.set_defaults(func=run_launch, parser=launch)
 
 
@@ -172,33 +179,22 @@ def _exit_on_sigterm(signum, frame) -> None:
 def run_launch(args: argparse.Namespace) -> int:
     """``pr-robot launch``: one move (per robot) through the ROS graph; see the module doc."""
     parser = args.parser
+    check_args(parser, args)   # every numeric option inside its range (pr_robot_bringup.inputs)
     try:
         case, x0, target = resolve_move(args, default_case='case1')
-    except (ValueError, FileNotFoundError) as exc:
+        check_move_args(args, case, x0, target)
+    except (ValueError, OSError) as exc:
         parser.error(str(exc))
-    if not all(math.isfinite(v) for v in list(x0) + list(target)):
-        parser.error('x0 and target must be finite numbers')
-    if not 1 <= args.robots <= 16:
-        parser.error('--robots must be 1..16')
-    if args.rt_priority is not None and not 0 <= args.rt_priority <= 99:
-        parser.error('--rt-priority must be 0..99')
     if args.cpu is not None and (len(args.cpu) > 2 or not all(
             -1 <= c < (os.cpu_count() or 1) for c in args.cpu)):
         parser.error(f'--cpu takes one or two CPUs, each -1..{(os.cpu_count() or 1) - 1}')
     if args.idle_poll and (args.mode != 'realtime' or args.cpu is None or min(args.cpu) < 0):
         parser.error('--idle-poll needs --mode realtime and --cpu (the CPUs to keep awake)')
-    if args.hold is not None and not (math.isfinite(args.hold) and args.hold >= 0.0):
-        parser.error('--hold must be >= 0')
     for name, value in (('--duration', args.duration), ('--max-effort', args.max_effort)):
-        if value is not None and not (math.isfinite(value) and value > 0.0):
-            parser.error(f'{name} must be > 0')
         if value is not None and args.objective in (None, 'paper_k'):
             parser.error(f'{name} needs --objective min_time or min_effort')
     if args.correction == 'corrected' and args.objective not in (None, 'paper_k'):
         parser.error("--correction corrected applies to the paper's method (paper_k) only")
-    if args.latency is not None and not (math.isfinite(args.latency)
-                                         and 0.0 <= args.latency <= 10.0):
-        parser.error('--latency must be 0..10 s')
     if args.latency is not None and args.correction != 'corrected':
         parser.error('--latency needs --correction corrected')
     if args.correction == 'corrected' and args.mode == 'realtime':
@@ -209,7 +205,12 @@ def run_launch(args: argparse.Namespace) -> int:
     if args.record and os.path.lexists(args.record):   # before any node starts
         parser.error(f'--record {args.record}: it exists; a bag is never overwritten '
                      '(give another path)')
-    args.duration_s = default_duration(args, case)
+    try:
+        args.duration_s = default_duration(args, case)
+        if args.duration_s is not None and args.duration is None:
+            bound('duration').check(f'case {case} duration (paper.final_s)', args.duration_s)
+    except (ValueError, OSError) as exc:
+        parser.error(str(exc))
     wall0 = time.perf_counter()
     # SIGTERM ends the launch like Ctrl-C does (nodes stopped in order, bag finished), exit 143
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
@@ -344,6 +345,7 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
     node = rclpy.create_node(f'pr_robot_launch_{os.getpid()}')
     executor = make_executor('events')
     executor.add_node(node)
+    progress = LaunchProgress(enabled=not args.quiet)   # stage changes, plan, result: stderr
     try:
         trace_qos = QoSProfile(history=HistoryPolicy.KEEP_ALL,
                                reliability=ReliabilityPolicy.RELIABLE)
@@ -354,7 +356,8 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             node.create_subscription(JointState, r.topic('joint_states'), r.states.append,
                                      trace_qos, raw=True)
             node.create_subscription(ControllerStatus, r.topic('controller/status'),
-                                     r.status.append, trace_qos)
+                                     lambda m, r=r: (r.status.append(m),
+                                                     progress.status(r.ns, m)), trace_qos)
             r.action = ActionClient(node, MoveTo, r.topic('move_to'))
             r.pause = node.create_client(SetBool, r.topic('pr_sim/pause'))
         deadline_s = 120.0
@@ -407,6 +410,8 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             # the move is over when its result comes: pause that simulator at once, so sim
             # time (and the recording) stops at the end of the move, not seconds later
             r.result_future.add_done_callback(lambda _f, r=r: _pause(r))
+            r.result_future.add_done_callback(
+                lambda f, r=r: progress.result(r.ns, f.result().result if f.result() else None))
         # the goals are in: start time (the sims start paused, so the move begins at t = 0)
         resumes = [r.pause.call_async(SetBool.Request(data=False)) for r in robots]
         move_wall0 = time.perf_counter()
