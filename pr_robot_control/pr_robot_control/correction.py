@@ -77,6 +77,9 @@ import numpy as np
 import numpy.typing as npt
 from pr_robot_planner.replan import RefineResult, refine_trajectory, warm_up
 from pr_robot_planner.sech_trajectory import SechTrajectory
+from pr_robot_planner.spline_replan import refine_spline, replan_horizon
+from pr_robot_planner.spline_replan import warm_up as warm_up_spline
+from pr_robot_planner.spline_trajectory import SplineTrajectory
 from pr_robot_model.params import (
     CORRECTION_MODES, FORCE_KEY, from_section, load_section, RobotParams)
 
@@ -128,6 +131,17 @@ class CorrectionParams:
                'limits.max_effort_n; this key is its old name (given > 0, it wins for '
                'pr_controller); 0 = none',
         'range': (0.0, 1e6), 'value_of': FORCE_KEY})
+    direct_headroom: float = field(default=0.96, metadata={
+        'doc': 'direct moves (min_time, min_effort): the plan keeps its peak |tau1| within '
+               'this × the force bound, leaving the re-plans force to correct model error '
+               '(the controller saturates at the bound itself)', 'range': (0.1, 1.0)})
+    fallback: bool = field(default=True, metadata={
+        'doc': 'where the sech plan at the switch fails (e.g. no two-pulse motion within the '
+               'force bound), stage 2 tracks a min_time direct plan from the switch state '
+               '(pr_robot_control.fallback); needs a force bound'})
+    fallback_duration_s: float = field(default=12.0, metadata={
+        'doc': 's, duration of a fallback stage 2 (min_effort; about the paper\'s stage-2 '
+               'length)', 'range': (0.1, 1e4)})
     latency_s: float = field(default=0.0, metadata={
         'doc': 's, run-ahead: a re-plan from the state at t takes effect at t + this '
                '(rounded up to control periods; 0: at once)', 'range': (0.0, 10.0)})
@@ -175,7 +189,8 @@ class Corrector:
         #: N, the re-plans' bound on the predicted peak |tau1| (0: none)
         self.effort_limit = float(params.max_effort or gains.max_effort)
         if self.enabled:
-            warm_up()   # the kernel's JIT (seconds in a fresh process) not in the first re-plan
+            warm_up()   # the kernels' JIT (seconds in a fresh process) not in the first re-plan
+            warm_up_spline()
         self.reset()
 
     @property
@@ -336,7 +351,9 @@ class Corrector:
 
     def _replan(self, ctl: TwoStageController, t: float, est: FloatArray,
                 t_apply: Optional[float]) -> Optional[RefineResult]:
-        if ctl.stage is not Stage.STAGE2 or not isinstance(ctl.trajectory, SechTrajectory):
+        spline = isinstance(ctl.trajectory, SplineTrajectory)
+        if ctl.stage is not Stage.STAGE2 or not (
+                spline or isinstance(ctl.trajectory, SechTrajectory)):
             self._pending = None   # nothing to re-plan (or a reference of another family)
             return None
         if ctl.plan_t0 != self._t0:   # a new move (or a new plan): start over
@@ -363,7 +380,10 @@ class Corrector:
             return None
         traj = ctl.trajectory
         p = self.params
-        late = traj.tm + p.stop_fraction * (traj.tf - traj.tm)
+        if spline:   # while two control points still act after the re-plan applies
+            late = replan_horizon(traj) - self.latency
+        else:
+            late = traj.tm + p.stop_fraction * (traj.tf - traj.tm)
         if tt < self._next - 1e-9 or tt > late:
             return None
         first = self._submitted == 0
@@ -375,16 +395,24 @@ class Corrector:
             ta, hold = tt + self.latency, True
         else:
             ta, hold = None, False
-        args = (traj, est.copy(), tt, ctl.q2_goal, self.robot, self.gains.p2, self.gains.d2)
-        kwargs = dict(free=free, max_effort=self.gains.max_effort, period=self.period,
-                      dt=p.dt_s, t_apply=ta, tol=p.tol, max_iter=p.max_iter,
-                      plant=self.plant_model(), effort_limit=self.effort_limit)
+        g = self.gains
+        kwargs = dict(max_effort=g.max_effort, period=self.period, t_apply=ta, tol=p.tol,
+                      max_iter=p.max_iter, plant=self.plant_model(),
+                      effort_limit=self.effort_limit)
+        if spline:   # a direct move: its control points after t_apply, judged after the hold
+            refine: Any = refine_spline
+            args: tuple = (traj, est.copy(), tt, ctl.q2_goal, self.robot, g.p2, g.d2, g.p1,
+                           g.d1, ctl.hold_s)
+        else:
+            refine = refine_trajectory
+            args = (traj, est.copy(), tt, ctl.q2_goal, self.robot, g.p2, g.d2)
+            kwargs.update(free=free, dt=p.dt_s)
         self._next = tt + max(p.replan_period_s, self.latency)
         if hold and self.executor is not None:
-            self._pending = (ta, self.executor.submit(refine_trajectory, *args, **kwargs))
+            self._pending = (ta, self.executor.submit(refine, *args, **kwargs))
             self._pending_from = tt
             return None
-        res = refine_trajectory(*args, **kwargs)
+        res = refine(*args, **kwargs)
         if hold:
             self._pending = (ta, res)
         elif res.improved:

@@ -42,11 +42,13 @@ from typing import Any, Optional
 
 import numpy as np
 import numpy.typing as npt
+from pr_robot_planner.plan_reference import SECH_FAMILY
 from pr_robot_planner.sech_trajectory import sech_reference
 from pr_robot_model.dynamics import rk4_step
 from pr_robot_model.params import GoalTolerance, OBJECTIVES, RobotParams
 
 from pr_robot_control.laws import ControlGains
+from pr_robot_control.fallback import fallback_plan, wants_fallback
 from pr_robot_control.outcome import COMPONENTS, judge, Outcome
 from pr_robot_control.stages import Failure, Stage, TwoStageController
 
@@ -62,6 +64,17 @@ def _number(value: Any) -> Optional[float]:
         return None
     value = float(value)
     return value if math.isfinite(value) else None
+
+
+def _trajectory_dict(trajectory: Any) -> Optional[dict[str, Any]]:
+    """The tracked reference's parameters for the summary: (b1, b2, tm, tf) of a sech one;
+    family, tf and flat parameters of a direct plan's spline."""
+    if trajectory is None:
+        return None
+    if hasattr(trajectory, 'parameters'):
+        return {'family': trajectory.family, 'tf': float(trajectory.tf),
+                'parameters': [float(v) for v in trajectory.parameters()]}
+    return {k: float(getattr(trajectory, k)) for k in ('b1', 'b2', 'tm', 'tf')}
 
 
 def default_planner() -> PlanFn:
@@ -274,6 +287,10 @@ class SimResult:
                      'state': self._state_at(hold_end)},
         }
         out['objective'] = self.objective
+        # the family stage 2 tracked (issue 13: a sech plan, or a direct plan's spline: a
+        # direct move or the corrected mode's fallback); the MoveTo result's plan.family
+        out['family'] = None if plan is None or not getattr(plan, 'success', False) else (
+            getattr(plan, 'family', SECH_FAMILY))
         out.update(self.maneuver())
         # issue 13: what the move means (the MoveTo result's error_code, error_string and
         # final_error against goal_tolerance, judged at the end of the move)
@@ -284,7 +301,8 @@ class SimResult:
             't_s': _number(self.end_t_s), 'state': self.end_state,
             'error': {k: _number(v) for k, v in zip(COMPONENTS, self.end_error)},
             'tolerance': dict(zip(COMPONENTS, self.goal_tolerance.as_list()))}
-        if self.objective != 'paper_k' and plan is not None:
+        if plan is not None and (self.objective != 'paper_k'
+                                 or out['family'] not in (None, SECH_FAMILY)):
             out['plan']['family'] = getattr(plan, 'family', None)
             out['plan']['parameters'] = [float(v) for v in getattr(plan, 'parameters', ())]
             out['plan']['reason'] = getattr(plan, 'reason', '')
@@ -294,8 +312,7 @@ class SimResult:
                 'mode': self.mode, 'replans': len(self.replans),
                 'max_wall_s': max(walls, default=None),
                 'median_wall_s': float(np.median(walls)) if walls else None,
-                'trajectory': None if self.trajectory is None else {
-                    k: float(getattr(self.trajectory, k)) for k in ('b1', 'b2', 'tm', 'tf')}}
+                'trajectory': _trajectory_dict(self.trajectory)}
         return out
 
 
@@ -356,7 +373,8 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
         'paper_k' (the two-stage method, default) or 'min_time' / 'min_effort': the direct
         path (no stage 1; ``plan_fn`` defaults to ``plan_direct``, called as
         ``plan_fn(x, q1d, q2d, objective=, robot=, params=direct_params, max_effort_n=,
-        duration_s=, control_period_s=, seed=, p2=, d2=)``). Paper mode only.
+        duration_s=, control_period_s=, seed=, p2=, d2=)``). In the corrected mode the
+        spline is re-planned (:func:`pr_robot_planner.spline_replan.refine_spline`).
     direct_params, max_effort_n, duration_s
         The direct planner's ``DirectParams`` (default: the parameters file's), force bound
         (N) and min_effort duration (s); None takes the planner's defaults.
@@ -380,9 +398,6 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
     if objective not in OBJECTIVES:
         raise ValueError(f'objective must be one of {OBJECTIVES}, got {objective!r}')
     direct = objective != 'paper_k'
-    if direct and mode != 'paper':
-        raise ValueError("the corrected mode re-plans the paper's sech reference; the direct "
-                         "objectives run in the 'paper' mode only")
     if direct:
         from pr_robot_planner.direct_planner import load_direct_params, plan_direct
         plan_fn = plan_fn or plan_direct
@@ -405,6 +420,10 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
     corrector = Corrector(robot, gains, params,
                           period=0.0 if control_period is None else control_period)
     noise_rng = np.random.default_rng(noise_seed)
+    plan_bound = max_effort_n
+    if direct and corrector.enabled:   # force left for the re-plans (CorrectionParams)
+        bound = max_effort_n or gains.max_effort or direct_params.max_effort_n
+        plan_bound = bound * params.direct_headroom if bound else max_effort_n
     ctl = TwoStageController(robot, gains, hold_s)
     if direct:
         ctl.start_direct(q1d, q2d, 0.0)
@@ -432,13 +451,20 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
             req = ctl.plan_request(lead_s=plan_latency_s if predict else 0.0)
             if direct:
                 plan = plan_fn(np.array(req.x_start), q1d, q2d, objective=objective,
-                               robot=robot, params=direct_params, max_effort_n=max_effort_n,
+                               robot=robot, params=direct_params, max_effort_n=plan_bound,
                                duration_s=duration_s,
                                control_period_s=0.0 if control_period is None
                                else control_period, seed=seed or 0, p2=req.p2, d2=req.d2)
             else:
                 plan = plan_fn(np.array(req.x_start), q1d, q2d, robot, planner_params,
                                p2=req.p2, d2=req.d2, seed=seed)
+                bound = gains.max_effort or getattr(planner_params, 'max_effort', 0.0)
+                if wants_fallback(plan, bound, corrector.enabled and params.fallback):
+                    from pr_robot_planner.direct_planner import load_direct_params
+                    plan = fallback_plan(
+                        req, plan, robot, bound, params.direct_headroom,
+                        params.fallback_duration_s, direct_params or load_direct_params(),
+                        0.0 if control_period is None else control_period, seed)
             ctl.accept_plan(plan, t + plan_latency_s)
             stage = ctl.stage
         if on_tick and corrector.step(ctl, t, x_meas) is not None:

@@ -121,6 +121,39 @@ def evaluate(coefficients: FloatArray, tf: float, t) -> tuple[FloatArray, FloatA
     return pos, vel * scale, acc * scale * scale
 
 
+def spline_sample(coefficients, tf: float, q1s: float, q1d: float,
+                  t: float) -> tuple[float, float, float]:
+    """
+    Return (Tr, Ṫr, T̈r) (m, m/s, m/s²) at one time ``t`` (s) with the ``sample`` contract.
+
+    Plain scalar code (Horner's rule on the (S, 6) ``coefficients``), so compiled kernels
+    (:func:`pr_robot_model.jit.kernel`) call it as it is; :func:`evaluate` is the array form.
+    """
+    if t > tf:
+        return q1d, 0.0, 0.0
+    if t < 0.0:
+        return q1s, 0.0, 0.0
+    spans = coefficients.shape[0]
+    u = t / tf
+    j = min(int(u * spans), spans - 1)
+    s = u * spans - j
+    c = coefficients[j]
+    pos = ((((c[5] * s + c[4]) * s + c[3]) * s + c[2]) * s + c[1]) * s + c[0]
+    vel = (((5.0 * c[5] * s + 4.0 * c[4]) * s + 3.0 * c[3]) * s + 2.0 * c[2]) * s + c[1]
+    acc = ((20.0 * c[5] * s + 12.0 * c[4]) * s + 6.0 * c[3]) * s + 2.0 * c[2]
+    k = spans / tf
+    return pos, vel * k, acc * k * k
+
+
+def support_start(index: int, spans: int) -> float:
+    """
+    Return u = t / tf (in [0, 1]) where the basis function of control point ``index`` of the
+    full control vector begins (knot ``index``): max(0, index − 5) / S. Changing a control
+    point leaves Tr and its first four derivatives unchanged before that instant.
+    """
+    return max(0, index - DEGREE) / spans
+
+
 @dataclass(frozen=True)
 class SplineTrajectory:
     """

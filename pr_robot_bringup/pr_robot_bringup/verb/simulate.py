@@ -81,7 +81,8 @@ def register(subparsers: Any) -> None:
                         help="paper_k: the paper's two-stage method (default); min_time / "
                              'min_effort: the direct planner (issue 7)')
     parser.add_argument('--max-effort', type=float, metavar='N', default=None,
-                        help='direct objectives: bound on |tau1| (default limits.max_effort_n)')
+                        help='direct objectives: bound on |tau1| of the plan, its re-plans and '
+                             "the controller's saturation (default limits.max_effort_n)")
     parser.add_argument('--duration', type=float, metavar='S', default=None,
                         help="min_effort: the move's duration (default: the case's "
                              'paper.final_s, else direct.duration_s)')
@@ -151,12 +152,11 @@ def run(args: argparse.Namespace) -> int:
     if args.noise < 0.0 or not math.isfinite(args.noise) or (
             args.noise > 0.0 and args.control_period is None):
         parser.error('--noise must be >= 0 and needs --control-period')
-    mode = args.mode or correction.mode
-    if args.objective != 'paper_k':
-        if args.mode == 'corrected':
-            parser.error('--mode corrected re-plans the sech reference: use it with '
-                         '--objective paper_k')
-        mode = 'paper'
+    mode = args.mode or correction.mode   # direct objectives too: re-plans of the spline
+    if args.objective != 'paper_k' and args.max_effort:
+        # one force bound: the direct plan, its re-plans and the controller's saturation
+        from dataclasses import replace
+        gains = replace(gains, max_effort=float(args.max_effort))
 
     result = simulate(x0, target, robot, gains, planner_params, args.seed, dt=args.dt,
                       control_period=args.control_period, hold_s=args.hold, case=case,
