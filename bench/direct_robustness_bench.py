@@ -13,6 +13,8 @@ the seeded random pairs of ``bench/reach_bench.py`` (min_effort at direct.durati
 variants: nominal, m2 / l2 / J2 × 0.9 and 1.1 (the simulated plant; the controller and planner
 keep the nominal model), and σ = 1e-3 m, rad noise on the measured positions (nominal plant).
 ``--pair-variants`` chooses the variants of the random pairs (default nominal and noise).
+The direct planner gets a 60 s wall-time budget (``BUDGET_S``; 10 s configured) so that a
+loaded machine does not fail plans: planning speed is measured elsewhere (docs/direct.md).
 
 Run: ``nice -n 19 python bench/direct_robustness_bench.py [--workers 2] [--pairs 20]
 [--objectives min_time min_effort] [--json F]``.
@@ -29,6 +31,9 @@ import sys
 import time
 
 BOUND_N = 2.0
+#: s, the direct planner's wall-time budget here (10 s configured): on a loaded machine a
+#: plan can run out of it and fail, and planning speed is not what this benchmark measures
+BUDGET_S = 60.0
 TOL = 1e-3
 VARIANTS = ('nominal', 'm2=0.9', 'm2=1.1', 'l2=0.9', 'l2=1.1', 'J2=0.9', 'J2=1.1', 'noise')
 
@@ -53,7 +58,8 @@ def run_one(job):
     res = simulate(job['x0'], job['target'], robot, gains, None, 0, control_period=1e-3,
                    mode='corrected', correction=load_correction(), plant=plant,
                    noise_std=noise, objective=job['objective'],
-                   direct_params=load_direct_params(), max_effort_n=BOUND_N,
+                   direct_params=replace(load_direct_params(), time_budget_s=BUDGET_S),
+                   max_effort_n=BOUND_N,
                    duration_s=job['duration'])
     s = res.summary()
     err = s['arrival']['error']
@@ -71,6 +77,7 @@ def main(argv=None) -> int:
     parser.add_argument('--workers', type=int, default=2)
     parser.add_argument('--pairs', type=int, default=20)
     parser.add_argument('--objectives', nargs='*', default=['min_time', 'min_effort'])
+    parser.add_argument('--cases', nargs='*', default=['case1', 'case2', 'case3'])
     parser.add_argument('--case-variants', nargs='*', default=list(VARIANTS))
     parser.add_argument('--pair-variants', nargs='*', default=['nominal', 'noise'])
     parser.add_argument('--json', metavar='FILE')
@@ -79,7 +86,9 @@ def main(argv=None) -> int:
     from reach_bench import draw_pairs, SEED
     from pr_robot_model.params import load_cases
     jobs = []
-    for name, case in load_cases().items():
+    cases = load_cases()
+    for name in args.cases:
+        case = cases[name]
         for objective in args.objectives:
             duration = case['paper']['final_s'] if objective == 'min_effort' else None
             for variant in args.case_variants:

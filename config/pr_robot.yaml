@@ -75,6 +75,10 @@ pr_controller:
       filter_gain: 0.01          # position blend per tick of the re-plan state (1: raw)
       identify_inertia: true     # also fit m1+m2, m2*l2 to the rail momentum (whole plant)
       latency_s: 0.0             # s, run-ahead: a re-plan from x(t) takes effect at t + this
+      direct_headroom: 0.96      # direct plans keep peak |tau1| <= this x the force bound
+                                 # (force left for their re-plans; issue 13, docs/robustness.md)
+      fallback: true             # sech plan fails at the switch -> direct plan for stage 2
+      fallback_duration_s: 12.0  # s, duration of that fallback stage 2 (min_effort)
     # Node-only keys of pr_controller (controller_node.py, docs/nodes.md). Schema:
     # ControllerNodeParams. The per-run keys (start_on_launch, q1_target, q2_target, plan_seed,
     # plan_time_budget_s) are not set here: a node section beats a plain -p on the command line.

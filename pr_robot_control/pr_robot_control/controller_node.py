@@ -65,6 +65,8 @@ from pr_robot_msgs.action import MoveTo
 from pr_robot_msgs.msg import ControllerStatus, PlanOptions
 from pr_robot_msgs.srv import PlanMove
 from pr_robot_planner.ros_io import DIRECT_OBJECTIVES, OBJECTIVE_CODES, OBJECTIVE_NAMES
+from pr_robot_planner.sech_trajectory import SechTrajectory
+from pr_robot_planner.spline_trajectory import SplineTrajectory
 from pr_robot_model.params import (
     declare_aliases, flat, FORCE_KEY, ForceLimit, from_section, GoalTolerance, LOOP_MODES,
     RobotParams, TOLERANCE_PREFIX)
@@ -92,6 +94,7 @@ from std_msgs.msg import Float64MultiArray
 
 from pr_robot_control import ros_io
 from pr_robot_control.correction import corrected_gains, CorrectionParams, Corrector
+from pr_robot_control.fallback import FALLBACK_OBJECTIVES, wants_fallback
 from pr_robot_control.laws import ControlGains
 from pr_robot_control.outcome import ErrorCode, Outcome, preempted
 from pr_robot_control.stages import ACTIVE_STAGES, plan_refused, Stage, TwoStageController
@@ -220,6 +223,7 @@ class ControllerNode(Node):
         self._start_wall = -math.inf  # realtime: a move begins on a sample received after this
         self._options = PlanOptions()
         self._direct = False                    # the move under way is a direct one
+        self._fallback = False                  # the request out is the sech fallback's
         self._t_start = math.nan
         self._plan_future = None                # the latest send of the current request
         self._plan_futures: list = []           # every send of it: the first answer counts
@@ -327,9 +331,10 @@ class ControllerNode(Node):
                 self._held = (t, x)
                 self._report(t, x, before)
                 return
-        if not self._direct and t > self._corrector_t:
-            # no-op in the paper mode; realtime: once per new sample (a tick that finds the
-            # same sample again would feed the filter and the identification a repeat)
+        if t > self._corrector_t:
+            # no-op in the paper mode (direct moves too: their spline is re-planned);
+            # realtime: once per new sample (a tick that finds the same sample again would
+            # feed the filter and the identification a repeat)
             if not self.lockstep:
                 self._corrector_t = t
             self._corrector.step(core, t, x)
@@ -386,8 +391,37 @@ class ControllerNode(Node):
             self.get_logger().warning('plan_move not available yet; retrying',
                                       throttle_duration_sec=1.0)
             return
-        self._plan_request = ros_io.plan_request_msg(self.core.plan_request(), self._options)
+        options = self._options
+        if self._direct and self._corrector.enabled:
+            # force left for the re-plans: the plan keeps correction.direct_headroom x the bound
+            options = copy.copy(options)
+            bound = options.max_effort_n if options.max_effort_n > 0.0 else self.gains.max_effort
+            options.max_effort_n = float(bound * self.correction.direct_headroom)
+        self._plan_request = ros_io.plan_request_msg(self.core.plan_request(), options)
+        self._fallback = False
         self._send_plan_request()
+
+    def _request_fallback(self, resp) -> bool:
+        """
+        Corrected mode: the sech plan at the switch failed: ask for a direct stage 2 from the
+        same state instead (pr_robot_control.fallback; min_effort at
+        correction.fallback_duration_s under direct_headroom x the bound). True when sent.
+        """
+        bound = self._options.max_effort_n or self.gains.max_effort
+        if self._direct or self._fallback or not wants_fallback(
+                resp, bound, self._corrector.enabled and self.correction.fallback):
+            return False
+        self.get_logger().warning(f'sech plan failed ({resp.reason}); stage 2 falls back to '
+                                  'a direct plan from the switch state')
+        request = copy.deepcopy(self._plan_request)
+        request.options.objective = OBJECTIVE_CODES[FALLBACK_OBJECTIVES[0]]
+        request.options.duration_s = float(self.correction.fallback_duration_s)
+        request.options.max_effort_n = float(bound * self.correction.direct_headroom)
+        self._forget_plan()
+        self._plan_request, self._fallback = request, True
+        self._plan_sent = time.monotonic()
+        self._send_plan_request()
+        return True
 
     def _send_plan_request(self) -> None:
         self._plan_last_send = time.monotonic()
@@ -428,9 +462,11 @@ class ControllerNode(Node):
             return  # a stale answer (the move was cancelled or replaced meanwhile)
         if future.result() is None:
             return
+        resp = future.result()
+        if self._request_fallback(resp):
+            return
         self._plan_futures = []
         self._plan_sent = math.nan
-        resp = future.result()
         self._plan_msg = ros_io.plan_msg_from(self._plan_request, resp)
         traj, q2_goal, why = ros_io.trajectory_from_response(resp, self.core.q1d)
         t0 = self.core.plan_request().t_s   # the plan's clock starts at the switch sample
@@ -455,8 +491,7 @@ class ControllerNode(Node):
         if self._held is not None:
             t, x = self._held
             self._held = None
-            if not self._direct:   # the first re-plan is at the switch sample
-                self._corrector.step(self.core, t, x)
+            self._corrector.step(self.core, t, x)   # the first re-plan: at the switch sample
             self._answer(t, x, Stage.AWAIT_PLAN)
 
     # ----------------------------------------------------------------------------- watchdog
@@ -579,16 +614,18 @@ class ControllerNode(Node):
         self._cancelling = False
         plan_msg = self._plan_msg
         traj = self.core.trajectory
-        if self._corrector.history and traj is not None and not self._direct:
-            # corrected mode: the result carries the trajectory tracked at the end (re-planned;
-            # the history may be a previous paper move's when this one was direct)
+        if self._corrector.history and isinstance(traj, SechTrajectory):
+            # corrected mode: the result carries the trajectory tracked at the end (re-planned)
             plan_msg = copy.copy(plan_msg)
             plan_msg.b1, plan_msg.b2, plan_msg.tm, plan_msg.tf = (
                 traj.b1, traj.b2, traj.tm, traj.tf)
+        elif self._corrector.history and isinstance(traj, SplineTrajectory):
+            plan_msg = copy.copy(plan_msg)   # a direct plan's spline, re-planned
+            plan_msg.parameters = [float(v) for v in traj.parameters()]
         result = ros_io.result_msg(self.core, self._last_state(), plan_msg, self._t_start,
                                    self._tol,
                                    outcome=_OUTCOMES.get(outcome))
-        if self._replan_pool is not None and not self._direct:
+        if self._replan_pool is not None:
             result.reason = '; '.join(filter(None, (result.reason, self._runahead_summary())))
         if not result.success:
             self.get_logger().warning(f'move_to result {result.error_code}: '

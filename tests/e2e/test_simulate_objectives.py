@@ -46,8 +46,9 @@ def test_min_effort_takes_the_case_duration_and_bad_usage_exits_2():
     summary = json.loads(out.stdout)
     assert summary['duration_s'] == pytest.approx(23.0)      # paper.final_s of case 1
     assert all(abs(v) <= 1e-3 for v in summary['final']['error'].values())
-    bad = pr_robot('simulate', '--case', 'case1', '--objective', 'min_time', '--mode',
-                   'corrected')
+    # (issue 13: --mode corrected now re-plans direct moves too; a bad bound is bad usage)
+    bad = pr_robot('simulate', '--case', 'case1', '--objective', 'min_time', '--max-effort',
+                   '-1')
     assert bad.returncode == 2
     unreachable = pr_robot('simulate', '--x0', '0', '0', '0', '0', '--target', '0.5', '1',
                            '--objective', 'min_time', '--max-effort', '2', '--json')

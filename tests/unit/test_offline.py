@@ -38,6 +38,8 @@ SUMMARY_KEYS = {
     'hold': {'duration_s', 'state'},
     # issue 7: the executed move's objective and figures (start to tf), for both methods
     'objective': None, 'duration_s': None, 'effort_n2s': None, 'peak_force_n': None,
+    # issue 13: the family stage 2 tracked ('sech2', 'bspline5'; None without a plan)
+    'family': None,
     # issue 13: the verdict (the MoveTo result's) and the state it judged, at the end
     'error_code': None, 'error_name': None, 'error_string': None,
     'arrival': {'t_s', 'state', 'error', 'tolerance'},

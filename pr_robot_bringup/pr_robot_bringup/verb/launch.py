@@ -99,7 +99,8 @@ def register(subparsers: Any) -> None:
                         help='direct moves: bound on |tau1| (default limits.max_effort_n; with '
                              'none set, min_time needs this)')
     launch.add_argument('--correction', choices=CORRECTION_MODES, default=None,
-                        help="stage-2 correction of the paper's method (correction.mode; "
+                        help="stage-2 correction: re-plans of the sech reference or of a direct "
+                             "move's spline (correction.mode; "
                              "default: the params file's)")
     launch.add_argument('--latency', type=float, metavar='S', default=None,
                         help='corrected mode: run-ahead correction.latency_s, a re-plan from '
@@ -194,8 +195,6 @@ def run_launch(args: argparse.Namespace) -> int:
             parser.error(f'{name} must be > 0')
         if value is not None and args.objective in (None, 'paper_k'):
             parser.error(f'{name} needs --objective min_time or min_effort')
-    if args.correction == 'corrected' and args.objective not in (None, 'paper_k'):
-        parser.error("--correction corrected applies to the paper's method (paper_k) only")
     if args.latency is not None and not (math.isfinite(args.latency)
                                          and 0.0 <= args.latency <= 10.0):
         parser.error('--latency must be 0..10 s')
