@@ -83,7 +83,8 @@ def register(subparsers: Any) -> None:
         help="paper_k: the paper's two-stage method (default); min_time / min_effort: the "
              'direct planner (issue 7)')
     ranged(arg('--max-effort', type=float, metavar='N', default=None,
-               help='direct objectives: bound on |tau1| (default limits.max_effort_n)'))
+               help='direct objectives: bound on |tau1| of the plan, its re-plans and the '
+                    "controller's saturation (default limits.max_effort_n)"))
     ranged(arg('--duration', type=float, metavar='S', default=None,
                help="min_effort: the move's duration (default: the case's paper.final_s, else "
                     'direct.duration_s)'))
@@ -142,10 +143,6 @@ def run(args: argparse.Namespace) -> int:
         parser.error(str(exc))
     if args.noise > 0.0 and args.control_period is None:
         parser.error('--noise needs --control-period (noise is drawn per control tick)')
-    mode = args.mode
-    if args.objective != 'paper_k' and args.mode == 'corrected':
-        parser.error('--mode corrected re-plans the sech reference: use it with '
-                     '--objective paper_k')
 
     from pr_robot_control.correction import load_correction
     from pr_robot_control.laws import load_gains
@@ -175,9 +172,11 @@ def run(args: argparse.Namespace) -> int:
         parser.error(str(exc))
     if args.plot:
         _check_plot_path(parser, args.plot)
-    mode = mode or correction.mode
-    if args.objective != 'paper_k':
-        mode = 'paper'
+    mode = args.mode or correction.mode   # direct objectives too: re-plans of the spline
+    if args.objective != 'paper_k' and args.max_effort:
+        # one force bound: the direct plan, its re-plans and the controller's saturation
+        from dataclasses import replace
+        gains = replace(gains, max_effort=float(args.max_effort))
 
     result = simulate(x0, target, robot, gains, planner_params, args.seed, dt=args.dt,
                       control_period=args.control_period, hold_s=args.hold, case=case,
