@@ -14,7 +14,8 @@ definitions of eq. 4-7, 9-10 and 21, compiled by :func:`pr_robot_model.jit.kerne
 
     r(p) = [q2(tf) − q2_goal, q̇2(tf)] = 0                                          (eq. 8)
 
-for a chosen subset of the trajectory's parameters p = (B1, B2, tm, tf) by damped
+— or rather, by default (``at_rest``), the same two residuals of the link's state *once the
+hold has brought the slider to rest at q1d* (:func:`rest_residuals`) — for a chosen subset of the trajectory's parameters p = (B1, B2, tm, tf) by damped
 Gauss-Newton (minimum-norm steps in scaled coordinates, forward-difference Jacobian),
 starting from the trajectory being tracked and from the measured state x(t) at trajectory
 time t. The new parameters take effect at ``t_apply`` ≥ t (default t): between t and t_apply
@@ -40,6 +41,31 @@ from pr_robot_planner.closed_loop import loop_step, UNUSED_REFERENCE
 from pr_robot_planner.sech_trajectory import sech_sample, SechTrajectory
 
 FloatArray = npt.NDArray[np.float64]
+
+
+def rest_residuals(end, q1d: float, q2_goal: float, coupling: float):
+    """
+    Return r = [q2 − q2_goal, q̇2] (shape (P, 2)) of the link once the slider is at rest at q1d.
+
+    ``end`` (P, 4) are states at tf. The sech reference is not at rest at tf (its last pulse
+    leaves |Ṫr(tf)| up to ``planner.max_end_speed`` and Tr(tf) − q1d ≈ B2 sech 9), and the
+    hold then stops the slider at q1d; through the passive row of eq. (2), I q̈2 = b sin(q2)
+    q̈1, that moves the link: with sin q2 ≈ const over the settle (q2 moves by c·|Δq1| ≈
+    1e-4 rad), q̇2 − c sin(q2) q̇1 and q2 − c sin(q2) q1 are conserved, so the link ends with
+
+        q̇2∞ = q̇2(tf) − c sin q2(tf) q̇1(tf),
+        q2∞ = q2(tf) + c sin q2(tf) (q1d − q1(tf))   (+ q̇2∞ × the hold's duration),
+
+    c = ``coupling`` (1/m, b / I of the plant simulated). Solving these instead of the state
+    at tf keeps the link at rest through the hold (a residual q̇2(tf) alone let case 2 coast
+    4.7e-3 rad in the 10 s hold: q̇1(tf) = −4.4e-4 m/s gave q̇2∞ = 4.7e-4 rad/s).
+    """
+    end = np.asarray(end, dtype=float)
+    cs = coupling * np.sin(end[:, 1])
+    return np.stack([end[:, 1] + cs * (q1d - end[:, 0]) - q2_goal,
+                     end[:, 3] - cs * end[:, 2]], axis=1)
+
+
 #: Parameter names of a trajectory in the order of the parameter vector p.
 PARAM_NAMES = ('b1', 'b2', 'tm', 'tf')
 
@@ -167,7 +193,7 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
                       tol: float = 1e-6, max_iter: int = 6, max_step: float = 0.3,
                       min_pulse_s: float = 2.0, b_limit: float = 3.0,
                       plant: Optional[RobotParams] = None,
-                      effort_limit: float = 0.0) -> RefineResult:
+                      effort_limit: float = 0.0, at_rest: bool = True) -> RefineResult:
     """
     Re-plan the trajectory's ``free`` parameters from the measured state ``x`` at time ``t``.
 
@@ -178,7 +204,10 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
     when tm is free, pulses ≥ ``min_pulse_s``, tf > t_apply + ``min_pulse_s``·½, |B| ≤
     ``b_limit``. Stops when |r|₁ ≤ ``tol``. Never raises for a failed solve: it returns the
     old trajectory with ``improved=False``. ``plant``: the model the shooting simulates
-    (default ``robot``; the law always uses ``robot``).
+    (default ``robot``; the law always uses ``robot``). ``at_rest`` (default): r is the
+    link's state once the hold has stopped the slider at q1d (:func:`rest_residuals`, with
+    the coupling of ``plant``), so the link stays at the goal through the hold; False: r at
+    tf, as in eq. (8).
 
     ``effort_limit`` > 0 (N) bounds the predicted peak |τ1| of the new parameters (control
     instants from ``t_apply`` to tf): trials are ranked by their excess over the bound first,
@@ -194,6 +223,7 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
                     trajectory.tf], dtype=float)
     sims = 0
     limit = float(effort_limit)
+    coupling = (robot if plant is None else plant).coupling_gain
 
     def run(rows):
         nonlocal sims
@@ -201,6 +231,8 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
         end, peak = closed_loop_end_states(x, t, rows, robot, p2, d2, max_effort, period, dt,
                                            t_apply=t_apply, current=cur, plant=plant,
                                            with_peak=True)
+        if at_rest:
+            return rest_residuals(end, cur[0], q2_goal, coupling), peak
         return np.stack([end[:, 1] - q2_goal, end[:, 3]], axis=1), peak
 
     def excess(peak):
