@@ -1,24 +1,53 @@
 """
-Robustness benchmark (issue 7): paper vs corrected mode under plant error and noise.
+Robustness benchmark of the shipped defaults (issue 13), and the paper-vs-corrected comparison
+of issue 7 (``--compare-modes``).
 
-Runs ``pr-robot sweep`` (:func:`pr_robot_bringup.verb.sweep.sweep`: cases 1-3 × {nominal,
-+5 %, +10 % on m2, l2, J2} × {no noise, σ = 1e-3 for ``--seeds`` seeds}, both modes) or reads
-the ``--jsonl`` output of one or more sweeps, then writes the table (markdown, stdout) and a
-plot of the final |q2 − q2_goal| per case and condition, the modes side by side (log scale).
-Records of a corrected run with a run-ahead latency L > 0 form their own mode
-'corrected L=…s', so an instantaneous and a run-ahead sweep can be compared in one table.
+Default: the moves (the paper's cases 1-3 and ``--pairs`` seeded random start-at-rest /
+target pairs of bench/reach_bench.py, q1 ∈ [−1, 1] m, q2 ∈ [−π, π]) × the plant conditions
+(nominal, ±10 % on m2, l2, J2: the controller and planners keep the nominal model) × the noise
+conditions (none, σ = 1e-3 m / rad on the measured q1, q2), all at 1 kHz (force held 1 ms)
+with the parameters file's defaults (correction.mode, limits.max_effort_n, tolerance.*, the
+10 s hold), run by the sweep machinery (:func:`pr_robot_bringup.verb.sweep.run_jobs`, a
+process pool). Per condition the table gives: runs, within tolerance (all four errors at the
+end of the move, the MoveTo final_error), success == within, PLAN_FAILED, peak |τ1| max /
+median, the largest of the four final errors (each in its unit) max / median, and the stage-2
+re-plan wall time median / max against the 1 ms control period (a re-plan longer than the
+period cannot run inside one: it "runs ahead", i.e. a real-time shell computes it in a worker
+and applies it ``correction.latency_s`` later, ``pr-robot launch --mode realtime``: 0.5 s).
 
-    nice -n 19 python bench/robustness_bench.py --workers 2 --max-effort 20 \\
-        --plot docs/img/robustness.png
-    python bench/robustness_bench.py --from a.jsonl b.jsonl --plot docs/img/robustness.png
+    nice -n 19 python bench/robustness_bench.py --workers 2 --jsonl runs/rb.jsonl
+    nice -n 19 python bench/robustness_bench.py --workers 2 --plants nominal --noise none
+    python bench/robustness_bench.py --from runs/rb.jsonl
+    nice -n 19 python bench/robustness_bench.py --compare-modes --workers 2 --max-effort 20 \\
+        --plot docs/img/robustness.png            # issue 7's table (errors at tf, hold 0)
+
+``--compare-modes``: ``pr-robot sweep`` (cases 1-3 × {nominal, +5 %, +10 % on m2, l2, J2} ×
+{no noise, σ = 1e-3 for ``--seeds`` seeds}, both modes) or the ``--from`` output of sweeps,
+then the table of the final |q2 − q2_goal| at tf and a plot per case and condition (log
+scale). Records of a corrected run with a run-ahead latency L > 0 form their own mode
+'corrected L=…s'.
 """
 
 import argparse
 import json
 import math
+import os
+import statistics
+import sys
+import time
 
 import numpy as np
-from pr_robot_bringup.verb.sweep import format_table, sweep, table
+from pr_robot_bringup.verb.sweep import format_table, run_jobs, sweep, table
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from reach_bench import draw_pairs, SEED as PAIR_SEED  # noqa: E402  (the one pair generator)
+
+#: the plant conditions of issue 13: label -> factors of the simulated robot
+PLANTS = {'nominal': {}, **{f'{n} {e:+d} %': {n: 1.0 + e / 100.0}
+                            for n in ('m2', 'l2', 'J2') for e in (-10, 10)}}
+#: the noise conditions: label -> σ (m, rad)
+NOISES = {'none': 0.0, '1e-3': 1e-3}
+PERIOD_S = 1e-3
 
 TARGET = 5e-3
 NOMINAL_TARGET = 1e-3
@@ -86,16 +115,8 @@ def misses(rows):
     return out
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--from', dest='sources', nargs='+', metavar='FILE.jsonl')
-    parser.add_argument('--workers', type=int, default=2)
-    parser.add_argument('--seeds', type=int, default=10)
-    parser.add_argument('--max-effort', type=float, default=None, metavar='N')
-    parser.add_argument('--latency', type=float, default=None, metavar='S')
-    parser.add_argument('--plot', metavar='FILE.png')
-    args = parser.parse_args()
+def compare_modes(args):
+    """Issue 7's paper-vs-corrected table (errors at tf) and plot."""
     if args.sources:
         records = []
         for src in args.sources:
@@ -124,5 +145,134 @@ def main():
         plot(rows, args.plot)
 
 
+def moves(pairs: int, seed: int = PAIR_SEED) -> list[dict]:
+    """The moves: cases 1-3, then the seeded pairs (label 'pairNN'), as sweep job fields."""
+    from pr_robot_model.params import load_cases
+    out = [{'case': name, 'x0': [float(v) for v in c['x0']],
+            'target': [float(v) for v in c['target']]}
+           for name, c in sorted(load_cases().items())]
+    drawn, _ = draw_pairs(seed, pairs)
+    out += [{'case': f'pair{i:02d}', 'x0': x0, 'target': target}
+            for i, (x0, target) in enumerate(drawn)]
+    return out
+
+
+def defaults_jobs(move_list, plants, noises) -> list[dict]:
+    """Sweep jobs of the moves × plant × noise conditions with the config's defaults."""
+    from pr_robot_control.correction import load_correction
+    mode = load_correction().mode
+    return [{**mv, 'mode': mode, 'control_period': PERIOD_S, 'hold': None,
+             'params_file': None, 'max_effort': None, 'latency': None,
+             'label': f'{plant}, noise {noise}', 'factors': PLANTS[plant],
+             'noise': NOISES[noise], 'noise_seed': 0}
+            for plant in plants for noise in noises for mv in move_list]
+
+
+def within(rec) -> bool:
+    """All four errors at the end of the move within their tolerances."""
+    arr = rec['arrival']
+    errs = [arr['error'][k] for k in ('q1', 'q2', 'dq1', 'dq2')]
+    return all(e is not None and abs(e) <= arr['tolerance'][k]
+               for e, k in zip(errs, ('q1', 'q2', 'dq1', 'dq2')))
+
+
+def worst_error(rec) -> float:
+    """The largest of the four errors at the end of the move (m, rad, m/s, rad/s)."""
+    errs = [rec['arrival']['error'][k] for k in ('q1', 'q2', 'dq1', 'dq2')]
+    return max(abs(e) if e is not None else math.inf for e in errs)
+
+
+def _med(values):
+    return statistics.median(values) if values else None
+
+
+def _fmt(v, spec='.2e'):
+    return '-' if v is None else format(v, spec)
+
+
+def defaults_table(records) -> str:
+    """The issue-13 table, one row per condition and one for all."""
+    conds = []
+    for rec in records:
+        if rec['label'] not in conds:
+            conds.append(rec['label'])
+    lines = ['| condition | runs | within 1e-3 | success == within | PLAN_FAILED | '
+             'peak abs tau1 max / median (N) | final error max / median | '
+             're-plan wall median / max (ms) vs 1 ms |',
+             '|---|---|---|---|---|---|---|---|']
+    for cond in conds + ['all']:
+        sel = [r for r in records if cond in ('all', r['label'])]
+        peaks = [r['peak_force_n'] for r in sel if r['peak_force_n'] is not None]
+        errs = [worst_error(r) for r in sel]
+        meds = [r['replan_median_wall_s'] for r in sel if r.get('replan_median_wall_s')]
+        maxs = [r['replan_max_wall_s'] for r in sel if r.get('replan_max_wall_s')]
+        med_wall, max_wall = _med(meds), max(maxs, default=None)
+        fits = ('-' if med_wall is None else 'fits' if max_wall <= PERIOD_S else
+                'runs ahead' if med_wall > PERIOD_S else 'runs ahead (max)')
+        lines.append(
+            f"| {cond} | {len(sel)} | {sum(within(r) for r in sel)} | "
+            f"{sum(within(r) == r['success'] for r in sel)} | "
+            f"{sum(r['error_name'] == 'PLAN_FAILED' for r in sel)} | "
+            f"{_fmt(max(peaks, default=None), '.2f')} / {_fmt(_med(peaks), '.2f')} | "
+            f"{_fmt(max(errs, default=None))} / {_fmt(_med(errs))} | "
+            f"{_fmt(None if med_wall is None else 1e3 * med_wall, '.1f')} / "
+            f"{_fmt(None if max_wall is None else 1e3 * max_wall, '.0f')} {fits} |")
+    return '\n'.join(lines)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--from', dest='sources', nargs='+', metavar='FILE.jsonl',
+                        help='tabulate the records of earlier runs instead of running')
+    parser.add_argument('--workers', type=int, default=2)
+    parser.add_argument('--pairs', type=int, default=20, help='random pairs (default 20)')
+    parser.add_argument('--moves', nargs='*', default=None, metavar='LABEL',
+                        help='only these moves (case1 ... pair19; default all)')
+    parser.add_argument('--plants', nargs='+', choices=list(PLANTS), default=list(PLANTS),
+                        metavar='COND', help=f'plant conditions (default all: {list(PLANTS)})')
+    parser.add_argument('--noise', nargs='+', choices=list(NOISES), default=list(NOISES),
+                        help='noise conditions (default both)')
+    parser.add_argument('--jsonl', metavar='FILE', help='append every record to FILE')
+    parser.add_argument('--compare-modes', action='store_true',
+                        help="issue 7's paper-vs-corrected sweep table instead")
+    parser.add_argument('--seeds', type=int, default=10, help='--compare-modes: noise seeds')
+    parser.add_argument('--max-effort', type=float, default=None, metavar='N',
+                        help='--compare-modes: force bound')
+    parser.add_argument('--latency', type=float, default=None, metavar='S',
+                        help='--compare-modes: run-ahead')
+    parser.add_argument('--plot', metavar='FILE.png', help='--compare-modes: the plot')
+    args = parser.parse_args()
+    if args.compare_modes:
+        compare_modes(args)
+        return 0
+    if args.sources:
+        records = []
+        for src in args.sources:
+            with open(src, encoding='utf-8') as stream:
+                records += [json.loads(line) for line in stream if line.strip()]
+    else:
+        move_list = moves(args.pairs)
+        if args.moves:
+            move_list = [m for m in move_list if m['case'] in args.moves]
+        jobs = defaults_jobs(move_list, args.plants, args.noise)
+        out = open(args.jsonl, 'a', encoding='utf-8') if args.jsonl else None
+        t0 = time.perf_counter()
+
+        def on_record(rec):
+            if out is not None:
+                out.write(json.dumps(rec) + '\n')
+                out.flush()
+            print(f"{rec['case']:7s} {rec['label']:22s} {rec['error_name']:24s} within="
+                  f"{within(rec)} peak={_fmt(rec['peak_force_n'], '.2f')} N "
+                  f"err={_fmt(worst_error(rec))} ({time.perf_counter() - t0:.0f} s)",
+                  file=sys.stderr, flush=True)
+        records = run_jobs(jobs, args.workers, on_record=on_record)
+        if out is not None:
+            out.close()
+    print(defaults_table(records))
+    return 0
+
+
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

@@ -23,8 +23,8 @@
     # controller saturates tau1 at it, the DE plans, re-plans and direct plans keep their peak
     # within it, a request's options.max_effort_n may not exceed it (and defaults to it).
     limits:
-      max_effort_n: 0.0  # N; 0.0 = none (the paper has none; a min_time move then needs a
-                         # request bound: pr-robot ... --max-effort N)
+      max_effort_n: 2.0  # N (issue 13: the paper's stage-2 figure); 0.0 = none, as in the
+                         # paper's simulations: pr-robot simulate --mode paper --max-effort 0
     # How pr_sim and pr_controller spin (pr_robot_runtime.ros_io.SpinSettings; docs/nodes.md
     # "Real-time loops"; bench/README.md); other nodes ignore them. Per node with -p or a node
     # section (pr-robot launch --rt-priority / --cpu S C / --lock-memory / --idle-poll).
@@ -63,7 +63,7 @@ pr_controller:
       dq2_radps: 0.001   # rad/s, |q2_dot|
     # Stage-2 correction (issue 7, correction.py, docs/robustness.md). Schema: CorrectionParams.
     correction:
-      mode: paper                # paper: open loop as published; corrected: re-plan in stage 2
+      mode: corrected            # corrected: re-plan stage 2 (issue 13); paper: open loop as published
       replan_period_s: 0.25      # s, receding-horizon re-plan period (trajectory clock)
       stop_fraction: 0.7         # no re-plans after tm + this * (tf - tm)
       control_period_s: 0.001    # s, force hold the re-plans assume (0: continuous law)
@@ -99,6 +99,8 @@ pr_planner:
       b_max: 1.5             # m
       w_min: 3.0             # s, bounds on each pulse's duration (tm - t1 and tf - tm)
       w_max: 8.0             # s
+      w_max_bounded: 20.0    # s, longest pulse when a force bound is set (limits.max_effort_n
+                             # > 0): 2 N needs long, gentle pulses (peak Tr'' = 324 |B| / w^2)
       goal_turns: 1          # goals q2d + 2 pi n tried: nearest to the start angle, +- this many
       popsize: 10            # population = popsize x 4
       maxiter: 300           # generations per DE run at most

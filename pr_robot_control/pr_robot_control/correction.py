@@ -14,7 +14,10 @@ state, with the controller's sampling and the full 4-state model included
   tm + ``stop_fraction``·(tf − tm): (B2, tf), from the state measured at that tick.
 
 The new reference replaces the old on the same clock (:meth:`TwoStageController.replace_
-trajectory`). Mode ``paper`` does nothing (the paper's open loop, reproducible).
+trajectory`). The re-plans solve for the link's state once the hold has stopped the slider
+(:func:`pr_robot_planner.replan.rest_residuals`), so the link stays at the goal through the
+hold. ``corrected`` is the shipped default (issue 13); mode ``paper`` does nothing (the paper's
+open loop, reproducible: ``--mode paper``).
 
 For a shell (the controller node or :mod:`pr_robot_control.offline`): build the controller
 with ``corrected_gains(gains, params)`` (the stage-1 exit tolerance of the mode), build one
@@ -91,7 +94,7 @@ MODES = CORRECTION_MODES   # ('paper', 'corrected'), defined once in pr_robot_mo
 class CorrectionParams:
     """Settings of the stage-2 correction; YAML keys ``correction.<field>`` (SI units)."""
 
-    mode: str = field(default='paper', metadata={
+    mode: str = field(default='corrected', metadata={
         'doc': "'paper' (open loop, as published) or 'corrected' (receding-horizon re-plans)",
         'choices': MODES})
     replan_period_s: float = field(default=0.25, metadata={

@@ -166,7 +166,8 @@ def from_section(cls, section: dict[str, Any], prefix: str):
     ``metadata['range']`` or ``metadata['choices']`` raise ``ValueError``. Missing keys take
     the schema default. A field with ``metadata['value_of']`` (e.g. ``ControlGains.max_effort``:
     ``limits.max_effort_n``) carries a value defined elsewhere: it takes that key's value from
-    ``section`` when its own key is not there.
+    ``section`` when its own key is not there, else that key's schema default
+    (:data:`ONE_VALUE_DEFAULTS`: a file without ``limits.max_effort_n`` gets the shipped 2 N).
     """
     names = {f.name: f for f in fields(cls)}
     kwargs = {}
@@ -179,8 +180,11 @@ def from_section(cls, section: dict[str, Any], prefix: str):
         kwargs[name] = value
     for f in fields(cls):   # a field that carries a shared value takes it from its one key
         one = f.metadata.get('value_of')
-        if one is not None and one in section and f.name not in kwargs:
-            kwargs[f.name] = section[one]
+        if one is not None and f.name not in kwargs:
+            if one in section:
+                kwargs[f.name] = section[one]
+            elif one in ONE_VALUE_DEFAULTS:
+                kwargs[f.name] = ONE_VALUE_DEFAULTS[one]()
     obj = cls(**kwargs)
     for f in fields(cls):
         lo_hi = f.metadata.get('range')
@@ -214,15 +218,20 @@ class ForceLimit:
     planner's rejection of stronger plans (``PlannerParams.max_effort``), the stage-2 re-plans
     (``CorrectionParams.max_effort``), the direct planner's bound
     (``DirectParams.max_effort_n``), and the PlanOptions.max_effort_n a request may give (at
-    most this; 0 = this). 0 = no bound, as in the paper; a min_time move then needs a request
-    bound.
+    most this; 0 = this). Default 2 N, the paper's stage-2 figure (issue 13); 0 = no bound,
+    as in the paper's simulations (``--mode paper --max-effort 0`` reproduces them).
     """
 
-    max_effort_n: float = field(default=0.0, metadata={
+    max_effort_n: float = field(default=2.0, metadata={
         'doc': 'N, bound on the actuator force |tau1|: the controller saturates at it, plans '
                'and re-plans keep their peak within it, a request may ask no more (its '
                'options.max_effort_n; 0 there = this); 0 = none (the paper has none)',
         'range': (0.0, 1e6)})
+
+
+#: The schema default of each one-key value (by key) that a ``value_of`` field takes when a
+#: section lacks the key (:func:`from_section`); looked up at call time.
+ONE_VALUE_DEFAULTS = {FORCE_KEY: lambda: ForceLimit().max_effort_n}
 
 
 @dataclass(frozen=True)

@@ -87,6 +87,11 @@ class PlannerParams:
     w_min: float = field(default=3.0, metadata={'doc': 's, shortest pulse (tm − t1, tf − tm)',
                                                 'range': (1e-3, 1e3)})
     w_max: float = field(default=8.0, metadata={'doc': 's, longest pulse', 'range': (1e-3, 1e3)})
+    w_max_bounded: float = field(default=20.0, metadata={
+        'doc': 's, longest pulse when a force bound is set (max_effort > 0; used when above '
+               'w_max): a bounded plan needs long, gentle pulses (peak T̈r = 324 |B| / w², eq. 7; '
+               '2 N needs w up to ~20 s for the paper\'s cases, issue 13)',
+        'range': (1e-3, 1e3)})
     goal_turns: int = field(default=1, metadata={
         'doc': 'equivalent goals q2d + 2πn tried: the nearest to the start angle ± this many',
         'range': (0, 100)})
@@ -396,7 +401,8 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
     if not (math.isfinite(coupling)):
         return _fail('robot coupling gain is not finite', seed, t0)
     lo = np.array([pp.b_min, 0.0, pp.w_min, pp.w_min], dtype=float)
-    hi = np.array([pp.b_max, 1.0, pp.w_max, pp.w_max], dtype=float)
+    w_hi = max(pp.w_max, pp.w_max_bounded) if pp.max_effort > 0.0 else pp.w_max
+    hi = np.array([pp.b_max, 1.0, w_hi, w_hi], dtype=float)
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and pp.b_min < 0.0 < pp.b_max
             and 0.0 < pp.w_min < pp.w_max):
         # w_min <= 0 would allow tf <= tm
@@ -425,6 +431,12 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
     state = {'generations': 0, 'best_k': math.inf, 'k_any': math.inf, 'k': math.inf, 'x': None,
              'goal': math.nan, 'tried': 0, 'effort_rejects': 0, 'peak_min': math.inf}
 
+    bounded = pp.max_effort > 0.0
+    # kg, the least effective mass the slider row can show, m1 + m2 − b c sin² q2 at
+    # sin² q2 = 1 (eq. 1-2 with q̈2 = c sin q2 q̈1): this × the peak T̈r is a force the
+    # reference needs at least (near its peak), so candidates above the bound are penalised
+    light_mass = robot.m1 + robot.m2 - robot.m2 * robot.l2 * coupling
+
     def nearest_goal(q2_end: float) -> float:
         return float(goals[np.argmin(np.abs(goals - q2_end))])
 
@@ -432,10 +444,12 @@ def plan_move(x_start, q1d: float, q2d: float, robot: RobotParams,
         q, v = problem.end_states(pop, pp.search_steps)
         k = np.min(np.abs(q[:, None] - goals[None, :]), axis=1) + np.abs(v)
         k = k + pp.duration_weight * (pop[:, 2] + pop[:, 3] - 2.0 * pp.w_min)
-        if pp.accel_weight > 0.0:
+        if pp.accel_weight > 0.0 or bounded:
             x = problem.decode(pop)
-            k = k + pp.accel_weight * peak_reference_acceleration(x[:, 0], x[:, 1], x[:, 2],
-                                                                  x[:, 3])
+            acc = peak_reference_acceleration(x[:, 0], x[:, 1], x[:, 2], x[:, 3])
+            k = k + pp.accel_weight * acc
+            if bounded:   # steer the search to plans the bound admits (checked exactly later)
+                k = k + np.maximum(0.0, light_mass * acc / pp.max_effort - 1.0)
         return np.where(np.isfinite(k), k, 1e9)
 
     def try_polish(x: FloatArray) -> bool:

@@ -269,7 +269,8 @@ def job_from_request(request: PlanMove.Request, params: PlannerParams,
     if opts.pulse_min_s > 0.0:
         pp = replace(pp, w_min=float(opts.pulse_min_s))
     if opts.pulse_max_s > 0.0:
-        pp = replace(pp, w_max=float(opts.pulse_max_s))
+        # the request's bound on the pulses, bounded force or not
+        pp = replace(pp, w_max=float(opts.pulse_max_s), w_max_bounded=float(opts.pulse_max_s))
     if not pp.w_min < pp.w_max:
         return None, (f'pulse bounds empty: pulse_min_s = {pp.w_min} s is not below '
                       f'pulse_max_s = {pp.w_max} s (options or configured)')

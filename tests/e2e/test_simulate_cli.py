@@ -54,8 +54,9 @@ def test_case1_json_contract():
 def test_held_force_with_plot(tmp_path):
     png = tmp_path / 'case2.png'
     proc = run('simulate', '--case', 'case2', '--control-period', '0.001', '--hold', '1',
-               '--plot', str(png), '--json')
-    # issue 13: case 2 under a 1 ms force hold misses q2 (~2e-2 rad): exit 1, and says so
+               '--mode', 'paper', '--max-effort', '0', '--plot', str(png), '--json')
+    # issue 13: the paper's open loop (explicit since the defaults are closed loop, 2 N):
+    # case 2 under a 1 ms force hold misses q2 (~2e-2 rad): exit 1, and says so
     assert proc.returncode == 1, proc.stderr
     summary = one_json_object(proc.stdout)
     assert summary['error_name'] == 'GOAL_TOLERANCE_VIOLATED' and not summary['success']

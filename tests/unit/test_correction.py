@@ -80,7 +80,8 @@ def test_refine_recovers_a_perturbed_trajectory():
                                  GAINS.d2)[0]
     goal, x2 = end[1], x.copy()
     x2[1] += 0.01  # the link measured off its predicted path: re-plan (B2, tf) from there
-    res = refine_trajectory(base, x2, 0.0, goal, ROBOT, GAINS.p2, GAINS.d2)
+    # the residual at tf, eq. (8), which this test checks against the shooting
+    res = refine_trajectory(base, x2, 0.0, goal, ROBOT, GAINS.p2, GAINS.d2, at_rest=False)
     assert res.k_before > 1e-3
     assert res.improved and res.k < 1e-5
     assert res.trajectory.b1 == base.b1 and res.trajectory.tm == base.tm

@@ -133,7 +133,9 @@ def test_objectives_constant():
 
 
 def test_yaml_section_is_the_schema_defaults():
-    assert dp.load_direct_params() == DirectParams()
+    # the force bound is the one value limits.max_effort_n (schema ForceLimit, issue 13: 2 N)
+    from pr_robot_model.params import ForceLimit
+    assert dp.load_direct_params() == DirectParams(max_effort_n=ForceLimit().max_effort_n)
 
 
 def test_min_effort_plan_lands_in_the_executed_loop():

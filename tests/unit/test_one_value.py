@@ -31,9 +31,9 @@ def _bounds(path):
 
 def test_the_shipped_file_has_each_value_once():
     shared = load_section('/**')
-    assert shared['limits.max_effort_n'] == 0.0   # none, as in the paper
+    assert shared['limits.max_effort_n'] == 2.0   # issue 13: 2 N (the paper: none)
     assert (shared['controller.p2'], shared['controller.d2']) == (1.0, 1.8)
-    assert _bounds(None) == (0.0, 0.0, 0.0, 0.0)
+    assert _bounds(None) == (2.0, 2.0, 2.0, 2.0)
     for node in ('pr_controller', 'pr_planner', 'pr_sim'):
         section = load_section(node)
         assert not set(section) & set(params.ALIASES[node]), node   # no old key in the file

@@ -219,7 +219,10 @@ def test_end_speed_constant():
 
 
 def test_yaml_matches_schema():
-    assert load_planner_params() == PlannerParams()
+    # the force bound is the one value limits.max_effort_n (schema ForceLimit), which the
+    # field carries when read (issue 13: 2 N; PlannerParams() alone means no bound)
+    from pr_robot_model.params import ForceLimit
+    assert load_planner_params() == PlannerParams(max_effort=ForceLimit().max_effort_n)
 
 
 def test_search_biases_shorten_or_soften(switch_states):

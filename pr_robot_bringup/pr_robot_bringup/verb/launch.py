@@ -199,9 +199,18 @@ def run_launch(args: argparse.Namespace) -> int:
     if args.latency is not None and not (math.isfinite(args.latency)
                                          and 0.0 <= args.latency <= 10.0):
         parser.error('--latency must be 0..10 s')
-    if args.latency is not None and args.correction != 'corrected':
+    # the mode the controller will run: --correction, else the parameters file's (shipped:
+    # corrected, issue 13)
+    correction_mode = args.correction
+    if correction_mode is None:
+        from pr_robot_control.correction import load_correction
+        try:
+            correction_mode = load_correction(args.params).mode
+        except (ValueError, FileNotFoundError) as exc:
+            parser.error(f'bad parameters file: {exc}')
+    if args.latency is not None and correction_mode != 'corrected':
         parser.error('--latency needs --correction corrected')
-    if args.correction == 'corrected' and args.mode == 'realtime':
+    if correction_mode == 'corrected' and args.mode == 'realtime':
         if args.latency is None:
             args.latency = REALTIME_LATENCY_S   # re-plans run ahead in the controller's worker
         elif args.latency <= 0.0:

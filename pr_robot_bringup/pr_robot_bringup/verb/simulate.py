@@ -10,8 +10,13 @@ Examples::
     pr-robot simulate --case case3 --objective min_time --control-period 0.001 --json
     pr-robot simulate --case case2 --objective min_effort --control-period 0.001 --json
 
+``--max-effort N`` is the run's force bound for every objective (default limits.max_effort_n,
+shipped 2 N; 0 = none): the controller saturates at it, plans and re-plans keep within it, and
+a plan that cannot fails (PLAN_FAILED, with the reason). The paper's open-loop simulations are
+``--mode paper --max-effort 0`` (docs/reproduction.md).
+
 ``--objective`` (issue 7): ``paper_k`` (default) is the paper's two-stage method; ``min_time``
-(shortest move under |tau1| <= --max-effort, default limits.max_effort_n; 0 = none) and
+(shortest move under |tau1| <= --max-effort, default limits.max_effort_n) and
 ``min_effort`` (least integral of tau1^2 at --duration; default with --case: the paper's total
 maneuver time of that case, paper.final_s, else direct.duration_s) run the direct planner from
 the start state (no stage 1; docs/direct.md). The summary's ``objective``, ``duration_s``
@@ -81,7 +86,10 @@ def register(subparsers: Any) -> None:
                         help="paper_k: the paper's two-stage method (default); min_time / "
                              'min_effort: the direct planner (issue 7)')
     parser.add_argument('--max-effort', type=float, metavar='N', default=None,
-                        help='direct objectives: bound on |tau1| (default limits.max_effort_n)')
+                        help='the force bound |tau1| <= N of this run, every objective: the '
+                             "controller's saturation (stage 1 included), the plan and the "
+                             're-plans (default limits.max_effort_n, shipped 2 N; 0 = none, '
+                             "as in the paper's simulations)")
     parser.add_argument('--duration', type=float, metavar='S', default=None,
                         help="min_effort: the move's duration (default: the case's "
                              'paper.final_s, else direct.duration_s)')
@@ -124,7 +132,8 @@ def run(args: argparse.Namespace) -> int:
     for name in ('control_period', 'hold', 'dt', 'plan_latency', 'max_effort', 'duration'):
         value = getattr(args, name)
         if value is not None and not (math.isfinite(value) and value >= 0.0
-                                      and (value > 0.0 or name in ('hold', 'plan_latency'))):
+                                      and (value > 0.0 or name in ('hold', 'plan_latency',
+                                                                'max_effort'))):
             parser.error(f'--{name.replace("_", "-")} must be a positive number, got {value}')
 
     from pr_robot_control.correction import load_correction
@@ -144,6 +153,13 @@ def run(args: argparse.Namespace) -> int:
             direct_params = load_direct_params(args.params)
     except (ValueError, FileNotFoundError) as exc:
         parser.error(f'bad parameters file: {exc}')
+    if args.max_effort is not None:   # the run's one force bound, for every reader
+        from dataclasses import replace
+        gains = replace(gains, max_effort=args.max_effort)
+        planner_params = replace(planner_params, max_effort=args.max_effort)
+        correction = replace(correction, max_effort=args.max_effort)
+        if direct_params is not None:
+            direct_params = replace(direct_params, max_effort_n=args.max_effort)
     try:
         plant = robot.scaled(**parse_factors(args.plant))
     except ValueError as exc:

@@ -10,9 +10,9 @@ with that noise, for the same seeds. Prints one JSON object per run (``--jsonl``
 of the final errors |q2 − q2_goal| (rad) and |q̇2| (rad/s) at tf, median and worst over the
 seeds.
 
-``--max-effort N`` bounds the stage-2 force the plans may ask for: the DE planner's
-``max_effort`` and the re-plan bound (``correction.max_effort``), in the corrected mode only
-(the paper mode stays as published, unbounded); the law itself is not saturated.
+``--max-effort N`` is the runs' force bound (default: the config's ``limits.max_effort_n``,
+shipped 2 N; 0 = none): the controller's saturation, the DE planner's ``max_effort`` and the
+re-plan bound (``correction.max_effort``), in every mode.
 ``--latency S``: the corrected mode's run-ahead (``correction.latency_s``: a re-plan from the
 state at t takes effect at t + S).
 
@@ -61,7 +61,7 @@ from pr_robot_model.params import CORRECTION_MODES
 
 #: Record keys that measure the host (wall and CPU time of the re-plans): they differ between
 #: two runs of the same job; every other value of a record is a function of the job alone.
-TIMING_KEYS = ('replan_max_wall_s', 'replan_max_cpu_s')
+TIMING_KEYS = ('replan_max_wall_s', 'replan_max_cpu_s', 'replan_median_wall_s')
 
 #: Distributions whose versions every worker must share with this machine (with Python and the
 #: suite's source, :func:`environment`).
@@ -170,17 +170,20 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
     from pr_robot_planner.de_planner import load_planner_params
     path = job.get('params_file')
     robot = load_robot(path)
-    case = load_cases(job.get('cases_file'))[job['case']]
+    # a job names a case of the cases file, or carries its own start and target (a pair)
+    case = job if 'x0' in job else load_cases(job.get('cases_file'))[job['case']]
     planner, correction = load_planner_params(path), load_correction(path)
     # a plan that does not depend on the machine's speed: DE ends by its own rules, not by
     # the wall-time budget (the suite's plans take well under 2 s unloaded)
     planner = replace(planner, time_budget_s=max(planner.time_budget_s, 60.0))
-    if job.get('max_effort') is not None and job['mode'] == 'corrected':
+    gains = load_gains(path)
+    if job.get('max_effort') is not None:   # the runs' one force bound, for every reader
+        gains = replace(gains, max_effort=job['max_effort'])
         planner = replace(planner, max_effort=job['max_effort'])
         correction = replace(correction, max_effort=job['max_effort'])
     if job.get('latency') is not None:
         correction = replace(correction, latency_s=job['latency'])
-    res = simulate(case['x0'], case['target'], robot, load_gains(path), planner, 0,
+    res = simulate(case['x0'], case['target'], robot, gains, planner, 0,
                    control_period=job['control_period'], hold_s=job['hold'], case=job['case'],
                    mode=job['mode'], correction=correction,
                    plant=robot.scaled(**job['factors']), noise_std=job['noise'],
@@ -193,6 +196,9 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
             'dq2': None if err['dq2'] is None else abs(err['dq2']),
             'q1_error': None if err['q1'] is None else abs(err['q1']),
             'stage2_max_force': summary['stage2']['max_abs_force'],
+            'stage1_max_force': summary['stage1']['max_abs_force'],
+            'peak_force_n': summary['peak_force_n'],
+            'replan_median_wall_s': summary.get('correction', {}).get('median_wall_s'),
             'stage1_s': summary['stage1']['end_s'],
             'tf_s': summary['stage2']['end_s'],
             'replans': summary.get('correction', {}).get('replans', 0),
@@ -250,6 +256,17 @@ def sweep(cases, params, errors, noise, seeds, modes, control_period, hold, work
     """
     jobs = make_jobs(cases, params, errors, noise, seeds, modes, control_period, hold,
                      params_file, combined, max_effort, latency)
+    return run_jobs(jobs, workers, on_record, scheduler, connect_timeout, on_progress)
+
+
+def run_jobs(jobs: list[dict[str, Any]], workers: int, on_record=None,
+             scheduler: Optional[str] = None, connect_timeout: float = 10.0,
+             on_progress: Optional[Callable[[int, int], None]] = None) -> list[dict[str, Any]]:
+    """
+    Run the jobs of :func:`make_jobs` (or like them: a job with ``x0`` and ``target`` runs
+    that move instead of a case; bench/robustness_bench.py) as :func:`sweep` does; return the
+    records in job order.
+    """
     records: list[Optional[dict[str, Any]]] = [None] * len(jobs)
     done = 0
 
