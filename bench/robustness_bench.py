@@ -40,7 +40,7 @@ import numpy as np
 from pr_robot_bringup.verb.sweep import format_table, run_jobs, sweep, table
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from reach_bench import draw_pairs, SEED as PAIR_SEED  # noqa: E402  (the one pair generator)
+from reach_bench import draw_pairs, SEED as PAIR_SEED  # noqa: E402, I001  (one pair generator)
 
 #: the plant conditions of issue 13: label -> factors of the simulated robot
 PLANTS = {'nominal': {}, **{f'{n} {e:+d} %': {n: 1.0 + e / 100.0}

@@ -90,7 +90,7 @@ class PlannerParams:
     w_max_bounded: float = field(default=20.0, metadata={
         'doc': 's, longest pulse when a force bound is set (max_effort > 0; used when above '
                'w_max): a bounded plan needs long, gentle pulses (peak T̈r = 324 |B| / w², eq. 7; '
-               '2 N needs w up to ~20 s for the paper\'s cases, issue 13)',
+               "2 N needs w up to ~20 s for the paper's cases, issue 13)",
         'range': (1e-3, 1e3)})
     goal_turns: int = field(default=1, metadata={
         'doc': 'equivalent goals q2d + 2πn tried: the nearest to the start angle ± this many',

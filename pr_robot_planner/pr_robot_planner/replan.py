@@ -15,8 +15,9 @@ definitions of eq. 4-7, 9-10 and 21, compiled by :func:`pr_robot_model.jit.kerne
     r(p) = [q2(tf) − q2_goal, q̇2(tf)] = 0                                          (eq. 8)
 
 — or rather, by default (``at_rest``), the same two residuals of the link's state *once the
-hold has brought the slider to rest at q1d* (:func:`rest_residuals`) — for a chosen subset of the trajectory's parameters p = (B1, B2, tm, tf) by damped
-Gauss-Newton (minimum-norm steps in scaled coordinates, forward-difference Jacobian),
+hold has brought the slider to rest at q1d* (:func:`rest_residuals`) — for a chosen subset
+of the trajectory's parameters p = (B1, B2, tm, tf) by damped Gauss-Newton (minimum-norm
+steps in scaled coordinates, forward-difference Jacobian),
 starting from the trajectory being tracked and from the measured state x(t) at trajectory
 time t. The new parameters take effect at ``t_apply`` ≥ t (default t): between t and t_apply
 the old ones are tracked, so a re-plan can be computed ahead of the instant it is applied.
