@@ -16,7 +16,8 @@ state, with the controller's sampling and the full 4-state model included
 The new reference replaces the old on the same clock (:meth:`TwoStageController.replace_
 trajectory`). The re-plans solve for the link's state once the hold has stopped the slider
 (:func:`pr_robot_planner.replan.rest_residuals`), so the link stays at the goal through the
-hold. ``corrected`` is the shipped default (issue 13); mode ``paper`` does nothing (the paper's
+hold (with ``controller.hold_s`` = 0 the move ends at tf and they solve eq. 8 at tf).
+``corrected`` is the shipped default (issue 13); mode ``paper`` does nothing (the paper's
 open loop, reproducible: ``--mode paper``).
 
 For a shell (the controller node or :mod:`pr_robot_control.offline`): build the controller
@@ -381,7 +382,10 @@ class Corrector:
         args = (traj, est.copy(), tt, ctl.q2_goal, self.robot, self.gains.p2, self.gains.d2)
         kwargs = dict(free=free, max_effort=self.gains.max_effort, period=self.period,
                       dt=p.dt_s, t_apply=ta, tol=p.tol, max_iter=p.max_iter,
-                      plant=self.plant_model(), effort_limit=self.effort_limit)
+                      plant=self.plant_model(), effort_limit=self.effort_limit,
+                      # the move ends at the end of the hold: aim at the link's state once
+                      # the hold has stopped the slider (without a hold: at tf, eq. 8)
+                      at_rest=ctl.hold_s > 0.0)
         self._next = tt + max(p.replan_period_s, self.latency)
         if hold and self.executor is not None:
             self._pending = (ta, self.executor.submit(refine_trajectory, *args, **kwargs))

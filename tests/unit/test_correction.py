@@ -1,5 +1,6 @@
 """Tests of the stage-2 correction (issue 7): sampled-loop shooting, re-planning, modes."""
 
+from dataclasses import replace
 import math
 
 import numpy as np
@@ -17,8 +18,10 @@ from pr_robot_planner.sech_trajectory import SechTrajectory
 import pytest
 
 ROBOT = load_robot()
-GAINS = load_gains()
-PLANNER = load_planner_params(None)
+# issue 7's conditions: no force bound unless a test sets one (the shipped 2 N is issue 13's,
+# tests/unit/test_defaults_land.py)
+GAINS = replace(load_gains(), max_effort=0.0)
+PLANNER = replace(load_planner_params(None), max_effort=0.0)
 CASES = load_cases()
 
 
@@ -95,7 +98,7 @@ def test_corrector_and_stage_machine_contract():
     ctl = TwoStageController(ROBOT, GAINS)
     traj = SechTrajectory(q1d=0.0, b1=0.3, b2=-0.4, tm=5.0, tf=11.0)
     assert not ctl.replace_trajectory(traj)          # idle: nothing to replace
-    paper = Corrector(ROBOT, GAINS, CorrectionParams())
+    paper = Corrector(ROBOT, GAINS, CorrectionParams(mode='paper'))
     assert not paper.enabled and paper.step(ctl, 0.0, np.zeros(4)) is None
     with pytest.raises(ValueError):
         CorrectionParams(mode='bogus')

@@ -16,8 +16,10 @@ from pr_robot_planner.sech_trajectory import SechTrajectory
 import pytest
 
 ROBOT = load_robot()
-GAINS = load_gains()
-PLANNER = load_planner_params(None)
+# issue 7's conditions: no force bound unless a test sets one (the shipped 2 N is issue 13's,
+# tests/unit/test_defaults_land.py)
+GAINS = replace(load_gains(), max_effort=0.0)
+PLANNER = replace(load_planner_params(None), max_effort=0.0)
 CASES = load_cases()
 CORRECTED = CorrectionParams(mode='corrected')
 

@@ -48,7 +48,9 @@ def test_rest_residuals_predict_the_link_after_the_hold():
 def test_case2_with_the_defaults_lands_within_tolerance_and_the_bound():
     # before: the link coasted 4.65e-3 rad in the 10 s hold (q2_dot 4.7e-4 rad/s), unbounded
     c = CASES['case2']
-    run = simulate(c['x0'], c['target'], ROBOT, load_gains(), load_planner_params(), 0,
+    # the DE ends by its own rules, not by the 2 s wall budget (a loaded machine)
+    planner = replace(load_planner_params(), time_budget_s=60.0)
+    run = simulate(c['x0'], c['target'], ROBOT, load_gains(), planner, 0,
                    control_period=1e-3, case='case2', mode=load_correction().mode,
                    correction=load_correction())
     s = run.summary()

@@ -168,11 +168,21 @@ def test_bad_arguments_raise(bad):
 
 
 # ------------------------------------------------------------------ with the real planner
+def _paper_gains():
+    """The loaded gains without the shipped 2 N bound: the paper's method, unbounded."""
+    return replace(load_gains(), max_effort=0.0)
+
+
+def _paper_planner():
+    """The loaded planner settings without the force bound (pulses 3-8 s, as published)."""
+    return replace(load_planner_params(None), time_budget_s=BUDGET_S, max_effort=0.0)
+
+
 def _run_case(args):
     name, seed, control_period = args
-    params = replace(load_planner_params(None), time_budget_s=BUDGET_S)
+    params = _paper_planner()
     res = offline.simulate(CASES[name]['x0'], CASES[name]['target'], load_robot(),
-                           load_gains(), params, seed, control_period=control_period,
+                           _paper_gains(), params, seed, control_period=control_period,
                            case=name, hold_s=1.0)
     return name, seed, res.reason, res.summary()
 
@@ -231,10 +241,10 @@ def test_arbitrary_moves_succeed_or_fail_clearly():
              for _ in range(4)]
     # sin q2 = 0 all along: the link cannot be moved at all (a documented limit).
     moves.append((np.array([0.0, 0.0, 0.0, 0.0]), np.array([0.5, 1.0])))
-    params = replace(load_planner_params(None), time_budget_s=BUDGET_S)
+    params = _paper_planner()
     outcomes = []
     for x0, target in moves:
-        res = offline.simulate(x0, target, ROBOT, load_gains(), params, seed=1, hold_s=0.5)
+        res = offline.simulate(x0, target, ROBOT, _paper_gains(), params, seed=1, hold_s=0.5)
         s = res.summary()
         check_summary_shape(s)
         if res.success:

@@ -45,14 +45,17 @@ def test_sweep_is_a_subcommand():
     assert not args.combined and args.max_effort == 20.0 and args.latency == 0.5
 
 
-def test_sweep_bounds_only_the_corrected_mode_and_passes_the_latency():
+def test_sweep_bounds_every_mode_and_passes_the_latency():
     from pr_robot_bringup.verb.sweep import run_one
     job = {'case': 'case2', 'label': 'nominal', 'factors': {}, 'noise': 0.0, 'noise_seed': 0,
            'control_period': 1e-3, 'hold': 0.0, 'max_effort': 10.0, 'latency': 0.5}
     corrected = run_one({**job, 'mode': 'corrected'})
     assert corrected['success'] and corrected['stage2_max_force'] <= 10.0
     assert corrected['latency_s'] == 0.5 and corrected['replan_max_sims'] >= 1
-    paper = run_one({**job, 'mode': 'paper'})      # the published method, unbounded
+    # issue 13: --max-effort is the runs' one bound, the paper mode's plan and saturation too
+    bounded = run_one({**job, 'mode': 'paper'})
+    assert bounded['peak_force_n'] <= 10.0 + 1e-9
+    paper = run_one({**job, 'mode': 'paper', 'max_effort': 0.0})   # as published, unbounded
     # reaches DONE but misses q2 at 1 ms (issue 13: -2.0e-2 rad at tf, the end here)
     assert paper['error_name'] == 'GOAL_TOLERANCE_VIOLATED' and not paper['success']
     assert paper['stage2_max_force'] > 10.0
