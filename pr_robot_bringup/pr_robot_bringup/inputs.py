@@ -109,7 +109,7 @@ SCHEMA_BOUNDS: dict[str, Schema] = {
     'latency': Schema('pr_robot_control.correction', 'CorrectionParams', 'latency_s',
                       'correction.latency_s', 's'),
     'max_effort': Schema('pr_robot_model.params', 'ForceLimit', 'max_effort_n',
-                         'limits.max_effort_n', 'N', lo_open=True),
+                         'limits.max_effort_n', 'N'),   # 0 = none
     'duration': Schema('pr_robot_planner.direct_planner', 'DirectParams', 'duration_s',
                        'direct.duration_s', 's'),
     'seed': Schema('pr_robot_planner.de_planner', 'PlannerParams', 'seed', 'planner.seed'),

@@ -1,5 +1,6 @@
 """Tests of the stage-2 correction (issue 7): sampled-loop shooting, re-planning, modes."""
 
+from dataclasses import replace
 import math
 
 import numpy as np
@@ -17,8 +18,10 @@ from pr_robot_planner.sech_trajectory import SechTrajectory
 import pytest
 
 ROBOT = load_robot()
-GAINS = load_gains()
-PLANNER = load_planner_params(None)
+# issue 7's conditions: no force bound unless a test sets one (the shipped 2 N is issue 13's,
+# tests/unit/test_defaults_land.py)
+GAINS = replace(load_gains(), max_effort=0.0)
+PLANNER = replace(load_planner_params(None), max_effort=0.0)
 CASES = load_cases()
 
 
@@ -80,7 +83,8 @@ def test_refine_recovers_a_perturbed_trajectory():
                                  GAINS.d2)[0]
     goal, x2 = end[1], x.copy()
     x2[1] += 0.01  # the link measured off its predicted path: re-plan (B2, tf) from there
-    res = refine_trajectory(base, x2, 0.0, goal, ROBOT, GAINS.p2, GAINS.d2)
+    # the residual at tf, eq. (8), which this test checks against the shooting
+    res = refine_trajectory(base, x2, 0.0, goal, ROBOT, GAINS.p2, GAINS.d2, at_rest=False)
     assert res.k_before > 1e-3
     assert res.improved and res.k < 1e-5
     assert res.trajectory.b1 == base.b1 and res.trajectory.tm == base.tm
@@ -94,7 +98,7 @@ def test_corrector_and_stage_machine_contract():
     ctl = TwoStageController(ROBOT, GAINS)
     traj = SechTrajectory(q1d=0.0, b1=0.3, b2=-0.4, tm=5.0, tf=11.0)
     assert not ctl.replace_trajectory(traj)          # idle: nothing to replace
-    paper = Corrector(ROBOT, GAINS, CorrectionParams())
+    paper = Corrector(ROBOT, GAINS, CorrectionParams(mode='paper'))
     assert not paper.enabled and paper.step(ctl, 0.0, np.zeros(4)) is None
     with pytest.raises(ValueError):
         CorrectionParams(mode='bogus')

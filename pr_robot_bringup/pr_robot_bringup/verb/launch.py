@@ -194,9 +194,18 @@ def run_launch(args: argparse.Namespace) -> int:
     for name, value in (('--duration', args.duration), ('--max-effort', args.max_effort)):
         if value is not None and args.objective in (None, 'paper_k'):
             parser.error(f'{name} needs --objective min_time or min_effort')
-    if args.latency is not None and args.correction != 'corrected':
+    # the mode the controller will run: --correction, else the parameters file's (shipped:
+    # corrected, issue 13)
+    correction_mode = args.correction
+    if correction_mode is None:
+        from pr_robot_control.correction import load_correction
+        try:
+            correction_mode = load_correction(args.params).mode
+        except (ValueError, FileNotFoundError) as exc:
+            parser.error(f'bad parameters file: {exc}')
+    if args.latency is not None and correction_mode != 'corrected':
         parser.error('--latency needs --correction corrected')
-    if args.correction == 'corrected' and args.mode == 'realtime':
+    if correction_mode == 'corrected' and args.mode == 'realtime':
         if args.latency is None:
             args.latency = REALTIME_LATENCY_S   # re-plans run ahead in the controller's worker
         elif args.latency <= 0.0:

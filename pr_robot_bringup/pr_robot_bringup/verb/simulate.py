@@ -10,8 +10,13 @@ Examples::
     pr-robot simulate --case case3 --objective min_time --control-period 0.001 --json
     pr-robot simulate --case case2 --objective min_effort --control-period 0.001 --json
 
+``--max-effort N`` is the run's force bound for every objective (default limits.max_effort_n,
+shipped 2 N; 0 = none): the controller saturates at it, plans and re-plans keep within it, and
+a plan that cannot fails (PLAN_FAILED, with the reason). The paper's open-loop simulations are
+``--mode paper --max-effort 0`` (docs/reproduction.md).
+
 ``--objective`` (issue 7): ``paper_k`` (default) is the paper's two-stage method; ``min_time``
-(shortest move under |tau1| <= --max-effort, default limits.max_effort_n; 0 = none) and
+(shortest move under |tau1| <= --max-effort, default limits.max_effort_n) and
 ``min_effort`` (least integral of tau1^2 at --duration; default with --case: the paper's total
 maneuver time of that case, paper.final_s, else direct.duration_s) run the direct planner from
 the start state (no stage 1; docs/direct.md). The summary's ``objective``, ``duration_s``
@@ -83,8 +88,10 @@ def register(subparsers: Any) -> None:
         help="paper_k: the paper's two-stage method (default); min_time / min_effort: the "
              'direct planner (issue 7)')
     ranged(arg('--max-effort', type=float, metavar='N', default=None,
-               help='direct objectives: bound on |tau1| of the plan, its re-plans and the '
-                    "controller's saturation (default limits.max_effort_n)"))
+               help='the force bound |tau1| <= N of this run, every objective: the '
+                    "controller's saturation (stage 1 included), the plan and the re-plans "
+                    "(default limits.max_effort_n, shipped 2 N; 0 = none, as in the paper's "
+                    'simulations)'))
     ranged(arg('--duration', type=float, metavar='S', default=None,
                help="min_effort: the move's duration (default: the case's paper.final_s, else "
                     'direct.duration_s)'))
@@ -161,6 +168,13 @@ def run(args: argparse.Namespace) -> int:
             direct_params = load_direct_params(args.params)
     except (ValueError, OSError) as exc:
         parser.error(params_error(args.params, exc))
+    if args.max_effort is not None:   # the run's one force bound, for every reader
+        from dataclasses import replace
+        gains = replace(gains, max_effort=args.max_effort)
+        planner_params = replace(planner_params, max_effort=args.max_effort)
+        correction = replace(correction, max_effort=args.max_effort)
+        if direct_params is not None:
+            direct_params = replace(direct_params, max_effort_n=args.max_effort)
     try:
         check_move_args(args, case, x0, target)
         plant = robot.scaled(**parse_factors(args.plant))
@@ -173,10 +187,6 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         _check_plot_path(parser, args.plot)
     mode = args.mode or correction.mode   # direct objectives too: re-plans of the spline
-    if args.objective != 'paper_k' and args.max_effort:
-        # one force bound: the direct plan, its re-plans and the controller's saturation
-        from dataclasses import replace
-        gains = replace(gains, max_effort=float(args.max_effort))
 
     result = simulate(x0, target, robot, gains, planner_params, args.seed, dt=args.dt,
                       control_period=args.control_period, hold_s=args.hold, case=case,
