@@ -31,8 +31,8 @@ test: setup
 	if [[ $$rc == 5 ]]; then echo 'make test: FAILED: pytest collected no tests' >&2; exit 1; fi; \
 	exit $$rc
 
-# Benchmark-only dependencies (CasADi + IPOPT for bench/collocation_bench.py); the product
-# set-up (`make setup`) does not need them.
+# Benchmark-only dependencies (bench/requirements.txt; CasADi + IPOPT, which the product
+# set-up `make setup` also installs since the direct planner uses it, issue 15).
 bench-setup: setup
 	$(VENV)/bin/pip install -r bench/requirements.txt -c constraints.txt
 

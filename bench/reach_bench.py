@@ -15,12 +15,23 @@ counts as solved when the move reaches DONE with |q2(tf) − q2_goal| ≤ 1e-3 r
 method (stage-1 PD, DE over two sech pulses, default planner settings) runs on the same pairs
 at the same sampling, for comparison.
 
-Run: ``nice -n 19 python bench/reach_bench.py [--seed 2026] [--pairs 20] [--paper] [--json F]``.
+With ``--methods shooting collocation`` both local solves of the direct planner
+(``DirectParams.method``: issue 7's Gauss-Newton SQP + SLSQP, issue 15's CasADi/IPOPT
+collocation) run on the same pairs in one run (plan wall median / max, reached count);
+``--cases`` adds the paper's cases 1-3 (min_effort at their ``paper.final_s``); ``--optimum``
+also solves the free-force optimal control problem of ``bench/collocation_bench.py`` (CasADi,
+150 intervals, all goals from the straight line and from the plan) for every row and reports
+the ratio plan / optimum (duration for min_time, ∫τ1² for min_effort); ``--objective both``
+runs min_time and min_effort.
+
+Run: ``nice -n 19 python bench/reach_bench.py [--seed 2026] [--pairs 20] [--paper] [--json F]
+[--methods shooting collocation] [--cases] [--optimum] [--objective both]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import statistics
@@ -34,7 +45,7 @@ from pr_robot_control.offline import simulate
 from pr_robot_planner import direct_planner
 from pr_robot_planner.de_planner import load_planner_params
 from pr_robot_planner.direct_planner import load_direct_params
-from pr_robot_model.params import load_robot
+from pr_robot_model.params import load_cases, load_robot
 
 SEED = 2026
 TOL = 1e-3
@@ -57,11 +68,12 @@ def draw_pairs(seed: int, count: int) -> tuple[list[tuple[list[float], list[floa
     return pairs, excluded
 
 
-def run_pair(x0, target, objective, robot, gains, planner_params, direct_params, seed):
+def run_pair(x0, target, objective, robot, gains, planner_params, direct_params, seed,
+             duration_s=None):
     """Run one move offline at 1 ms held force; return a row of figures."""
     result = simulate(x0, target, robot, gains, planner_params, seed, dt=1e-3,
                       control_period=1e-3, hold_s=1.0, objective=objective,
-                      direct_params=direct_params,
+                      direct_params=direct_params, duration_s=duration_s,
                       max_effort_n=None if objective == 'paper_k' else BOUND_N)
     summary = result.summary()
     err = summary['final']['error']
@@ -77,7 +89,32 @@ def run_pair(x0, target, objective, robot, gains, planner_params, direct_params,
         'duration_s': summary['duration_s'], 'effort_n2s': summary['effort_n2s'],
         'peak_force_n': summary['peak_force_n'], 'error': err,
         'q2_goal': summary['plan']['q2_goal'],
+        'plan_duration_s': None if plan is None else float(plan.duration_s),
+        'plan_effort_n2s': None if plan is None else float(plan.effort_n2s),
+        'method': getattr(plan, 'method', ''), 'plan': plan,
     }
+
+
+def optimum(x0, target, objective, duration_s, plans, robot, gains, direct_params):
+    """
+    The free-force OCP optimum (``bench/collocation_bench.py``, 150 intervals) on the goals of
+    ``plans``, each from the straight line and from the plans; None if every solve failed.
+    """
+    import collocation_bench as cb
+    f = cb.model(robot)
+    tf = None if objective == 'min_time' else duration_s or direct_params.duration_s
+    best = None
+    ok = [p for p in plans if p is not None and p.success]
+    for goal in sorted({p.q2_goal for p in ok}):
+        guesses = [None] + [cb.guess_from_plan(p, x0, robot, gains, 150) for p in ok
+                            if p.q2_goal == goal]
+        for guess in guesses:
+            res = cb.solve_ocp(f, x0, [target[0], goal, 0.0, 0.0], 150, objective, tf, guess)
+            if res is None:
+                continue
+            key = res['T'] if objective == 'min_time' else res['effort']
+            best = key if best is None else min(best, key)
+    return best
 
 
 def _fmt(v, spec='.2e'):
@@ -89,46 +126,102 @@ def main(argv=None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--seed', type=int, default=SEED, help='pair RNG seed')
     parser.add_argument('--pairs', type=int, default=20)
-    parser.add_argument('--objective', choices=direct_planner.OBJECTIVES, default='min_time')
+    parser.add_argument('--objective', choices=direct_planner.OBJECTIVES + ('both',),
+                        default='min_time')
+    parser.add_argument('--methods', nargs='+', default=None,
+                        help="direct planner local solves: shooting, collocation, or "
+                             "collocation:S (refine_spans S; collocation:0 = no refinement); "
+                             "default: the config's direct.method")
+    parser.add_argument('--cases', action='store_true', help="also the paper's cases 1-3")
+    parser.add_argument('--optimum', action='store_true',
+                        help='also the free-force OCP optimum (CasADi) and the ratio')
     parser.add_argument('--paper', action='store_true', help="also run the paper's method")
     parser.add_argument('--json', metavar='FILE', help='write all rows as JSON')
     args = parser.parse_args(argv)
     robot, gains = load_robot(), load_gains()
     planner_params, direct_params = load_planner_params(), load_direct_params()
     direct_planner.warm_up()
+    for method in args.methods or [direct_params.method]:
+        if method.startswith('collocation'):
+            # the NLPs are built once per process (the planner node does it before serving)
+            fine = int(method.split(':')[1]) if ':' in method else direct_params.refine_spans
+            direct_planner.warm_up_collocation(
+                dataclasses.replace(direct_params, refine_spans=fine), robot, gains.p2,
+                gains.d2)
     pairs, excluded = draw_pairs(args.seed, args.pairs)
+    jobs = [(f'pair {i:2d}', x0, target, None) for i, (x0, target) in enumerate(pairs)]
+    if args.cases:
+        for name, case in load_cases().items():
+            jobs.append((name, list(case['x0']), list(case['target']),
+                         case['paper']['final_s']))
+    objectives = (list(direct_planner.OBJECTIVES) if args.objective == 'both'
+                  else [args.objective])
+    methods = args.methods or [direct_params.method]
+    variants = [(o, m) for o in objectives for m in methods]
+    if args.paper:
+        variants.append(('paper_k', 'paper'))
     rows = []
-    methods = [args.objective] + (['paper_k'] if args.paper else [])
-    for i, (x0, target) in enumerate(pairs):
-        for method in methods:
+    for label, x0, target, case_t in jobs:
+        plans: dict[str, list] = {}
+        for objective, method in variants:
+            if method == 'paper':
+                params = direct_params
+            elif ':' in method:
+                params = dataclasses.replace(direct_params, method=method.split(':')[0],
+                                             refine_spans=int(method.split(':')[1]))
+            else:
+                params = dataclasses.replace(direct_params, method=method)
+            duration = case_t if objective == 'min_effort' else None
             t0 = time.perf_counter()
-            row = run_pair(x0, target, method, robot, gains, planner_params, direct_params, 0)
-            row['pair'] = i
+            row = run_pair(x0, target, objective, robot, gains, planner_params, params, 0,
+                           duration_s=duration)
+            row['pair'], row['variant'] = label, f'{objective}/{method}'
             row['run_wall_s'] = time.perf_counter() - t0
+            plans.setdefault(objective, []).append(row.pop('plan'))
             rows.append(row)
             err = row['error']
-            print(f"pair {i:2d} {method:10s} x0=({x0[0]:+.3f}, {x0[1]:+.3f}) "
+            print(f"{label:7s} {row['variant']:22s} x0=({x0[0]:+.3f}, {x0[1]:+.3f}) "
                   f"target=({target[0]:+.3f}, {target[1]:+.3f}) solved={row['solved']} "
                   f"T={_fmt(row['duration_s'], '.3f')} s E={_fmt(row['effort_n2s'], '.4g')} "
                   f"peak={_fmt(row['peak_force_n'], '.3f')} N "
-                  f"plan={_fmt(row['plan_wall_s'], '.2f')} s err q1={_fmt(err['q1'])} q2={_fmt(err['q2'])} dq2={_fmt(err['dq2'])}"
+                  f"plan={_fmt(row['plan_wall_s'], '.2f')} s "
+                  f"err q1={_fmt(err['q1'])} q2={_fmt(err['q2'])} dq2={_fmt(err['dq2'])} "
+                  f"{row['method']}"
                   + (f" reason={row['reason']!r}" if not row['done'] else ''),
                   file=sys.stderr, flush=True)
+        for objective in (objectives if args.optimum else []):
+            best = optimum(x0, target, objective,
+                           case_t if objective == 'min_effort' else None, plans[objective],
+                           robot, gains, direct_params)
+            for row in rows:
+                if row['pair'] == label and row['objective'] == objective:
+                    value = (row['plan_duration_s'] if objective == 'min_time'
+                             else row['plan_effort_n2s'])
+                    row['optimum'] = best
+                    row['ratio'] = (value / best if best and value is not None
+                                    and math.isfinite(value) else None)
+                    print(f"{label:7s} {row['variant']:22s} optimum={_fmt(best, '.5g')} "
+                          f"ratio={_fmt(row['ratio'], '.4f')}", file=sys.stderr, flush=True)
     print(f'seed {args.seed}: {len(pairs)} pairs, {excluded} excluded as unreachable '
-          '(|sin q2| < 1e-6 at rest)')
-    print('| method | solved | done | median plan s | max plan s | median T s | median |q2 err| |')
-    print('|---|---|---|---|---|---|---|')
-    for method in methods:
-        sel = [r for r in rows if r['objective'] == method]
+          '(|sin q2| < 1e-6 at rest)' + (' + cases 1-3' if args.cases else ''))
+    print('| objective / method | solved | done | median plan s | max plan s | median T s | '
+          'median |q2 err| | ratio to optimum median / max | fallbacks |')
+    print('|---|---|---|---|---|---|---|---|---|')
+    for objective, method in variants:
+        sel = [r for r in rows if r['variant'] == f'{objective}/{method}']
         walls = [r['plan_wall_s'] for r in sel if r['plan_wall_s'] is not None]
         durations = [r['duration_s'] for r in sel if r['duration_s'] is not None]
         q2e = [abs(r['error']['q2']) for r in sel if r['error']['q2'] is not None]
-        print(f"| {method} | {sum(r['solved'] for r in sel)}/{len(sel)} | "
+        ratios = [r['ratio'] for r in sel if r.get('ratio') is not None]
+        fallbacks = sum('fallback' in (r['method'] or '') for r in sel)
+        print(f"| {objective} / {method} | {sum(r['solved'] for r in sel)}/{len(sel)} | "
               f"{sum(r['done'] for r in sel)}/{len(sel)} | "
               f"{_fmt(statistics.median(walls) if walls else None, '.2f')} | "
               f"{_fmt(max(walls) if walls else None, '.2f')} | "
               f"{_fmt(statistics.median(durations) if durations else None, '.2f')} | "
-              f"{_fmt(statistics.median(q2e) if q2e else None)} |")
+              f"{_fmt(statistics.median(q2e) if q2e else None)} | "
+              + (f"{statistics.median(ratios):.4f} / {max(ratios):.4f}" if ratios else '-')
+              + f' | {fallbacks} |')
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as stream:
             json.dump({'seed': args.seed, 'excluded': excluded, 'rows': rows}, stream, indent=1)

@@ -136,8 +136,18 @@ pr_planner:
       max_iter: 200           # iterations per local solve
       rtol: 1.0e-06           # local solve stops below this relative objective decrease
       polish_iter: 8          # Gauss-Newton iterations on the sampled loop
-      time_budget_s: 10.0     # s, wall-time budget of one plan
+      time_budget_s: 10.0     # s, wall-time budget of one plan (collocation: only a cap; a plan
+                              # past it fails with the reason)
       seed: 0                 # default RNG seed
+      # Local solve (issue 15): collocation = CasADi/IPOPT multiple shooting over (tf, c) and
+      # the loop's states from the DE swing, then the sampled-loop polish; a fixed amount of
+      # work (counts, not wall time), so the same request gives the same plan at any load.
+      # IPOPT failing everywhere falls back to shooting (DirectPlan.method says which).
+      method: collocation     # collocation or shooting (issue 7's Gauss-Newton SQP + SLSQP)
+      refine_spans: 0         # collocation: solve once more on this many spans; 0 = off
+      ipopt_starts: 1         # collocation: IPOPT solves from this many accepted DE swings
+      ipopt_max_iter: 200     # collocation: IPOPT iterations per solve at most
+      ipopt_tol: 1.0e-08      # collocation: IPOPT tol
     # Node-only keys of pr_planner (planner_node.py, docs/nodes.md). Schema: PlannerNodeParams.
     node:
       workers: 2             # plans that run at once (threads); further requests queue (FIFO)

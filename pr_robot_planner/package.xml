@@ -15,6 +15,9 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+  <!-- CasADi + IPOPT (direct plans by collocation, issue 15); no Ubuntu package: the rosdep
+       pip key, installed by make setup from requirements.txt (pinned in constraints.txt) -->
+  <exec_depend>python3-casadi-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -47,7 +47,7 @@ mapfile -t pkg_files < <(for p in "${PKGS[@]}"; do
 RECIPE_VENV=1
 RECIPE_FIXUP=1
 RECIPE_INTERFACES=1
-RECIPE_PACKAGES=4
+RECIPE_PACKAGES=5
 key_venv=$(hash_text "$RECIPE_VENV $py_id $(hash_files constraints.txt requirements*.txt)")
 key_fixup=$(hash_text "$RECIPE_FIXUP $key_venv $(hash_files tools/fix_ros_wheels.py)")
 key_interfaces=$(hash_text "$RECIPE_INTERFACES $key_fixup $(hash_files "${msg_files[@]}")")

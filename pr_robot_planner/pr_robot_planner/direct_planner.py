@@ -162,6 +162,21 @@ class DirectParams:
         'doc': 's, wall-time budget of one plan (new starts stop after it)',
         'range': (1e-3, 3600.0)})
     seed: int = field(default=0, metadata={'doc': 'default RNG seed', 'range': (0, 2 ** 32 - 1)})
+    method: str = field(default='collocation', metadata={
+        'doc': "local solve: 'collocation' (CasADi + IPOPT multiple shooting over (tf, c) and "
+               "the states, issue 15; falls back to 'shooting' if IPOPT fails) or 'shooting' "
+               '(the Gauss-Newton SQP + SLSQP of issue 7)', 'choices': ('collocation', 'shooting')})
+    refine_spans: int = field(default=0, metadata={
+        'doc': 'collocation: solve once more on this many spans (a multiple of spans, from '
+               'the exact refinement of the best shape); 0 = off', 'range': (0, MAX_SPANS)})
+    ipopt_starts: int = field(default=1, metadata={
+        'doc': "collocation: IPOPT solves from this many accepted DE shapes (best kept)",
+        'range': (1, 100)})
+    ipopt_max_iter: int = field(default=200, metadata={
+        'doc': 'collocation: IPOPT iterations per solve at most (a fixed amount of work)',
+        'range': (1, 100000)})
+    ipopt_tol: float = field(default=1e-8, metadata={
+        'doc': 'collocation: IPOPT tolerance (tol)', 'range': (1e-14, 1.0)})
 
 
 def load_direct_params(path=None) -> DirectParams:
@@ -177,7 +192,8 @@ class DirectPlan:
     ``reference`` is a :class:`SplineTrajectory` (None on failure); ``parameters`` its flat
     parameters (layout named by ``family``); ``duration_s``, ``effort_n2s`` (∫τ1² dt, N² s),
     ``peak_force_n`` and ``cost`` (|q2(tf) − q2_goal| + |q̇2(tf)|) are of the sampled closed
-    loop; ``wall_s`` the planner's wall time.
+    loop; ``wall_s`` the planner's wall time; ``method`` the local solve used (``collocation``
+    with IPOPT's counts, or ``shooting``, with the reason when it was a fallback).
     """
 
     success: bool
@@ -194,6 +210,8 @@ class DirectPlan:
     evaluations: int = 0
     wall_s: float = 0.0
     seed: int = 0
+    #: how the plan was made: 'collocation (…)' or 'shooting' (with the reason of a fallback)
+    method: str = ''
 
     @property
     def tf(self) -> float:
@@ -292,6 +310,29 @@ def warm_up() -> float:
           4, 0, np.zeros(5))
     _loop(coef, 1.0, 0.0, 0.1, np.array([0.0, 0.5, 0.0, 0.0]), 1.0, 1.8, 1.0, 1.0, 0.5, 0.08,
           4, 1, np.zeros(5))
+    return time.perf_counter() - t0
+
+
+def warm_up_collocation(params: 'DirectParams', robot: RobotParams, p2: Optional[float] = None,
+                        d2: Optional[float] = None) -> float:
+    """
+    Build (and cache) the collocation NLPs of ``params`` for both objectives (~1 s each);
+    return the seconds it took (0 without CasADi). A process pays it once; the planner node
+    pays it before it serves (else the first direct plan does).
+    """
+    t0 = time.perf_counter()
+    try:
+        from pr_robot_planner import collocation
+    except ImportError:
+        return 0.0
+    p2 = TrackingGains.p2 if p2 is None else p2
+    d2 = TrackingGains.d2 if d2 is None else d2
+    for spans in {params.spans, params.refine_spans} - {0}:
+        for min_time in (True, False):
+            if collocation.build(robot=robot, p2=p2, d2=d2, spans=spans,
+                                 steps=params.grid_steps, min_time=min_time,
+                                 max_iter=params.ipopt_max_iter, tol=params.ipopt_tol) is None:
+                return 0.0
     return time.perf_counter() - t0
 
 
@@ -631,6 +672,105 @@ def _polish(problem: _Problem, c0: FloatArray, tf: float, tol: float, max_iter: 
     return c, ev
 
 
+def _collocation_candidates(x0, q1d, goal_arr, search: _Problem, miss, line, modes,
+                            objective: str, tf_req: Optional[float], tf_shape: float,
+                            params: DirectParams, robot: RobotParams, p2: float, d2: float,
+                            margin_bound: float, bound: float, rng, deadline: float,
+                            progress) -> tuple[list, str, bool]:
+    """
+    Phases 1-2 by collocation (issue 15): DE swings, then IPOPT (:mod:`.collocation`).
+
+    DE runs as in the shooting path but stops by its own counts only (``de_stop``, 25
+    generations without progress, ``de_generations``); from each accepted swing (k ≤
+    ``de_accept``) IPOPT solves the full problem (min_time: from the time-scaled duration
+    of the swing), until ``ipopt_starts`` solves succeeded or ``restarts`` DE runs are spent.
+    Returns (candidates (value, goal, tf, c) best first, a note on what IPOPT did, whether
+    the wall budget ran out). No candidate: the caller falls back to the shooting path.
+    """
+    from pr_robot_planner import collocation
+    min_time = objective == 'min_time'
+    out, failures, solves = [], 0, 0
+    best = math.inf
+    status = ''
+    for index in range(1, params.restarts + 1):
+        if time.perf_counter() > deadline:
+            return [], f'{solves} IPOPT solves, {failures} failed', True
+        amp = params.init_amplitude_m * (1.0 + (index - 1) // 2 * 0.5)
+        lo, hi = -amp * np.ones(params.modes), amp * np.ones(params.modes)
+        stall = {'best': math.inf, 'since': 0}
+
+        def on_generation(gen, _x, best_k, stall=stall):
+            if best_k < stall['best'] * 0.7:
+                stall['best'], stall['since'] = best_k, gen
+            return best_k <= params.de_stop or gen - stall['since'] > 25
+
+        amplitudes, k_best, _ = differential_evolution(
+            miss, lo, hi, 0.5, 0.7, 10 * params.modes, params.de_generations, rng,
+            on_generation)
+        if k_best <= params.de_accept:
+            c0 = line + amplitudes @ modes
+            ev = search.run(tf_shape, c0)
+            goal = float(goal_arr[np.argmin(np.abs(goal_arr - ev.end[1]))])
+            if min_time:
+                peak = float(np.max(np.abs(ev.forces)))
+                tf0 = min(max(tf_shape * math.sqrt(peak / margin_bound), params.min_duration_s),
+                          params.max_duration_s)
+            else:
+                tf0 = float(tf_req)
+            sol = collocation.solve(
+                x0, q1d, goal, tf0, c0, robot=robot, p2=p2, d2=d2, spans=params.spans,
+                steps=params.grid_steps, min_time=min_time, bound=margin_bound,
+                t_lo=params.min_duration_s, t_hi=params.max_duration_s,
+                max_iter=params.ipopt_max_iter, tol=params.ipopt_tol)
+            if sol is None:
+                return [], 'CasADi is not installed', False
+            solves += 1
+            if sol.success and np.all(np.isfinite(sol.c)):
+                effort = float(tf0 * np.sum(_node_weights(params.grid_steps) * sol.forces ** 2))
+                value = sol.tf if min_time else effort
+                out.append((value, goal, sol.tf, sol.c))
+                best = min(best, value)
+            else:
+                failures += 1
+                status = sol.status
+        if progress is not None:
+            progress(index, best)
+        if len(out) >= params.ipopt_starts:
+            break
+    out.sort(key=lambda v: v[0])
+    fine = params.refine_spans
+    if out and fine > params.spans and fine % params.spans == 0:
+        value, goal, tf, c = out[0]
+        c_fine = _refine(x0[0], q1d, c, fine)
+        sol = collocation.solve(
+            x0, q1d, goal, tf, c_fine, robot=robot, p2=p2, d2=d2, spans=fine,
+            steps=params.grid_steps, min_time=min_time, bound=margin_bound,
+            t_lo=params.min_duration_s, t_hi=params.max_duration_s,
+            max_iter=params.ipopt_max_iter, tol=params.ipopt_tol)
+        solves += 1
+        if sol is not None and sol.success and np.all(np.isfinite(sol.c)):
+            effort = float(tf * np.sum(_node_weights(params.grid_steps) * sol.forces ** 2))
+            out.insert(0, (sol.tf if min_time else effort, goal, sol.tf, sol.c))
+        else:
+            failures += 1
+    note = f'{solves} IPOPT solves, {failures} failed' + (f' ({status})' if status else '')
+    return out, note, False
+
+
+def _refine(q1s: float, q1d: float, c: FloatArray, spans: int) -> FloatArray:
+    """The free control points on ``spans`` uniform spans of the same spline (knot insertion)."""
+    coarse = span_coefficients(q1s, q1d, c)
+    u = (np.arange(8 * spans) + 0.5) / (8 * spans)
+    from pr_robot_planner.collocation import node_basis
+    pos_c, _, _ = node_basis(c.size + 1, u)
+    pos_f, _, _ = node_basis(spans, u)
+    del coarse
+    target = pos_c @ np.concatenate([[q1s] * CLAMPED, c, [q1d] * CLAMPED])
+    fixed = pos_f[:, :CLAMPED].sum(axis=1) * q1s + pos_f[:, -CLAMPED:].sum(axis=1) * q1d
+    return np.linalg.lstsq(pos_f[:, CLAMPED:-CLAMPED], target - fixed, rcond=None)[0]
+
+
+
 def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
                 robot: RobotParams, params: DirectParams, max_effort_n: Optional[float] = None,
                 duration_s: Optional[float] = None, control_period_s: float = 1e-3,
@@ -761,95 +901,115 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
             ends[:, 3])
         return np.nan_to_num(k, nan=1e9, posinf=1e9)
 
-    shapes: list[tuple[float, float, FloatArray, FloatArray]] = []   # (value, goal, c, forces)
-    best = math.inf
-    tried = 0
-    for index in range(1, params.restarts + 1):
-        if index > 1 and time.perf_counter() > deadline:
-            break
-        tried = index
-        amp = params.init_amplitude_m * (1.0 + (index - 1) // 2 * 0.5)
-        lo, hi = -amp * np.ones(params.modes), amp * np.ones(params.modes)
-        stall = {'best': math.inf, 'since': 0}
+    def shooting():
+        """Phases 1-2 of issue 7 (DE, feasible SQP, SLSQP): (candidates, failure plan)."""
+        best = math.inf
+        tried = 0
+        shapes: list[tuple[float, float, FloatArray, FloatArray]] = []   # (value, goal, c, forces)
+        for index in range(1, params.restarts + 1):
+            if index > 1 and time.perf_counter() > deadline:
+                break
+            tried = index
+            amp = params.init_amplitude_m * (1.0 + (index - 1) // 2 * 0.5)
+            lo, hi = -amp * np.ones(params.modes), amp * np.ones(params.modes)
+            stall = {'best': math.inf, 'since': 0}
 
-        def on_generation(gen, _x, best_k, stall=stall):
-            if best_k < stall['best'] * 0.7:
-                stall['best'], stall['since'] = best_k, gen
-            return (best_k <= params.de_stop or gen - stall['since'] > 25
-                    or time.perf_counter() > hard)
+            def on_generation(gen, _x, best_k, stall=stall):
+                if best_k < stall['best'] * 0.7:
+                    stall['best'], stall['since'] = best_k, gen
+                return (best_k <= params.de_stop or gen - stall['since'] > 25
+                        or time.perf_counter() > hard)
 
-        amplitudes, k_best, _ = differential_evolution(
-            miss, lo, hi, 0.5, 0.7, 10 * params.modes, params.de_generations, rng,
-            on_generation)
-        if k_best > params.de_accept:
+            amplitudes, k_best, _ = differential_evolution(
+                miss, lo, hi, 0.5, 0.7, 10 * params.modes, params.de_generations, rng,
+                on_generation)
+            if k_best > params.de_accept:
+                if progress is not None:
+                    progress(index, best)
+                continue
+            c0 = line + amplitudes @ modes
+            end = search.end_states(tf_shape, c0[None])[0]
+            search.goal = float(goal_arr[np.argmin(np.abs(goal_arr - end[1]))])
+            c, ok, ev = _shape_sqp(search, c0, tf_shape, 2, params.max_iter, search_tol,
+                                   solve_by(), rtol=params.rtol)
+            if ok:
+                peak = float(np.max(np.abs(ev.forces)))
+                value = ev.effort if objective == 'min_effort' else tf_shape * math.sqrt(
+                    peak / margin_bound)
+                shapes.append((value, search.goal, c, ev.forces))
+                best = min(best, value)
             if progress is not None:
                 progress(index, best)
-            continue
-        c0 = line + amplitudes @ modes
-        end = search.end_states(tf_shape, c0[None])[0]
-        search.goal = float(goal_arr[np.argmin(np.abs(goal_arr - end[1]))])
-        c, ok, ev = _shape_sqp(search, c0, tf_shape, 2, params.max_iter, search_tol,
-                               solve_by(), rtol=params.rtol)
-        if ok:
-            peak = float(np.max(np.abs(ev.forces)))
-            value = ev.effort if objective == 'min_effort' else tf_shape * math.sqrt(
-                peak / margin_bound)
-            shapes.append((value, search.goal, c, ev.forces))
-            best = min(best, value)
-        if progress is not None:
-            progress(index, best)
-        # enough: the best value found twice (same basin) among >= 3 solutions
-        if len(shapes) >= params.starts or (len(shapes) >= 2 and sum(
-                abs(v[0] - best) <= 1e-4 * best for v in shapes) >= 2):
-            break
-    if shapes and power != 2:   # min_time: from least effort towards the minimax of |τ1|
+            # enough: the best value found twice (same basin) among >= 3 solutions
+            if len(shapes) >= params.starts or (len(shapes) >= 2 and sum(
+                    abs(v[0] - best) <= 1e-4 * best for v in shapes) >= 2):
+                break
+        if shapes and power != 2:   # min_time: from least effort towards the minimax of |τ1|
+            shapes.sort(key=lambda s: s[0])
+            refined = []
+            for value, goal, c, forces in shapes[:2]:
+                search.goal = goal
+                for p in (6, power):
+                    c2, ok2, ev2 = _shape_sqp(search, c, tf_shape, p, params.max_iter,
+                                              search_tol, solve_by(),
+                                              rtol=max(params.rtol, 1e-5))
+                    if not ok2:
+                        break
+                    c, forces = c2, ev2.forces
+                    value = tf_shape * math.sqrt(float(np.max(np.abs(forces))) / margin_bound)
+                refined.append((value, goal, c, forces))
+            shapes = refined
+        if not shapes:
+            return [], _fail(f'no motion to q2 = {q2d:.6g} rad (mod 2 pi) found from {tried} '
+                         'global searches',
+                         objective, seed, t_wall, search.evaluations)
         shapes.sort(key=lambda s: s[0])
-        refined = []
-        for value, goal, c, forces in shapes[:2]:
-            search.goal = goal
-            for p in (6, power):
-                c2, ok2, ev2 = _shape_sqp(search, c, tf_shape, p, params.max_iter,
-                                          search_tol, solve_by(),
-                                          rtol=max(params.rtol, 1e-5))
-                if not ok2:
-                    break
-                c, forces = c2, ev2.forces
-                value = tf_shape * math.sqrt(float(np.max(np.abs(forces))) / margin_bound)
-            refined.append((value, goal, c, forces))
-        shapes = refined
-    if not shapes:
-        return _fail(f'no motion to q2 = {q2d:.6g} rad (mod 2 pi) found from {tried} '
-                     'global searches',
-                     objective, seed, t_wall, search.evaluations)
-    shapes.sort(key=lambda s: s[0])
 
-    # Phase 2: the objective with the force bound at the search model's nodes.
+        # Phase 2: the objective with the force bound at the search model's nodes.
+        candidates: list[tuple[float, float, float, FloatArray]] = []   # (value, goal, tf, c)
+        for value, goal, c, forces in shapes[:3]:
+            search.goal = goal
+            peak = float(np.max(np.abs(forces)))
+            if objective == 'min_effort':
+                if peak <= margin_bound:
+                    candidates.append((value, goal, tf_shape, c))
+                continue   # the force bound binds: not reachable at this duration with this shape
+            tf0 = min(max(value, t_lo), t_hi)
+            tf1, c1, ok = _min_time_slsqp(search, tf0, c, margin_bound, params.max_iter, t_lo,
+                                          t_hi, solve_by())
+            ev = search.run(tf1, c1)
+            if ok and np.max(np.abs(ev.r)) <= 1e-7 and np.max(np.abs(ev.forces)) <= margin_bound * (
+                    1.0 + 1e-6) and tf1 < tf0:
+                candidates.append((tf1, goal, tf1, c1))
+            else:   # keep the time-scaled shape itself (feasible by construction from rest)
+                candidates.append((tf0, goal, tf0, c))
+        if not candidates:
+            return [], _fail(f'not reachable within max_effort_n={bound:g} N at duration_s='
+                         f'{tf_req:g} s (a min_time plan says the shortest duration)', objective,
+                         seed, t_wall, search.evaluations)
+        candidates.sort(key=lambda s: s[0])
+        if objective == 'min_time' and candidates[0][0] > t_hi:
+            return [], _fail(f'not reachable within max_effort_n={bound:g} N and duration <= '
+                         f'{t_hi:g} s (shortest found {candidates[0][0]:.4g} s)', objective, seed,
+                         t_wall, search.evaluations)
+
+        return candidates, None
+
     candidates: list[tuple[float, float, float, FloatArray]] = []   # (value, goal, tf, c)
-    for value, goal, c, forces in shapes[:3]:
-        search.goal = goal
-        peak = float(np.max(np.abs(forces)))
-        if objective == 'min_effort':
-            if peak <= margin_bound:
-                candidates.append((value, goal, tf_shape, c))
-            continue   # the force bound binds: not reachable at this duration with this shape
-        tf0 = min(max(value, t_lo), t_hi)
-        tf1, c1, ok = _min_time_slsqp(search, tf0, c, margin_bound, params.max_iter, t_lo,
-                                      t_hi, solve_by())
-        ev = search.run(tf1, c1)
-        if ok and np.max(np.abs(ev.r)) <= 1e-7 and np.max(np.abs(ev.forces)) <= margin_bound * (
-                1.0 + 1e-6) and tf1 < tf0:
-            candidates.append((tf1, goal, tf1, c1))
-        else:   # keep the time-scaled shape itself (feasible by construction from rest)
-            candidates.append((tf0, goal, tf0, c))
+    ipopt_note = ''
+    if params.method == 'collocation' and not at_rest_fixed:
+        candidates, ipopt_note, over = _collocation_candidates(
+            x0, q1d, goal_arr, search, miss, line, modes, objective, tf_req, tf_shape, params,
+            robot, p2, d2, margin_bound, bound, rng, deadline, progress)
+        if over:
+            return _fail(f'time budget exceeded: {budget:g} s ({ipopt_note})', objective,
+                         seed, t_wall, search.evaluations)
+    method = f'collocation ({ipopt_note})'
     if not candidates:
-        return _fail(f'not reachable within max_effort_n={bound:g} N at duration_s='
-                     f'{tf_req:g} s (a min_time plan says the shortest duration)', objective,
-                     seed, t_wall, search.evaluations)
-    candidates.sort(key=lambda s: s[0])
-    if objective == 'min_time' and candidates[0][0] > t_hi:
-        return _fail(f'not reachable within max_effort_n={bound:g} N and duration <= '
-                     f'{t_hi:g} s (shortest found {candidates[0][0]:.4g} s)', objective, seed,
-                     t_wall, search.evaluations)
+        method = 'shooting' + (f' (fallback: {ipopt_note})' if ipopt_note else '')
+        candidates, failure = shooting()
+        if failure is not None:
+            return failure
 
     # Phase 3: the sampled loop the controller will run; polish; check the bound.
     evals = search.evaluations
@@ -863,7 +1023,7 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
                 held = True
             else:
                 ticks, held = max(params.grid_steps, int(math.ceil(tf / 1e-3))), False
-            loop = _Problem(x0, q1d, robot, p2, d2, params.spans, ticks, held=held)
+            loop = _Problem(x0, q1d, robot, p2, d2, len(c) + 1, ticks, held=held)
             loop.goal, loop.free_moving = goal, search.free_moving
             c, ev = _polish(loop, c, tf, params.tol, params.polish_iter)
             evals += loop.evaluations
@@ -884,7 +1044,8 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
                     success=True, reason='', objective=objective, family=FAMILY,
                     parameters=ref.parameters(), reference=ref, duration_s=tf,
                     effort_n2s=ev.effort, peak_force_n=peak, q2_goal=goal, cost=cost,
-                    evaluations=evals, wall_s=time.perf_counter() - t_wall, seed=seed)
+                    evaluations=evals, wall_s=time.perf_counter() - t_wall, seed=seed,
+                    method=method)
             if tf_req is not None:
                 last_reason = (f'not reachable within max_effort_n={bound:g} N at duration_s='
                                f'{tf_req:g} s: the executed loop peaks at {peak:.4g} N')

@@ -207,3 +207,56 @@ def test_time_budget_is_kept_roughly():
     # a tiny budget still finishes the first global search and its local solve
     assert plan.wall_s < 30.0
     assert plan.success or plan.reason
+
+
+def test_collocation_model_matches_the_kernel():
+    # the CasADi closed loop of the collocation (eq. 21 on eq. 1, written in symbols) against
+    # the numba kernel, which calls the suite's one definition of the law and the model
+    from pr_robot_planner import collocation
+    ref = SplineTrajectory(0.2, -0.3, 3.0, (0.5, -0.4, 0.9, 0.0, -0.6))
+    x0 = np.array([0.2, -0.1, 0.01, 0.05])
+    key = collocation._Key(6, 40, True, ROBOT.m1, ROBOT.m2, ROBOT.l2, ROBOT.J2, GAINS.p2,
+                           GAINS.d2, 10, 1e-8)
+    nlp = collocation._nlp(key)
+    par = np.concatenate([x0, [0.2, -0.3, 0.0, 0.0]])
+    states = np.asarray(nlp.rollout(np.array(ref.free), 3.0, par))
+    run = dp.run_loop(ref, x0, ROBOT, GAINS.p2, GAINS.d2, 40, held=False)
+    assert np.max(np.abs(states[:, -1] - run.end)) < 1e-12
+    w = np.concatenate([[3.0], ref.free, states.T.reshape(-1)])
+    forces = np.asarray(nlp.forces_of(w, par)).reshape(-1)
+    assert np.max(np.abs(forces - run.forces)) < 1e-12
+
+
+def test_plan_is_deterministic_and_lands_on_the_sampled_loop_within_the_bound():
+    # the same request twice, the second with a freshly built NLP: the same plan to the bit
+    # (a fixed amount of work: DE and IPOPT counts, no wall clock inside)
+    from pr_robot_planner import collocation
+    x0 = [0.5, 2.0, 0.0, 0.0]
+    first = plan_direct(x0, -0.4, -1.0, objective='min_time', robot=ROBOT, params=PARAMS,
+                        max_effort_n=2.0)
+    collocation._nlp.cache_clear()
+    second = plan_direct(x0, -0.4, -1.0, objective='min_time', robot=ROBOT, params=PARAMS,
+                         max_effort_n=2.0)
+    assert first.success, first.reason
+    assert first.method.startswith('collocation'), first.method
+    assert first.parameters == second.parameters
+    assert (first.duration_s, first.effort_n2s, first.q2_goal) == (
+        second.duration_s, second.effort_n2s, second.q2_goal)
+    # the executed 1 ms loop (the suite's integrator and law): within 2 N, on the goal
+    x, forces = executed(first, x0)
+    assert np.max(np.abs(forces)) <= 2.0
+    assert abs(x[1] - first.q2_goal) <= 1e-5 and abs(x[3]) <= 1e-5
+    assert abs(x[0] + 0.4) <= 1e-3 and abs(x[2]) <= 1e-3
+
+
+@pytest.mark.parametrize('method', ['shooting', 'collocation'])
+def test_both_local_solves_plan_min_effort(method):
+    x0 = [0.2, -0.1, 0.0, 0.0]
+    params = dp.DirectParams(time_budget_s=60.0, max_effort_n=2.0, method=method)
+    plan = plan_direct(x0, -0.3, 0.3, objective='min_effort', robot=ROBOT, params=params,
+                       duration_s=12.0)
+    assert plan.success, plan.reason
+    assert plan.method.split()[0] == method
+    x, forces = executed(plan, x0)
+    assert abs(x[1] - plan.q2_goal) <= 1e-5 and abs(x[3]) <= 1e-5
+    assert np.sum(forces ** 2) * 1e-3 == pytest.approx(plan.effort_n2s, rel=1e-9)
