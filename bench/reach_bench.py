@@ -71,9 +71,17 @@ def draw_pairs(seed: int, count: int) -> tuple[list[tuple[list[float], list[floa
 def run_pair(x0, target, objective, robot, gains, planner_params, direct_params, seed,
              duration_s=None):
     """Run one move offline at 1 ms held force; return a row of figures."""
+    cpu = {}
+    plan_fn = None
+    if objective != 'paper_k':
+        def plan_fn(*a, **kw):
+            c0 = time.process_time()
+            plan = direct_planner.plan_direct(*a, **kw)
+            cpu['s'] = time.process_time() - c0
+            return plan
     result = simulate(x0, target, robot, gains, planner_params, seed, dt=1e-3,
                       control_period=1e-3, hold_s=1.0, objective=objective,
-                      direct_params=direct_params, duration_s=duration_s,
+                      direct_params=direct_params, duration_s=duration_s, plan_fn=plan_fn,
                       max_effort_n=None if objective == 'paper_k' else BOUND_N)
     summary = result.summary()
     err = summary['final']['error']
@@ -86,6 +94,7 @@ def run_pair(x0, target, objective, robot, gains, planner_params, direct_params,
         'done': bool(summary['success']),
         'reason': result.reason or (getattr(plan, 'reason', '') if plan is not None else ''),
         'plan_wall_s': None if plan is None else float(plan.wall_s),
+        'plan_cpu_s': cpu.get('s'),   # process CPU time of plan_direct (the load's share out)
         'duration_s': summary['duration_s'], 'effort_n2s': summary['effort_n2s'],
         'peak_force_n': summary['peak_force_n'], 'error': err,
         'q2_goal': summary['plan']['q2_goal'],
@@ -95,10 +104,12 @@ def run_pair(x0, target, objective, robot, gains, planner_params, direct_params,
     }
 
 
-def optimum(x0, target, objective, duration_s, plans, robot, gains, direct_params):
+def optimum(x0, target, objective, duration_s, plans, robot, gains, direct_params,
+            line=False):
     """
     The free-force OCP optimum (``bench/collocation_bench.py``, 150 intervals) on the goals of
-    ``plans``, each from the straight line and from the plans; None if every solve failed.
+    ``plans``, from each plan's motion (from the straight line too with ``line``; slow: up to
+    3000 IPOPT iterations); None if every solve failed.
     """
     import collocation_bench as cb
     f = cb.model(robot)
@@ -106,8 +117,8 @@ def optimum(x0, target, objective, duration_s, plans, robot, gains, direct_param
     best = None
     ok = [p for p in plans if p is not None and p.success]
     for goal in sorted({p.q2_goal for p in ok}):
-        guesses = [None] + [cb.guess_from_plan(p, x0, robot, gains, 150) for p in ok
-                            if p.q2_goal == goal]
+        guesses = ([None] if line else []) + [
+            cb.guess_from_plan(p, x0, robot, gains, 150) for p in ok if p.q2_goal == goal]
         for guess in guesses:
             res = cb.solve_ocp(f, x0, [target[0], goal, 0.0, 0.0], 150, objective, tf, guess)
             if res is None:
@@ -135,6 +146,8 @@ def main(argv=None) -> int:
     parser.add_argument('--cases', action='store_true', help="also the paper's cases 1-3")
     parser.add_argument('--optimum', action='store_true',
                         help='also the free-force OCP optimum (CasADi) and the ratio')
+    parser.add_argument('--optimum-line', action='store_true',
+                        help='--optimum also from the straight line (slow)')
     parser.add_argument('--paper', action='store_true', help="also run the paper's method")
     parser.add_argument('--json', metavar='FILE', help='write all rows as JSON')
     args = parser.parse_args(argv)
@@ -185,6 +198,7 @@ def main(argv=None) -> int:
                   f"T={_fmt(row['duration_s'], '.3f')} s E={_fmt(row['effort_n2s'], '.4g')} "
                   f"peak={_fmt(row['peak_force_n'], '.3f')} N "
                   f"plan={_fmt(row['plan_wall_s'], '.2f')} s "
+                  f"cpu={_fmt(row['plan_cpu_s'], '.2f')} s "
                   f"err q1={_fmt(err['q1'])} q2={_fmt(err['q2'])} dq2={_fmt(err['dq2'])} "
                   f"{row['method']}"
                   + (f" reason={row['reason']!r}" if not row['done'] else ''),
@@ -192,7 +206,7 @@ def main(argv=None) -> int:
         for objective in (objectives if args.optimum else []):
             best = optimum(x0, target, objective,
                            case_t if objective == 'min_effort' else None, plans[objective],
-                           robot, gains, direct_params)
+                           robot, gains, direct_params, line=args.optimum_line)
             for row in rows:
                 if row['pair'] == label and row['objective'] == objective:
                     value = (row['plan_duration_s'] if objective == 'min_time'
@@ -204,23 +218,26 @@ def main(argv=None) -> int:
                           f"ratio={_fmt(row['ratio'], '.4f')}", file=sys.stderr, flush=True)
     print(f'seed {args.seed}: {len(pairs)} pairs, {excluded} excluded as unreachable '
           '(|sin q2| < 1e-6 at rest)' + (' + cases 1-3' if args.cases else ''))
-    print('| objective / method | solved | done | median plan s | max plan s | median T s | '
-          'median |q2 err| | ratio to optimum median / max | fallbacks |')
+    print('| objective / method | solved | done | median / max plan wall s | median / max plan '
+          'CPU s | median T s | median |q2 err| | ratio to optimum median / max | fallbacks |')
     print('|---|---|---|---|---|---|---|---|---|')
     for objective, method in variants:
         sel = [r for r in rows if r['variant'] == f'{objective}/{method}']
         walls = [r['plan_wall_s'] for r in sel if r['plan_wall_s'] is not None]
+        cpus = [r['plan_cpu_s'] for r in sel if r.get('plan_cpu_s') is not None]
         durations = [r['duration_s'] for r in sel if r['duration_s'] is not None]
         q2e = [abs(r['error']['q2']) for r in sel if r['error']['q2'] is not None]
         ratios = [r['ratio'] for r in sel if r.get('ratio') is not None]
         fallbacks = sum('fallback' in (r['method'] or '') for r in sel)
         print(f"| {objective} / {method} | {sum(r['solved'] for r in sel)}/{len(sel)} | "
               f"{sum(r['done'] for r in sel)}/{len(sel)} | "
-              f"{_fmt(statistics.median(walls) if walls else None, '.2f')} | "
+              f"{_fmt(statistics.median(walls) if walls else None, '.2f')} / "
               f"{_fmt(max(walls) if walls else None, '.2f')} | "
+              f"{_fmt(statistics.median(cpus) if cpus else None, '.2f')} / "
+              f"{_fmt(max(cpus) if cpus else None, '.2f')} | "
               f"{_fmt(statistics.median(durations) if durations else None, '.2f')} | "
               f"{_fmt(statistics.median(q2e) if q2e else None)} | "
-              + (f"{statistics.median(ratios):.4f} / {max(ratios):.4f}" if ratios else '-')
+              + (f'{statistics.median(ratios):.4f} / {max(ratios):.4f}' if ratios else '-')
               + f' | {fallbacks} |')
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as stream:

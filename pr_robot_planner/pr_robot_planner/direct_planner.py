@@ -70,7 +70,7 @@ Units: m, rad, m/s, rad/s, N, s. No ROS import.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 import math
 import time
 from typing import Any, Optional
@@ -159,18 +159,21 @@ class DirectParams:
     polish_iter: int = field(default=8, metadata={
         'doc': 'Gauss-Newton iterations on the sampled loop', 'range': (0, 1000)})
     time_budget_s: float = field(default=10.0, metadata={
-        'doc': 's, wall-time budget of one plan (new starts stop after it)',
+        'doc': 's, wall-time budget of one plan (shooting: new starts stop after it; '
+               'collocation: only a cap, a plan past it fails with the reason)',
         'range': (1e-3, 3600.0)})
     seed: int = field(default=0, metadata={'doc': 'default RNG seed', 'range': (0, 2 ** 32 - 1)})
     method: str = field(default='collocation', metadata={
         'doc': "local solve: 'collocation' (CasADi + IPOPT multiple shooting over (tf, c) and "
                "the states, issue 15; falls back to 'shooting' if IPOPT fails) or 'shooting' "
-               '(the Gauss-Newton SQP + SLSQP of issue 7)', 'choices': ('collocation', 'shooting')})
+               '(the Gauss-Newton SQP + SLSQP of issue 7)',
+        'choices': ('collocation', 'shooting')})
     refine_spans: int = field(default=0, metadata={
-        'doc': 'collocation: solve once more on this many spans (a multiple of spans, from '
-               'the exact refinement of the best shape); 0 = off', 'range': (0, MAX_SPANS)})
+        'doc': 'collocation: solve once more on this many spans (> spans), from the best '
+               'shape refitted to them (exact for a multiple of spans); 0 = off',
+        'range': (0, MAX_SPANS)})
     ipopt_starts: int = field(default=1, metadata={
-        'doc': "collocation: IPOPT solves from this many accepted DE shapes (best kept)",
+        'doc': 'collocation: IPOPT solves from this many accepted DE shapes (best kept)',
         'range': (1, 100)})
     ipopt_max_iter: int = field(default=200, metadata={
         'doc': 'collocation: IPOPT iterations per solve at most (a fixed amount of work)',
@@ -623,6 +626,11 @@ def _min_time_slsqp(problem: _Problem, tf0: float, c0: FloatArray, bound: float,
     return float(v[0]), np.array(v[1:]), bool(np.all(np.isfinite(v)))
 
 
+def _field_range(cls, name: str) -> tuple[float, float]:
+    """The ``metadata['range']`` of a dataclass field."""
+    return next(f.metadata['range'] for f in fields(cls) if f.name == name)
+
+
 def _goals(q2: float, q2d: float, turns: int) -> list[float]:
     """Return q2d + 2πn for the n nearest to q2 and ``turns`` more either side, nearest first."""
     n0 = round((q2 - q2d) / TWO_PI)
@@ -689,6 +697,9 @@ def _collocation_candidates(x0, q1d, goal_arr, search: _Problem, miss, line, mod
     """
     from pr_robot_planner import collocation
     min_time = objective == 'min_time'
+    # min_time: tf free up to the schema's limit; a result above max_duration_s then fails
+    # with the shooting path's reason ('not reachable ... and duration <= ...')
+    t_cap = max(params.max_duration_s, _field_range(DirectParams, 'max_duration_s')[1])
     out, failures, solves = [], 0, 0
     best = math.inf
     status = ''
@@ -714,13 +725,13 @@ def _collocation_candidates(x0, q1d, goal_arr, search: _Problem, miss, line, mod
             if min_time:
                 peak = float(np.max(np.abs(ev.forces)))
                 tf0 = min(max(tf_shape * math.sqrt(peak / margin_bound), params.min_duration_s),
-                          params.max_duration_s)
+                          t_cap)
             else:
                 tf0 = float(tf_req)
             sol = collocation.solve(
                 x0, q1d, goal, tf0, c0, robot=robot, p2=p2, d2=d2, spans=params.spans,
                 steps=params.grid_steps, min_time=min_time, bound=margin_bound,
-                t_lo=params.min_duration_s, t_hi=params.max_duration_s,
+                t_lo=params.min_duration_s, t_hi=t_cap,
                 max_iter=params.ipopt_max_iter, tol=params.ipopt_tol)
             if sol is None:
                 return [], 'CasADi is not installed', False
@@ -735,17 +746,19 @@ def _collocation_candidates(x0, q1d, goal_arr, search: _Problem, miss, line, mod
                 status = sol.status
         if progress is not None:
             progress(index, best)
-        if len(out) >= params.ipopt_starts:
+        # enough solves; or IPOPT failed twice (an infeasible request: the shooting path
+        # gives the reason)
+        if len(out) >= params.ipopt_starts or (failures >= 2 and not out):
             break
     out.sort(key=lambda v: v[0])
     fine = params.refine_spans
-    if out and fine > params.spans and fine % params.spans == 0:
+    if out and fine > params.spans:
         value, goal, tf, c = out[0]
         c_fine = _refine(x0[0], q1d, c, fine)
         sol = collocation.solve(
             x0, q1d, goal, tf, c_fine, robot=robot, p2=p2, d2=d2, spans=fine,
             steps=params.grid_steps, min_time=min_time, bound=margin_bound,
-            t_lo=params.min_duration_s, t_hi=params.max_duration_s,
+            t_lo=params.min_duration_s, t_hi=t_cap,
             max_iter=params.ipopt_max_iter, tol=params.ipopt_tol)
         solves += 1
         if sol is not None and sol.success and np.all(np.isfinite(sol.c)):
@@ -960,9 +973,9 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
                 refined.append((value, goal, c, forces))
             shapes = refined
         if not shapes:
-            return [], _fail(f'no motion to q2 = {q2d:.6g} rad (mod 2 pi) found from {tried} '
-                         'global searches',
-                         objective, seed, t_wall, search.evaluations)
+            return [], _fail(f'no motion to q2 = {q2d:.6g} rad (mod 2 pi) found from '
+                             f'{tried} global searches', objective, seed, t_wall,
+                             search.evaluations)
         shapes.sort(key=lambda s: s[0])
 
         # Phase 2: the objective with the force bound at the search model's nodes.
@@ -978,21 +991,16 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
             tf1, c1, ok = _min_time_slsqp(search, tf0, c, margin_bound, params.max_iter, t_lo,
                                           t_hi, solve_by())
             ev = search.run(tf1, c1)
-            if ok and np.max(np.abs(ev.r)) <= 1e-7 and np.max(np.abs(ev.forces)) <= margin_bound * (
-                    1.0 + 1e-6) and tf1 < tf0:
+            if ok and np.max(np.abs(ev.r)) <= 1e-7 and np.max(
+                    np.abs(ev.forces)) <= margin_bound * (1.0 + 1e-6) and tf1 < tf0:
                 candidates.append((tf1, goal, tf1, c1))
             else:   # keep the time-scaled shape itself (feasible by construction from rest)
                 candidates.append((tf0, goal, tf0, c))
         if not candidates:
             return [], _fail(f'not reachable within max_effort_n={bound:g} N at duration_s='
-                         f'{tf_req:g} s (a min_time plan says the shortest duration)', objective,
-                         seed, t_wall, search.evaluations)
+                             f'{tf_req:g} s (a min_time plan says the shortest duration)',
+                             objective, seed, t_wall, search.evaluations)
         candidates.sort(key=lambda s: s[0])
-        if objective == 'min_time' and candidates[0][0] > t_hi:
-            return [], _fail(f'not reachable within max_effort_n={bound:g} N and duration <= '
-                         f'{t_hi:g} s (shortest found {candidates[0][0]:.4g} s)', objective, seed,
-                         t_wall, search.evaluations)
-
         return candidates, None
 
     candidates: list[tuple[float, float, float, FloatArray]] = []   # (value, goal, tf, c)
@@ -1010,6 +1018,10 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
         candidates, failure = shooting()
         if failure is not None:
             return failure
+    if objective == 'min_time' and candidates[0][0] > t_hi:
+        return _fail(f'not reachable within max_effort_n={bound:g} N and duration <= '
+                     f'{t_hi:g} s (shortest found {candidates[0][0]:.4g} s)', objective, seed,
+                     t_wall, search.evaluations)
 
     # Phase 3: the sampled loop the controller will run; polish; check the bound.
     evals = search.evaluations

@@ -138,15 +138,18 @@ class PlannerNode(Node):
         Run one small plan before the service exists.
 
         The first plan in a process loads (or compiles) the numba kernels: ~1 s here against
-        ~20 ms afterwards. Paying that before ``plan_move`` appears on the graph keeps it out
-        of the first request's time budget (which would otherwise make that plan depend on
-        the machine's load).
+        ~20 ms afterwards; the direct planner's CasADi NLPs are built here too. Paying that
+        before ``plan_move`` appears on the graph keeps it out of the first request's time
+        budget (which would otherwise make that plan depend on the machine's load).
         """
         t0 = time.perf_counter()
         plan_move((0.0, 0.5, 0.0, 0.0), 0.0, 0.6, self.robot, self.planner_params, seed=0,
                   time_budget_s=30.0)
         plan_metrics.warm_up()
         direct_planner.warm_up()
+        # the CasADi NLPs of direct plans (issue 15), built once per process (~1 s each)
+        direct_planner.warm_up_collocation(self.direct_params, self.robot, self.gains.p2,
+                                           self.gains.d2)
         self.get_logger().info(f'warm-up plan took {time.perf_counter() - t0:.2f} s')
 
     def _remember(self, cache: OrderedDict, key: tuple, value) -> None:
