@@ -24,7 +24,7 @@ also solves the free-force optimal control problem of ``bench/collocation_bench.
 the ratio plan / optimum (duration for min_time, ∫τ1² for min_effort); ``--objective both``
 runs min_time and min_effort.
 
-Run: ``nice -n 19 python bench/reach_bench.py [--seed 2026] [--pairs 20] [--paper] [--json F]
+Run: ``nice -n 19 python bench/reach_bench.py [--seed 2026] [--pairs 20] [--paper] [--json F] [--plan-only]
 [--methods shooting collocation] [--cases] [--optimum] [--objective both]``.
 """
 
@@ -104,6 +104,39 @@ def run_pair(x0, target, objective, robot, gains, planner_params, direct_params,
     }
 
 
+def plan_pair(x0, target, objective, robot, gains, direct_params, duration_s=None):
+    """
+    Plan one move (``plan_direct``) and run its executed loop (the numba kernel of the stage-2
+    law with the force held 1 ms, :func:`direct_planner.run_loop`, equal to the suite's
+    integrator and law to 1e-10: tests/unit/test_direct_planner.py); return a row of figures.
+    """
+    c0 = time.process_time()
+    plan = direct_planner.plan_direct(x0, target[0], target[1], objective=objective,
+                                      robot=robot, params=direct_params, max_effort_n=BOUND_N,
+                                      duration_s=duration_s, control_period_s=1e-3)
+    cpu = time.process_time() - c0
+    err = {'q1': None, 'q2': None, 'dq2': None}
+    duration = effort = peak = None
+    if plan.success:
+        ticks = round(plan.duration_s / 1e-3)
+        run = direct_planner.run_loop(plan.reference, x0, robot, gains.p2, gains.d2, ticks,
+                                      held=True)
+        err = {'q1': float(run.end[0] - target[0]), 'q2': float(run.end[1] - plan.q2_goal),
+               'dq2': float(run.end[3])}
+        duration, effort = plan.duration_s, float(np.sum(run.forces[:ticks] ** 2) * 1e-3)
+        peak = float(np.max(np.abs(run.forces[:ticks])))
+    solved = bool(plan.success and abs(err['q2']) <= TOL and abs(err['dq2']) <= TOL
+                  and abs(err['q1']) <= TOL and peak <= BOUND_N)
+    return {
+        'x0': x0, 'target': target, 'objective': objective, 'solved': solved,
+        'done': bool(plan.success), 'reason': plan.reason, 'plan_wall_s': float(plan.wall_s),
+        'plan_cpu_s': cpu, 'duration_s': duration, 'effort_n2s': effort,
+        'peak_force_n': peak, 'error': err, 'q2_goal': plan.q2_goal,
+        'plan_duration_s': float(plan.duration_s), 'plan_effort_n2s': float(plan.effort_n2s),
+        'method': plan.method, 'plan': plan,
+    }
+
+
 def optimum(x0, target, objective, duration_s, plans, robot, gains, direct_params,
             line=False):
     """
@@ -148,6 +181,9 @@ def main(argv=None) -> int:
                         help='also the free-force OCP optimum (CasADi) and the ratio')
     parser.add_argument('--optimum-line', action='store_true',
                         help='--optimum also from the straight line (slow)')
+    parser.add_argument('--plan-only', action='store_true',
+                        help='direct methods: plan and run the executed 1 ms loop of the plan '
+                             '(run_loop) instead of the offline stage machine (faster)')
     parser.add_argument('--paper', action='store_true', help="also run the paper's method")
     parser.add_argument('--json', metavar='FILE', help='write all rows as JSON')
     args = parser.parse_args(argv)
@@ -186,8 +222,11 @@ def main(argv=None) -> int:
                 params = dataclasses.replace(direct_params, method=method)
             duration = case_t if objective == 'min_effort' else None
             t0 = time.perf_counter()
-            row = run_pair(x0, target, objective, robot, gains, planner_params, params, 0,
-                           duration_s=duration)
+            if args.plan_only and objective != 'paper_k':
+                row = plan_pair(x0, target, objective, robot, gains, params, duration)
+            else:
+                row = run_pair(x0, target, objective, robot, gains, planner_params, params, 0,
+                               duration_s=duration)
             row['pair'], row['variant'] = label, f'{objective}/{method}'
             row['run_wall_s'] = time.perf_counter() - t0
             plans.setdefault(objective, []).append(row.pop('plan'))
