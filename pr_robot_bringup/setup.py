@@ -17,5 +17,6 @@ setup(
     maintainer_email='pr-robot@example.invalid',
     license='Apache-2.0',
     description='The pr-robot command: simulate, sweep, plan, run, launch (the process graph and its per-run parameter files) and the bag verbs, with the run plots.',
-    entry_points={'console_scripts': ['pr-robot = pr_robot_bringup.cli:main']},
+    entry_points={'console_scripts': ['pr-robot = pr_robot_bringup.cli:main',
+                                     'pr_container = pr_robot_bringup.container:main']},
 )

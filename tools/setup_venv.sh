@@ -6,6 +6,7 @@
 #   fixup       tools/fix_ros_wheels.py: rewrite the wheels' hard-coded build prefix (fix-up A)
 #   interfaces  cmake configure/build/install of pr_robot_msgs_py (rosidl) into the venv
 #   packages    the seven ament_python packages (PKGS) installed editable in one pip command, pip check
+#   bytecode    compileall of the venv's site-packages and the packages (pip ran --no-compile)
 #   smoke       a fresh interpreter with no ROS env vars imports rclpy and pr_robot_msgs
 # The marker .venv/.setup/ok (the overall key) is written last and removed before any step runs,
 # so a failed or interrupted run never leaves a venv that the make targets take as good.
@@ -48,11 +49,13 @@ RECIPE_VENV=1
 RECIPE_FIXUP=1
 RECIPE_INTERFACES=1
 RECIPE_PACKAGES=4
+RECIPE_BYTECODE=1
 key_venv=$(hash_text "$RECIPE_VENV $py_id $(hash_files constraints.txt requirements*.txt)")
 key_fixup=$(hash_text "$RECIPE_FIXUP $key_venv $(hash_files tools/fix_ros_wheels.py)")
 key_interfaces=$(hash_text "$RECIPE_INTERFACES $key_fixup $(hash_files "${msg_files[@]}")")
 key_packages=$(hash_text "$RECIPE_PACKAGES $key_interfaces $(hash_files "${pkg_files[@]}")")
-key_ok=$key_packages
+key_bytecode=$(hash_text "$RECIPE_BYTECODE $key_packages")
+key_ok=$key_bytecode
 
 elapsed() { awk -v a="$1" -v b="$EPOCHREALTIME" 'BEGIN { printf "%.1f", b - a }'; }
 stored() { cat "$STATE/$1" 2>/dev/null || true; }
@@ -61,7 +64,7 @@ up_to_date() { [[ -x $VENV/bin/python && "$(stored ok)" == "$key_ok" ]]; }
 
 if [[ ${1:-} == --check ]]; then  # report only: exit 0 if .venv is good for this checkout
     if up_to_date; then echo 'make setup: .venv is up to date'; exit 0; fi
-    for s in venv fixup interfaces packages; do
+    for s in venv fixup interfaces packages bytecode; do
         want_var=key_$s
         [[ "$(stored "$s")" == "${!want_var}" ]] || echo "make setup: step '$s' is out of date"
     done
@@ -175,6 +178,19 @@ if [[ "$(stored packages)" != "$key_packages" ]]; then
         --use-pep517 -c constraints.txt "${editable[@]}" >> "$step_log" 2>&1
     "$VENV/bin/python" -m pip check >> "$step_log" 2>&1
     done_step "$key_packages"
+fi
+
+if [[ "$(stored bytecode)" != "$key_bytecode" ]]; then
+    begin bytecode
+    # pip installs with --no-compile (above), counting on Python to write the bytecode at the
+    # first import; with PYTHONDONTWRITEBYTECODE set (CI, this project's machines) it never
+    # does, and every process compiled numpy, scipy and numba from source at each start: 2-5 s
+    # per node, most of `pr-robot launch`'s start-up (issue 15). compileall writes it anyway;
+    # a file that does not compile (a package's py2-only test data) stays source, as before.
+    "$VENV/bin/python" -m compileall -q -j "$JOBS" "$VENV"/lib/python3.11/site-packages \
+        "${PKGS[@]}" >> "$step_log" 2>&1 \
+        || echo 'some files did not compile; they are imported from source' >> "$step_log"
+    done_step "$key_bytecode"
 fi
 
 begin smoke

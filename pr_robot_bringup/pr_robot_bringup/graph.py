@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
@@ -16,7 +17,8 @@ from typing import Any, Optional
 #: (package, console script, node name) of the graph's processes.
 NODES = {'sim': ('pr_robot_sim', 'pr_sim'), 'planner': ('pr_robot_planner', 'pr_planner'),
          'controller': ('pr_robot_control', 'pr_controller'),
-         'record': ('pr_robot_bag', 'pr_record')}
+         'record': ('pr_robot_bag', 'pr_record'),
+         'container': ('pr_robot_bringup', 'pr_container')}
 
 
 def find_executable(package: str, executable: str) -> Optional[Path]:
@@ -41,6 +43,22 @@ def find_executable(package: str, executable: str) -> Optional[Path]:
         return None
     cand = Path(sys.executable).parent / executable
     return cand if cand.is_file() else None
+
+
+def node_command(package: str, executable: str) -> Optional[list[str]]:
+    """
+    Return the command that starts ``executable`` of ``package`` (:func:`find_executable`).
+
+    The container (``pr_container``, added with issue 15) is also started as
+    ``python -m pr_robot_bringup.container`` when its console script is not installed yet (a
+    venv set up before it existed); None when neither is possible.
+    """
+    path = find_executable(package, executable)
+    if path is not None:
+        return [str(path)]
+    if (package, executable) == NODES['container']:
+        return [sys.executable, '-m', 'pr_robot_bringup.container']
+    return None
 
 
 def _nest(flat: dict[str, Any]) -> dict[str, Any]:
@@ -93,16 +111,21 @@ class Graph:
     def __init__(self, log_dir: Path):
         self.log_dir = log_dir
         self.procs: list[tuple[str, subprocess.Popen]] = []
+        self._interrupted: set[str] = set()
 
-    def start(self, name: str, package: str, exe: str, ros_args: list[str]) -> None:
-        path = find_executable(package, exe)
-        if path is None:
+    def start(self, name: str, package: str, exe: str, ros_args: list[str],
+              node_args: tuple[str, ...] = ()) -> None:
+        """Start ``exe`` of ``package`` as ``name`` (log ``<name>.log``): ``node_args``
+        (e.g. the container's node names), then ``--ros-args`` and ``ros_args``."""
+        command = node_command(package, exe)
+        if command is None:
             raise RuntimeError(f'{exe} of {package} is not installed')
         log = open(self.log_dir / f'{name}.log', 'wb')
         # own session: a terminal's Ctrl-C reaches the launcher only, which stops the nodes in
         # order (the recorder last); parent-death signal: a launcher killed outright still
         # takes its nodes with it (SIGTERM: each node shuts down cleanly, the bag is finished)
-        proc = subprocess.Popen([str(path), '--ros-args', *ros_args], stdin=subprocess.DEVNULL,
+        proc = subprocess.Popen([*command, *node_args, '--ros-args', *ros_args],
+                                stdin=subprocess.DEVNULL,
                                 stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
                                 preexec_fn=_die_with_parent(os.getpid()))
         log.close()
@@ -112,6 +135,14 @@ class Graph:
         return [f'{name} (exit {p.returncode})' for name, p in self.procs
                 if p.poll() is not None]
 
+    def interrupt_nodes(self) -> None:
+        """SIGINT every process but the recorder, without waiting: they shut down while the
+        launcher builds its summary (:meth:`stop_all` then waits for them, the recorder last)."""
+        for name, proc in self.procs:
+            if name != 'record' and proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+                self._interrupted.add(name)
+
     def stop_all(self, grace_s: float = 10.0) -> dict[str, int]:
         """End every process by PID: SIGINT (the recorder last, so it sees everything), then
         SIGKILL for any still running after ``grace_s``; return name -> exit code."""
@@ -119,8 +150,8 @@ class Graph:
         nodes = [np for np in self.procs if np[0] != 'record']
         record = [np for np in self.procs if np[0] == 'record']
         for batch in (nodes, record):
-            for _, proc in batch:
-                if proc.poll() is None:
+            for name, proc in batch:
+                if proc.poll() is None and name not in self._interrupted:
                     proc.send_signal(signal.SIGINT)
             deadline = time.monotonic() + grace_s
             for name, proc in batch:
@@ -138,3 +169,33 @@ class Graph:
             text = (self.log_dir / f'{name}.log').read_text(errors='replace').splitlines()
             out.append(f'--- {name}:\n' + '\n'.join(text[-lines:]))
         return '\n'.join(out)
+
+
+#: The log line with which each node says it is ready (its first line for pr_sim).
+READY_LINES = {'pr_sim': ' at dt=', 'pr_controller': 'controller ready',
+               'pr_planner': 'plan_move ready', 'pr_record': 'recording to '}
+_LOG_LINE = re.compile(r'^\[\w+\] \[(\d+\.\d+)\] \[(?:[\w.]*\.)?(pr_\w+)\]: (.*)$', re.M)
+_WARM_UP = re.compile(r'warm-up plan took ([\d.]+) s')
+
+
+def ready_times(log_dir: Path, epoch0: float) -> dict[str, Any]:
+    """
+    When each node of a launch said it was ready, in s after ``epoch0`` (``time.time()``).
+
+    Read from the nodes' logs (rclpy stamps every line with the wall clock): ``{node: s}`` for
+    the nodes of :data:`READY_LINES` (the latest of a node's namespaced copies), and
+    ``planner_warmup_s``, the planner's own figure for its warm-up plan (numba kernels loaded
+    or compiled). A node that never said so is missing.
+    """
+    out: dict[str, Any] = {}
+    for path in sorted(Path(log_dir).glob('*.log')):
+        text = path.read_text(errors='replace')
+        for stamp, node, message in _LOG_LINE.findall(text):
+            marker = READY_LINES.get(node)
+            if marker is not None and marker in message:
+                out[node] = max(out.get(node, -1e9), float(stamp) - epoch0)
+            warm = _WARM_UP.search(message)
+            if node == 'pr_planner' and warm:
+                out['planner_warmup_s'] = max(out.get('planner_warmup_s', 0.0),
+                                              float(warm[1]))
+    return out

@@ -89,6 +89,49 @@ def joint_trace(msgs: Sequence[Any], log_times_ns: Optional[Sequence[int]] = Non
                       time_base='header.stamp' if use_stamps else 'log_time')
 
 
+def joint_trace_from_cdr(buffers: Sequence[bytes]) -> JointTrace:
+    """
+    :func:`joint_trace` of serialized JointState messages (the launcher's raw trace).
+
+    Each sample is read straight from its CDR bytes
+    (:func:`pr_robot_runtime.ros_io.joint_state_from_cdr`, ~10x cheaper than deserializing a
+    message: a 35 s lockstep move is 35,000 samples); one that reader does not take is
+    deserialized. The same result as :func:`joint_trace` of the deserialized messages.
+    """
+    from pr_robot_runtime.ros_io import joint_state_from_cdr
+
+    stamps = np.empty(len(buffers), dtype=np.int64)
+    rows = np.empty((len(buffers), 5))
+    n = 0
+    for buf in buffers:
+        fast = joint_state_from_cdr(buf)
+        if fast is None:
+            fast = _deserialized_sample(buf)
+            if fast is None:
+                continue
+        stamps[n], rows[n, :4], rows[n, 4] = fast
+        n += 1
+    if n == 0:
+        raise ValueError('no joint_states samples')
+    _, first = np.unique(stamps[:n], return_index=True)   # sorted by time, first copy of each
+    arr = rows[:n][first]
+    return JointTrace(t_ns=stamps[:n][first], x=arr[:, :4], effort=arr[:, 4], log_ns=None,
+                      time_base='header.stamp')
+
+
+def _deserialized_sample(buf: bytes) -> Optional[tuple[int, Any, float]]:
+    """(stamp ns, x, prismatic effort) of a JointState the CDR reader did not take, or None."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    msg = deserialize_message(buf, JointState)
+    try:
+        one = joint_trace([msg])
+    except ValueError:
+        return None
+    return int(one.t_ns[0]), one.x[0], float(one.effort[0])
+
+
 def stage_changes(msgs: Sequence[Any], times_ns: Sequence[int]) -> list[tuple[int, int, Any]]:
     """
     Return ``[(t_ns, stage, msg)]`` of the controller/status messages where the stage changed.

@@ -72,6 +72,15 @@ def _flatten(prefix: str, tree: dict[str, Any], out: dict[str, Any]) -> None:
             out[name] = value
 
 
+def read_yaml(path: str | os.PathLike) -> Any:
+    """``yaml.safe_load`` of a file ({} when empty), with libyaml's parser when PyYAML has it
+    (the same documents, ~10x faster than the pure-Python one: the launcher reads the params
+    file once per node section)."""
+    loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+    with open(path, encoding='utf-8') as stream:
+        return yaml.load(stream, Loader=loader) or {}   # noqa: S506 (a safe loader)
+
+
 def load_section(node_name: str, path: str | os.PathLike | None = None) -> dict[str, Any]:
     """
     Return the flattened ``ros__parameters`` of ``node_name`` merged over ``/**``.
@@ -82,8 +91,7 @@ def load_section(node_name: str, path: str | os.PathLike | None = None) -> dict[
     (:func:`resolve_aliases`).
     """
     path = Path(path) if path is not None else config_dir() / 'pr_robot.yaml'
-    with open(path, encoding='utf-8') as stream:
-        doc = yaml.safe_load(stream) or {}
+    doc = read_yaml(path)
     out: dict[str, Any] = {}
     for section in ('/**', node_name, '/' + node_name.lstrip('/')):
         params = (doc.get(section) or {}).get('ros__parameters') or {}
@@ -111,8 +119,7 @@ def eval_number(value: Any) -> float:
 def load_cases(path: str | os.PathLike | None = None) -> dict[str, dict[str, Any]]:
     """Return ``{name: {'x0': [4 floats], 'target': [2 floats], 'paper': {...}}}``."""
     path = Path(path) if path is not None else config_dir() / 'cases.yaml'
-    with open(path, encoding='utf-8') as stream:
-        doc = yaml.safe_load(stream) or {}
+    doc = read_yaml(path)
     cases = {}
     for name, case in doc.items():
         cases[name] = {

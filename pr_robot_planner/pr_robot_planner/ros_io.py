@@ -12,23 +12,16 @@ from dataclasses import dataclass, field, fields, replace
 import math
 from typing import Any, Optional
 
-from pr_robot_model.params import (
-    DIRECT_OBJECTIVES as DIRECT_NAMES, ForceLimit, OBJECTIVES, TrackingGains)
+from pr_robot_model.params import ForceLimit, TrackingGains
 from pr_robot_msgs.msg import Plan, PlanOptions
 from pr_robot_msgs.srv import PlanMove
 
 from pr_robot_planner.de_planner import PlannerParams, PlanResult
 from pr_robot_planner.plan_reference import SECH_FAMILY
+# the objectives' codes are defined in ros_objectives (which imports no planner) and re-exported
+from pr_robot_planner.ros_objectives import (  # noqa: F401
+    DIRECT_OBJECTIVES, OBJECTIVE_CODES, OBJECTIVE_NAMES, SUPPORTED_OBJECTIVES)
 
-#: Objective names (controller.objective, ``pr-robot --objective``; the one list is
-#: ``pr_robot_model.params.OBJECTIVES``) ⇄ PlanOptions constants (``OBJECTIVE_<NAME>``).
-OBJECTIVE_CODES = {name: int(getattr(PlanOptions, 'OBJECTIVE_' + name.upper()))
-                   for name in OBJECTIVES}
-OBJECTIVE_NAMES = {code: name for name, code in OBJECTIVE_CODES.items()}
-#: PlanOptions.objective values this planner implements.
-SUPPORTED_OBJECTIVES = (PlanOptions.OBJECTIVE_DEFAULT, *OBJECTIVE_NAMES)
-#: The objectives planned by :func:`pr_robot_planner.direct_planner.plan_direct`.
-DIRECT_OBJECTIVES = tuple(OBJECTIVE_CODES[name] for name in DIRECT_NAMES)
 #: Trajectory family of the paper's plans: parameters [q1d m, B1 m, B2 m, tm s, tf s].
 
 

@@ -22,7 +22,7 @@ import struct
 import sys
 import threading
 import time
-from typing import Any, Callable, Optional
+from typing import Any, Callable, Optional, Sequence
 
 from builtin_interfaces.msg import Time
 import numpy as np
@@ -292,27 +292,47 @@ def run_node(name: str, make_node: Callable[[], Any], executor_kind: Optional[st
     the schema, rclpy's out-of-range ``InvalidParameterValueException``) is printed as
     ``<name>: <message>`` and the process exits with 2.
     """
+    run_nodes(name, [make_node], executor_kind,
+              None if spin is None else (lambda nodes, executor: spin(nodes[0], executor)),
+              args)
+
+
+def run_nodes(name: str, makers: Sequence[Callable[[], Any]],
+              executor_kind: Optional[str] = None,
+              spin: Optional[Callable[[list, Any], None]] = None, args=None) -> None:
+    """
+    :func:`run_node` for several nodes in one process on one executor (a component container).
+
+    The nodes are built in order (``makers``; one rclpy context, so one DDS participant: Fast
+    DDS then hands a message between them in memory, without a transport), added to one
+    executor of ``executor_kind`` (default: the first node's ``params.executor``) and spun by
+    ``spin(nodes, executor)`` (default :func:`spin_until_shutdown`); they are destroyed in
+    reverse order. The command line (``--ros-args``) applies to every node, as in a ROS 2
+    component container: remaps such as ``__ns`` to all, ``-p node:name:=value`` to one.
+    """
     import rclpy
     from rclpy.exceptions import InvalidParameterValueException
     from rclpy.executors import ExternalShutdownException
     init_ros(args)
-    node = None
+    nodes: list = []
     try:
-        node = make_node()
-        kind = executor_kind if executor_kind is not None else node.params.executor
-        executor = make_executor(kind, context=node.context)
-        executor.add_node(node)
+        for make in makers:
+            nodes.append(make())
+        kind = executor_kind if executor_kind is not None else nodes[0].params.executor
+        executor = make_executor(kind, context=nodes[0].context)
+        for node in nodes:
+            executor.add_node(node)
         if spin is None:
-            spin_until_shutdown(executor, node.context)
+            spin_until_shutdown(executor, nodes[0].context)
         else:
-            spin(node, executor)
+            spin(nodes, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, InvalidParameterValueException) as exc:
         print(f'{name}: {exc}', file=sys.stderr)
         sys.exit(2)
     finally:
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
 

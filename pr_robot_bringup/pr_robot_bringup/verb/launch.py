@@ -41,10 +41,11 @@ import tempfile
 import time
 from typing import Any, Optional
 
-from pr_robot_bringup.graph import NODES, Graph, find_executable, write_params
+from pr_robot_bringup.graph import (
+    find_executable, Graph, NODES, ready_times, write_params)
 from pr_robot_bringup.move_args import add_move_arguments, default_duration, resolve_move
 from pr_robot_bringup.report import arrival_line, human_summary
-from pr_robot_bringup.trace import joint_trace, stage_changes
+from pr_robot_bringup.trace import joint_trace, joint_trace_from_cdr, stage_changes
 from pr_robot_model.params import CORRECTION_MODES, LOOP_MODES as MODES, OBJECTIVES
 
 
@@ -67,6 +68,13 @@ def register(subparsers: Any) -> None:
     launch.add_argument('--mode', choices=MODES, default='lockstep',
                         help='lockstep (deterministic, as fast as possible; default) or '
                              'realtime (wall-clock timers)')
+    composing = launch.add_mutually_exclusive_group()
+    composing.add_argument('--compose', action='store_true',
+                           help='lockstep: run pr_sim and pr_controller as nodes of one process '
+                                'on one executor (pr_container; the default for lockstep)')
+    composing.add_argument('--separate', action='store_true',
+                           help='run pr_sim and pr_controller as separate processes (the '
+                                'default for realtime; before issue 15 also for lockstep)')
     launch.add_argument('--executor', choices=('events', 'single'), default=None,
                         help="executor of pr_sim and pr_controller (default: the config's)")
     launch.add_argument('--rt-priority', type=int, default=None, metavar='P',
@@ -116,6 +124,48 @@ def register(subparsers: Any) -> None:
                         help="keep the nodes' output here (default: a temporary directory)")
     launch.set_defaults(func=run_launch, parser=launch)
 
+
+
+class Timeline:
+    """
+    Wall-clock marks of one launch (s since its start) and the ``timing`` JSON made of them.
+
+    ``timing`` (issue 15): ``processes_s`` (every node process started), ``nodes_ready_s``
+    (when each node said it was ready, from its log: imports, parameters, the planner's
+    warm-up), ``planner_warmup_s`` (the planner's numba warm-up, its own figure),
+    ``discovery_s`` (from the last node ready to the launcher seeing every endpoint matched),
+    ``startup_s`` (launch start to the simulators' resume: everything before the move),
+    ``move_s`` (= ``move_wall_s``), ``end_s`` (result to simulators paused and the last
+    messages in), ``summary_s`` (the launcher's own node torn down and the summary built from
+    the trace), ``stop_s`` (the nodes' processes stopped, the recorder last), ``shutdown_s``
+    (from the result to the end: ``end_s`` + ``summary_s`` + ``stop_s``), ``total_s``.
+    """
+
+    def __init__(self) -> None:
+        self.t0 = time.perf_counter()
+        self.epoch0 = time.time()
+        self.at: dict[str, float] = {}
+
+    def mark(self, name: str) -> None:
+        self.at[name] = time.perf_counter() - self.t0
+
+    def timing(self, ready: dict[str, Any], total_s: float) -> dict[str, Any]:
+        at = self.at
+        nodes = {k: v for k, v in ready.items() if k.startswith('pr_')}
+
+        def span(a: str, b: str) -> Optional[float]:
+            return at[b] - at[a] if a in at and b in at else None
+        last_ready = max(nodes.values(), default=None)
+        return {
+            'processes_s': at.get('processes'), 'nodes_ready_s': nodes,
+            'planner_warmup_s': ready.get('planner_warmup_s'),
+            'discovery_s': (max(at['ready'] - last_ready, 0.0)
+                            if 'ready' in at and last_ready is not None else None),
+            'graph_ready_s': at.get('ready'), 'startup_s': at.get('resumed'),
+            'move_s': span('resumed', 'result'), 'end_s': span('result', 'drained'),
+            'summary_s': span('drained', 'summarised'), 'stop_s': span('summarised', 'stopped'),
+            'shutdown_s': (total_s - at['result']) if 'result' in at else None,
+            'total_s': total_s}
 
 
 @dataclass
@@ -187,6 +237,10 @@ def run_launch(args: argparse.Namespace) -> int:
         parser.error(f'--cpu takes one or two CPUs, each -1..{(os.cpu_count() or 1) - 1}')
     if args.idle_poll and (args.mode != 'realtime' or args.cpu is None or min(args.cpu) < 0):
         parser.error('--idle-poll needs --mode realtime and --cpu (the CPUs to keep awake)')
+    if args.compose and args.mode != 'lockstep':
+        parser.error('--compose is for --mode lockstep (a realtime node runs its own deadline '
+                     'loop, in its own process)')
+    args.composed = args.mode == 'lockstep' and not args.separate
     if args.hold is not None and not (math.isfinite(args.hold) and args.hold >= 0.0):
         parser.error('--hold must be >= 0')
     for name, value in (('--duration', args.duration), ('--max-effort', args.max_effort)):
@@ -211,6 +265,7 @@ def run_launch(args: argparse.Namespace) -> int:
                      '(give another path)')
     args.duration_s = default_duration(args, case)
     wall0 = time.perf_counter()
+    args.clock = clock = Timeline()
     # SIGTERM ends the launch like Ctrl-C does (nodes stopped in order, bag finished), exit 143
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
     with tempfile.TemporaryDirectory(prefix='pr_robot_launch_') as tmp:
@@ -235,17 +290,23 @@ def run_launch(args: argparse.Namespace) -> int:
             graph.stop_all()   # the nodes run in their own sessions: never leave them behind
             raise
         codes = graph.stop_all()
+        clock.mark('stopped')
         bad = {k: v for k, v in codes.items() if v not in (0, -signal.SIGINT)}
         if bad:
             print(f'pr-robot launch: processes exited with {bad}\n{graph.tail()}',
                   file=sys.stderr)
         wall = time.perf_counter() - wall0
+        timing = clock.timing(ready_times(log_dir, clock.epoch0), wall)
     for s in summaries:
         s['wall_s'] = wall
+        s['startup_wall_s'] = timing['startup_s']
+        s['shutdown_wall_s'] = timing['shutdown_s']
+        s['timing'] = timing
         s['mode'] = args.mode
+        s['graph'] = 'composed' if args.composed else 'separate'
     out: Any = summaries[0] if args.robots == 1 else {
         'robots': summaries, 'success': all(s['success'] for s in summaries), 'wall_s': wall,
-        'mode': args.mode}
+        'mode': args.mode, 'timing': timing}
     if args.json:
         for s in summaries:   # the verdict, readable (make demo shows it)
             print((s.get('robot') or s['case']) + arrival_line(s), file=sys.stderr)
@@ -311,8 +372,12 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
         # many robots: each pair keeps its own sim clock (/rN/clock) and shares one planner
         remap = ['-r', '/clock:=clock', '-r', 'plan_move:=/plan_move'] if multi else []
         tag = r.ns.strip('/') or ''
-        graph.start(f'sim{tag}', *NODES['sim'], ns + remap + common)
-        graph.start(f'controller{tag}', *NODES['controller'], ns + remap + common)
+        if args.composed:   # one process, one executor: pr_container (issue 15)
+            graph.start(f'pair{tag}', *NODES['container'], ns + remap + common,
+                        node_args=(NODES['sim'][1], NODES['controller'][1]))
+        else:
+            graph.start(f'sim{tag}', *NODES['sim'], ns + remap + common)
+            graph.start(f'controller{tag}', *NODES['controller'], ns + remap + common)
     record_path = None
     if not args.no_record:
         from pr_robot_bag.recorder_node import SUITE_TOPICS
@@ -334,6 +399,7 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
         else:
             record_path = None
             print('pr-robot launch: pr_record is not installed; not recording', file=sys.stderr)
+    args.clock.mark('processes')
 
     from rclpy.signals import SignalHandlerOptions
     # no rclpy signal handlers: Ctrl-C is a KeyboardInterrupt here, handled by run_launch
@@ -382,12 +448,13 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             return True
 
         _wait(executor, ready, deadline_s, graph, 'the graph to come up')
+        args.clock.mark('ready')
         run_deadline = time.monotonic() + args.timeout
         for r in robots:
             goal = MoveTo.Goal(q1_target=float(r.target[0]), q2_target=float(r.target[1]))
             goal.options.seed = int(args.seed)
             if args.objective is not None:
-                from pr_robot_planner.ros_io import OBJECTIVE_CODES
+                from pr_robot_planner.ros_objectives import OBJECTIVE_CODES
                 goal.options.objective = OBJECTIVE_CODES[args.objective]
             if args.duration_s is not None:
                 goal.options.duration_s = float(args.duration_s)
@@ -407,20 +474,31 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
         # the goals are in: start time (the sims start paused, so the move begins at t = 0)
         resumes = [r.pause.call_async(SetBool.Request(data=False)) for r in robots]
         move_wall0 = time.perf_counter()
+        args.clock.mark('resumed')
         _wait(executor, lambda: all(f.done() for f in resumes), 30.0, graph,
               'the simulators to resume')
         _wait(executor, lambda: all(r.result_future.done() for r in robots),
               max(run_deadline - time.monotonic(), 1.0), graph, 'the moves to finish')
         move_wall = time.perf_counter() - move_wall0
+        args.clock.mark('result')
         for r in robots:
             wrapped = r.result_future.result()
             r.result, r.status_code = wrapped.result, wrapped.status
         _wait(executor, lambda: all(r.paused is not None and r.paused.done() for r in robots),
               30.0, graph, 'the simulators to pause at the end of the move')
-        # let the last samples and status messages in flight arrive
-        drain_until = time.monotonic() + 0.3
+        # let the last samples and status messages in flight arrive: until none came for
+        # 0.1 s (a queue being worked through keeps it going), at most 1 s
+        drain_until = time.monotonic() + 1.0
+        seen, quiet_since = -1, time.monotonic()
         while time.monotonic() < drain_until:
-            executor.spin_once(timeout_sec=0.05)
+            count = sum(len(r.states) + len(r.status) for r in robots)
+            if count != seen:
+                seen, quiet_since = count, time.monotonic()
+            elif time.monotonic() - quiet_since >= 0.1:
+                break
+            executor.spin_once(timeout_sec=0.02)
+        args.clock.mark('drained')
+        graph.interrupt_nodes()   # the move is over: they stop while the summary is built
     finally:
         executor.shutdown()
         node.destroy_node()
@@ -432,10 +510,9 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
     gains = load_gains(args.params)
     hold_s = args.hold if args.hold is not None else gains.hold_s
     summaries = []
-    from rclpy.serialization import deserialize_message
     for r in robots:
-        states = [deserialize_message(b, JointState) for b in r.states]
-        s = summary_from_graph(case, r.x0, r.target, args.seed, states, r.status, r.result,
+        # the raw samples (CDR bytes), read without deserializing them (joint_trace_from_cdr)
+        s = summary_from_graph(case, r.x0, r.target, args.seed, r.states, r.status, r.result,
                                robot, hold_s, objective=args.objective)
         s['move_wall_s'] = move_wall  # wall time from the simulators' resume to the results
         if r.ns:
@@ -444,6 +521,7 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             s['record'] = str(record_path)
         summaries.append(s)
     code = 0 if all(s['success'] for s in summaries) else 1
+    args.clock.mark('summarised')
     return code, summaries
 
 
@@ -459,7 +537,8 @@ def summary_from_graph(case: str, x0, target, seed: int, states: list, status: l
     """
     Return the ``pr-robot simulate`` summary of a move, built from the graph's messages.
 
-    ``states`` are the joint_states samples (re-sent copies are dropped by stamp), ``status``
+    ``states`` are the joint_states samples, messages or their CDR bytes (re-sent copies are
+    dropped by stamp), ``status``
     the controller/status messages (published on every stage change, stamped with the sample
     at which the stage began), ``result`` the MoveTo result (its plan is the one tracked).
     The samples, their forces (the effort of sample k+1 is the force held over [t_k, t_k+1])
@@ -487,11 +566,12 @@ def summary_from_graph(case: str, x0, target, seed: int, states: list, status: l
     from pr_robot_control.stages import TIME_EPS_S, Stage
     from pr_robot_model.params import GoalTolerance
     from pr_robot_model.dynamics import rk4_step
-    from pr_robot_planner.ros_io import OBJECTIVE_NAMES
+    from pr_robot_planner.ros_objectives import OBJECTIVE_NAMES
     from pr_robot_runtime.ros_io import stamp_ns
 
     try:
-        trace = joint_trace(states)
+        raw = bool(states) and isinstance(states[0], (bytes, bytearray, memoryview))
+        trace = joint_trace_from_cdr(states) if raw else joint_trace(states)
     except ValueError:
         raise RuntimeError('no joint_states received') from None
     keys = trace.t_ns

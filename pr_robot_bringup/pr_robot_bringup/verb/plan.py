@@ -67,7 +67,7 @@ def run_plan(args: argparse.Namespace) -> int:
         req.q1_target, req.q2_target = values[4], values[5]
         req.options.seed = args.seed
         if args.objective is not None:
-            from pr_robot_planner.ros_io import OBJECTIVE_CODES
+            from pr_robot_planner.ros_objectives import OBJECTIVE_CODES
             req.options.objective = OBJECTIVE_CODES[args.objective]
         req.options.duration_s = float(args.duration)
         req.options.max_effort_n = float(args.max_effort)
