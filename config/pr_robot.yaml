@@ -86,6 +86,9 @@ pr_controller:
       plan_retry_s: 1.0             # s (wall), no answer this long -> same request re-sent
       status_period_s: 0.05         # s (sim), controller/status period (and on stage changes)
       feedback_period_s: 0.1        # s (sim), move_to feedback period (and on stage changes)
+      idle_hold: true               # lockstep, no move and nothing to hold: sim time holds
+      idle_velocity_mps: 1.0e-6     # m/s, ... settled: |q1_dot| <= this and |tau1| <= ...
+      idle_effort_n: 1.0e-6         # N
 
 pr_planner:
   ros__parameters:

@@ -26,6 +26,9 @@ Timing (``node.mode``)
   (:mod:`pr_robot_control.offline`) models it. A sample whose stamp was already answered (the
   sim re-sends unanswered states) is ignored. Here the sample's arrival is the tick: the house
   rule "callbacks store, a timer computes" would add a timer period of latency per step.
+  An idle graph idles (issue 15, ``node.idle_hold``): with no move under way and nothing left
+  to hold (IDLE, SAFE; after DONE or a cancel once the slider has settled) a sample is left
+  unanswered, so sim time holds; a goal's acceptance answers it and the move starts there.
 * ``realtime`` — callbacks store the latest sample; a tick at ``node.rate_hz`` computes the
   force from it (the time passed to the core is the sample's stamp). The console script
   ticks on absolute deadlines (``spin.loop: deadline``, :func:`spin`; optional SCHED_FIFO,
@@ -143,6 +146,17 @@ class ControllerNodeParams:
     plan_time_budget_s: float = field(default=0.0, metadata={
         'doc': "s, planner wall budget sent with each request; 0 = the planner's",
         'range': (0.0, 3600.0)})
+    idle_hold: bool = field(default=True, metadata={
+        'doc': 'lockstep: with no move under way and nothing left to do (IDLE or SAFE: zero '
+               'force; DONE or FAILED: the slider settled, see idle_velocity_mps and '
+               'idle_effort_n) the samples are not answered, so the simulator holds time '
+               'until a goal arrives (an idle graph idles); false: every sample is answered'})
+    idle_velocity_mps: float = field(default=1e-6, metadata={
+        'doc': 'm/s, idle_hold: the slider counts as settled at |q1_dot| <= this ...',
+        'range': (0.0, 1.0)})
+    idle_effort_n: float = field(default=1e-6, metadata={
+        'doc': 'N, ... and |tau1| <= this (the hold law has nothing left to correct)',
+        'range': (0.0, 1e3)})
 
 
 @dataclass(frozen=True)
@@ -215,6 +229,7 @@ class ControllerNode(Node):
         self._last_rx = time.monotonic()       # wall time of the last sample received
         self._tau = 0.0
         self._held: Optional[tuple[float, np.ndarray]] = None  # lockstep: answer withheld
+        self._idle: Optional[tuple[int, np.ndarray]] = None    # lockstep: idle, not answered
         self._start: Optional[tuple[float, float, PlanOptions, GoalTolerance]] = None
         self._tol = self.tolerance              # the tolerance of the move under way
         self._start_wall = -math.inf  # realtime: a move begins on a sample received after this
@@ -284,8 +299,38 @@ class ControllerNode(Node):
         if self.lockstep:
             if self._held is not None:
                 return  # waiting for the plan; this is a newer sample than the one withheld
+            if self._nothing_to_do(x):
+                self._idle = (ns, x)   # not answered: sim time holds until a goal (_wake)
+                return
+            self._idle = None
             self._last_ns = ns
             self._control(self._t, x)
+
+    def _nothing_to_do(self, x: np.ndarray) -> bool:
+        """
+        Lockstep, ``node.idle_hold``: no move under way or about to start, and nothing to hold.
+
+        IDLE and SAFE apply zero force; after DONE or FAILED (a cancel) the stage-1 law holds
+        q1, so time runs on until the slider has settled (|q̇1| and the force within
+        ``node.idle_velocity_mps`` / ``idle_effort_n``; a passive link still turning keeps the
+        law busy). Then the sample is left unanswered and the simulator, which steps only on
+        an answer, holds time (it re-sends the sample every ``sim.resend_period_s``).
+        """
+        p = self.params
+        core = self.core
+        if not p.idle_hold or self._start is not None or core.stage in ACTIVE_STAGES:
+            return False
+        if core.stage in (Stage.IDLE, Stage.SAFE):
+            return True
+        return abs(float(x[2])) <= p.idle_velocity_mps and abs(self._tau) <= p.idle_effort_n
+
+    def _wake(self) -> None:
+        """Lockstep: a goal arrived while idle; its move starts at the sample left unanswered."""
+        if self._idle is not None:
+            ns, x = self._idle
+            self._idle = None
+            self._last_ns = ns
+            self._control(ns * 1e-9, x)
 
     def _on_tick(self) -> None:
         """Realtime mode: one control step from the latest stored sample."""
@@ -568,6 +613,8 @@ class ControllerNode(Node):
         self._goal = goal_handle
         self.get_logger().info(f'move_to ({goal_handle.request.q1_target}, '
                                f'{goal_handle.request.q2_target}) accepted')
+        if self.lockstep:
+            self._wake()   # an idle graph: the move starts at once, at the held sample
 
     def _finish_goal(self, x: np.ndarray) -> None:
         self._end_goal('cancelled' if self._cancelling else 'ended')

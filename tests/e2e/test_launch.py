@@ -20,11 +20,22 @@ MOVE = ['--x0', '0.1', '0.6', '0.0', '0.0', '--target', '0.1', '1.0', '--seed', 
         '--hold', '1.0']
 
 
-def test_launched_move_equals_the_offline_simulation(ros_env, tmp_path):
+@pytest.mark.parametrize('graph_kind', ['composed', 'separate'])
+def test_launched_move_equals_the_offline_simulation(ros_env, tmp_path, graph_kind):
+    # composed (the lockstep default, issue 15): pr_sim and pr_controller in one pr_container
+    # process; separate: each its own process. Both must give the offline run's numbers.
     bag = tmp_path / 'move.mcap'
-    launch = run_pr_robot(['launch', *MOVE, '--json', '--record', str(bag),
+    chosen = ['--separate'] if graph_kind == 'separate' else []
+    launch = run_pr_robot(['launch', *MOVE, *chosen, '--json', '--record', str(bag),
                    '--log-dir', str(tmp_path / 'logs')], ros_env, 300)
     graph = json.loads(launch.stdout)
+    assert graph['graph'] == graph_kind
+    assert (tmp_path / 'logs' / ('pair.log' if graph_kind == 'composed' else 'sim.log')).is_file()
+    timing = graph['timing']   # the launch's walls, measured separately (issue 15)
+    assert 0.0 < timing['startup_s'] < timing['startup_s'] + timing['move_s'] <= graph['wall_s']
+    assert timing['move_s'] == pytest.approx(graph['move_wall_s'], abs=1e-3)
+    assert set(timing['nodes_ready_s']) == {'pr_sim', 'pr_controller', 'pr_planner', 'pr_record'}
+    assert timing['planner_warmup_s'] > 0.0 and timing['shutdown_s'] > 0.0
     # issue 13: this move ends ~3e-3 rad off q2 after its 1 s hold (a miss of the 1e-3
     # tolerance): what is checked is that the graph and offline give the same verdict
     assert launch.returncode == (0 if graph['success'] else 1), launch.stderr[-3000:]
@@ -37,13 +48,16 @@ def test_launched_move_equals_the_offline_simulation(ros_env, tmp_path):
     assert graph['trace']['complete'] and graph['trace']['dt_s'] == pytest.approx(1e-3)
     compared = 0
     for path, a, b in json_numbers(graph, offline):
-        if path in ('.plan.wall_s', '.wall_s') or path.startswith('.hold.') or (
+        if path in ('.plan.wall_s', '.wall_s') or path.startswith(('.hold.', '.timing.')) or (
                 path.startswith('.arrival.') and not path.startswith('.arrival.tolerance')):
             continue  # wall clock; the hold starts (and so the move ends: arrival, the
             # node's DONE sample) at the first 1 ms sample after tf
         assert a == pytest.approx(b, rel=0.0, abs=1e-6), path
         compared += 1
     assert compared >= 25
+    # lockstep through the graph is the offline arithmetic: the state at tf to 1e-9
+    assert max(abs(a - b) for a, b in zip(graph['final']['state'],
+                                          offline['final']['state'])) <= 1e-9
     err = graph['final']['error']
     assert abs(err['q1']) <= 1e-3 and abs(err['dq1']) <= 1e-3
     assert bag.is_file() and bag.stat().st_size > 0
