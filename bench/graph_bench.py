@@ -1,10 +1,15 @@
 """
-Benchmark of the ROS graph (pr_sim, pr_planner, pr_controller as separate processes).
+Benchmark of the ROS graph (pr_sim, pr_planner, pr_controller).
 
-1. **lockstep**: one ``pr-robot launch --case caseN`` per case (1 kHz, lockstep, no recording),
-   reported as a real-time factor = simulated move time (stage 1 + stage 2 + hold) / wall time
-   from the simulator's resume to the result (start-up excluded, reported separately); plus
+1. **lockstep**: one ``pr-robot launch --case caseN`` per case and graph (1 kHz, lockstep, no
+   recording), reported as a real-time factor = simulated move time (stage 1 + stage 2 + hold)
+   / wall time from the simulator's resume to the result (start-up excluded, reported
+   separately: the whole command's wall outside the move, and the launch's ``timing``); plus
    the largest difference of the final state to ``pr-robot simulate --control-period 0.001``.
+   ``--graphs composed separate`` (default: both, run one after the other for each case, so
+   they see the same load): pr_sim and pr_controller composed in one ``pr_container`` process
+   (the launcher's lockstep default, issue 15) or as separate processes (``--separate``); the
+   summary gives the composed / separate ratio of the median RTFs.
 2. **realtime**: the same graph in real-time mode (1 kHz) for ``--seconds`` s of case 1; a
    probe node records the arrival time of every ``joint_states`` sample (the simulator's step
    period) and every effort command (the controller's control period) and reports the period
@@ -19,6 +24,7 @@ Own ROS domain (``--domain``, default derived from the PID), discovery on localh
 process started here is ended by PID.
 
     .venv/bin/python bench/graph_bench.py --json
+    .venv/bin/python bench/graph_bench.py --skip realtime cpu --executors events --repeat 3
 """
 
 from __future__ import annotations
@@ -88,28 +94,41 @@ def _loop_stats(text: str) -> Optional[dict]:
             'late_p99_ms': float(m[7]), 'skipped': int(m[8])}
 
 
-def lockstep_case(case: str, seed: int, executor: str, env: dict, rt_priority: int = 0) -> dict:
-    """One launched lockstep move; return its RTF, wall times and the offline difference."""
+def lockstep_case(case: str, seed: int, executor: str, env: dict, rt_priority: int = 0,
+                  graph: str = 'composed') -> dict:
+    """One launched lockstep move; return its RTF, wall times and the offline difference.
+
+    ``graph``: 'composed' (pr_sim and pr_controller in one pr_container process, the
+    launcher's lockstep default since issue 15) or 'separate' (``--separate``: a process each).
+    """
     t0 = time.perf_counter()
     cpu0 = _cpu_times()
     rt = ['--rt-priority', str(rt_priority)] if rt_priority > 0 else []
+    kind = ['--separate'] if graph == 'separate' else ['--compose']
     run = subprocess.run([str(BIN / 'pr-robot'), 'launch', '--case', case, '--seed', str(seed),
-                          '--json', '--no-record', '--executor', executor, *rt], env=env,
+                          '--json', '--no-record', '--executor', executor, *rt, *kind], env=env,
                          capture_output=True, text=True, timeout=900)
     total = time.perf_counter() - t0
     shares = _shares(cpu0, _cpu_times())
-    if run.returncode != 0:
-        return {'case': case, 'executor': executor, 'rt_priority': rt_priority,
+    if run.returncode not in (0, 1) or not run.stdout.strip():
+        return {'case': case, 'executor': executor, 'rt_priority': rt_priority, 'graph': graph,
                 'error': run.stderr[-800:]}
     g = json.loads(run.stdout)
     off = json.loads(subprocess.run(
         [str(BIN / 'pr-robot'), 'simulate', '--case', case, '--seed', str(seed), '--json',
          '--control-period', '0.001'], env=env, capture_output=True, text=True,
         timeout=300).stdout)
-    sim_s = g['final']['t_s'] + g['hold']['duration_s']
+    if g['final']['t_s'] is None:   # no stage 2 (the plan failed): no move to time
+        return {'case': case, 'executor': executor, 'rt_priority': rt_priority, 'graph': graph,
+                'error': f"no final state: {g.get('error_name')} {g.get('reason')}"}
+    sim_s = g['final']['t_s'] + (g['hold']['duration_s'] or 0.0)
     diff = max(abs(a - b) for a, b in zip(g['final']['state'], off['final']['state']))
-    return {'case': case, 'executor': executor, 'rt_priority': rt_priority,
-            'success': g['success'],
+    return {'case': case, 'executor': executor, 'rt_priority': rt_priority, 'graph': graph,
+            # the run went through to its verdict (cases 2 and 3 miss the 1e-3 tolerance at
+            # 1 kHz by design: GOAL_TOLERANCE_VIOLATED, exit 1; issue 13)
+            'success': g['error_name'] in ('SUCCESSFUL', 'GOAL_TOLERANCE_VIOLATED'),
+            'error_name': g['error_name'],
+            'timing': g.get('timing'),
             'sim_s': sim_s, 'move_wall_s': g['move_wall_s'],
             'rtf': sim_s / g['move_wall_s'], 'steps_per_s': sim_s / 1e-3 / g['move_wall_s'],
             'launch_wall_s': total, 'final_diff_to_offline': diff,
@@ -118,20 +137,38 @@ def lockstep_case(case: str, seed: int, executor: str, env: dict, rt_priority: i
 
 
 def _rtf_summary(rows: list[dict]) -> list[dict]:
-    """Per (case, executor, priority): median / min / max RTF of the runs, and how many reached
-    the target of 3 (a run that failed counts as a miss)."""
+    """Per (case, executor, priority, graph): median / min / max RTF of the runs, and how many
+    reached the target of 3 (a run that failed counts as a miss)."""
     import statistics
     groups: dict = {}
     for r in rows:
-        groups.setdefault((r['case'], r['executor'], r['rt_priority']), []).append(r)
+        groups.setdefault((r['case'], r['executor'], r['rt_priority'], r.get('graph')),
+                          []).append(r)
     out = []
-    for (case, executor, prio), runs in groups.items():
+    for (case, executor, prio, graph), runs in groups.items():
         rtf = [r['rtf'] for r in runs if r.get('success')]
-        out.append({'case': case, 'executor': executor, 'rt_priority': prio, 'runs': len(runs),
+        walls = [r['launch_wall_s'] - r['move_wall_s'] for r in runs if r.get('success')]
+        out.append({'case': case, 'executor': executor, 'rt_priority': prio, 'graph': graph,
+                    'runs': len(runs),
+                    'outside_move_s_median': statistics.median(walls) if walls else None,
+                    'load_median': statistics.median(r['load_before'] for r in runs),
                     'failed': len(runs) - len(rtf),
                     'rtf_median': statistics.median(rtf) if rtf else None,
                     'rtf_min': min(rtf, default=None), 'rtf_max': max(rtf, default=None),
                     'runs_at_least_3': sum(v >= 3.0 for v in rtf)})
+    return out
+
+
+def _ratios(summary: list[dict]) -> list[dict]:
+    """Composed / separate median RTF per (case, executor, priority), where both were run."""
+    by = {(r['case'], r['executor'], r['rt_priority'], r['graph']): r['rtf_median']
+          for r in summary}
+    out = []
+    for (case, executor, prio, graph), rtf in by.items():
+        other = by.get((case, executor, prio, 'separate'))
+        if graph == 'composed' and rtf and other:
+            out.append({'case': case, 'executor': executor, 'rt_priority': prio,
+                        'composed_over_separate': rtf / other})
     return out
 
 
@@ -256,13 +293,17 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def lockstep_cpu(executor: str, env: dict, domain: int, sim_seconds: float = 10.0) -> dict:
+def lockstep_cpu(executor: str, env: dict, domain: int, sim_seconds: float = 10.0,
+                 graph: str = 'separate') -> dict:
     """
     CPU time per lockstep step of pr_sim and pr_controller (case 1, first ``sim_seconds``).
 
     A load-independent figure: on a machine with two free cores the lockstep rate is bounded
     by 1 / (CPU per step of the sim + of the controller + the two DDS hops), whatever else runs.
+    ``graph='composed'``: both in one ``pr_container`` process (reported as the pair's CPU per
+    step, ``pair_cpu_us_per_step``; the separate graph reports it too, as the sum).
     """
+    from pr_robot_bringup.graph import NODES, node_command
     os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     from pr_robot_runtime.ros_io import make_executor, stamp_ns
     import rclpy
@@ -275,19 +316,22 @@ def lockstep_cpu(executor: str, env: dict, domain: int, sim_seconds: float = 10.
     planner = subprocess.Popen([str(BIN / 'pr_planner'), *common[:-2],
                                 '-p', 'use_sim_time:=false'], env=env, start_new_session=True,
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    ctl = subprocess.Popen([str(BIN / 'pr_controller'), *common,
-                            '-p', f'pr_controller:node.executor:={executor}',
-                            '-p', 'pr_controller:node.start_on_launch:=true',
-                            '-p', 'pr_controller:node.q1_target:=-0.3',
-                            '-p', 'pr_controller:node.q2_target:=0.3'], env=env,
-                           start_new_session=True, stdout=subprocess.DEVNULL,
-                           stderr=subprocess.DEVNULL)
-    sim = subprocess.Popen([str(BIN / 'pr_sim'), *common, '-p', f'pr_sim:sim.executor:={executor}',
-                            '-p', 'pr_sim:sim.start_paused:=true',
-                            '-p', 'pr_sim:sim.x0:=[0.2, -0.1, 0.0, 0.0]'], env=env,
-                           start_new_session=True, stdout=subprocess.DEVNULL,
-                           stderr=subprocess.DEVNULL)
-    procs = [planner, ctl, sim]
+    ctl_args = ['-p', f'pr_controller:node.executor:={executor}',
+                '-p', 'pr_controller:node.start_on_launch:=true',
+                '-p', 'pr_controller:node.q1_target:=-0.3',
+                '-p', 'pr_controller:node.q2_target:=0.3']
+    sim_args = ['-p', f'pr_sim:sim.executor:={executor}', '-p', 'pr_sim:sim.start_paused:=true',
+                '-p', 'pr_sim:sim.x0:=[0.2, -0.1, 0.0, 0.0]']
+    quiet = dict(env=env, start_new_session=True, stdout=subprocess.DEVNULL,
+                 stderr=subprocess.DEVNULL)
+    if graph == 'composed':
+        pair = subprocess.Popen([*node_command(*NODES['container']), 'pr_sim', 'pr_controller',
+                                 *common, *sim_args, *ctl_args], **quiet)
+        ctl = sim = pair
+    else:
+        ctl = subprocess.Popen([str(BIN / 'pr_controller'), *common, *ctl_args], **quiet)
+        sim = subprocess.Popen([str(BIN / 'pr_sim'), *common, *sim_args], **quiet)
+    procs = [planner, *{ctl, sim}]
     rclpy.init(args=[])
     node = rclpy.create_node(f'cpu_probe_{os.getpid()}')
     clock = []
@@ -321,10 +365,14 @@ def lockstep_cpu(executor: str, env: dict, domain: int, sim_seconds: float = 10.
         rclpy.try_shutdown()
         _stop(procs)
     steps = (clock[-1] if clock else 0) / 1e6
-    return {'executor': executor, 'steps': steps, 'wall_s': wall, 'steps_per_s': steps / wall,
-            'sim_cpu_us_per_step': (c1[sim.pid] - c0[sim.pid]) / steps * 1e6,
-            'controller_cpu_us_per_step': (c1[ctl.pid] - c0[ctl.pid]) / steps * 1e6,
-            'load_avg_1min': load}
+    per_step = {pid: (c1[pid] - c0[pid]) / steps * 1e6 for pid in c0}
+    row = {'executor': executor, 'graph': graph, 'steps': steps, 'wall_s': wall,
+           'steps_per_s': steps / wall, 'pair_cpu_us_per_step': sum(per_step.values()),
+           'load_avg_1min': load}
+    if graph == 'separate':
+        row['sim_cpu_us_per_step'] = per_step[sim.pid]
+        row['controller_cpu_us_per_step'] = per_step[ctl.pid]
+    return row
 
 
 def main() -> int:
@@ -352,6 +400,11 @@ def main() -> int:
     parser.add_argument('--repeat', type=int, default=1, metavar='N',
                         help='lockstep and realtime parts: run each configuration N times '
                              '(interleaved: all cases once, then again), with a summary')
+    parser.add_argument('--graphs', nargs='+', choices=('composed', 'separate'),
+                        default=['composed', 'separate'],
+                        help='lockstep part: the graph(s) to measure, side by side (composed: '
+                             'pr_sim + pr_controller in one pr_container process, the default '
+                             'of pr-robot launch; separate: --separate)')
     parser.add_argument('--domain', type=int, default=110 + os.getpid() % 100)
     parser.add_argument('--json', action='store_true')
     args = parser.parse_args()
@@ -367,17 +420,21 @@ def main() -> int:
             for executor in args.executors:
                 for prio in args.rt_priority:
                     for case in args.cases:
-                        load = _load()
-                        row = lockstep_case(case, args.seed, executor, env, rt_priority=prio)
-                        row['load_before'] = load
-                        out['lockstep'].append(row)
-                        print(json.dumps(row), file=sys.stderr, flush=True)
+                        for graph in args.graphs:   # side by side: same case, same minute
+                            load = _load()
+                            row = lockstep_case(case, args.seed, executor, env,
+                                                rt_priority=prio, graph=graph)
+                            row['load_before'] = load
+                            out['lockstep'].append(row)
+                            print(json.dumps(row), file=sys.stderr, flush=True)
         out['lockstep_summary'] = _rtf_summary(out['lockstep'])
+        out['lockstep_ratio'] = _ratios(out['lockstep_summary'])
     if 'cpu' not in args.skip:
         for executor in args.executors:
-            row = lockstep_cpu(executor, env, args.domain)
-            out['cpu'].append(row)
-            print(json.dumps(row), file=sys.stderr, flush=True)
+            for graph in args.graphs:
+                row = lockstep_cpu(executor, env, args.domain, graph=graph)
+                out['cpu'].append(row)
+                print(json.dumps(row), file=sys.stderr, flush=True)
     if 'realtime' not in args.skip:
         for _ in range(args.repeat):
             for executor in args.executors:
@@ -395,9 +452,11 @@ def main() -> int:
     else:
         for r in out['lockstep']:
             if 'error' in r:
-                print(f"{r['case']} {r['executor']} FIFO {r['rt_priority']}: ERROR {r['error']}")
+                print(f"{r['case']} {r['graph']} {r['executor']} FIFO {r['rt_priority']}: ERROR "
+                  f"{r['error']}")
                 continue
-            print(f"{r['case']} {r['executor']} FIFO {r['rt_priority']}: {r['sim_s']:.2f} s "
+            print(f"{r['case']} {r['graph']} {r['executor']} FIFO {r['rt_priority']}: "
+                  f"{r['sim_s']:.2f} s "
                   f"simulated in "
                   f"{r['move_wall_s']:.2f} s (RTF {r['rtf']:.2f}, {r['steps_per_s']:.0f} "
                   f"steps/s), |final - offline| {r['final_diff_to_offline']:.1e}, "
@@ -408,14 +467,21 @@ def main() -> int:
             if r['rtf_median'] is None:
                 print(f"{r['case']} {r['executor']} FIFO {r['rt_priority']}: every run failed")
                 continue
-            print(f"{r['case']} {r['executor']} FIFO {r['rt_priority']}: RTF median "
-                  f"{r['rtf_median']:.2f}, min {r['rtf_min']:.2f}, max {r['rtf_max']:.2f} over "
-                  f"{r['runs']} runs, {r['runs_at_least_3']} of them >= 3, "
-                  f"{r['failed']} failed")
+            print(f"{r['case']} {r['graph']} {r['executor']} FIFO {r['rt_priority']}: RTF "
+                  f"median {r['rtf_median']:.2f}, min {r['rtf_min']:.2f}, max "
+                  f"{r['rtf_max']:.2f} over {r['runs']} runs, {r['runs_at_least_3']} of them "
+                  f">= 3, {r['failed']} failed; launch wall outside the move (median) "
+                  f"{r['outside_move_s_median']:.2f} s; load (median) {r['load_median']:.1f}")
+        for r in out.get('lockstep_ratio', []):
+            print(f"{r['case']} {r['executor']} FIFO {r['rt_priority']}: composed / separate "
+                  f"median RTF {r['composed_over_separate']:.2f}")
         for r in out['cpu']:
-            print(f"lockstep CPU {r['executor']}: sim {r['sim_cpu_us_per_step']:.0f} us/step, "
-                  f"controller {r['controller_cpu_us_per_step']:.0f} us/step, "
-                  f"{r['steps_per_s']:.0f} steps/s (load {r['load_avg_1min']:.1f})")
+            sides = (f"sim {r['sim_cpu_us_per_step']:.0f} us/step, controller "
+                     f"{r['controller_cpu_us_per_step']:.0f} us/step, "
+                     if r['graph'] == 'separate' else '')
+            print(f"lockstep CPU {r['graph']} {r['executor']}: {sides}pair "
+                  f"{r['pair_cpu_us_per_step']:.0f} us/step, {r['steps_per_s']:.0f} steps/s "
+                  f"(load {r['load_avg_1min']:.1f})")
         for r in out['realtime']:
             tag = (f"{r['executor']} {r['loop']} FIFO {r['rt_priority']}"
                    + (' pinned' if r['pin'] else '') + (' idle-poll' if r['idle_poll'] else ''))

@@ -13,7 +13,13 @@ from rosutil import PR_ROBOT, wait_until
 
 pytestmark = [pytest.mark.e2e, pytest.mark.timeout(300)]
 
-NODE_SCRIPTS = ('pr_sim', 'pr_planner', 'pr_controller', 'pr_record')
+NODE_SCRIPTS = ('pr_sim', 'pr_planner', 'pr_controller', 'pr_record', 'pr_container')
+#: What a lockstep launch starts: the planner, the composed sim + controller (issue 15) and,
+#: when recording, the recorder.
+LAUNCHED = ('pr_planner', 'pr_container', 'pr_record')
+#: pr_container started as ``python -m pr_robot_bringup.container`` (a venv set up before it had
+#: its console script)
+MODULES = {'pr_robot_bringup.container': 'pr_container'}
 
 
 def children(pid: int) -> dict[int, str]:
@@ -28,7 +34,8 @@ def children(pid: int) -> dict[int, str]:
         except OSError:
             continue
         ppid = int(stat.rsplit(')', 1)[1].split()[1])
-        names = [Path(a.decode(errors='replace')).name for a in argv[:2]]
+        names = [Path(a.decode(errors='replace')).name for a in argv[:3]]
+        names = [MODULES.get(n, n) for n in names]
         hit = next((n for n in names if n in NODE_SCRIPTS), None)
         if ppid == pid and hit:
             out[int(entry)] = hit
@@ -44,7 +51,7 @@ def _start(processes, tmp_path, record: bool):
     argv = [PR_ROBOT, 'launch', '--case', 'case1']
     argv += ['--record', str(tmp_path / 'run.mcap')] if record else ['--no-record']
     launcher = processes.start(argv, name='launch')
-    want = len(NODE_SCRIPTS) if record else len(NODE_SCRIPTS) - 1
+    want = len(LAUNCHED) if record else len(LAUNCHED) - 1
     assert wait_until(lambda: len(children(launcher.pid)) >= want, 60), (
         children(launcher.pid), processes.describe())
     nodes = children(launcher.pid)

@@ -55,6 +55,12 @@ from pr_robot_model.params import CORRECTION_MODES, LOOP_MODES as MODES, OBJECTI
 REALTIME_LATENCY_S = 0.5
 
 
+#: The launcher's recorder: history depth of its subscriptions (messages; 120 s of a 1 kHz
+#: topic) and the longest it may take to write what is still queued when it is stopped (s).
+RECORD_QUEUE_DEPTH = 120_000
+RECORD_DRAIN_S = 60.0
+
+
 #: --objective choices: the paper's two-stage method or a direct move (issue 7).
 
 
@@ -391,7 +397,11 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
                     '-p', f'case:={case}', '-p', f'seed:={int(args.seed)}',
                     # many robots: each has its own sim clock (/rN/clock), so the recorder
                     # logs on the wall clock (every message keeps its sim-time header stamp)
-                    '-p', f'use_sim_time:={"false" if multi else "true"}']
+                    '-p', f'use_sim_time:={"false" if multi else "true"}',
+                    # the composed lockstep pair can run ahead of the recorder on a loaded
+                    # machine (a busy core: 16 % of a case-1 move lost with 10 s of queue and
+                    # 3 s of drain): a queue for a whole move, and time to write it at the end
+                    '-p', f'qos_depth:={RECORD_QUEUE_DEPTH}', '-p', f'drain_s:={RECORD_DRAIN_S}']
         if args.params:
             rec_args += ['-p', f'params_file:={args.params}']
         if find_executable(*NODES['record']) is not None:
