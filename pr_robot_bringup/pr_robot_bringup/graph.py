@@ -112,6 +112,8 @@ class Graph:
         self.log_dir = log_dir
         self.procs: list[tuple[str, subprocess.Popen]] = []
         self._interrupted: set[str] = set()
+        #: s the recorder may take to end after SIGINT (it writes what is still queued)
+        self.record_grace_s = 10.0
 
     def start(self, name: str, package: str, exe: str, ros_args: list[str],
               node_args: tuple[str, ...] = ()) -> None:
@@ -149,11 +151,11 @@ class Graph:
         codes = {}
         nodes = [np for np in self.procs if np[0] != 'record']
         record = [np for np in self.procs if np[0] == 'record']
-        for batch in (nodes, record):
+        for batch, grace in ((nodes, grace_s), (record, max(grace_s, self.record_grace_s))):
             for name, proc in batch:
                 if proc.poll() is None and name not in self._interrupted:
                     proc.send_signal(signal.SIGINT)
-            deadline = time.monotonic() + grace_s
+            deadline = time.monotonic() + grace
             for name, proc in batch:
                 try:
                     proc.wait(timeout=max(deadline - time.monotonic(), 0.1))

@@ -1,6 +1,7 @@
 """
 A recorded lockstep move loses no command: with a CPU-bound process beside the graph, the bag has
-exactly one effort command per joint_states sample (in lockstep each sample is answered once).
+exactly one effort command per joint_states sample (in lockstep each sample is answered once),
+but for the last sample when the controller, idle after the move, left it unanswered.
 """
 
 import json
@@ -31,5 +32,7 @@ def test_a_loaded_launch_records_one_command_per_sample(ros_env, tmp_path):
     counts = {t['name']: t['count'] for t in json.loads(info.stdout)['topics']}
     samples = counts['/joint_states']
     assert samples >= summary['trace']['samples'] > 20000, (counts, summary['trace'])
-    assert counts['/effort_controller/commands'] == samples, counts
+    # one command per sample, but for the last one when the controller left it unanswered:
+    # after DONE, once the slider has settled, an idle graph holds time (issue 15)
+    assert samples - 1 <= counts['/effort_controller/commands'] <= samples, counts
     assert counts['/controller/status'] > 10, counts

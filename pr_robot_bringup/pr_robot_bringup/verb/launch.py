@@ -278,6 +278,7 @@ def run_launch(args: argparse.Namespace) -> int:
         log_dir = Path(args.log_dir) if args.log_dir else Path(tmp)
         log_dir.mkdir(parents=True, exist_ok=True)
         graph = Graph(log_dir)
+        graph.record_grace_s = RECORD_DRAIN_S + 10.0   # its drain, then the file's end
         robots = [RobotRun(f'/r{i + 1}' if args.robots > 1 else '', list(x0), list(target))
                   for i in range(args.robots)]
         try:
