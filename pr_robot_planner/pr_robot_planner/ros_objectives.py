@@ -7,7 +7,8 @@ launcher and the controller need only these names ⇄ codes, so they live here.
 
 from __future__ import annotations
 
-from pr_robot_model.params import DIRECT_OBJECTIVES as DIRECT_NAMES, OBJECTIVES
+from pr_robot_model.params import DIRECT_OBJECTIVES as DIRECT_NAMES
+from pr_robot_model.params import OBJECTIVES
 from pr_robot_msgs.msg import PlanOptions
 
 #: Objective names (``pr_robot_model.params.OBJECTIVES``) ⇄ PlanOptions constants

@@ -58,12 +58,11 @@ def _start_graph(processes, composed: bool, extra: list[str]):
                          ids=['separate', 'composed', 'separate-no-idle-hold'])
 def test_an_idle_lockstep_graph_holds_time_and_uses_little_cpu(
         processes, ros_context, spin_until, composed, idle_hold):
+    from pr_robot_runtime.ros_io import joint_state_from_cdr
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile
     from sensor_msgs.msg import JointState
-
-    from pr_robot_runtime.ros_io import joint_state_from_cdr
 
     extra = [] if idle_hold else ['-p', 'pr_controller:node.idle_hold:=false']
     procs = _start_graph(processes, composed, extra)
