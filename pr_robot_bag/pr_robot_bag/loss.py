@@ -11,7 +11,10 @@ controller answers each joint_states sample exactly once, so per namespace
   of an unanswered state repeat a stamp and count once),
 - commands = messages on ``<ns>/effort_controller/commands``;
 
-``samples - commands`` > 0 commands are missing from the bag. (The reverse, commands > samples,
+``samples - 1 - commands`` > 0 commands are missing from the bag: the newest sample is not
+counted, because a lockstep controller with nothing left to do leaves it unanswered so that an
+idle graph holds time (issue 15, ``controller.idle_hold``); a lost last command is therefore
+not detected. (The reverse, commands > samples,
 means joint_states samples were lost; reported on joint_states.) Only valid in lockstep
 (``launch`` enables it then); in realtime the controller's rate is independent of the samples.
 
@@ -79,11 +82,11 @@ class LockstepPairing:
         """``{topic: messages missing}`` for every namespace that has both topics."""
         out: dict[str, int] = {}
         for ns in sorted(set(self._stamps) & set(self._commands)):
-            gap = len(self._stamps[ns]) - self._commands[ns]
-            if gap > 0:
-                out[f'{ns}/{_COMMANDS}'] = gap
-            elif gap < 0:
-                out[f'{ns}/{_SAMPLES}'] = -gap
+            samples, commands = len(self._stamps[ns]), self._commands[ns]
+            if samples - 1 > commands:   # the newest sample may be unanswered (below)
+                out[f'{ns}/{_COMMANDS}'] = samples - 1 - commands
+            elif commands > samples:
+                out[f'{ns}/{_SAMPLES}'] = commands - samples
         return out
 
     def checked(self) -> list[str]:

@@ -72,11 +72,17 @@ def _flatten(prefix: str, tree: dict[str, Any], out: dict[str, Any]) -> None:
             out[name] = value
 
 
+#: yaml.safe_load's loader, libyaml's C one where PyYAML was built with it.
+_SAFE_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+
+
 def _read_yaml(path: Path, what: str) -> Any:
     """Return the YAML document of ``path``; ValueError (one line) if it cannot be read."""
     try:
         with open(path, encoding='utf-8') as stream:
-            return yaml.safe_load(stream)
+            # libyaml's parser when PyYAML has it: the same documents, ~10x faster than the
+            # pure-Python one (the launcher reads the params file once per node section)
+            return yaml.load(stream, Loader=_SAFE_LOADER)   # noqa: S506 (a safe loader)
     except FileNotFoundError:
         raise
     except IsADirectoryError:

@@ -82,13 +82,14 @@ def test_a_burst_lost_by_the_recorder_is_reported_in_the_bag(ros_context, tmp_pa
     assert counts['/burst/joint_states'] == N + N // 10
     assert got < N // 2   # the 5-deep queue overflowed
     loss = info['loss']
-    assert loss['lost'] == {'/burst/effort_controller/commands': N - got}
-    assert loss['total'] == N - got and 'lockstep pairing' in loss['method']
+    lost = N - 1 - got   # the newest sample is not counted (loss.py)
+    assert loss['lost'] == {'/burst/effort_controller/commands': lost}
+    assert loss['total'] == lost and 'lockstep pairing' in loss['method']
     custom = info['metadata']['rosbag2']['custom_data']   # the bag's own metadata
-    assert custom['recording.lost./burst/effort_controller/commands'] == str(N - got)
-    assert info['metadata'][bag_loss.RECORD_NAME]['recording.lost_total'] == str(N - got)
+    assert custom['recording.lost./burst/effort_controller/commands'] == str(lost)
+    assert info['metadata'][bag_loss.RECORD_NAME]['recording.lost_total'] == str(lost)
     text = bag_info.format_info(info)
-    assert f'Lost:              {N - got} messages lost: {N - got} on ' \
+    assert f'Lost:              {lost} messages lost: {lost} on ' \
            '/burst/effort_controller/commands' in text
     assert cli_main(['bag', 'info', str(path)]) == 0
 

@@ -37,13 +37,26 @@ def test_pairing_counts_distinct_stamps_per_namespace():
         p.observe('/r2/effort_controller/commands', b'\x00\x01\x00\x00')
         p.observe('/r1/controller/status', b'')
     p.observe('/r2/effort_controller/commands', b'\x00\x01\x00\x00')   # one more command
-    assert p.lost() == {'/r1/effort_controller/commands': 2, '/r2/joint_states': 1}
+    # r1: 10 samples, 8 commands; the newest sample is not counted (an idle lockstep controller
+    # leaves it unanswered), so 1 command is reported lost
+    assert p.lost() == {'/r1/effort_controller/commands': 1, '/r2/joint_states': 1}
     assert p.checked() == ['/r1', '/r2']
     keys = bag_loss.custom_data(p.lost(), bag_loss.METHOD, p.checked(), 5)
-    assert keys['recording.lost_total'] == '3'
+    assert keys['recording.lost_total'] == '2'
     assert keys['recording.dropped_before_clock'] == '5'
     back = bag_loss.from_custom_data(keys)
-    assert back['lost'] == p.lost() and back['total'] == 3 and back['checked'] == '/r1,/r2'
-    assert '2 on /r1/effort_controller/commands' in bag_loss.summary_line(back)
+    assert back['lost'] == p.lost() and back['total'] == 2 and back['checked'] == '/r1,/r2'
+    assert '1 on /r1/effort_controller/commands' in bag_loss.summary_line(back)
     assert bag_loss.from_custom_data({'case': 'x'}) is None
     assert 'not accounted' in bag_loss.summary_line(None)
+
+
+def test_the_newest_sample_left_unanswered_is_no_loss():
+    p = bag_loss.LockstepPairing()
+    for k in range(5):
+        p.observe('/joint_states', _js(k))
+        if k < 4:   # the last sample of an idle graph is not answered
+            p.observe('/effort_controller/commands', b'\x00\x01\x00\x00')
+    assert p.lost() == {}
+    p.observe('/joint_states', _js(5))   # now two unanswered: one is a loss
+    assert p.lost() == {'/effort_controller/commands': 1}
