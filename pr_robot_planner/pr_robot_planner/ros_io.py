@@ -12,8 +12,7 @@ from dataclasses import dataclass, field, fields, replace
 import math
 from typing import Any, Optional
 
-from pr_robot_model.params import DIRECT_OBJECTIVES as DIRECT_NAMES
-from pr_robot_model.params import OBJECTIVES, ForceLimit, GoalLimits, TrackingGains
+from pr_robot_model.params import ForceLimit, GoalLimits, TrackingGains
 from pr_robot_msgs.msg import Plan, PlanOptions
 from pr_robot_msgs.srv import PlanMove
 
