@@ -184,6 +184,9 @@ def run(args: argparse.Namespace) -> int:
                     'simulate')
     except ValueError as exc:
         parser.error(str(exc))
+    if args.objective == 'min_time' and args.max_effort == 0.0:
+        parser.error('--objective min_time needs --max-effort > 0 (0 = no bound: a '
+                     'minimum-time move needs one)')
     if args.plot:
         _check_plot_path(parser, args.plot)
     mode = args.mode or correction.mode   # direct objectives too: re-plans of the spline
