@@ -106,6 +106,13 @@ pr_controller:
       plan_retry_s: 1.0             # s (wall), no answer this long -> same request re-sent
       status_period_s: 0.05         # s (sim), controller/status period (and on stage changes)
       feedback_period_s: 0.1        # s (sim), move_to feedback period (and on stage changes)
+      # During a move these are faults: SAFE, zero force, result FAULT (issue 16)
+      stall_timeout_s: 10.0         # s (wall), lockstep: only re-sends of an answered state
+      max_q1_excursion_m: 1.0       # m, measured q1 this far outside limits.q1_min/q1_max
+      max_speed_mps: 100.0          # m/s, measured |q1_dot| above this
+      max_rate_radps: 1000.0        # rad/s, measured |q2_dot| above this
+      max_abs_q2_rad: 10000.0       # rad, measured |q2| above this
+      max_stamp_step_s: 5.0         # s (sim), joint_states stamp jump forward (or any back)
 
 pr_planner:
   ros__parameters:
@@ -163,6 +170,7 @@ pr_planner:
       workers: 2             # plans that run at once (threads); further requests queue (FIFO)
       progress_every: 10     # log DE progress (generation, best k) every this many generations
       request_depth: 1000    # plan_move request queue depth (rmw default 10 drops bursts > 10)
+      max_queue: 64          # plans per lane (running + waiting); beyond: "planner busy" at once
       answer_cache: 256      # answers kept for re-sent requests (same stamp and fields)
       objective: paper_k     # objective of OBJECTIVE_DEFAULT requests (or min_time, min_effort)
       control_period_s: 0.001  # s, force hold of direct plans (and of the effort figures)
@@ -200,3 +208,5 @@ pr_sim:
       frame_id: base_link        # header.frame_id of joint_states
       resend_period_s: 0.2       # s (wall), lockstep: re-send an unanswered state this often
       status_period_s: 0.5       # s (wall), period of sim/status (also sent on each change)
+      answer_timeout_s: 60.0     # s (wall), lockstep: no valid answer this long -> 0 N step
+      state_bound: 1000000.0     # m, rad, m/s, rad/s: a step beyond is refused, robot stopped

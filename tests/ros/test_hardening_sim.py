@@ -35,13 +35,19 @@ ANSWER_TIMEOUT_S = 3.0
 def sim(ros_env, tmp_path_factory):
     from pr_robot_model.params import config_dir
     import rosutil
+    import yaml
 
-    group = rosutil.ProcessGroup(ros_env, tmp_path_factory.mktemp('sim-hardening'))
+    tmp = tmp_path_factory.mktemp('sim-hardening')
+    # the file's pr_sim section would beat a plain -p for these keys: a copy with them set
+    doc = yaml.safe_load((Path(config_dir()) / 'pr_robot.yaml').read_text())
+    doc['pr_sim']['ros__parameters']['sim'].update(
+        status_period_s=0.05, state_bound=BOUND, answer_timeout_s=ANSWER_TIMEOUT_S)
+    params = tmp / 'params.yaml'
+    params.write_text(yaml.safe_dump(doc))
+    group = rosutil.ProcessGroup(ros_env, tmp)
     proc = group.start([str(Path(sys.executable).parent / 'pr_sim'), '--ros-args',
-                        '--params-file', str(Path(config_dir()) / 'pr_robot.yaml'),
-                        '-p', 'sim.x0:=[0.1, 0.6, 0.0, 0.0]', '-p', 'sim.status_period_s:=0.05',
-                        '-p', f'sim.state_bound:={BOUND}',
-                        '-p', f'sim.answer_timeout_s:={ANSWER_TIMEOUT_S}'], name='pr_sim')
+                        '--params-file', str(params),
+                        '-p', 'sim.x0:=[0.1, 0.6, 0.0, 0.0]'], name='pr_sim')
     try:
         assert proc.wait_for_output('from x0', 60.0), proc.output()
         yield proc
