@@ -77,6 +77,10 @@ def clean(tmp_path_factory):
     code, _, _ = _verb('export', str(path), '--csv', str(root / 'csv'))
     assert code == 0
     csv = {p.name: p.read_bytes() for p in (root / 'csv').iterdir()}
+    # the first plot of a process imports matplotlib and builds its font cache (21 s once at
+    # load 23): done here, so the time bound of an example is about its data
+    code, _, err = _verb('plot', str(path), '-o', str(root / 'clean.png'))
+    assert code == 0, err
     return Clean(data=path.read_bytes(), info=info, csv=csv)
 
 
