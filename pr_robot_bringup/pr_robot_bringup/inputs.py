@@ -31,10 +31,12 @@ from typing import Any, Optional, Sequence
 NEGATIVE_NUMBER = re.compile(
     r'^-(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|inf|infinity|nan)$', re.IGNORECASE)
 
-#: Largest number of integration steps (samples) one offline move may need: 2e6 steps take
-#: about a minute and 0.5 GB here; the shipped cases need at most 86,000 (60 s stage-1
-#: timeout + 16 s plan + 10 s hold at 1 ms).
-MAX_STEPS = 2_000_000
+#: Largest number of integration steps (samples) one offline move may need, counted from the
+#: longest the move can last (stage-1 timeout + latency + longest plan + hold) over the step.
+#: Measured: ~61 us of CPU and ~380 B per step (case1 --dt 1e-4, 350,000 steps: 25.7 s user
+#: CPU, max RSS 326 MB, against 6.6 s and 205 MB at 1 ms), so 1e6 steps are about a minute and
+#: 0.6 GB; the shipped cases' bound is 86,000 steps (60 s + 16 s + 10 s at 1 ms).
+MAX_STEPS = 1_000_000
 
 
 @dataclass(frozen=True)

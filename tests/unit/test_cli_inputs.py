@@ -78,9 +78,9 @@ def refused(capsys, argv, *words):
     (['simulate', *CASE, '--plant', 'mass=2'], ['bad --plant item']),
     (['simulate', *CASE, '--plot', '/nonexistent/dir/x.png'], ['no such directory']),
     (['simulate', *CASE, '--plot', 'x.unknownformat'], ['unknown figure format']),
-    (['simulate', *CASE, '--control-period', '1e-300'], ['steps', '2,000,000']),
+    (['simulate', *CASE, '--control-period', '1e-300'], ['steps', '1,000,000']),
     (['simulate', '--case', 'case1', '--dt', '1e-300'], ['--dt', 'sim.dt_s']),
-    (['simulate', '--case', 'case1', '--dt', '1e-6'], ['steps', '2,000,000']),
+    (['simulate', '--case', 'case1', '--dt', '1e-6'], ['steps', '1,000,000']),
     (['simulate', '--case', 'case1', '--hold', '1e9'], ['--hold', '0..10000 s',
                                                          'controller.hold_s']),
     (['simulate', *CASE, '--plan-latency', '1e9'], ['--plan-latency', '0..60 s']),
@@ -218,7 +218,7 @@ def test_numbers_and_expressions_of_the_files():
 
 
 def test_work_bound_message():
-    with pytest.raises(inputs.UsageError, match='more than the 2,000,000 allowed'):
+    with pytest.raises(inputs.UsageError, match='more than the 1,000,000 allowed'):
         inputs.check_steps(100.0, 1e-5, 'simulate')
     inputs.check_steps(86.0, 1e-3, 'simulate')
 
