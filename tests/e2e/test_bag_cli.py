@@ -516,7 +516,7 @@ def test_bad_input_one_line_no_traceback(move_bag, tmp_path):
     path = move_bag['path']
     cases = [
         (('play', path, '--topics', '/nope'), 1, 'no topic /nope in the bag (it has: '),
-        (('play', path, '--rate', '-1e3'), 2, 'rate must be > 0, got -1000.0'),
+        (('play', path, '--rate', '-1e3'), 2, '--rate -1000 is outside the allowed 0.001..1000'),
         (('play', path, '--start-offset', '-inf'), 2, "must be finite: '-inf'"),
         (('play', path, '--remap', 'a=b'), 2, '--remap takes FROM:=TO'),
         (('export', path, '--csv', str(tmp_path / 'c'), '--topics', 'nope'), 1,
