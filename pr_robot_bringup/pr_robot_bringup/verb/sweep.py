@@ -590,11 +590,12 @@ def check_sweep_inputs(args: argparse.Namespace) -> None:
         robot, gains = load_robot(path), load_gains(path)
         planner, limits = load_planner_params(path), slider_limits(path)
     except (ValueError, OSError) as exc:
-        raise UsageError(params_error(path, exc)) from None
+        raise UsageError(f'--params-file: {params_error(path, exc)}') from None
     try:
         known = load_cases(args.cases_file)
     except OSError as exc:
-        raise UsageError(f'cases file {args.cases_file}: {exc.strerror or exc}') from None
+        raise UsageError(f'--cases-file: cases file {args.cases_file}: '
+                         f'{exc.strerror or exc}') from None
     for case in args.cases:
         if case not in known:
             raise UsageError(f'unknown case {case!r} (known: {", ".join(sorted(known))})')
