@@ -115,13 +115,19 @@ def misses(rows):
     return out
 
 
+def read_records(sources):
+    """The records of the JSON-lines files ``sources`` (a sweep's --jsonl, this bench's)."""
+    records = []
+    for src in sources:
+        with open(src, encoding='utf-8') as stream:
+            records += [json.loads(line) for line in stream if line.strip()]
+    return records
+
+
 def compare_modes(args):
     """Issue 7's paper-vs-corrected table (errors at tf) and plot."""
     if args.sources:
-        records = []
-        for src in args.sources:
-            with open(src, encoding='utf-8') as stream:
-                records += [json.loads(line) for line in stream if line.strip()]
+        records = read_records(args.sources)
     else:
         records = sweep(['case1', 'case2', 'case3'], ['m2', 'l2', 'J2'], [0.05, 0.1], 1e-3,
                         args.seeds, ['paper', 'corrected'], 1e-3, 0.0, args.workers,
@@ -197,15 +203,16 @@ def defaults_table(records) -> str:
         if rec['label'] not in conds:
             conds.append(rec['label'])
     lines = ['| condition | runs | within 1e-3 | success == within | PLAN_FAILED | '
-             'peak abs tau1 max / median (N) | final error max / median | '
-             're-plan wall median / max (ms) vs 1 ms |',
+             'peak abs tau1 max / median (N) | final error max / median (runs that ran) | '
+             're-plan wall median / max, CPU max (ms) vs 1 ms |',
              '|---|---|---|---|---|---|---|---|']
     for cond in conds + ['all']:
         sel = [r for r in records if cond in ('all', r['label'])]
         peaks = [r['peak_force_n'] for r in sel if r['peak_force_n'] is not None]
-        errs = [worst_error(r) for r in sel]
+        errs = [worst_error(r) for r in sel if r['error_name'] != 'PLAN_FAILED']
         meds = [r['replan_median_wall_s'] for r in sel if r.get('replan_median_wall_s')]
         maxs = [r['replan_max_wall_s'] for r in sel if r.get('replan_max_wall_s')]
+        cpus = [r['replan_max_cpu_s'] for r in sel if r.get('replan_max_cpu_s')]
         med_wall, max_wall = _med(meds), max(maxs, default=None)
         fits = ('-' if med_wall is None else 'fits' if max_wall <= PERIOD_S else
                 'runs ahead' if med_wall > PERIOD_S else 'runs ahead (max)')
@@ -216,7 +223,8 @@ def defaults_table(records) -> str:
             f"{_fmt(max(peaks, default=None), '.2f')} / {_fmt(_med(peaks), '.2f')} | "
             f"{_fmt(max(errs, default=None))} / {_fmt(_med(errs))} | "
             f"{_fmt(None if med_wall is None else 1e3 * med_wall, '.1f')} / "
-            f"{_fmt(None if max_wall is None else 1e3 * max_wall, '.0f')} {fits} |")
+            f"{_fmt(None if max_wall is None else 1e3 * max_wall, '.0f')}, "
+            f"{_fmt(1e3 * max(cpus) if cpus else None, '.0f')} {fits} |")
     return '\n'.join(lines)
 
 
@@ -247,10 +255,7 @@ def main():
         compare_modes(args)
         return 0
     if args.sources:
-        records = []
-        for src in args.sources:
-            with open(src, encoding='utf-8') as stream:
-                records += [json.loads(line) for line in stream if line.strip()]
+        records = read_records(args.sources)
     else:
         move_list = moves(args.pairs)
         if args.moves:
@@ -271,6 +276,10 @@ def main():
         if out is not None:
             out.close()
     print(defaults_table(records))
+    failed = [r for r in records if r['error_name'] == 'PLAN_FAILED']
+    for rec in failed:
+        print(f"\n{rec['case']} ({rec['label']}): PLAN_FAILED: {rec['error_string']}", end='')
+    print()
     return 0
 
 
