@@ -38,7 +38,10 @@ def one_json_object(stdout):
 
 
 def test_case1_json_contract():
-    proc = run('simulate', '--case', 'case1', '--json', '--seed', '3')
+    # the JSON contract of the paper's method (explicit since issue 13's closed-loop, 2 N
+    # defaults, which tests/unit/test_defaults_land.py runs without a wall-time budget)
+    proc = run('simulate', '--case', 'case1', '--json', '--seed', '3', '--mode', 'paper',
+               '--max-effort', '0')
     assert proc.returncode == 0, proc.stderr
     summary = one_json_object(proc.stdout)
     assert summary['case'] == 'case1' and summary['success'] is True
