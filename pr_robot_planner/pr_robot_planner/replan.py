@@ -37,6 +37,7 @@ from pr_robot_model.jit import kernel
 from pr_robot_model.params import RobotParams
 
 from pr_robot_planner.closed_loop import loop_step, UNUSED_REFERENCE
+from pr_robot_planner.gauss_newton import solve
 from pr_robot_planner.sech_trajectory import sech_sample, SechTrajectory
 
 FloatArray = npt.NDArray[np.float64]
@@ -203,15 +204,6 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
                                            with_peak=True)
         return np.stack([end[:, 1] - q2_goal, end[:, 3]], axis=1), peak
 
-    def excess(peak):
-        return max(0.0, float(peak) - limit) if limit > 0.0 else 0.0
-
-    def better(k_a, v_a, k_b, v_b):
-        """(k_a, excess v_a) better than (k_b, v_b): lower excess first, then lower k."""
-        if abs(v_a - v_b) <= 1e-6:   # N: same excess (both feasible, or at a floor)
-            return k_a < k_b
-        return v_a < v_b
-
     def admissible(p):
         b1, b2, tm, tf = p[1], p[2], p[3], p[4]
         if abs(b1) > b_limit or abs(b2) > b_limit:
@@ -222,59 +214,16 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
             return False
         return tf > t_apply + 0.5 * min_pulse_s
 
-    p = cur.copy()
-    res0, pk0 = run(p[None, :])
-    r, peak = res0[0], float(pk0[0])
-    k0 = k = float(np.abs(r).sum())
-    v0 = v = excess(peak)
-    best_p, best_k, best_v, best_peak = p.copy(), k, v, peak
-    fd = 1e-6
-    it = 0
-    for it in range(1, max_iter + 1):
-        if not math.isfinite(k) or (k <= tol and v <= 1e-6):
-            break
-        rows = np.repeat(p[None, :], len(idx), axis=0)
-        rows[np.arange(len(idx)), 1 + idx] += fd
-        res_j, pk_j = run(rows)
-        jac = (res_j - r[None, :]).T / fd           # (2, n_free)
-        grad = (pk_j - peak) / fd                    # (n_free,) d peak / d p
-        if not np.all(np.isfinite(jac)):
-            break
-        step = -np.linalg.lstsq(jac, r, rcond=None)[0]
-        if limit > 0.0 and np.all(np.isfinite(grad)) and (
-                v > 0.0 or peak + float(grad @ step) > 0.98 * limit):
-            w = 10.0 / limit                         # 0.1 N of excess weighs as 1e-2 rad
-            a_mat = np.vstack([jac, w * grad[None, :]])
-            rhs = -np.concatenate([r, [w * (peak - 0.98 * limit)]])
-            step = np.linalg.lstsq(a_mat, rhs, rcond=None)[0]
-        norm = float(np.linalg.norm(step))
-        if norm > max_step:
-            step *= max_step / norm
-        lam, accepted = 1.0, False
-        for _ in range(5):
-            trial = p.copy()
-            trial[1 + idx] += lam * step
-            if admissible(trial):
-                res_t, pk_t = run(trial[None, :])
-                rt, peak_t = res_t[0], float(pk_t[0])
-                kt, vt = float(np.abs(rt).sum()), excess(peak_t)
-                if math.isfinite(kt) and better(kt, vt, k, v):
-                    p, r, k, v, peak, accepted = trial, rt, kt, vt, peak_t, True
-                    break
-            lam *= 0.5
-        if not accepted:
-            break
-        if better(k, v, best_k, best_v):
-            best_p, best_k, best_v, best_peak = p.copy(), k, v, peak
-    improved = better(best_k, best_v, k0, v0)
+    sol = solve(run, cur, 1 + idx, limit=limit, tol=tol, max_iter=max_iter,
+                max_step=max_step, admissible=admissible)
+    improved, best_p = sol.improved, sol.p
     new = trajectory
     if improved:
         new = SechTrajectory(q1d=trajectory.q1d, b1=float(best_p[1]), b2=float(best_p[2]),
                              tm=float(best_p[3]), tf=float(best_p[4]))
-    return RefineResult(trajectory=new, k=best_k if improved else k0, k_before=k0,
-                        improved=improved, iterations=it, simulations=sims,
-                        wall_s=time.perf_counter() - t0,
-                        peak=best_peak if improved else float(pk0[0]),
+    return RefineResult(trajectory=new, k=sol.k, k_before=sol.k0, improved=improved,
+                        iterations=sol.iterations, simulations=sims,
+                        wall_s=time.perf_counter() - t0, peak=sol.peak,
                         cpu_s=time.thread_time() - cpu0)
 
 

@@ -44,6 +44,7 @@ from pr_robot_model.jit import kernel
 from pr_robot_model.params import RobotParams
 
 from pr_robot_planner.closed_loop import loop_step, UNUSED_REFERENCE
+from pr_robot_planner.gauss_newton import solve
 from pr_robot_planner.replan import RefineResult
 from pr_robot_planner.spline_trajectory import (
     CLAMPED, span_basis, spline_sample, SplineTrajectory, support_start)
@@ -179,70 +180,20 @@ def refine_spline(reference: SplineTrajectory, x: Sequence[float], t: float, q2_
                            period, hold_s, hold_dt, plant)
         return np.stack([out[:, 5] - q2_goal, out[:, 7]], axis=1), out[:, 8]
 
-    def excess(peak):
-        return max(0.0, float(peak) - limit) if ranked_by_excess else 0.0
-
-    def better(k_a, v_a, k_b, v_b):
-        if abs(v_a - v_b) <= 1e-6:
-            return k_a < k_b
-        return v_a < v_b
-
     p = np.array(reference.free, dtype=float)[idx]
-    if idx.size == 0:
-        res0, pk0 = run(p[None, :])
-        k0 = float(np.abs(res0[0]).sum())
-        return RefineResult(reference, k0, k0, False, 0, sims, time.perf_counter() - t0,
-                            float(pk0[0]), time.thread_time() - cpu0)
-    res0, pk0 = run(p[None, :])
-    r, peak = res0[0], float(pk0[0])
-    k0 = k = float(np.abs(r).sum())
-    v0 = v = excess(peak)
-    best_p, best_k, best_v, best_peak = p.copy(), k, v, peak
-    fd = 1e-6
-    it = 0
-    for it in range(1, max_iter + 1):
-        if not math.isfinite(k) or (k <= tol and v <= 1e-6):
-            break
-        rows = np.repeat(p[None, :], idx.size, axis=0) + fd * np.eye(idx.size)
-        res_j, pk_j = run(rows)
-        jac = (res_j - r[None, :]).T / fd            # (2, n_free)
-        grad = (pk_j - peak) / fd
-        if not np.all(np.isfinite(jac)):
-            break
-        step = -np.linalg.lstsq(jac, r, rcond=None)[0]
-        if limit > 0.0 and np.all(np.isfinite(grad)) and (
-                v > 0.0 or peak + float(grad @ step) > 0.98 * limit):
-            w = 10.0 / limit
-            a_mat = np.vstack([jac, w * grad[None, :]])
-            rhs = -np.concatenate([r, [w * (peak - 0.98 * limit)]])
-            step = np.linalg.lstsq(a_mat, rhs, rcond=None)[0]
-        size = float(np.max(np.abs(step)))
-        if size > max_step:
-            step *= max_step / size
-        lam, accepted = 1.0, False
-        for _ in range(5):
-            res_t, pk_t = run((p + lam * step)[None, :])
-            kt, vt = float(np.abs(res_t[0]).sum()), excess(pk_t[0])
-            if math.isfinite(kt) and better(kt, vt, k, v):
-                p, r, k, v, peak, accepted = p + lam * step, res_t[0], kt, vt, float(pk_t[0]), \
-                    True
-                break
-            lam *= 0.5
-        if not accepted:
-            break
-        if better(k, v, best_k, best_v):
-            best_p, best_k, best_v, best_peak = p.copy(), k, v, peak
-    improved = better(best_k, best_v, k0, v0)
+    sol = solve(run, p, np.arange(idx.size), limit=limit, ranked_by_excess=ranked_by_excess,
+                tol=tol, max_iter=max_iter, max_step=max_step,
+                step_size=lambda step: float(np.max(np.abs(step))))
+    improved, best_p = sol.improved, sol.p
     new = reference
     if improved:
         free = np.array(reference.free, dtype=float)
         free[idx] = best_p
         new = SplineTrajectory(reference.q1s, reference.q1d, reference.tf,
                                tuple(float(c) for c in free))
-    return RefineResult(trajectory=new, k=best_k if improved else k0, k_before=k0,
-                        improved=improved, iterations=it, simulations=sims,
-                        wall_s=time.perf_counter() - t0,
-                        peak=best_peak if improved else float(pk0[0]),
+    return RefineResult(trajectory=new, k=sol.k, k_before=sol.k0, improved=improved,
+                        iterations=sol.iterations, simulations=sims,
+                        wall_s=time.perf_counter() - t0, peak=sol.peak,
                         cpu_s=time.thread_time() - cpu0)
 
 
