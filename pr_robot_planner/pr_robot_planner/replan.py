@@ -37,7 +37,7 @@ from pr_robot_model.jit import kernel
 from pr_robot_model.params import RobotParams
 
 from pr_robot_planner.closed_loop import loop_step, UNUSED_REFERENCE
-from pr_robot_planner.gauss_newton import solve
+from pr_robot_planner.gauss_newton import solve, Solve
 from pr_robot_planner.sech_trajectory import sech_sample, SechTrajectory
 
 FloatArray = npt.NDArray[np.float64]
@@ -221,10 +221,17 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
     if improved:
         new = SechTrajectory(q1d=trajectory.q1d, b1=float(best_p[1]), b2=float(best_p[2]),
                              tm=float(best_p[3]), tf=float(best_p[4]))
-    return RefineResult(trajectory=new, k=sol.k, k_before=sol.k0, improved=improved,
-                        iterations=sol.iterations, simulations=sims,
-                        wall_s=time.perf_counter() - t0, peak=sol.peak,
-                        cpu_s=time.thread_time() - cpu0)
+    return refine_result(new, sol, sims, t0, cpu0)
+
+
+def refine_result(trajectory, sol: Solve, simulations: int, wall0: float,
+                  cpu0: float) -> RefineResult:
+    """The :class:`RefineResult` of a :func:`~.gauss_newton.solve` that ends with
+    ``trajectory``, timed from ``wall0`` (perf_counter) and ``cpu0`` (thread_time)."""
+    return RefineResult(trajectory=trajectory, k=sol.k, k_before=sol.k0,
+                        improved=sol.improved, iterations=sol.iterations,
+                        simulations=simulations, wall_s=time.perf_counter() - wall0,
+                        peak=sol.peak, cpu_s=time.thread_time() - cpu0)
 
 
 _WARM: list = []

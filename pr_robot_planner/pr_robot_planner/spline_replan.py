@@ -45,7 +45,7 @@ from pr_robot_model.params import RobotParams
 
 from pr_robot_planner.closed_loop import loop_step, UNUSED_REFERENCE
 from pr_robot_planner.gauss_newton import solve
-from pr_robot_planner.replan import RefineResult
+from pr_robot_planner.replan import refine_result, RefineResult
 from pr_robot_planner.spline_trajectory import (
     CLAMPED, span_basis, spline_sample, SplineTrajectory, support_start)
 
@@ -191,10 +191,7 @@ def refine_spline(reference: SplineTrajectory, x: Sequence[float], t: float, q2_
         free[idx] = best_p
         new = SplineTrajectory(reference.q1s, reference.q1d, reference.tf,
                                tuple(float(c) for c in free))
-    return RefineResult(trajectory=new, k=sol.k, k_before=sol.k0, improved=improved,
-                        iterations=sol.iterations, simulations=sims,
-                        wall_s=time.perf_counter() - t0, peak=sol.peak,
-                        cpu_s=time.thread_time() - cpu0)
+    return refine_result(new, sol, sims, t0, cpu0)
 
 
 _WARM: list = []
