@@ -146,6 +146,7 @@ pr_planner:
       method: collocation     # collocation or shooting (issue 7's Gauss-Newton SQP + SLSQP)
       refine_spans: 0         # collocation: solve once more on this many spans; 0 = off
       ipopt_starts: 1         # collocation: IPOPT solves from this many accepted DE swings
+      de_swings: 1            # collocation: accepted DE swings ranked before each IPOPT start
       ipopt_max_iter: 200     # collocation: IPOPT iterations per solve at most
       ipopt_tol: 1.0e-08      # collocation: IPOPT tol
     # Node-only keys of pr_planner (planner_node.py, docs/nodes.md). Schema: PlannerNodeParams.

@@ -175,6 +175,9 @@ class DirectParams:
     ipopt_starts: int = field(default=1, metadata={
         'doc': 'collocation: IPOPT solves from this many accepted DE shapes (best kept)',
         'range': (1, 100)})
+    de_swings: int = field(default=1, metadata={
+        'doc': 'collocation: accepted DE swings ranked (by their time-scaled duration or '
+               'effort) before IPOPT starts from the best', 'range': (1, 100)})
     ipopt_max_iter: int = field(default=200, metadata={
         'doc': 'collocation: IPOPT iterations per solve at most (a fixed amount of work)',
         'range': (1, 100000)})
@@ -680,6 +683,28 @@ def _polish(problem: _Problem, c0: FloatArray, tf: float, tol: float, max_iter: 
     return c, ev
 
 
+def _de_swing(index: int, params: DirectParams, miss, rng,
+              hard: Optional[float] = None) -> tuple[FloatArray, float]:
+    """
+    DE run ``index`` (1-based) over the sine-mode amplitudes (bound widened by half every two
+    runs) on the terminal miss; returns (amplitudes, k). Stops at k ≤ ``de_stop``, after 25
+    generations without a 30 % gain, after ``de_generations``, or (shooting) at ``hard``.
+    """
+    amp = params.init_amplitude_m * (1.0 + (index - 1) // 2 * 0.5)
+    lo, hi = -amp * np.ones(params.modes), amp * np.ones(params.modes)
+    stall = {'best': math.inf, 'since': 0}
+
+    def on_generation(gen, _x, best_k):
+        if best_k < stall['best'] * 0.7:
+            stall['best'], stall['since'] = best_k, gen
+        return (best_k <= params.de_stop or gen - stall['since'] > 25
+                or (hard is not None and time.perf_counter() > hard))
+
+    amplitudes, k_best, _ = differential_evolution(
+        miss, lo, hi, 0.5, 0.7, 10 * params.modes, params.de_generations, rng, on_generation)
+    return amplitudes, k_best
+
+
 def _collocation_candidates(x0, q1d, goal_arr, search: _Problem, miss, line, modes,
                             objective: str, tf_req: Optional[float], tf_shape: float,
                             params: DirectParams, robot: RobotParams, p2: float, d2: float,
@@ -703,53 +728,53 @@ def _collocation_candidates(x0, q1d, goal_arr, search: _Problem, miss, line, mod
     out, failures, solves = [], 0, 0
     best = math.inf
     status = ''
-    for index in range(1, params.restarts + 1):
-        if time.perf_counter() > deadline:
-            return [], f'{solves} IPOPT solves, {failures} failed', True
-        amp = params.init_amplitude_m * (1.0 + (index - 1) // 2 * 0.5)
-        lo, hi = -amp * np.ones(params.modes), amp * np.ones(params.modes)
-        stall = {'best': math.inf, 'since': 0}
-
-        def on_generation(gen, _x, best_k, stall=stall):
-            if best_k < stall['best'] * 0.7:
-                stall['best'], stall['since'] = best_k, gen
-            return best_k <= params.de_stop or gen - stall['since'] > 25
-
-        amplitudes, k_best, _ = differential_evolution(
-            miss, lo, hi, 0.5, 0.7, 10 * params.modes, params.de_generations, rng,
-            on_generation)
-        if k_best <= params.de_accept:
+    swings = []   # (value, index, goal, tf0, c0): accepted DE swings, ranked by their value
+    index = 0
+    while len(out) < params.ipopt_starts and not (failures >= 2 and not out):
+        # more swings until de_swings are in hand (or the DE runs are spent)
+        while len(swings) < params.de_swings and index < params.restarts:
+            if time.perf_counter() > deadline:
+                return [], f'{solves} IPOPT solves, {failures} failed', True
+            index += 1
+            amplitudes, k_best = _de_swing(index, params, miss, rng)
+            if progress is not None:
+                progress(index, best)
+            if k_best > params.de_accept:
+                continue
             c0 = line + amplitudes @ modes
             ev = search.run(tf_shape, c0)
             goal = float(goal_arr[np.argmin(np.abs(goal_arr - ev.end[1]))])
-            if min_time:
-                peak = float(np.max(np.abs(ev.forces)))
-                tf0 = min(max(tf_shape * math.sqrt(peak / margin_bound), params.min_duration_s),
-                          t_cap)
-            else:
+            peak = float(np.max(np.abs(ev.forces)))
+            if min_time:   # time scaling: the swing's shortest duration under the bound
+                tf0 = min(max(tf_shape * math.sqrt(peak / margin_bound),
+                              params.min_duration_s), t_cap)
+                value = tf0
+            else:          # ∫τ1² ∝ 1 / T³ from rest (time scaling)
                 tf0 = float(tf_req)
-            sol = collocation.solve(
-                x0, q1d, goal, tf0, c0, robot=robot, p2=p2, d2=d2, spans=params.spans,
-                steps=params.grid_steps, min_time=min_time, bound=margin_bound,
-                t_lo=params.min_duration_s, t_hi=t_cap,
-                max_iter=params.ipopt_max_iter, tol=params.ipopt_tol)
-            if sol is None:
-                return [], 'CasADi is not installed', False
-            solves += 1
-            if sol.success and np.all(np.isfinite(sol.c)):
-                effort = float(tf0 * np.sum(_node_weights(params.grid_steps) * sol.forces ** 2))
-                value = sol.tf if min_time else effort
-                out.append((value, goal, sol.tf, sol.c))
-                best = min(best, value)
-            else:
-                failures += 1
-                status = sol.status
-        if progress is not None:
-            progress(index, best)
-        # enough solves; or IPOPT failed twice (an infeasible request: the shooting path
-        # gives the reason)
-        if len(out) >= params.ipopt_starts or (failures >= 2 and not out):
+                value = ev.effort * (tf_shape / tf0) ** 3
+            swings.append((value, index, goal, tf0, c0))
+        if not swings:
             break
+        swings.sort(key=lambda v: (v[0], v[1]))
+        value0, _, goal, tf0, c0 = swings.pop(0)
+        if time.perf_counter() > deadline:
+            return [], f'{solves} IPOPT solves, {failures} failed', True
+        sol = collocation.solve(
+            x0, q1d, goal, tf0, c0, robot=robot, p2=p2, d2=d2, spans=params.spans,
+            steps=params.grid_steps, min_time=min_time, bound=margin_bound,
+            t_lo=params.min_duration_s, t_hi=t_cap,
+            max_iter=params.ipopt_max_iter, tol=params.ipopt_tol)
+        if sol is None:
+            return [], 'CasADi is not installed', False
+        solves += 1
+        if sol.success and np.all(np.isfinite(sol.c)):
+            effort = float(tf0 * np.sum(_node_weights(params.grid_steps) * sol.forces ** 2))
+            value = sol.tf if min_time else effort
+            out.append((value, goal, sol.tf, sol.c))
+            best = min(best, value)
+        else:
+            failures += 1
+            status = sol.status
     out.sort(key=lambda v: v[0])
     fine = params.refine_spans
     if out and fine > params.spans:
@@ -923,19 +948,7 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
             if index > 1 and time.perf_counter() > deadline:
                 break
             tried = index
-            amp = params.init_amplitude_m * (1.0 + (index - 1) // 2 * 0.5)
-            lo, hi = -amp * np.ones(params.modes), amp * np.ones(params.modes)
-            stall = {'best': math.inf, 'since': 0}
-
-            def on_generation(gen, _x, best_k, stall=stall):
-                if best_k < stall['best'] * 0.7:
-                    stall['best'], stall['since'] = best_k, gen
-                return (best_k <= params.de_stop or gen - stall['since'] > 25
-                        or time.perf_counter() > hard)
-
-            amplitudes, k_best, _ = differential_evolution(
-                miss, lo, hi, 0.5, 0.7, 10 * params.modes, params.de_generations, rng,
-                on_generation)
+            amplitudes, k_best = _de_swing(index, params, miss, rng, hard)
             if k_best > params.de_accept:
                 if progress is not None:
                     progress(index, best)
