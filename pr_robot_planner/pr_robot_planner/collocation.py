@@ -21,7 +21,7 @@ the machine's load.
 The equations are written here once more in CasADi symbols (the numba kernel calls
 :func:`pr_robot_model.feedback.stage2_tau`, which cannot take symbols);
 ``tests/unit/test_direct_planner.py`` checks that both give the same end states and forces.
-The NLP of one (robot, gains, S, N, objective) is built once and cached (~0.1 s); calls are
+The NLP of one (robot, gains, S, N, objective) is built once and cached (~0.5-1 s); calls are
 serialised by a lock (the planner node plans on worker threads). No ROS import.
 """
 
