@@ -95,6 +95,7 @@ pr_controller:
       filter_gain: 0.01          # position blend per tick of the re-plan state (1: raw)
       identify_inertia: true     # also fit m1+m2, m2*l2 to the rail momentum (whole plant)
       latency_s: 0.0             # s, run-ahead: a re-plan from x(t) takes effect at t + this
+      realtime_latency_s: 0.5    # s, run-ahead of a realtime controller when latency_s is 0
       direct_headroom: 0.96      # direct plans keep peak |tau1| <= this x the force bound
                                  # (force left for their re-plans; issue 13, docs/robustness.md)
       fallback: true             # sech plan fails at the switch -> direct plan for stage 2
@@ -143,7 +144,7 @@ pr_planner:
       stall_generations: 6   # restart a DE run whose best k has not improved this long
       stall_rtol: 0.5        # relative decrease of best k that counts as progress (0.5: halving)
       polish_below: 1.0      # polish a new DE best once its k is below this
-      time_budget_s: 2.0     # s, wall-time budget of one plan
+      time_budget_s: 5.0     # s, wall-time budget of one plan (bounded plans need more search)
       seed: 0                # default RNG seed
       search_steps: 40       # RK4 steps per pulse in the global search
       final_steps: 600       # RK4 steps per pulse for the polish and the reported cost

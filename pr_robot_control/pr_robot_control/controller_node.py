@@ -257,10 +257,12 @@ class ControllerNode(Node):
             # a re-plan takes 25-200 ms of CPU (bench/replan_bench.py), not a 1 ms tick: it runs
             # ahead (correction.latency_s) in a worker thread and is applied at t + latency_s
             if self.correction.latency_s <= 0.0:
-                raise ValueError('correction.mode corrected in node.mode realtime needs '
-                                 'correction.latency_s > 0 (run-ahead, e.g. 0.5 s: a re-plan '
-                                 'takes 25-200 ms of CPU, more than a control tick), got '
-                                 f'{self.correction.latency_s}')
+                self.correction = replace(self.correction,
+                                          latency_s=self.correction.realtime_latency_s)
+                self.get_logger().info(
+                    'corrected mode in realtime: re-plans run ahead by '
+                    f'correction.realtime_latency_s = {self.correction.latency_s:g} s '
+                    '(correction.latency_s is 0)')
             self._replan_pool = ThreadPoolExecutor(1, thread_name_prefix='pr_replan',
                                                    initializer=_normal_scheduling)
         self.gains = corrected_gains(self.gains, self.correction)

@@ -149,6 +149,10 @@ class CorrectionParams:
     latency_s: float = field(default=0.0, metadata={
         'doc': 's, run-ahead: a re-plan from the state at t takes effect at t + this '
                '(rounded up to control periods; 0: at once)', 'range': (0.0, 10.0)})
+    realtime_latency_s: float = field(default=0.5, metadata={
+        'doc': 's, the run-ahead a realtime loop uses when latency_s is 0 (a re-plan takes '
+               '25-200 ms of CPU, more than a 1 ms control tick; bench/replan_bench.py)',
+        'range': (1e-3, 10.0)})
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:

@@ -110,7 +110,7 @@ class PlannerParams:
     polish_below: float = field(default=1.0, metadata={
         'doc': 'rad, polish (Gauss-Newton) a new DE best once its k is below this',
         'range': (0.0, 100.0)})
-    time_budget_s: float = field(default=2.0, metadata={'doc': 's, wall-time budget of one plan',
+    time_budget_s: float = field(default=5.0, metadata={'doc': 's, wall-time budget of one plan',
                                                         'range': (1e-6, 3600.0)})
     seed: int = field(default=0, metadata={'doc': 'default RNG seed', 'range': (0, 2 ** 32 - 1)})
     search_steps: int = field(default=40, metadata={

@@ -20,12 +20,10 @@ MOVE = ['--case', 'case2', '--seed', '0', '--hold', '1.0']
 
 
 def _corrected_params(tmp_path: Path) -> Path:
+    """The shipped parameters, which are corrected (issue 13): checked, not rewritten."""
     text = CONFIG.read_text(encoding='utf-8')
-    old = '      mode: paper '
-    assert text.count(old) == 1, 'config/pr_robot.yaml: correction.mode line not found'
-    path = tmp_path / 'corrected.yaml'
-    path.write_text(text.replace(old, '      mode: corrected '), encoding='utf-8')
-    return path
+    assert text.count('      mode: corrected ') == 1, 'config/pr_robot.yaml: not corrected'
+    return CONFIG
 
 
 def test_launched_corrected_move_equals_offline_and_reaches_the_goal(ros_env, tmp_path):
@@ -49,13 +47,18 @@ def test_launched_corrected_move_equals_offline_and_reaches_the_goal(ros_env, tm
     assert abs(err['q1']) <= 1e-3 and abs(err['dq1']) <= 1e-3, err
 
 
-def test_corrected_mode_in_realtime_without_run_ahead_is_refused_at_start(ros_env, tmp_path):
-    # config/pr_robot.yaml has correction.latency_s: 0 (re-plans applied at once): a realtime
-    # loop cannot wait 25-200 ms for one, so it needs the run-ahead latency
+def test_corrected_mode_in_realtime_runs_ahead_with_the_shipped_parameters(ros_env, tmp_path):
+    # the shipped correction.latency_s is 0 (re-plans applied at once): a realtime loop cannot
+    # wait 25-200 ms for one, so it starts with correction.realtime_latency_s instead of refusing
+    from rosutil import ProcessGroup
+
     params = _corrected_params(tmp_path)
-    proc = subprocess.run([str(BIN / 'pr_controller'), '--ros-args', '--params-file', str(params),
-                           '-p', 'pr_controller:node.mode:=realtime'],
-                          env=ros_env, capture_output=True, text=True, timeout=60,
-                          stdin=subprocess.DEVNULL)
-    assert proc.returncode == 2, (proc.returncode, proc.stderr[-2000:])
-    assert 'needs correction.latency_s > 0' in proc.stderr, proc.stderr[-2000:]
+    group = ProcessGroup(ros_env, tmp_path / 'logs')
+    try:
+        proc = group.start([str(BIN / 'pr_controller'), '--ros-args', '--params-file',
+                            str(params), '-p', 'pr_controller:node.mode:=realtime'])
+        assert proc.wait_for_output('re-plans run ahead by correction.realtime_latency_s = 0.5 s',
+                                    60.0), proc.output()[-2000:]
+        assert proc.poll() is None, proc.output()[-2000:]   # running, not refused
+    finally:
+        group.stop_all()

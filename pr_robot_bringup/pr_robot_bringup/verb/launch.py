@@ -51,12 +51,6 @@ from pr_robot_bringup.trace import joint_trace, joint_trace_from_cdr, stage_chan
 from pr_robot_model.params import CORRECTION_MODES, LOOP_MODES as MODES, OBJECTIVES
 
 
-
-#: s, --correction corrected --mode realtime: default run-ahead of the re-plans (above every
-#: re-plan's wall time measured in bench/README.md, 318 ms; docs/robustness.md)
-REALTIME_LATENCY_S = 0.5
-
-
 #: The launcher's recorder: history depth of its subscriptions (messages; 120 s of a 1 kHz
 #: topic) and the longest it may take to write what is still queued when it is stopped (s).
 RECORD_QUEUE_DEPTH = 120_000
@@ -121,7 +115,8 @@ def register(subparsers: Any) -> None:
     launch.add_argument('--latency', type=float, metavar='S', default=None,
                         help='corrected mode: run-ahead correction.latency_s, a re-plan from '
                              'the state at t applied at t + S (default: the params file\'s; '
-                             f'with --mode realtime, which needs S > 0, {REALTIME_LATENCY_S} s)')
+                             'with --mode realtime, which needs S > 0: '
+                             'correction.realtime_latency_s, 0.5 s shipped)')
     rec = launch.add_mutually_exclusive_group()
     rec.add_argument('--record', metavar='PATH',
                      help='record the run to this rosbag2 bag directory (one file if PATH ends '
@@ -264,11 +259,9 @@ def run_launch(args: argparse.Namespace) -> int:
             parser.error(f'bad parameters file: {exc}')
     if args.latency is not None and correction_mode != 'corrected':
         parser.error('--latency needs --correction corrected')
-    if correction_mode == 'corrected' and args.mode == 'realtime':
-        if args.latency is None:
-            args.latency = REALTIME_LATENCY_S   # re-plans run ahead in the controller's worker
-        elif args.latency <= 0.0:
-            parser.error('--correction corrected with --mode realtime needs --latency > 0')
+    if correction_mode == 'corrected' and args.mode == 'realtime' and args.latency is not None \
+            and args.latency <= 0.0:   # None: the controller's correction.realtime_latency_s
+        parser.error('--correction corrected with --mode realtime needs --latency > 0')
     if args.record and os.path.lexists(args.record):   # before any node starts
         parser.error(f'--record {args.record}: it exists; a bag is never overwritten '
                      '(give another path)')
