@@ -38,11 +38,12 @@ JOINT_NAMES = ('prismatic_joint', 'revolute_joint')
 _NAMES = list(JOINT_NAMES)
 NS_PER_S = 1_000_000_000
 #: History depth of every writer whose topic is recorded and traced (joint_states, the effort
-#: commands, controller/status, sim/status): 10 s at 1 kHz. A reliable KEEP_LAST writer drops
+#: commands, controller/status, sim/status): 60 s at 1 kHz. A reliable KEEP_LAST writer drops
 #: its oldest sample for a reader that has not acknowledged it once the history is full, so a
 #: recorder or launcher that lags (a loaded 2-core machine) loses nothing while it is less than
-#: this far behind (with depth 10 the commands lost 5-22 % of a recorded lockstep move).
-TRACED_TOPIC_DEPTH = 10_000
+#: this far behind (with depth 10 the commands lost 5-22 % of a recorded lockstep move; with
+#: 10,000, 4 % once the composed pair ran at RTF 2-4 beside a busy core, issue 15).
+TRACED_TOPIC_DEPTH = 60_000
 
 
 # --------------------------------------------------------------------------------- parameters
