@@ -95,8 +95,10 @@ def test_case2_min_time_with_a_heavier_link(mode):
 
 @pytest.mark.parametrize('fallback', [True, False])
 def test_stage2_falls_back_to_the_direct_planner(fallback):
-    # case 2: the gentlest sech plan needs ~4 N; under 2 N the DE planner finds none
-    planner = replace(load_planner_params(), max_effort=BOUND, time_budget_s=0.3)
+    # case 2 with the paper's pulse widths (<= 8 s; the shipped bounded plans may use 20 s):
+    # the gentlest sech plan needs ~4 N, so under 2 N the DE planner finds none
+    planner = replace(load_planner_params(), max_effort=BOUND, time_budget_s=0.3,
+                      w_max_bounded=8.0)
     res = simulate(CASE2['x0'], CASE2['target'], ROBOT, GAINS, planner, 0,
                    control_period=1e-3, mode='corrected',
                    correction=replace(CORRECTED, fallback=fallback))
