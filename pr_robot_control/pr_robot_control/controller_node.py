@@ -377,6 +377,11 @@ class ControllerNode(Node):
             if self._held is not None:
                 return  # waiting for the plan; this is a newer sample than the one withheld
             if self._nothing_to_do(x):
+                if self._idle is None or self._idle[0] != ns:
+                    # once per held sample: controller/status shows the idle stage (IDLE,
+                    # DONE, FAILED, SAFE) while sim time holds
+                    self._status_pub.publish(ros_io.status_msg(self.core, self._t, x,
+                                                               self._tau))
                 self._idle = (ns, x)   # not answered: sim time holds until a goal (_wake)
                 return
             self._idle = None

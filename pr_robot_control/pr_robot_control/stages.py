@@ -233,6 +233,8 @@ class TwoStageController:
         self._q2_goal = math.nan
         self._direct = False
         self._t_start = math.nan
+        # (move start s, fraction reported last): progress never goes back within a move
+        self._progress_floor = (math.nan, 0.0)
         self._t0 = math.nan
         self._last_t = math.nan
         self._last_x: Optional[tuple[float, ...]] = None
@@ -574,7 +576,12 @@ class TwoStageController:
                 float(x[DQ2]))
 
     def progress(self, t: float) -> Progress:
-        """Return the :class:`Progress` of the move at time ``t`` (s)."""
+        """
+        Return the :class:`Progress` of the move at time ``t`` (s).
+
+        The fraction never decreases during a move: a re-plan that lengthens tf (corrected
+        mode) holds it until time catches up, as a progress bar should.
+        """
         start = self._t_start
         stage_start = self._stage_times.get(self._stage, math.nan)
         elapsed = t - start if math.isfinite(start) else 0.0
@@ -587,4 +594,8 @@ class TwoStageController:
             total = end - self._t0
             remaining = max(end - t, 0.0)
             fraction = min(max((t - self._t0) / total, 0.0), 1.0) if total > 0 else 1.0
+        floor_start, floor = self._progress_floor
+        if floor_start == start:   # the same move (a new one has another start)
+            fraction = max(fraction, floor)
+        self._progress_floor = (start, fraction)
         return Progress(self._stage, elapsed, stage_elapsed, fraction, remaining)

@@ -51,7 +51,10 @@ class Graph:
 
         sim = {'sim.dt_s': DT, 'sim.x0': X0, 'sim.resend_period_s': 0.05}
         sim.update(sim_extra or {})
-        ctl = {'controller.hold_s': 0.5, 'node.plan_seed': 3, **COARSE_TOLERANCE}
+        # the action's mechanics on the paper's open-loop stage 2, so the result's plan is the
+        # planner's (the shipped corrected mode re-plans it: tests/e2e/test_launch_corrected.py)
+        ctl = {'controller.hold_s': 0.5, 'node.plan_seed': 3, 'correction.mode': 'paper',
+               **COARSE_TOLERANCE}
         ctl.update(controller_extra or {})
         self.sim = SimNode(context=context, parameter_overrides=_config('pr_sim', **sim))
         self.planner = (planner_cls or PlannerNode)(context=context,
@@ -152,7 +155,7 @@ def test_cancel_holds_q1_and_reports(graph, spin_until):
     feedback = []
     handle = _send_goal(graph, spin_until, feedback)
     assert spin_until(graph.executor, lambda: any(
-        f.feedback.stage == S.STAGE_2 and f.feedback.time_in_stage_s > 1.0 for f in feedback),
+        f.feedback.stage == S.STAGE_2 and f.feedback.time_in_stage_s > 3.0 for f in feedback),
         WAIT_S)
     cancel = handle.cancel_goal_async()
     result_future = handle.get_result_async()

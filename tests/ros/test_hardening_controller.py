@@ -291,5 +291,8 @@ def test_malformed_joint_states_are_counted_and_dropped(graph):
     ns = graph.last_ns() + 10_000_000    # a good sample is still answered, the move goes on
     n = len(graph.commands)
     graph.sample(ns)
-    assert graph.spin_until(lambda: len(graph.commands) > n)
+    answered = graph.spin_until(lambda: len(graph.commands) > n, 5.0)
+    # a generated payload that decodes as a valid but absurd sample ends the move SAFE (then
+    # an idle controller leaves samples unanswered: issue 15); otherwise the move goes on
     assert graph.stage() in (S.STAGE_1, S.STAGE_SAFE)
+    assert answered or graph.stage() == S.STAGE_SAFE

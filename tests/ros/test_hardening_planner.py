@@ -150,11 +150,33 @@ def test_a_burst_of_1500_requests_is_answered_in_full(planner, client):
     assert all(r.reason for r in responses)
 
 
-def test_a_plan_leaving_the_slider_range_is_a_failure(planner, client):
-    near_end = _request([Q1_MAX - 0.005, 0.11, 0.0, 0.017], (Q1_MAX - 0.005, 0.3),
-                        time_budget_s=2.0)
-    resp, = _call(client, [near_end])
-    assert not resp.success and 'leaves the slider range' in resp.reason, resp.reason
+def test_a_plan_leaving_the_slider_range_is_a_failure(planner, client, ros_env, tmp_path):
+    # a 5 cm slider: start and target inside it, but any plan that turns the link 0.19 rad
+    # swings the slider further (a bounded plan may swing either way: so both ends are near)
+    import rosutil
+
+    group = rosutil.ProcessGroup(ros_env, tmp_path)
+    proc = group.start([str(Path(sys.executable).parent / 'pr_planner'), '--ros-args',
+                        '-r', 'plan_move:=narrow/plan_move', '-r', '__node:=narrow_planner',
+                        '-p', 'node.progress_every:=0', '-p', 'limits.q1_min:=0.45',
+                        '-p', 'limits.q1_max:=0.5'], name='narrow_planner')
+    try:
+        assert proc.wait_for_output('plan_move ready', 90.0), proc.output()
+        from pr_robot_msgs.srv import PlanMove
+        from rclpy.qos import QoSProfile
+
+        executor, _ = client
+        node = executor.get_nodes()[0]
+        narrow = node.create_client(PlanMove, 'narrow/plan_move', qos_profile=QoSProfile(depth=5))
+        try:
+            assert narrow.wait_for_service(timeout_sec=WAIT_S)
+            resp, = _call((executor, narrow), [_request([0.475, 0.11, 0.0, 0.017],
+                                                        (0.475, 0.3), time_budget_s=2.0)])
+            assert not resp.success and 'leaves the slider range' in resp.reason, resp.reason
+        finally:
+            node.destroy_client(narrow)
+    finally:
+        group.stop_all()
 
 
 def test_generated_direct_requests_are_each_answered(planner, client):
