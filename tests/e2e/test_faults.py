@@ -49,7 +49,10 @@ def _params(tmp_path, x0, sim=None, controller=None):
            # issue 13: these coarse 10 ms graphs end ~1e-2 rad off q2 after the short hold;
            # the tests are about faults, so their moves are judged with this tolerance
            'tolerance.q1_m': 0.05, 'tolerance.q2_rad': 0.05, 'tolerance.dq1_mps': 0.05,
-           'tolerance.dq2_radps': 0.05}
+           'tolerance.dq2_radps': 0.05,
+           # the open-loop stage 2: the lockstep corrected mode's synchronous re-plans (every
+           # 0.25 s of a 35 s bounded stage 2) would make these fault tests' moves minutes long
+           'correction.mode': 'paper'}
     ctl.update(controller or {})
     sim_values = {'sim.dt_s': DT, 'sim.x0': list(x0), 'sim.resend_period_s': 0.05}
     sim_values.update(sim or {})

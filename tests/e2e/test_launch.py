@@ -26,7 +26,11 @@ def test_launched_move_equals_the_offline_simulation(ros_env, tmp_path, graph_ki
     # process; separate: each its own process. Both must give the offline run's numbers.
     bag = tmp_path / 'move.mcap'
     chosen = ['--separate'] if graph_kind == 'separate' else []
-    launch = run_pr_robot(['launch', *MOVE, *chosen, '--json', '--record', str(bag),
+    # the paper's stage 2, so every number of the summary (the plan too) is the planner's and
+    # comparable with the offline run; the corrected default through the graph:
+    # tests/e2e/test_launch_corrected.py
+    launch = run_pr_robot(['launch', *MOVE, *chosen, '--correction', 'paper', '--json',
+                           '--record', str(bag),
                    '--log-dir', str(tmp_path / 'logs')], ros_env, 300)
     graph = json.loads(launch.stdout)
     assert graph['graph'] == graph_kind
@@ -39,8 +43,8 @@ def test_launched_move_equals_the_offline_simulation(ros_env, tmp_path, graph_ki
     # issue 13: this move ends ~3e-3 rad off q2 after its 1 s hold (a miss of the 1e-3
     # tolerance): what is checked is that the graph and offline give the same verdict
     assert launch.returncode == (0 if graph['success'] else 1), launch.stderr[-3000:]
-    offline = json.loads(run_pr_robot(['simulate', *MOVE, '--json', '--control-period', '0.001'],
-                              ros_env, 120).stdout)
+    offline = json.loads(run_pr_robot(['simulate', *MOVE, '--json', '--control-period', '0.001',
+                                       '--mode', 'paper'], ros_env, 120).stdout)
     assert graph['success'] == offline['success']
     assert graph['error_code'] == offline['error_code'] in (0, -5), graph['error_string']
     assert 'result ' + graph['error_name'] in launch.stderr   # the verdict line

@@ -22,12 +22,10 @@ CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'pr_robot.yaml'
 
 
 def _bounded_params(tmp_path: Path) -> Path:
+    # the shipped force bound is 2 N (issue 13): checked, not rewritten
     text = CONFIG.read_text(encoding='utf-8')
-    old = '      max_effort_n: 0.0 '
-    assert text.count(old) == 1, 'config/pr_robot.yaml: limits.max_effort_n line not found'
-    path = tmp_path / 'bounded.yaml'
-    path.write_text(text.replace(old, '      max_effort_n: 2.0 '), encoding='utf-8')
-    return path
+    assert text.count('      max_effort_n: 2.0 ') == 1, 'config/pr_robot.yaml: not 2 N'
+    return CONFIG
 
 
 def _arrived(summary):
@@ -53,8 +51,15 @@ def test_min_time_is_replanned_on_the_graph_as_offline(ros_env, tmp_path):
 
 
 def test_sech_plan_out_of_the_bound_falls_back_to_a_direct_stage2(ros_env, tmp_path):
+    # case 2 with the paper's pulse widths (planner.w_max_bounded 8 s instead of the shipped
+    # 20 s): the gentlest sech plan needs ~4 N, so under 2 N the sech planner fails
+    text = _bounded_params(tmp_path).read_text(encoding='utf-8')
+    old = '      w_max_bounded: 20.0'
+    assert text.count(old) == 1, 'config/pr_robot.yaml: planner.w_max_bounded line not found'
+    params = tmp_path / 'paper_pulses.yaml'
+    params.write_text(text.replace(old, '      w_max_bounded: 8.0'), encoding='utf-8')
     launch = run_pr_robot(['launch', '--case', 'case2', '--seed', '0', '--hold', '1.0',
-                           '--params', str(_bounded_params(tmp_path)), '--json',
+                           '--params', str(params), '--json',
                            '--no-record', '--correction', 'corrected',
                            '--log-dir', str(tmp_path / 'logs')], ros_env, 300)
     assert launch.returncode == 0, launch.stderr[-3000:]

@@ -38,12 +38,15 @@ def _params(tmp_path):
 
 def test_launched_min_time_move_equals_the_offline_simulation(ros_env, tmp_path):
     params = _params(tmp_path)
-    launch = run_pr_robot(['launch', *MOVE, *params, '--json', '--no-record', '--log-dir',
-                   str(tmp_path / 'logs')], ros_env, 300)
+    # open loop in q2 (--correction paper), so the summary's plan is the planner's and every
+    # number compares with the offline run; the corrected direct move through the graph:
+    # tests/e2e/test_launch_direct_corrected.py
+    launch = run_pr_robot(['launch', *MOVE, *params, '--correction', 'paper', '--json',
+                           '--no-record', '--log-dir', str(tmp_path / 'logs')], ros_env, 300)
     assert launch.returncode == 0, launch.stderr[-3000:]
     graph = json.loads(launch.stdout)
-    sim = run_pr_robot(['simulate', *MOVE, *params, '--json', '--control-period', '0.001'], ros_env,
-               200)
+    sim = run_pr_robot(['simulate', *MOVE, *params, '--json', '--control-period', '0.001',
+                        '--mode', 'paper'], ros_env, 200)
     assert sim.returncode == 0, sim.stderr[-3000:]
     offline = json.loads(sim.stdout)
     assert graph['success'] and offline['success'], (graph.get('reason'), offline)

@@ -37,7 +37,10 @@ def test_a_loaded_launch_records_one_command_per_sample(ros_env, tmp_path):
     # after DONE, once the slider has settled, an idle graph holds time (issue 15); loss is
     # never silent: the summary and the bag report what the bag misses (none here; the newest
     # sample, which an idle controller leaves unanswered, is not counted)
-    assert samples - 1 <= counts['/effort_controller/commands'] <= samples, counts
+    # (samples: distinct stamps; the bag's joint_states also hold the simulator's re-sends of
+    # a state while the lockstep controller re-plans, corrected mode: issue 13)
+    distinct = summary['trace']['samples']
+    assert distinct - 1 <= counts['/effort_controller/commands'] <= distinct, (counts, distinct)
     assert summary['record_loss']['lost'] == {}, summary['record_loss']
     assert json.loads(info.stdout)['loss']['lost'] == {}
     assert counts['/controller/status'] > 10, counts

@@ -54,7 +54,8 @@ def test_min_effort_takes_the_case_duration_and_bad_usage_exits_2():
                            '--objective', 'min_time', '--max-effort', '2', '--json')
     assert unreachable.returncode == 1
     assert 'sin q2 = 0' in unreachable.stderr
-    # the force bound limits.max_effort_n is 0 = none by default: min_time needs one
-    unbounded = pr_robot('simulate', '--case', 'case1', '--objective', 'min_time', '--json')
-    assert unbounded.returncode == 1
-    assert 'min_time needs a force bound' in unbounded.stderr
+    # --max-effort 0 = no bound: a minimum-time move needs one (the shipped bound is 2 N)
+    unbounded = pr_robot('simulate', '--case', 'case1', '--objective', 'min_time',
+                         '--max-effort', '0', '--json')
+    assert unbounded.returncode == 2
+    assert 'min_time needs --max-effort > 0' in unbounded.stderr

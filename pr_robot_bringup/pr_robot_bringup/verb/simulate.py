@@ -63,8 +63,9 @@ def register(subparsers: Any) -> None:
     arg('--plot', metavar='FILE.png', help='save the paper-style figure (its directory must '
         'exist)')
     ranged(arg('--control-period', type=float, metavar='S', default=None,
-               help='hold tau1 for S seconds (sampled control, as the nodes do); default: the '
-                    'law acts continuously inside each RK4 step'))
+               help='hold tau1 for S seconds (sampled control, as the nodes do); default: '
+                    'correction.control_period_s (1 ms) in the corrected mode, the law acting '
+                    "continuously inside each RK4 step in the paper mode (as published)"))
     ranged(arg('--hold', type=float, metavar='S', default=None,
                help='hold q1 at q1d for S seconds after tf (default: controller.hold_s)'))
     ranged(arg('--plan-latency', type=float, metavar='S', default=0.0,
@@ -190,6 +191,10 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         _check_plot_path(parser, args.plot)
     mode = args.mode or correction.mode   # direct objectives too: re-plans of the spline
+    if args.control_period is None and mode == 'corrected' and correction.control_period_s > 0:
+        # the corrected mode is defined on the sampled loop the nodes run (its re-plans model
+        # the force held over correction.control_period_s): by default simulate runs that loop
+        args.control_period = correction.control_period_s
 
     result = simulate(x0, target, robot, gains, planner_params, args.seed, dt=args.dt,
                       control_period=args.control_period, hold_s=args.hold, case=case,
