@@ -281,6 +281,7 @@ class ControllerNode(Node):
         self._t = math.nan
         self._last_ns: Optional[int] = None    # stamp of the last sample answered
         self._last_rx = time.monotonic()       # wall time of the last sample received
+        self._last_watchdog = self._last_rx     # wall time of the last watchdog tick
         self._last_new_rx = self._last_rx      # ... of the last sample with a new stamp
         self._prev_ns: Optional[int] = None    # stamp of the previous new sample
         self.malformed = 0                     # joint_states payloads dropped (not CDR)
@@ -688,10 +689,16 @@ class ControllerNode(Node):
     # ----------------------------------------------------------------------------- watchdog
     def _on_watchdog(self) -> None:
         core = self.core
+        now = time.monotonic()
+        last_tick, self._last_watchdog = self._last_watchdog, now
         if core.stage not in ACTIVE_STAGES:
             return
+        if now - last_tick > self.params.joint_state_timeout_s:
+            # this node's own executor was blocked (e.g. a kernel compiled on first use), not
+            # the simulator silent: samples may be queued unread; measure silence afresh
+            self._last_rx = now
+            return
         before = core.stage
-        now = time.monotonic()
         silent = now - self._last_rx
         stalled = now - self._last_new_rx
         if (self.lockstep and self._held is None and self._start is None
