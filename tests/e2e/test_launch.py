@@ -25,7 +25,7 @@ def test_launched_move_equals_the_offline_simulation(ros_env, tmp_path, graph_ki
     # composed (the lockstep default, issue 15): pr_sim and pr_controller in one pr_container
     # process; separate: each its own process. Both must give the offline run's numbers.
     bag = tmp_path / 'move.mcap'
-    chosen = ['--separate'] if graph_kind == 'separate' else []
+    chosen = ['--separate'] if graph_kind == 'separate' else ['--compose']
     # the paper's stage 2, so every number of the summary (the plan too) is the planner's and
     # comparable with the offline run; the corrected default through the graph:
     # tests/e2e/test_launch_corrected.py

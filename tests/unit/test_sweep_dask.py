@@ -120,13 +120,14 @@ def test_the_cluster_gives_the_local_records(cluster, tmp_path, capsys):
     out = tmp_path / 'cluster.json'
     rc = main(['sweep', *SMALL, '--scheduler', cluster, '--jsonl', '--out', str(out)])
     captured = capsys.readouterr()
-    assert rc == 0
     streamed = [json.loads(line) for line in captured.out.splitlines()]
     records = json.loads(out.read_text())
     local = json.loads(json.dumps(local))      # the JSON values, as --out writes them
     assert [(r['label'], r['noise_seed']) for r in local] == [
         ('nominal', 0), ('m2 +10 %', 0), ('noise 0.001', 0)]
     assert records == local                    # every key, every value, in job order
+    # exit 1 when a run missed its tolerance (with the 2 N bound the paper mode misses m2 +10 %)
+    assert rc == (0 if all(r['success'] for r in local) else 1)
     assert sorted(map(json.dumps, streamed)) == sorted(map(json.dumps, local))
     assert captured.err.splitlines() == [f'pr-robot sweep: {k}/3 runs done' for k in (1, 2, 3)]
 

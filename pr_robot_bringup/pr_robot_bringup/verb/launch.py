@@ -73,10 +73,11 @@ def register(subparsers: Any) -> None:
     composing = launch.add_mutually_exclusive_group()
     composing.add_argument('--compose', action='store_true',
                            help='lockstep: run pr_sim and pr_controller as nodes of one process '
-                                'on one executor (pr_container; the default for lockstep)')
+                                'on one executor (pr_container; the default for lockstep '
+                                'with --no-record)')
     composing.add_argument('--separate', action='store_true',
                            help='run pr_sim and pr_controller as separate processes (the '
-                                'default for realtime; before issue 15 also for lockstep)')
+                                'default for realtime and for a recorded lockstep run)')
     launch.add_argument('--executor', choices=('events', 'single'), default=None,
                         help="executor of pr_sim and pr_controller (default: the config's)")
     launch.add_argument('--rt-priority', type=int, default=None, metavar='P',
@@ -244,7 +245,11 @@ def run_launch(args: argparse.Namespace) -> int:
     if args.compose and args.mode != 'lockstep':
         parser.error('--compose is for --mode lockstep (a realtime node runs its own deadline '
                      'loop, in its own process)')
-    args.composed = args.mode == 'lockstep' and not args.separate
+    # composed by default only when nothing is recorded: on 2 CPUs the composed pair can outrun
+    # the recorder beside a busy process (a fresh-clone CI run lost 729 of 51,599 joint_states);
+    # recording wins over speed unless --compose is asked for
+    args.composed = args.mode == 'lockstep' and not args.separate and (
+        args.compose or bool(args.no_record))
     for name, value in (('--duration', args.duration), ('--max-effort', args.max_effort)):
         if value is not None and args.objective in (None, 'paper_k'):
             parser.error(f'{name} needs --objective min_time or min_effort')
