@@ -86,7 +86,8 @@ from pr_robot_model.params import (
 from pr_robot_planner.closed_loop import loop_step, UNUSED_REFERENCE
 from pr_robot_planner.de_planner import differential_evolution
 from pr_robot_planner.spline_trajectory import (
-    CLAMPED, FAMILY, MAX_SPANS, span_basis, span_coefficients, SplineTrajectory)
+    CLAMPED, FAMILY, MAX_SPANS, span_basis, span_coefficients, spline_sample,
+    SplineTrajectory)
 
 FloatArray = npt.NDArray[np.float64]
 OBJECTIVES = DIRECT_OBJECTIVES   # ('min_time', 'min_effort'), from pr_robot_model.params
@@ -237,24 +238,6 @@ def reference_from_parameters(family: str, parameters) -> SplineTrajectory:
 
 
 # ------------------------------------------------------------------------------- kernels
-def _spline_reference(coef, tf, q1s, q1d, t):
-    """(Tr, Ṫr, T̈r) of the spline (module :mod:`.spline_trajectory`) with the hold contract."""
-    if t > tf:
-        return q1d, 0.0, 0.0
-    if t < 0.0:
-        return q1s, 0.0, 0.0
-    spans = coef.shape[0]
-    u = t / tf
-    j = min(int(u * spans), spans - 1)
-    s = u * spans - j
-    c0, c1, c2, c3, c4, c5 = coef[j, 0], coef[j, 1], coef[j, 2], coef[j, 3], coef[j, 4], coef[j, 5]
-    pos = ((((c5 * s + c4) * s + c3) * s + c2) * s + c1) * s + c0
-    vel = (((5.0 * c5 * s + 4.0 * c4) * s + 3.0 * c3) * s + 2.0 * c2) * s + c1
-    acc = ((20.0 * c5 * s + 12.0 * c4) * s + 6.0 * c3) * s + 2.0 * c2
-    k = spans / tf
-    return pos, vel * k, acc * k * k
-
-
 def _py_loop(coef, tf, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, forces):
     """
     Integrate the stage-2 loop over [0, tf] in n RK4 steps; return (q1, q2, q̇1, q̇2, effort).
@@ -272,13 +255,13 @@ def _py_loop(coef, tf, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, forces):
     effort = 0.0
     for k in range(n):
         t = k * h
-        pos, vel, acc = _spline_reference(coef, tf, q1s, q1d, t)
+        pos, vel, acc = spline_sample(coef, tf, q1s, q1d, t)
         tau = stage2_tau(x0_, x1, x2, x3, pos, vel, acc, p2, d2, 0.0, m1, m2, l2, j2)
         forces[k] = tau
         mid = end = UNUSED_REFERENCE
         if not hold:
-            mid = _spline_reference(coef, tf, q1s, q1d, t + 0.5 * h)
-            end = _spline_reference(coef, tf, q1s, q1d, t + h)
+            mid = spline_sample(coef, tf, q1s, q1d, t + 0.5 * h)
+            end = spline_sample(coef, tf, q1s, q1d, t + h)
         x0_, x1, x2, x3 = loop_step(x0_, x1, x2, x3, h, tau, hold, mid, end, p2, d2, 0.0,
                                     model, model)
         if hold:
@@ -286,7 +269,7 @@ def _py_loop(coef, tf, q1s, q1d, x0, p2, d2, m1, m2, l2, j2, n, held, forces):
     if hold:
         forces[n] = 0.0
     else:
-        pos, vel, acc = _spline_reference(coef, tf, q1s, q1d, tf)
+        pos, vel, acc = spline_sample(coef, tf, q1s, q1d, tf)
         forces[n] = stage2_tau(x0_, x1, x2, x3, pos, vel, acc, p2, d2, 0.0, m1, m2, l2, j2)
         for k in range(n + 1):
             wk = 0.5 * h if (k == 0 or k == n) else h
