@@ -194,6 +194,7 @@ pr_planner:
       request_depth: 1000    # plan_move request queue depth (rmw default 10 drops bursts > 10)
       max_queue: 64          # plans per lane (running + waiting); beyond: "planner busy" at once
       answer_cache: 256      # answers kept for re-sent requests (same stamp and fields)
+      warm_up_direct: auto   # direct plans' NLP builds: first (before plan_move), background, auto
       objective: paper_k     # objective of OBJECTIVE_DEFAULT requests (or min_time, min_effort)
       control_period_s: 0.001  # s, force hold of direct plans (and of the effort figures)
     # Where a plan_move request may start (planner ros_io.RequestLimits, docs/reliability.md); a

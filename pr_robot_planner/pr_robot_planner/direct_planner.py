@@ -70,14 +70,15 @@ Units: m, rad, m/s, rad/s, N, s. No ROS import.
 from __future__ import annotations
 
 from collections.abc import Callable
+import concurrent.futures as cf
 from dataclasses import dataclass, field, fields
 import math
+import threading
 import time
 from typing import Any, Optional
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import minimize
 from pr_robot_model.feedback import stage2_tau
 from pr_robot_model.jit import kernel
 from pr_robot_model.params import (
@@ -292,36 +293,72 @@ _batch = kernel(_py_batch)
 
 
 def warm_up() -> float:
-    """Compile (or load from numba's cache) the kernel; return the seconds it took."""
+    """Compile (or load from numba's cache) the kernels; return the seconds it took."""
     t0 = time.perf_counter()
     coef = span_coefficients(0.0, 0.1, np.zeros(3))
-    _loop(coef, 1.0, 0.0, 0.1, np.array([0.0, 0.5, 0.0, 0.0]), 1.0, 1.8, 1.0, 1.0, 0.5, 0.08,
-          4, 0, np.zeros(5))
-    _loop(coef, 1.0, 0.0, 0.1, np.array([0.0, 0.5, 0.0, 0.0]), 1.0, 1.8, 1.0, 1.0, 0.5, 0.08,
-          4, 1, np.zeros(5))
+    x0 = np.array([0.0, 0.5, 0.0, 0.0])
+    for held in (0, 1):
+        _loop(coef, 1.0, 0.0, 0.1, x0, 1.0, 1.8, 1.0, 1.0, 0.5, 0.08, 4, held, np.zeros(5))
+        _batch(coef[None], np.ones(1), 0.0, 0.1, x0, 1.0, 1.8, 1.0, 1.0, 0.5, 0.08, 4, held,
+               np.zeros((1, 4)), np.zeros((1, 5)), np.zeros(1))
     return time.perf_counter() - t0
 
 
-def warm_up_collocation(params: 'DirectParams', robot: RobotParams, p2: Optional[float] = None,
-                        d2: Optional[float] = None) -> float:
+_KERNELS_READY: dict = {}               # 'future': the Future of warm_up() (once per process)
+_KERNELS_LOCK = threading.Lock()
+
+
+def kernels_ready(deadline: float = math.inf) -> bool:
     """
-    Build (and cache) the collocation NLPs of ``params`` for both objectives (~1 s each);
-    return the seconds it took (0 without CasADi). A process pays it once; the planner node
-    pays it before it serves (else the first direct plan does).
+    Load the kernels (:func:`warm_up`, once per process, in a thread) and wait for them until
+    ``deadline`` (``time.perf_counter()``); False if it passed first (the load goes on).
     """
+    with _KERNELS_LOCK:
+        future = _KERNELS_READY.get('future')
+        if future is None:
+            future = _KERNELS_READY['future'] = cf.Future()
+
+            def load() -> None:
+                try:
+                    future.set_result(warm_up())
+                except Exception as exc:   # noqa: BLE001 - handed to the waiting caller
+                    future.set_exception(exc)
+            threading.Thread(target=load, daemon=True, name='kernel-load').start()
+    wait = deadline - time.perf_counter()
+    try:
+        future.result(timeout=None if math.isinf(wait) else max(wait, 0.0))
+    except cf.TimeoutError:
+        return False
+    return True
+
+
+def warm_up_collocation(params: 'DirectParams', robot: RobotParams = None,
+                        p2: Optional[float] = None, d2: Optional[float] = None,
+                        wait: bool = True) -> float:
+    """
+    Build the collocation NLPs of ``params`` for both objectives (~1-1.5 s each, in
+    background threads: :func:`pr_robot_planner.collocation.prepare`); with ``wait``, wait for
+    them. Return the seconds it took (0 without CasADi). A process pays it once, for any
+    robot and gains (parameters of the NLP; ``robot``, ``p2``, ``d2`` are not needed and kept
+    for old callers); the planner node starts it before it serves.
+    """
+    del robot, p2, d2
     t0 = time.perf_counter()
     try:
         from pr_robot_planner import collocation
     except ImportError:
         return 0.0
-    p2 = TrackingGains.p2 if p2 is None else p2
-    d2 = TrackingGains.d2 if d2 is None else d2
-    for spans in {params.spans, params.refine_spans} - {0}:
+    futures = []
+    for spans in sorted({params.spans, params.refine_spans} - {0}):
         for min_time in (True, False):
-            if collocation.build(robot=robot, p2=p2, d2=d2, spans=spans,
-                                 steps=params.grid_steps, min_time=min_time,
-                                 max_iter=params.ipopt_max_iter, tol=params.ipopt_tol) is None:
-                return 0.0
+            futures.append(collocation.prepare(
+                spans=spans, steps=params.grid_steps, min_time=min_time,
+                max_iter=params.ipopt_max_iter, tol=params.ipopt_tol))
+    if None in futures:
+        return 0.0
+    if wait:
+        for future in futures:
+            future.result()
     return time.perf_counter() - t0
 
 
@@ -575,6 +612,7 @@ def _min_time_slsqp(problem: _Problem, tf0: float, c0: FloatArray, bound: float,
 
     Returns (tf, c, success); used from the time-scaled minimax shape, so it starts feasible.
     """
+    from scipy.optimize import minimize   # here: its import costs ~0.7 s of a node's start
     cache: dict[str, Any] = {}
 
     def ev_at(v):
@@ -638,16 +676,18 @@ def _finite(*values) -> bool:
         return False
 
 
-def _polish(problem: _Problem, c0: FloatArray, tf: float, tol: float, max_iter: int):
+def _polish(problem: _Problem, c0: FloatArray, tf: float, tol: float, max_iter: int,
+            deadline: float = math.inf):
     """
-    Gauss-Newton on the sampled loop's r(c) = [q2(tf) − goal, q̇2(tf)] (minimum-norm steps).
+    Gauss-Newton on the sampled loop's r(c) = [q2(tf) − goal, q̇2(tf)] (minimum-norm steps),
+    no new iteration after ``deadline`` (``time.perf_counter()``; the caller fails then).
 
     Returns (c, evaluation at c).
     """
     c = np.array(c0, dtype=float)
     ev = problem.run(tf, c, jac=problem.free_moving and max_iter > 0)
     for _ in range(max_iter):
-        if not problem.free_moving:
+        if not problem.free_moving or time.perf_counter() > deadline:
             break
         r = ev.r
         if not np.all(np.isfinite(r)) or np.max(np.abs(r)) <= tol:
@@ -696,10 +736,12 @@ def _collocation_candidates(x0, q1d, goal_arr, search: _Problem, miss, line, mod
     """
     Phases 1-2 by collocation (issue 15): DE swings, then IPOPT (:mod:`.collocation`).
 
-    DE runs as in the shooting path but stops by its own counts only (``de_stop``, 25
+    DE runs as in the shooting path but stops by its own counts (``de_stop``, 25
     generations without progress, ``de_generations``); from each accepted swing (k ≤
     ``de_accept``) IPOPT solves the full problem (min_time: from the time-scaled duration
     of the swing), until ``ipopt_starts`` solves succeeded or ``restarts`` DE runs are spent.
+    ``deadline`` is only a cap (the wall budget): DE, the wait for the NLP's build and IPOPT
+    stop at it, and the plan fails; before it the work is the same at any load.
     Returns (candidates (value, goal, tf, c) best first, a note on what IPOPT did, whether
     the wall budget ran out). No candidate: the caller falls back to the shooting path.
     """
@@ -713,13 +755,22 @@ def _collocation_candidates(x0, q1d, goal_arr, search: _Problem, miss, line, mod
     status = ''
     swings = []   # (value, index, goal, tf0, c0): accepted DE swings, ranked by their value
     index = 0
+
+    def over(what: str):
+        return [], f'{solves} IPOPT solves, {failures} failed; stopped {what}', True
+
+    if collocation.prepare(spans=params.spans, steps=params.grid_steps, min_time=min_time,
+                           max_iter=params.ipopt_max_iter, tol=params.ipopt_tol) is None:
+        return [], 'CasADi is not installed', False   # (a build runs while DE searches)
     while len(out) < params.ipopt_starts and not (failures >= 2 and not out):
         # more swings until de_swings are in hand (or the DE runs are spent)
         while len(swings) < params.de_swings and index < params.restarts:
             if time.perf_counter() > deadline:
-                return [], f'{solves} IPOPT solves, {failures} failed', True
+                return over(f'before DE run {index + 1}')
             index += 1
-            amplitudes, k_best = _de_swing(index, params, miss, rng)
+            amplitudes, k_best = _de_swing(index, params, miss, rng, deadline)
+            if time.perf_counter() > deadline:
+                return over(f'in DE run {index}')
             if progress is not None:
                 progress(index, best)
             if k_best > params.de_accept:
@@ -740,13 +791,14 @@ def _collocation_candidates(x0, q1d, goal_arr, search: _Problem, miss, line, mod
             break
         swings.sort(key=lambda v: (v[0], v[1]))
         value0, _, goal, tf0, c0 = swings.pop(0)
-        if time.perf_counter() > deadline:
-            return [], f'{solves} IPOPT solves, {failures} failed', True
-        sol = collocation.solve(
-            x0, q1d, goal, tf0, c0, robot=robot, p2=p2, d2=d2, spans=params.spans,
-            steps=params.grid_steps, min_time=min_time, bound=margin_bound,
-            t_lo=params.min_duration_s, t_hi=t_cap,
-            max_iter=params.ipopt_max_iter, tol=params.ipopt_tol)
+        try:
+            sol = collocation.solve(
+                x0, q1d, goal, tf0, c0, robot=robot, p2=p2, d2=d2, spans=params.spans,
+                steps=params.grid_steps, min_time=min_time, bound=margin_bound,
+                t_lo=params.min_duration_s, t_hi=t_cap,
+                max_iter=params.ipopt_max_iter, tol=params.ipopt_tol, deadline=deadline)
+        except collocation.BudgetExceeded as exc:
+            return over(f'({exc})')
         if sol is None:
             return [], 'CasADi is not installed', False
         solves += 1
@@ -763,11 +815,14 @@ def _collocation_candidates(x0, q1d, goal_arr, search: _Problem, miss, line, mod
     if out and fine > params.spans:
         value, goal, tf, c = out[0]
         c_fine = _refine(x0[0], q1d, c, fine)
-        sol = collocation.solve(
-            x0, q1d, goal, tf, c_fine, robot=robot, p2=p2, d2=d2, spans=fine,
-            steps=params.grid_steps, min_time=min_time, bound=margin_bound,
-            t_lo=params.min_duration_s, t_hi=t_cap,
-            max_iter=params.ipopt_max_iter, tol=params.ipopt_tol)
+        try:
+            sol = collocation.solve(
+                x0, q1d, goal, tf, c_fine, robot=robot, p2=p2, d2=d2, spans=fine,
+                steps=params.grid_steps, min_time=min_time, bound=margin_bound,
+                t_lo=params.min_duration_s, t_hi=t_cap,
+                max_iter=params.ipopt_max_iter, tol=params.ipopt_tol, deadline=deadline)
+        except collocation.BudgetExceeded as exc:
+            return over(f'({exc})')
         solves += 1
         if sol is not None and sol.success and np.all(np.isfinite(sol.c)):
             effort = float(tf * np.sum(_node_weights(params.grid_steps) * sol.forces ** 2))
@@ -877,12 +932,17 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
     else:
         tf_req = None
     deadline = t_wall + budget          # no new global search after this
-    hard = t_wall + 1.5 * budget        # every local solve stops by this
+    # every local solve stops by this: the budget itself for collocation (a cap: the plan
+    # fails past it, issue 16), 1.5x it for shooting's SQP / SLSQP (issue 7)
+    hard = deadline if params.method == 'collocation' else t_wall + 1.5 * budget
 
     def solve_by() -> float:
         """Deadline of one local solve: a quarter of the budget, and the hard deadline."""
         return min(hard, time.perf_counter() + 0.25 * budget)
 
+    if not kernels_ready(deadline):
+        return _fail(f'time budget exceeded: {budget:g} s (loading the compiled kernels, '
+                     'once per process)', objective, seed, t_wall)
     goals = _goals(x0[1], q2d, params.goal_turns)
     at_rest_fixed = abs(math.sin(x0[1])) < 1e-9 and abs(x0[3]) < 1e-12
     if at_rest_fixed:
@@ -1033,8 +1093,11 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
                 ticks, held = max(params.grid_steps, int(math.ceil(tf / 1e-3))), False
             loop = _Problem(x0, q1d, robot, p2, d2, len(c) + 1, ticks, held=held)
             loop.goal, loop.free_moving = goal, search.free_moving
-            c, ev = _polish(loop, c, tf, params.tol, params.polish_iter)
+            c, ev = _polish(loop, c, tf, params.tol, params.polish_iter, hard)
             evals += loop.evaluations
+            if time.perf_counter() > hard:
+                return _fail(f'time budget exceeded: {budget:g} s (in the sampled-loop polish; '
+                             f'{method})', objective, seed, t_wall, evals)
             n_forces = ticks if held else ticks + 1
             peak = float(np.max(np.abs(ev.forces[:n_forces])))
             cost = abs(ev.end[1] - goal) + abs(ev.end[3])

@@ -91,6 +91,13 @@ class PlannerNodeParams:
         'doc': 'answers kept for re-sent requests (PlanMove attempt > 0, same stamp and '
                'fields): a re-send is answered from them, or joins the run in progress',
         'range': (1, 100000)})
+    warm_up_direct: str = field(default='auto', metadata={
+        'doc': "direct plans' warm-up (CasADi NLP builds ~1-1.5 s each, started first thing "
+               "in threads; the direct kernels): 'first' = plan_move appears once it is done; "
+               "'background' = plan_move serves as soon as the paper planner is warm, a direct "
+               "request that comes earlier waits for the builds within its budget; 'auto' = "
+               "'first' when node.objective is a direct objective, else 'background'",
+        'choices': ('auto', 'first', 'background')})
 
 
 def _objective_code(request: PlanMove.Request) -> int:
@@ -140,7 +147,20 @@ class PlannerNode(Node):
         self._inflight: dict[tuple, list[Future]] = {}
         self._answers: OrderedDict[tuple, object] = OrderedDict()
         self._published: OrderedDict[tuple, tuple[int, int]] = OrderedDict()
+        # the CasADi NLPs of direct plans (issue 15): built in threads (CasADi releases the
+        # GIL) while the paper planner warms up below; parameters of the NLP carry the robot
+        # and gains, so these serve every request
+        t_direct = time.perf_counter()
+        direct_planner.warm_up_collocation(self.direct_params, wait=False)
         self._warm_up()
+        mode = self.node_params.warm_up_direct
+        if mode == 'auto':
+            mode = 'background' if self.node_params.objective == 'paper_k' else 'first'
+        if mode == 'first':
+            self._warm_up_direct(t_direct)
+        else:
+            threading.Thread(target=self._warm_up_direct, args=(t_direct,), daemon=True,
+                             name='direct-warm-up').start()
         # transient local: a recorder that matched late still gets the plans (each is published
         # once; a volatile writer lost one now and then to discovery lag)
         self._plans_pub = self.create_publisher(
@@ -158,19 +178,26 @@ class PlannerNode(Node):
         Run one small plan before the service exists.
 
         The first plan in a process loads (or compiles) the numba kernels: ~1 s here against
-        ~20 ms afterwards; the direct planner's CasADi NLPs are built here too. Paying that
-        before ``plan_move`` appears on the graph keeps it out of the first request's time
-        budget (which would otherwise make that plan depend on the machine's load).
+        ~20 ms afterwards. Paying that before ``plan_move`` appears on the graph keeps it out
+        of the first request's time budget (which would otherwise make that plan depend on
+        the machine's load). Direct plans warm up in :meth:`_warm_up_direct`.
         """
         t0 = time.perf_counter()
         plan_move((0.0, 0.5, 0.0, 0.0), 0.0, 0.6, self.robot, self.planner_params, seed=0,
                   time_budget_s=30.0)
         plan_metrics.warm_up()
-        direct_planner.warm_up()
-        # the CasADi NLPs of direct plans (issue 15), built once per process (~1 s each)
-        direct_planner.warm_up_collocation(self.direct_params, self.robot, self.gains.p2,
-                                           self.gains.d2)
         self.get_logger().info(f'warm-up plan took {time.perf_counter() - t0:.2f} s')
+
+    def _warm_up_direct(self, t0: float) -> None:
+        """Load the direct planner's kernels and wait for its NLP builds (started at ``t0``)."""
+        try:
+            direct_planner.kernels_ready()
+            direct_planner.warm_up_collocation(self.direct_params)
+        except Exception as exc:   # noqa: BLE001 - a failed build is retried by the first plan
+            self.get_logger().error(f'direct plans warm-up failed: {exc}')
+            return
+        self.get_logger().info(f'direct plans ready {time.perf_counter() - t0:.2f} s after '
+                               'their warm-up started')
 
     def _remember(self, cache: OrderedDict, key: tuple, value) -> None:
         cache[key] = value

@@ -217,10 +217,8 @@ def test_collocation_model_matches_the_kernel():
     from pr_robot_planner import collocation
     ref = SplineTrajectory(0.2, -0.3, 3.0, (0.5, -0.4, 0.9, 0.0, -0.6))
     x0 = np.array([0.2, -0.1, 0.01, 0.05])
-    key = collocation._Key(6, 40, True, ROBOT.m1, ROBOT.m2, ROBOT.l2, ROBOT.J2, GAINS.p2,
-                           GAINS.d2, 10, 1e-8)
-    nlp = collocation._nlp(key)
-    par = np.concatenate([x0, [0.2, -0.3, 0.0, 0.0]])
+    nlp = collocation.build(spans=6, steps=40, min_time=True, max_iter=10, tol=1e-8)
+    par = nlp.parameters(x0, -0.3, 0.0, 0.0, ROBOT, GAINS.p2, GAINS.d2)
     states = np.asarray(nlp.rollout(np.array(ref.free), 3.0, par))
     run = dp.run_loop(ref, x0, ROBOT, GAINS.p2, GAINS.d2, 40, held=False)
     assert np.max(np.abs(states[:, -1] - run.end)) < 1e-12
@@ -236,7 +234,7 @@ def test_plan_is_deterministic_and_lands_on_the_sampled_loop_within_the_bound():
     x0 = [0.5, 2.0, 0.0, 0.0]
     first = plan_direct(x0, -0.4, -1.0, objective='min_time', robot=ROBOT, params=PARAMS,
                         max_effort_n=2.0)
-    collocation._nlp.cache_clear()
+    collocation.forget()
     second = plan_direct(x0, -0.4, -1.0, objective='min_time', robot=ROBOT, params=PARAMS,
                          max_effort_n=2.0)
     assert first.success, first.reason

@@ -355,6 +355,8 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
         run_values['pr_controller']['controller.hold_s'] = float(args.hold)
     if args.objective is not None:
         run_values['pr_controller']['controller.objective'] = args.objective
+        if args.objective != 'paper_k':   # the first plan is direct: warm it before serving
+            run_values['pr_planner']['node.warm_up_direct'] = 'first'
     if args.correction is not None:
         run_values['pr_controller']['correction.mode'] = args.correction
     if args.latency is not None:
