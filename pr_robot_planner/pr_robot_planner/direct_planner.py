@@ -612,7 +612,7 @@ def _min_time_slsqp(problem: _Problem, tf0: float, c0: FloatArray, bound: float,
 
     Returns (tf, c, success); used from the time-scaled minimax shape, so it starts feasible.
     """
-    from scipy.optimize import minimize   # here: its import costs ~0.7 s of a node's start
+    from scipy.optimize import minimize  # here: its import costs ~0.7 s of a node's start
     cache: dict[str, Any] = {}
 
     def ev_at(v):
