@@ -161,6 +161,15 @@ def optimum(x0, target, objective, duration_s, plans, robot, gains, direct_param
     return best
 
 
+def _method_params(direct_params, method: str):
+    """``collocation:R[:S:W]`` -> refine_spans R, ipopt_starts S, de_swings W (else the config's)."""
+    parts = method.split(':')
+    params = dataclasses.replace(direct_params, method=parts[0], refine_spans=int(parts[1]))
+    if len(parts) == 4:
+        params = dataclasses.replace(params, ipopt_starts=int(parts[2]), de_swings=int(parts[3]))
+    return params
+
+
 def _fmt(v, spec='.2e'):
     return '-' if v is None else format(v, spec)
 
@@ -174,7 +183,8 @@ def main(argv=None) -> int:
                         default='min_time')
     parser.add_argument('--methods', nargs='+', default=None,
                         help="direct planner local solves: shooting, collocation, or "
-                             "collocation:S (refine_spans S; collocation:0 = no refinement); "
+                             "collocation:R (refine_spans R; collocation:0 = no refinement), "
+                             "collocation:R:S:W (also ipopt_starts S, de_swings W); "
                              "default: the config's direct.method")
     parser.add_argument('--cases', action='store_true', help="also the paper's cases 1-3")
     parser.add_argument('--optimum', action='store_true',
@@ -216,8 +226,7 @@ def main(argv=None) -> int:
             if method == 'paper':
                 params = direct_params
             elif ':' in method:
-                params = dataclasses.replace(direct_params, method=method.split(':')[0],
-                                             refine_spans=int(method.split(':')[1]))
+                params = _method_params(direct_params, method)
             else:
                 params = dataclasses.replace(direct_params, method=method)
             duration = case_t if objective == 'min_effort' else None

@@ -306,7 +306,9 @@ def prepare(*, spans: int, steps: int, min_time: bool, max_iter: int,
         if future is None or (future.done() and future.exception() is not None):
             future = cf.Future()
             _BUILDS[key] = future
-            threading.Thread(target=_build_into, args=(key, future), daemon=True,
+            # not a daemon: a CasADi build still running while the interpreter exits crashed
+            # it (segmentation fault); exit waits for the build instead (~1-1.5 s CPU)
+            threading.Thread(target=_build_into, args=(key, future), daemon=False,
                              name='nlp-build').start()
     return future
 

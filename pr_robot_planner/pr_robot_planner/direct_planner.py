@@ -304,6 +304,14 @@ def warm_up() -> float:
     return time.perf_counter() - t0
 
 
+#: closed-loop steps per kernel call of a batch that has a deadline (:meth:`_Problem.run`)
+BATCH_STEPS = 100_000
+
+
+class _OverBudget(Exception):
+    """A batch of :class:`_Problem` stopped at its deadline."""
+
+
 _KERNELS_READY: dict = {}               # 'future': the Future of warm_up() (once per process)
 _KERNELS_LOCK = threading.Lock()
 
@@ -323,7 +331,8 @@ def kernels_ready(deadline: float = math.inf) -> bool:
                     future.set_result(warm_up())
                 except Exception as exc:   # noqa: BLE001 - handed to the waiting caller
                     future.set_exception(exc)
-            threading.Thread(target=load, daemon=True, name='kernel-load').start()
+            # not a daemon (like collocation's builds): exit waits for a load in progress
+            threading.Thread(target=load, daemon=False, name='kernel-load').start()
     wait = deadline - time.perf_counter()
     try:
         future.result(timeout=None if math.isinf(wait) else max(wait, 0.0))
@@ -423,6 +432,8 @@ class _Problem:
         self.goal = 0.0
         self.evaluations = 0
         self.free_moving = True  # False: at rest with sin q2 = 0 (r is constant)
+        #: time.perf_counter() after which a long batch stops between its runs (_OverBudget)
+        self.deadline = math.inf
         self.basis = np.ascontiguousarray(span_basis(spans)[CLAMPED:CLAMPED + self.m])
         self.basis2d = self.basis.reshape(self.m, -1)
         self.fixed = span_coefficients(self.q1s, self.q1d, np.zeros(self.m))
@@ -468,8 +479,16 @@ class _Problem:
         forces = np.zeros((count, self.n + 1))
         efforts = np.zeros(count)
         rb = self.robot
-        _batch(coefs, tfs, self.q1s, self.q1d, self.x0, self.p2, self.d2, rb.m1, rb.m2, rb.l2,
-               rb.J2, self.n, self.held, ends, forces, efforts)
+        # a long batch (the sampled loop at a fine period) runs in chunks of ~BATCH_STEPS
+        # steps, the deadline checked between them: the same numbers, stoppable
+        chunk = count if math.isinf(self.deadline) else max(1, BATCH_STEPS // self.n)
+        for lo in range(0, count, chunk):
+            if lo and time.perf_counter() > self.deadline:
+                raise _OverBudget
+            hi = min(count, lo + chunk)
+            _batch(coefs[lo:hi], tfs[lo:hi], self.q1s, self.q1d, self.x0, self.p2, self.d2,
+                   rb.m1, rb.m2, rb.l2, rb.J2, self.n, self.held, ends[lo:hi], forces[lo:hi],
+                   efforts[lo:hi])
         self.evaluations += count
         res = np.empty((count, 2))
         res[:, 0] = ends[:, 1] - self.goal
@@ -1093,9 +1112,14 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
                 ticks, held = max(params.grid_steps, int(math.ceil(tf / 1e-3))), False
             loop = _Problem(x0, q1d, robot, p2, d2, len(c) + 1, ticks, held=held)
             loop.goal, loop.free_moving = goal, search.free_moving
-            c, ev = _polish(loop, c, tf, params.tol, params.polish_iter, hard)
+            loop.deadline = hard
+            try:
+                c, ev = _polish(loop, c, tf, params.tol, params.polish_iter, hard)
+                over = False
+            except _OverBudget:
+                over = True
             evals += loop.evaluations
-            if time.perf_counter() > hard:
+            if over or time.perf_counter() > hard:
                 return _fail(f'time budget exceeded: {budget:g} s (in the sampled-loop polish; '
                              f'{method})', objective, seed, t_wall, evals)
             n_forces = ticks if held else ticks + 1
