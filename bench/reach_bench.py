@@ -162,7 +162,7 @@ def optimum(x0, target, objective, duration_s, plans, robot, gains, direct_param
 
 
 def _method_params(direct_params, method: str):
-    """``collocation:R[:S:W]`` -> refine_spans R, ipopt_starts S, de_swings W (else the config's)."""
+    """``collocation:R[:S:W]``: refine_spans R, ipopt_starts S, de_swings W (else config's)."""
     parts = method.split(':')
     params = dataclasses.replace(direct_params, method=parts[0], refine_spans=int(parts[1]))
     if len(parts) == 4:
@@ -196,9 +196,14 @@ def main(argv=None) -> int:
                              '(run_loop) instead of the offline stage machine (faster)')
     parser.add_argument('--paper', action='store_true', help="also run the paper's method")
     parser.add_argument('--json', metavar='FILE', help='write all rows as JSON')
+    parser.add_argument('--budget', type=float, default=None, metavar='S',
+                        help="direct plans' time_budget_s (default: the config's; a loaded "
+                             'machine needs more to compare CPU times)')
     args = parser.parse_args(argv)
     robot, gains = load_robot(), load_gains()
     planner_params, direct_params = load_planner_params(), load_direct_params()
+    if args.budget is not None:
+        direct_params = dataclasses.replace(direct_params, time_budget_s=args.budget)
     direct_planner.warm_up()
     for method in args.methods or [direct_params.method]:
         if method.startswith('collocation'):

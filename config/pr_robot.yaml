@@ -174,8 +174,8 @@ pr_planner:
       max_iter: 200           # iterations per local solve
       rtol: 1.0e-06           # local solve stops below this relative objective decrease
       polish_iter: 8          # Gauss-Newton iterations on the sampled loop
-      time_budget_s: 10.0     # s, wall-time budget of one plan (collocation: only a cap; a plan
-                              # past it fails with the reason)
+      time_budget_s: 10.0     # s, wall-time budget of one plan (collocation: only a cap on every
+                              # phase, first call included; a plan past it fails with the reason)
       seed: 0                 # default RNG seed
       # Local solve (issue 15): collocation = CasADi/IPOPT multiple shooting over (tf, c) and
       # the loop's states from the DE swing, then the sampled-loop polish; a fixed amount of

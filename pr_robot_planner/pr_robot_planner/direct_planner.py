@@ -161,8 +161,10 @@ class DirectParams:
     polish_iter: int = field(default=8, metadata={
         'doc': 'Gauss-Newton iterations on the sampled loop', 'range': (0, 1000)})
     time_budget_s: float = field(default=10.0, metadata={
-        'doc': 's, wall-time budget of one plan (shooting: new starts stop after it; '
-               'collocation: only a cap, a plan past it fails with the reason)',
+        'doc': 's, wall-time budget of one plan (shooting: new starts stop after it, local '
+               'solves by 1.5x it; collocation: only a cap on every phase — the kernels\' '
+               'load, the NLP build, DE, IPOPT, the polish — a plan past it fails with the '
+               'reason)',
         'range': (1e-3, 3600.0)})
     seed: int = field(default=0, metadata={'doc': 'default RNG seed', 'range': (0, 2 ** 32 - 1)})
     method: str = field(default='collocation', metadata={
