@@ -18,7 +18,7 @@ import os
 import subprocess
 import sys
 
-FRESH = r'''
+FRESH = r"""
 import json, os, time
 t0 = time.perf_counter()
 from pr_robot_model.params import load_robot
@@ -32,7 +32,7 @@ for budget in (float(os.environ['BENCH_BUDGET_S']), 60.0):
     out['plans'].append({'budget_s': budget, 'wall_s': plan.wall_s, 'success': plan.success,
                          'reason': plan.reason, 'duration_s': plan.duration_s})
 print(json.dumps(out))
-'''
+"""
 
 HOSTILE = [
     ('min_time, 0.01 N', {'objective': 'min_time', 'max_effort_n': 0.01}),
@@ -64,6 +64,7 @@ def main(argv=None) -> int:
             print(f"  process {k}: budget {row['budget_s']:5.1f} s -> wall_s {row['wall_s']:.2f}"
                   f" success={row['success']} {row['reason'][:90]}")
     from pr_robot_model.params import load_robot
+
     from pr_robot_planner import direct_planner as dp
     robot, params = load_robot(), dp.load_direct_params()
     dp.kernels_ready()

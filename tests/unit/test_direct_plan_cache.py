@@ -79,7 +79,7 @@ def test_ipopt_stops_at_the_deadline_and_a_later_deadline_changes_nothing():
     assert np.array_equal(far.c, later.c)
 
 
-FRESH = r'''
+FRESH = r"""
 import json, math, os, time
 from pr_robot_model.params import RobotParams
 from pr_robot_planner.direct_planner import DirectParams, plan_direct
@@ -92,7 +92,7 @@ for b in (budget, 60.0):
     out.append({'budget': b, 'wall_s': plan.wall_s, 'success': plan.success,
                 'reason': plan.reason, 'parameters': list(plan.parameters)})
 print(json.dumps(out))
-'''
+"""
 
 
 def test_the_first_plan_of_a_fresh_process_keeps_its_budget():
