@@ -183,10 +183,11 @@ pr_planner:
       # IPOPT failing everywhere falls back to shooting (DirectPlan.method says which).
       method: collocation     # collocation or shooting (issue 7's Gauss-Newton SQP + SLSQP)
       refine_spans: 0         # collocation: solve once more on this many spans; 0 = off
-      ipopt_starts: 2         # collocation: IPOPT solves from this many accepted DE swings
-      de_swings: 2            # collocation: accepted DE swings ranked before each IPOPT start
-      # (2 / 2, issue 15: one start left min_time 1.26x and min_effort 2.36x the optimum on some
-      # of the 20 pairs, another basin; two starts <= 1.09x for ~0.25 s more CPU: bench/README.md)
+      ipopt_starts: 1         # collocation: IPOPT solves from this many accepted DE swings
+      de_swings: 1            # collocation: accepted DE swings ranked before each IPOPT start
+      # (1 / 1: 2 / 2 lowers the worst ratio to the optimum on the 20 pairs + cases from 1.26x to
+      # 1.10x (min_time) and 2.36x to 1.40x (min_effort), but doubles the CPU: median 0.28 -> 0.62 s,
+      # above the 0.5 s target; bench/README.md "Direct plans within their budget")
       ipopt_max_iter: 200     # collocation: IPOPT iterations per solve at most
       ipopt_tol: 1.0e-08      # collocation: IPOPT tol
     # Node-only keys of pr_planner (planner_node.py, docs/nodes.md). Schema: PlannerNodeParams.

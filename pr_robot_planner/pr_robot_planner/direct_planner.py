@@ -176,10 +176,10 @@ class DirectParams:
         'doc': 'collocation: solve once more on this many spans (> spans), from the best '
                'shape refitted to them (exact for a multiple of spans); 0 = off',
         'range': (0, MAX_SPANS)})
-    ipopt_starts: int = field(default=2, metadata={
+    ipopt_starts: int = field(default=1, metadata={
         'doc': 'collocation: IPOPT solves from this many accepted DE shapes (best kept)',
         'range': (1, 100)})
-    de_swings: int = field(default=2, metadata={
+    de_swings: int = field(default=1, metadata={
         'doc': 'collocation: accepted DE swings ranked (by their time-scaled duration or '
                'effort) before IPOPT starts from the best', 'range': (1, 100)})
     ipopt_max_iter: int = field(default=200, metadata={
