@@ -35,6 +35,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 from dataclasses import dataclass
 import math
+import os
 import threading
 import time
 from typing import Optional
@@ -293,10 +294,12 @@ def have_casadi() -> bool:
 
 
 def prepare(*, spans: int, steps: int, min_time: bool, max_iter: int,
-            tol: float) -> Optional[cf.Future]:
+            tol: float, nice: int = 0) -> Optional[cf.Future]:
     """
     Start building the NLP of these settings in a background thread (once per process);
-    return the Future of its :class:`_Nlp` (None without CasADi).
+    return the Future of its :class:`_Nlp` (None without CasADi). ``nice`` > 0 lowers the
+    build thread's CPU priority by that much (Linux: per thread), so that a build beside a
+    running move does not take the CPU from the simulator and the controller.
     """
     if not have_casadi():
         return None
@@ -308,12 +311,18 @@ def prepare(*, spans: int, steps: int, min_time: bool, max_iter: int,
             _BUILDS[key] = future
             # not a daemon: a CasADi build still running while the interpreter exits crashed
             # it (segmentation fault); exit waits for the build instead (~1-1.5 s CPU)
-            threading.Thread(target=_build_into, args=(key, future), daemon=False,
+            threading.Thread(target=_build_into, args=(key, future, nice), daemon=False,
                              name='nlp-build').start()
     return future
 
 
-def _build_into(key: _Key, future: cf.Future) -> None:
+def _build_into(key: _Key, future: cf.Future, nice: int = 0) -> None:
+    if nice > 0:
+        try:
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(),
+                           min(19, os.getpriority(os.PRIO_PROCESS, 0) + nice))
+        except (AttributeError, OSError):   # not Linux, or not allowed: build at full priority
+            pass
     try:
         future.set_result(_Nlp(key))
     except Exception as exc:   # noqa: BLE001 - handed to the waiting caller

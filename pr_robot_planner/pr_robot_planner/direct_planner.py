@@ -345,13 +345,14 @@ def kernels_ready(deadline: float = math.inf) -> bool:
 
 def warm_up_collocation(params: 'DirectParams', robot: RobotParams = None,
                         p2: Optional[float] = None, d2: Optional[float] = None,
-                        wait: bool = True) -> float:
+                        wait: bool = True, nice: int = 0) -> float:
     """
     Build the collocation NLPs of ``params`` for both objectives (~1-1.5 s each, in
     background threads: :func:`pr_robot_planner.collocation.prepare`); with ``wait``, wait for
     them. Return the seconds it took (0 without CasADi). A process pays it once, for any
     robot and gains (parameters of the NLP; ``robot``, ``p2``, ``d2`` are not needed and kept
-    for old callers); the planner node starts it before it serves.
+    for old callers); the planner node starts it before it serves. ``nice``: the build
+    threads' lower CPU priority (:func:`pr_robot_planner.collocation.prepare`).
     """
     del robot, p2, d2
     t0 = time.perf_counter()
@@ -364,7 +365,7 @@ def warm_up_collocation(params: 'DirectParams', robot: RobotParams = None,
         for min_time in (True, False):
             futures.append(collocation.prepare(
                 spans=spans, steps=params.grid_steps, min_time=min_time,
-                max_iter=params.ipopt_max_iter, tol=params.ipopt_tol))
+                max_iter=params.ipopt_max_iter, tol=params.ipopt_tol, nice=nice))
     if None in futures:
         return 0.0
     if wait:

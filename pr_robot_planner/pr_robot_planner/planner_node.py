@@ -150,12 +150,14 @@ class PlannerNode(Node):
         # the CasADi NLPs of direct plans (issue 15): built in threads (CasADi releases the
         # GIL) while the paper planner warms up below; parameters of the NLP carry the robot
         # and gains, so these serve every request
-        t_direct = time.perf_counter()
-        direct_planner.warm_up_collocation(self.direct_params, wait=False)
-        self._warm_up()
         mode = self.node_params.warm_up_direct
         if mode == 'auto':
             mode = 'background' if self.node_params.objective == 'paper_k' else 'first'
+        # background: at a lower CPU priority (nice + 10), as they may overlap a move's start
+        t_direct = time.perf_counter()
+        direct_planner.warm_up_collocation(self.direct_params, wait=False,
+                                           nice=10 if mode == 'background' else 0)
+        self._warm_up()
         if mode == 'first':
             self._warm_up_direct(t_direct)
         else:

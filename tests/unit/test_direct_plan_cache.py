@@ -114,3 +114,20 @@ def test_the_first_plan_of_a_fresh_process_keeps_its_budget():
                        params=PARAMS)
     assert second['parameters'] == list(here.parameters)   # same request, same plan
     assert math.isfinite(second['wall_s'])
+
+
+def test_a_background_build_runs_at_the_lower_priority_asked(monkeypatch):
+    # the planner node builds beside a running move at nice + 10 (Linux: per thread)
+    seen = {}
+    build = collocation._Nlp.__init__
+
+    def spy(self, key):
+        seen['nice'] = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+        build(self, key)
+
+    monkeypatch.setattr(collocation._Nlp, '__init__', spy)
+    collocation.forget()
+    base = os.getpriority(os.PRIO_PROCESS, 0)
+    collocation.prepare(**SMALL, nice=5).result()
+    assert seen['nice'] == min(19, base + 5)
+    assert os.getpriority(os.PRIO_PROCESS, 0) == base   # the caller's own priority unchanged
