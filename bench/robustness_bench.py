@@ -238,7 +238,7 @@ def main():
     parser.add_argument('--moves', nargs='*', default=None, metavar='LABEL',
                         help='only these moves (case1 ... pair19; default all)')
     parser.add_argument('--plants', nargs='+', choices=list(PLANTS), default=list(PLANTS),
-                        metavar='COND', help=f'plant conditions (default all: {list(PLANTS)})')
+                        metavar='COND', help=f'plant conditions (default all: {list(PLANTS)})'.replace('%', '%%'))
     parser.add_argument('--noise', nargs='+', choices=list(NOISES), default=list(NOISES),
                         help='noise conditions (default both)')
     parser.add_argument('--jsonl', metavar='FILE', help='append every record to FILE')
