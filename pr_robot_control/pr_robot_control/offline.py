@@ -17,6 +17,10 @@ controller node wraps, with the suite's one integrator
 * ``control_period=T``: tau1 is computed once every T seconds and held over the steps in
   between (zero-order hold, what the nodes do).
 
+Either way the plant applies at most its actuator limit ``robot.max_force_n`` of ``plant``
+(:func:`pr_robot_model.dynamics.actuator_force`, the saturation pr_sim applies to every
+command; issue 16); ``tau1`` of the result is the force applied.
+
 Objectives (issue 7): ``objective='paper_k'`` (default) is the paper's two-stage method above;
 ``'min_time'`` and ``'min_effort'`` run the **direct** path instead: no stage 1, the direct
 planner (:func:`pr_robot_planner.direct_planner.plan_direct`) is called at t = 0 with the
@@ -44,7 +48,7 @@ import numpy as np
 import numpy.typing as npt
 from pr_robot_planner.plan_reference import SECH_FAMILY
 from pr_robot_planner.sech_trajectory import sech_reference
-from pr_robot_model.dynamics import rk4_step
+from pr_robot_model.dynamics import actuator_force, rk4_step
 from pr_robot_model.params import GoalTolerance, OBJECTIVES, RobotParams
 
 from pr_robot_control.laws import ControlGains
@@ -430,6 +434,10 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
     else:
         ctl.start(q1d, q2d, 0.0)
 
+    def applied_law(t_s: float, x_s: FloatArray) -> float:
+        """The law as the plant applies it: within the actuator limit (as in pr_sim)."""
+        return actuator_force(ctl.force(t_s, x_s), plant)
+
     ts: list[float] = []
     xs: list[FloatArray] = []
     taus: list[float] = []
@@ -470,11 +478,11 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
         if on_tick and corrector.step(ctl, t, x_meas) is not None:
             stage = ctl.stage
         if control_period is None:
-            tau = ctl.force(t, x)
-            law: Any = ctl.force
+            tau = applied_law(t, x)
+            law: Any = applied_law
         else:
             if t >= next_tick - eps:  # a control instant: compute the force and hold it
-                held = ctl.force(t, x_meas)
+                held = actuator_force(ctl.force(t, x_meas), plant)
                 while next_tick <= t + eps:
                     tick += 1
                     next_tick = tick * control_period

@@ -119,6 +119,17 @@ def slide_momentum(x: FloatArray, p: RobotParams) -> float:
     return (p.m1 + p.m2) * x[DQ1] - p.m2 * p.l2 * math.sin(x[Q2]) * x[DQ2]
 
 
+def actuator_force(tau1: float, p: RobotParams) -> float:
+    """
+    The force (N) the slider drive applies for a commanded ``tau1``: clipped to
+    ±``p.max_force_n``, the actuator limit (issue 16). The one definition of the plant's
+    saturation: pr_sim applies it to every held command, the offline plant
+    (:func:`pr_robot_control.offline.simulate`) to every force it integrates.
+    """
+    limit = p.max_force_n
+    return min(max(tau1, -limit), limit)
+
+
 def rk4_step(x: FloatArray, t: float, dt: float, force: Force, p: RobotParams) -> FloatArray:
     """
     Advance the state by one classical Runge-Kutta step of ``dt`` seconds from time ``t``.

@@ -335,7 +335,23 @@ def from_section(cls, section: dict[str, Any], prefix: str):
         choices = f.metadata.get('choices')
         if choices and value not in choices:
             raise ValueError(f'{prefix}.{f.name} = {value!r} is not one of {choices}')
+        elements = f.metadata.get('element_ranges')
+        if elements is not None:
+            check_elements(f'{prefix}.{f.name}', value, elements)
     return obj
+
+
+def check_elements(key: str, value: Any, elements: Any) -> None:
+    """``ValueError`` (one line naming ``key``, the element and its range) unless ``value``
+    has one finite number per entry ``(name, unit, lo, hi)`` of ``elements``, inside it
+    (a vector parameter's per-element range, ``metadata['element_ranges']``)."""
+    names = ', '.join(name for name, *_ in elements)
+    if len(value) != len(elements):
+        raise ValueError(f'{key} = {_short(value)} needs {len(elements)} numbers [{names}]')
+    for i, (v, (name, unit, lo, hi)) in enumerate(zip(value, elements)):
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise ValueError(f'{key}[{i}] ({name}) = {v!r} {unit} is outside the allowed '
+                             f'{lo:g}..{hi:g} {unit}')
 
 
 def _typed(f, value: Any, key: str) -> Any:

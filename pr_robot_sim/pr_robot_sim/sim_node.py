@@ -44,11 +44,10 @@ one argument, as it requires.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-import math
 import time
 
 import numpy as np
-from pr_robot_model.dynamics import rk4_step
+from pr_robot_model.dynamics import actuator_force, rk4_step
 from pr_robot_model.params import LOOP_MODES, RobotParams, declare_aliases, flat, from_section
 from pr_robot_msgs.msg import SimStatus
 from pr_robot_msgs.srv import ResetState
@@ -68,6 +67,11 @@ MODES = LOOP_MODES   # ('lockstep', 'realtime'), defined once in pr_robot_model.
 #: file beats a plain ``-p``; docs/nodes.md).
 PER_RUN_KEYS = ('x0', 'start_paused')
 
+
+#: Per-element range of ``sim.x0`` (issue 16): (name, unit, lo, hi). q1 within the widest
+#: slider range (the range of limits.q1_min/q1_max), the rest as finite as that.
+X0_RANGES = (('q1', 'm', -1e3, 1e3), ('q2', 'rad', -1e3, 1e3), ('q1_dot', 'm/s', -1e3, 1e3),
+             ('q2_dot', 'rad/s', -1e3, 1e3))
 
 #: History depth of the joint_states writer (samples kept for reliable re-sends).
 JOINT_STATES_DEPTH = ros_io.TRACED_TOPIC_DEPTH
@@ -97,7 +101,9 @@ class SimNodeParams:
         'doc': 's (sim time), realtime mode: the last good command is applied this long, '
                'then zero', 'range': (0.0, 1e6)})
     x0: tuple = field(default=(0.0, 0.0, 0.0, 0.0), metadata={
-        'doc': 'initial state [q1, q2, q1_dot, q2_dot] in m, rad, m/s, rad/s'})
+        'doc': 'initial state [q1, q2, q1_dot, q2_dot] in m, rad, m/s, rad/s; each element '
+               'within +-1e3 (q1: the widest slider range limits.q1_min/q1_max may give)',
+        'element_ranges': X0_RANGES})
     frame_id: str = field(default='base_link', metadata={'doc': 'header.frame_id of joint_states'})
     start_paused: bool = field(default=False, metadata={'doc': 'start paused (~/pause to run)'})
     resend_period_s: float = field(default=0.2, metadata={
@@ -247,14 +253,14 @@ class SimNode(Node):
         zero) and driven with zero force until ``~/reset``, the fault reported on sim/status.
         Time advances either way, so a lockstep controller always gets its next sample.
         """
-        limit = self.robot.max_force_n
         if self._fault:
             tau1 = 0.0
-        elif abs(tau1) > limit:
+        elif actuator_force(tau1, self.robot) != tau1:
+            applied = actuator_force(tau1, self.robot)
             self.saturated += 1
             self._reject(f'effort {tau1:.6g} N beyond the actuator limit robot.max_force_n = '
-                         f'{limit:g} N: applied as {math.copysign(limit, tau1):g} N')
-            tau1 = math.copysign(limit, tau1)
+                         f'{self.robot.max_force_n:g} N: applied as {applied:g} N')
+            tau1 = applied
         t = self._k * self.params.dt_s
         try:
             x = rk4_step(self._x, t, self.params.dt_s, tau1, self.robot)

@@ -20,6 +20,9 @@ BIN = Path(sys.executable).parent
     ('pr_controller', ['--params-file', '{heavy}'], ["'robot.m1' to 'heavy'"]),
     ('pr_planner', ['--params-file', '{notyaml}'], ['parameters file', 'not valid YAML']),
     ('pr_sim', ['--params-file', '{tmp}/missing.yaml'], ['No such file']),
+    # issue 16: each element of sim.x0 has its range (on main 1e300 reached the plant)
+    ('pr_sim', ['-p', 'sim.x0:=[0.0, 0.0, 1e300, 0.0]'],
+     ['sim.x0[2] (q1_dot) = 1e+300 m/s is outside the allowed -1000..1000 m/s']),
 ])
 def test_bad_parameters_stop_the_node_with_one_line(ros_env, tmp_path, node, args, words):
     heavy = tmp_path / 'heavy.yaml'

@@ -89,3 +89,19 @@ def test_raw_cdr_readers_never_raise(payload):
     ros_io.effort_from_cdr(payload)
     for cls in (JointState, Float64MultiArray):
         ros_io.deserialize_or_none(payload, cls)
+
+
+@pytest.mark.parametrize('x0, words', [
+    ([1e300, 0.0, 0.0, 0.0], 'sim.x0[0] (q1) = 1e+300 m is outside the allowed -1000..1000 m'),
+    ([0.0, math.nan, 0.0, 0.0], 'sim.x0[1] (q2) = nan rad'),
+    ([0.0, 0.0, 0.0, -2e3], 'sim.x0[3] (q2_dot) = -2000.0 rad/s'),
+    ([0.0, 0.0, 0.0], 'needs 4 numbers [q1, q2, q1_dot, q2_dot]'),
+])
+def test_every_element_of_sim_x0_has_a_range(x0, words):
+    """Issue 16: sim.x0 is checked per element (schema metadata 'element_ranges')."""
+    from pr_robot_model.params import from_section
+    from pr_robot_sim.sim_node import SimNodeParams
+    assert from_section(SimNodeParams, {'sim.x0': [1e3, -1e3, 0.5, 0.0]}, 'sim').x0[0] == 1e3
+    with pytest.raises(ValueError) as err:
+        from_section(SimNodeParams, {'sim.x0': x0}, 'sim')
+    assert words in str(err.value) and '\n' not in str(err.value)

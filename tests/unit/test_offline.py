@@ -350,3 +350,29 @@ def test_a_failed_plan_run_has_the_plan_code():
                                seed=0, plan_fn=fn, tolerance=GoalTolerance(*[10.0] * 4))
         assert res.outcome.code is code and not res.success
         assert res.summary()['error_code'] == int(code)
+
+
+@pytest.mark.parametrize('control_period', [None, 0.004])
+def test_the_offline_plant_saturates_at_the_actuator_limit_like_pr_sim(control_period):
+    """Issue 16: the plant applies at most robot.max_force_n (pr_sim's actuator_force), with
+    the law inside the step or held; the controller's own bound (0 = none) is not it."""
+    from pr_robot_model.dynamics import actuator_force, rk4_step
+    limit = 0.25   # these gains ask up to 1 N
+    plant = replace(ROBOT, max_force_n=limit)
+    x0, target = [0.2, -0.1, 0.0, 0.0], [-0.3, 0.3]
+    gains = replace(ControlGains(), max_effort=0.0, stage1_timeout_s=3.0)
+    run = offline.simulate(x0, target, ROBOT, gains, None, seed=0, hold_s=0.5, dt=1e-3,
+                           control_period=control_period, plant=plant,
+                           plan_fn=hand_planner([]))
+    free = offline.simulate(x0, target, ROBOT, gains, None, seed=0, hold_s=0.5, dt=1e-3,
+                            control_period=control_period, plan_fn=hand_planner([]))
+    assert np.max(np.abs(free.tau1)) > 3 * limit       # the law asks more than the limit
+    assert np.max(np.abs(run.tau1)) == pytest.approx(limit)
+    assert np.all(np.abs(run.tau1) <= limit)
+    if control_period is not None:   # a held force: each step is pr_sim's step (to rounding)
+        for k in range(50):
+            step = rk4_step(run.x[k], run.t[k], run.t[k + 1] - run.t[k],
+                            actuator_force(run.tau1[k], plant), plant)
+            assert np.allclose(step, run.x[k + 1], rtol=1e-12, atol=1e-15), k
+    assert actuator_force(1e300, plant) == limit and actuator_force(-5.0, plant) == -limit
+    assert actuator_force(0.1, plant) == 0.1
