@@ -86,6 +86,10 @@ class RecordParams:
                'it)'})
 
 
+#: The parameter schemas pr_record declares, (prefix, dataclass): unprefixed names
+#: (:func:`declare_record_params`); ``pr-robot launch`` checks a parameters file against them.
+PARAMETER_SCHEMAS = (('', RecordParams),)
+
 _ROS_TYPES = {str: ParameterType.PARAMETER_STRING, bool: ParameterType.PARAMETER_BOOL,
               int: ParameterType.PARAMETER_INTEGER, float: ParameterType.PARAMETER_DOUBLE}
 

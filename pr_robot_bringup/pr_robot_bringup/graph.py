@@ -90,6 +90,101 @@ def write_params(path: Path, params_file: Optional[str], per_node: dict[str, dic
     path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding='utf-8')
 
 
+#: Where each launched node's ``PARAMETER_SCHEMAS`` are (the (prefix, dataclass) pairs it
+#: declares); imported only to check a given parameters file (they import rclpy and more).
+NODE_SCHEMAS = {'pr_planner': 'pr_robot_planner.planner_node',
+                'pr_sim': 'pr_robot_sim.sim_node',
+                'pr_controller': 'pr_robot_control.controller_node',
+                'pr_record': 'pr_robot_bag.recorder_node'}
+
+#: The ROS type each declared default has, as ROS names it (no implicit conversions: an
+#: integer for a DOUBLE parameter is refused at start, as ``sim.dt_s: 1`` was).
+_ROS_KINDS = ((bool, 'BOOL', 'true or false'), (int, 'INTEGER', 'an integer'),
+              (float, 'DOUBLE', 'a number with a decimal point'), (str, 'STRING', 'a string'))
+
+
+def _ros_kind(value: Any) -> tuple[str, str]:
+    for kind, name, words in _ROS_KINDS:   # bool before int: True is an int in Python
+        if isinstance(value, kind):
+            return name, words
+    return 'OTHER', 'a value'
+
+
+def _is_number(value: Any) -> bool:
+    """A float, or a string ROS's parser reads as one ('1e9': a string to PyYAML)."""
+    if isinstance(value, float):
+        return True
+    if isinstance(value, str):
+        try:
+            float(value)
+            return True
+        except ValueError:
+            return False
+    return False
+
+
+def _ros_type_problem(key: str, value: Any, default: Any) -> str:
+    """'' when ROS takes ``value`` (PyYAML's reading of the file) for a parameter declared
+    with ``default``, else one phrase saying why not."""
+    if isinstance(default, tuple):
+        if not isinstance(value, list):
+            return f'{key} = {value!r} is not a list'
+        want = _ros_kind(default[0] if default else 0.0)
+        if any(_ros_kind(v)[0] != want[0] and not (want[0] == 'DOUBLE' and _is_number(v))
+               for v in value):
+            return f'{key} = {value!r}: every element must be {want[1]} (ROS type {want[0]}_ARRAY)'
+        return ''
+    want, got = _ros_kind(default), _ros_kind(value)
+    if want[0] == 'DOUBLE' and _is_number(value):
+        return ''
+    if want[0] != got[0]:
+        hint = f' (write {value!r}.0)' if want[0] == 'DOUBLE' and got[0] == 'INTEGER' else ''
+        return (f'{key} = {value!r} is {got[1]}, the parameter is {want[1]} '
+                f'(ROS type {want[0]}){hint}')
+    return ''
+
+
+def check_node_sections(params_file: Optional[str], nodes) -> None:
+    """
+    ``ValueError`` (one line: the node, the key, the value, what is allowed) for the first value
+    of ``params_file`` that a node of ``nodes`` would refuse at start: another ROS type than
+    the declared one, outside the schema's range, choices or element ranges. What the nodes
+    will read is checked the way they read it (``load_section`` of each node, old keys mapped,
+    the node's ``PARAMETER_SCHEMAS``), so ``pr-robot launch`` refuses it before any process
+    starts (exit 2) instead of a node failing after the others started (issue 16.5). Keys no
+    schema declares are left alone (ROS ignores them). Nothing to check without a file: the
+    shipped one is the schemas' own.
+    """
+    if params_file is None:
+        return
+    from dataclasses import MISSING, fields
+    import importlib
+
+    from pr_robot_model.params import from_section, load_section
+    for node in nodes:
+        section = load_section(node, params_file)
+        for prefix, cls in importlib.import_module(NODE_SCHEMAS[node]).PARAMETER_SCHEMAS:
+            given, checked = {}, False
+            for f in fields(cls):
+                key = f'{prefix}.{f.name}' if prefix else f.name
+                checked |= any(m in f.metadata for m in ('range', 'choices', 'element_ranges'))
+                if key not in section:
+                    continue
+                default = f.default if f.default is not MISSING else f.default_factory()
+                why = _ros_type_problem(key, section[key], default)
+                if why:
+                    raise ValueError(f'{node}: {why}')
+                value = section[key]
+                if isinstance(default, tuple) and default and isinstance(default[0], float):
+                    value = [float(v) for v in value]   # '1e300' is a DOUBLE to ROS
+                given[f'{prefix or "_"}.{f.name}'] = value
+            if checked:
+                try:
+                    from_section(cls, given, prefix or '_')
+                except ValueError as exc:
+                    raise ValueError(f'{node}: {exc}') from None
+
+
 #: prctl(2) option: the signal a process gets when its parent thread ends.
 _PR_SET_PDEATHSIG = 1
 

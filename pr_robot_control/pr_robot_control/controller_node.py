@@ -217,21 +217,27 @@ class ControllerRunParams(ControllerNodeParams, SpinSettings):
 PER_RUN_KEYS = ('start_on_launch', 'q1_target', 'q2_target', 'plan_seed', 'plan_time_budget_s')
 
 
+#: The parameter schemas pr_controller declares, (prefix, dataclass) in order: what the node
+#: reads and what ``pr-robot launch`` checks a parameters file against before it starts.
+PARAMETER_SCHEMAS = (('robot', RobotParams), ('controller', ControlGains),
+                     ('node', ControllerNodeParams), ('spin', SpinSettings),
+                     ('limits', GoalLimits), (TOLERANCE_PREFIX, GoalTolerance),
+                     ('correction', CorrectionParams))
+
+
 class ControllerNode(Node):
     """The controller node ``pr_controller`` (see the module docstring)."""
 
     def __init__(self, **node_kwargs) -> None:
         super().__init__('pr_controller', **node_kwargs)
-        self.robot = declare_schema(self, RobotParams, 'robot')
-        gains = declare_schema(self, ControlGains, 'controller')
-        own = declare_schema(self, ControllerNodeParams, 'node')
-        spin = declare_schema(self, SpinSettings, 'spin')
+        decl = {prefix: declare_schema(self, cls, prefix) for prefix, cls in PARAMETER_SCHEMAS}
+        self.robot, gains, own, spin = (decl[k] for k in ('robot', 'controller', 'node', 'spin'))
         # the force bound and what a goal may ask (slider range, option ranges; issue 16)
-        limit = self.limits = declare_schema(self, GoalLimits, 'limits')
+        limit = self.limits = decl['limits']
         # what counts as arrival (issue 13): a goal's goal_tolerance entries > 0 override it
-        self.tolerance = declare_schema(self, GoalTolerance, TOLERANCE_PREFIX)
+        self.tolerance = decl[TOLERANCE_PREFIX]
         # Stage-2 correction (issue 7): the same Corrector as `pr-robot simulate --mode corrected`.
-        correction = declare_schema(self, CorrectionParams, 'correction')
+        correction = decl['correction']
         # one definition per value (issue 12): the force bound limits.max_effort_n saturates the
         # law and bounds the re-plans and the plans; old keys (controller.max_effort,
         # correction.max_effort, node.stage1_timeout_s, node.<spin setting>) still read

@@ -101,20 +101,25 @@ def _objective_code(request: PlanMove.Request) -> int:
         return 0
 
 
+#: The parameter schemas pr_planner declares, (prefix, dataclass) in order: what the node reads
+#: and what ``pr-robot launch`` checks a parameters file against before it starts anything.
+PARAMETER_SCHEMAS = (('robot', RobotParams), ('planner', PlannerParams),
+                     ('node', PlannerNodeParams), ('limits', ros_io.RequestLimits),
+                     ('direct', DirectParams), ('controller', TrackingGains))
+
+
 class PlannerNode(Node):
     """The planner node ``pr_planner`` (see the module docstring)."""
 
     def __init__(self, **node_kwargs) -> None:
         super().__init__('pr_planner', **node_kwargs)
-        self.robot = declare_schema(self, RobotParams, 'robot')
-        self.planner_params = declare_schema(self, PlannerParams, 'planner')
-        self.node_params = declare_schema(self, PlannerNodeParams, 'node')
-        self.limits = declare_schema(self, ros_io.RequestLimits, 'limits')
-        self.direct_params = declare_schema(self, DirectParams, 'direct')
+        decl = {prefix: declare_schema(self, cls, prefix) for prefix, cls in PARAMETER_SCHEMAS}
+        self.robot, self.planner_params, self.node_params, self.limits, self.direct_params = (
+            decl[k] for k in ('robot', 'planner', 'node', 'limits', 'direct'))
         # the shared values (/**): the stage-2 gains every plan is made for (the controller's
         # controller.p2/d2) and the one force bound; old keys (direct.p2, planner.max_effort,
         # direct.max_effort_n) still read
-        gains = declare_schema(self, TrackingGains, 'controller')
+        gains = decl['controller']
         one = declare_aliases(self, {
             **flat(gains, 'controller'), FORCE_KEY: self.limits.max_effort_n,
             'planner.max_effort': self.planner_params.max_effort,

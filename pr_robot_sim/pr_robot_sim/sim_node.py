@@ -124,6 +124,11 @@ class SimNodeParams:
         'range': (1.0, 1e12)})
 
 
+#: The parameter schemas pr_sim declares, (prefix, dataclass) in order: what the node reads and
+#: what ``pr-robot launch`` checks a parameters file against before it starts anything.
+PARAMETER_SCHEMAS = (('robot', RobotParams), ('sim', SimNodeParams), ('spin', ros_io.SpinSettings))
+
+
 @dataclass(frozen=True)
 class SimRunParams(SimNodeParams, ros_io.SpinSettings):
     """What ``pr_sim`` runs with: its ``sim.*`` keys and the shared ``spin.*`` ones
@@ -135,9 +140,8 @@ class SimNode(Node):
 
     def __init__(self, **node_kwargs) -> None:
         super().__init__('pr_sim', **node_kwargs)
-        self.robot = ros_io.declare_schema(self, RobotParams, 'robot')
-        own = ros_io.declare_schema(self, SimNodeParams, 'sim')
-        spin = ros_io.declare_schema(self, ros_io.SpinSettings, 'spin')
+        self.robot, own, spin = (ros_io.declare_schema(self, cls, prefix)
+                                 for prefix, cls in PARAMETER_SCHEMAS)
         spin = from_section(ros_io.SpinSettings, declare_aliases(self, flat(spin, 'spin')),
                             'spin')   # old keys sim.executor, sim.rt_priority, ... still read
         self.params = p = SimRunParams(**asdict(own), **asdict(spin))

@@ -149,6 +149,39 @@ def test_bad_parameters_files_are_refused_in_one_line(capsys, files, verb, name,
     refused(capsys, [*verb, '--params', str(files / name)], 'parameters file', *words)
 
 
+def _node_file(tmp_path, node, body):
+    path = tmp_path / f'{node}.yaml'
+    path.write_text(f'{node}:\n  ros__parameters:\n' + ''.join(
+        f'    {line}\n' for line in body.splitlines()))
+    return path
+
+
+@pytest.mark.parametrize('node, body, words', [
+    # each of these started the other nodes, then the node failed: exit 1 on main
+    ('pr_sim', 'sim:\n  dt_s: abc', ["pr_sim: sim.dt_s = 'abc' is a string", 'DOUBLE']),
+    ('pr_sim', 'sim:\n  dt_s: 1', ['pr_sim: sim.dt_s = 1 is an integer', 'write 1.0']),
+    ('pr_sim', 'sim:\n  x0: [1.0e300, 0.0, 0.0, 0.0]',
+     ['pr_sim: sim.x0[0] (q1) = 1e+300 m is outside the allowed -1000..1000 m']),
+    ('pr_sim', 'spin:\n  executor: fast', ["spin.executor = 'fast' is not one of"]),
+    ('pr_planner', 'node:\n  max_queue: -3',
+     ['pr_planner: node.max_queue = -3 is outside the allowed 1..100000']),
+    ('pr_controller', 'robot:\n  m1: heavy', ["pr_controller: robot.m1 = 'heavy' is a string"]),
+    ('pr_controller', 'node:\n  joint_state_timeout_s: -1.0',
+     ['pr_controller: node.joint_state_timeout_s = -1.0 is outside']),
+    ('pr_record', 'chunk_size: big', ["pr_record: chunk_size = 'big' is a string", 'INTEGER']),
+])
+def test_launch_refuses_a_bad_node_section_before_any_process_starts(capsys, tmp_path, node,
+                                                                    body, words):
+    """Issue 16.5: one rule for launch's --params, node sections included: exit 2, one line
+    naming the file, the node, the key and what is allowed (no process is started: the check
+    runs before the graph; a started node would have made this test take seconds)."""
+    path = _node_file(tmp_path, node, body)
+    record = [] if node != 'pr_record' else ['--record', str(tmp_path / 'bag')]
+    refused(capsys, ['launch', '--case', 'case1', *(record or ['--no-record']),
+                     '--params', str(path)], f'bad parameters file {path}', *words)
+    assert not (tmp_path / 'bag').exists()
+
+
 @pytest.mark.parametrize('name, words', [
     ('pow.yaml', ["'9**9**9' overflows"]),
     ('cases_list.yaml', ['a list, not a mapping of cases']),

@@ -41,10 +41,11 @@ import tempfile
 import time
 from typing import Any, Optional
 
-from pr_robot_bringup.graph import NODES, Graph, find_executable, ready_times, write_params
+from pr_robot_bringup.graph import (
+    NODES, Graph, check_node_sections, find_executable, ready_times, write_params)
 from pr_robot_bringup.inputs import bound, check_args, ranged_options
 from pr_robot_bringup.move_args import (
-    add_move_arguments, check_move_args, default_duration, resolve_move)
+    add_move_arguments, check_move_args, default_duration, params_error, resolve_move)
 from pr_robot_bringup.progress import LaunchProgress
 from pr_robot_bringup.report import arrival_line, human_summary
 from pr_robot_bringup.trace import joint_trace, joint_trace_from_cdr, stage_changes
@@ -235,8 +236,12 @@ def run_launch(args: argparse.Namespace) -> int:
     try:
         case, x0, target = resolve_move(args, default_case='case1')
         check_move_args(args, case, x0, target)
+        # every node section as the nodes will read it, before any process starts
+        check_node_sections(args.params, [NODES[k][1] for k in (
+            'planner', 'sim', 'controller', *(() if args.no_record else ('record',)))])
     except (ValueError, OSError) as exc:
-        parser.error(str(exc))
+        parser.error(params_error(args.params, exc) if isinstance(exc, ValueError)
+                     and str(exc).startswith('pr_') else str(exc))
     if args.cpu is not None and (len(args.cpu) > 2 or not all(
             -1 <= c < (os.cpu_count() or 1) for c in args.cpu)):
         parser.error(f'--cpu takes one or two CPUs, each -1..{(os.cpu_count() or 1) - 1}')
