@@ -19,8 +19,10 @@ verb, ~15 s for the file) sets the examples per verb for a longer run::
 
     PR_ROBOT_FUZZ_EXAMPLES=500 .venv/bin/python -m pytest -q tests/unit/test_bag_fuzz.py
 
-``bag play`` needs a ROS graph and reads the bag through the same reader as export and plot
-(:func:`pr_robot_bag.reader.read_messages`) before it publishes; it is not fuzzed here.
+``bag play`` runs in-process too, on this run's isolated ROS domain (``tests/conftest.py``),
+at ``--rate 1000`` (the 3 s move plays in milliseconds), with fewer examples
+(:data:`PLAY_EXAMPLES`: each one starts and ends rclpy, ~0.3 s); after flips an exit 0 plays
+exactly the clean bag's message count.
 """
 
 from __future__ import annotations
@@ -49,6 +51,8 @@ BOUND_S = 30
 FUZZ = settings(max_examples=EXAMPLES, derandomize=True, database=None, deadline=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture,
                                        HealthCheck.too_slow])
+PLAY_EXAMPLES = max(5, EXAMPLES // 2)
+PLAY_FUZZ = settings(FUZZ, max_examples=PLAY_EXAMPLES)
 
 
 def _fake_move(n: int = 300, dt: float = 0.01) -> SimpleNamespace:
@@ -269,3 +273,32 @@ def test_damaged_metadata_yaml(directory, tmp_path, data):
                                       '--overwrite']):
         code, _, err = _verb(*argv)
         _check(code, err, meta, digest)
+
+
+def _played(out: str) -> int:
+    """The message count of play's 'played N messages (1)' line."""
+    lines = [line for line in out.splitlines() if line.startswith('played ')]
+    assert len(lines) == 1, out
+    return int(lines[0].split()[1])
+
+
+@pytest.fixture(scope='module')
+def clean_play(clean, tmp_path_factory):
+    """What the clean bag plays (its message count)."""
+    path = tmp_path_factory.mktemp('fuzz_play') / 'move.mcap'
+    path.write_bytes(clean['data'])
+    code, out, err = _verb('play', str(path), '--rate', '1000')
+    assert code == 0, err
+    n = _played(out)
+    assert n == clean['info']['message_count'], (n, out)
+    return n
+
+
+@PLAY_FUZZ
+@given(data=st.data())
+def test_play(clean, clean_play, tmp_path, data):
+    path, kind, digest = _damaged(tmp_path, clean, data)
+    code, out, err = _verb('play', str(path), '--rate', '1000')
+    _check(code, err, path, digest)
+    if code == 0 and kind == 'flip' and _finished(path):
+        assert _played(out) == clean_play
