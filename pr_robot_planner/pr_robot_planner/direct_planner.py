@@ -162,7 +162,7 @@ class DirectParams:
         'doc': 'Gauss-Newton iterations on the sampled loop', 'range': (0, 1000)})
     time_budget_s: float = field(default=10.0, metadata={
         'doc': 's, wall-time budget of one plan (shooting: new starts stop after it, local '
-               'solves by 1.5x it; collocation: only a cap on every phase — the kernels\' '
+               "solves by 1.5x it; collocation: only a cap on every phase — the kernels' "
                'load, the NLP build, DE, IPOPT, the polish — a plan past it fails with the '
                'reason)',
         'range': (1e-3, 3600.0)})
