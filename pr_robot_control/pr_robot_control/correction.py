@@ -81,8 +81,9 @@ import numpy as np
 import numpy.typing as npt
 from pr_robot_planner.replan import RefineResult, refine_trajectory, warm_up
 from pr_robot_planner.sech_trajectory import SechTrajectory
-from pr_robot_planner.spline_replan import refine_spline, replan_horizon
+from pr_robot_planner.spline_replan import replan_direct
 from pr_robot_planner.spline_replan import warm_up as warm_up_spline
+from pr_robot_planner.spline_tail import TailSpline
 from pr_robot_planner.spline_trajectory import SplineTrajectory
 from pr_robot_model.params import (
     CORRECTION_MODES, FORCE_KEY, from_section, load_section, RobotParams)
@@ -139,6 +140,18 @@ class CorrectionParams:
         'doc': 'direct moves (min_time, min_effort): the plan keeps its peak |tau1| within '
                'this × the force bound, leaving the re-plans force to correct model error '
                '(the controller saturates at the bound itself)', 'range': (0.1, 1.0)})
+    tail_spans: int = field(default=6, metadata={
+        'doc': 'direct moves: spans of the fresh B-spline tail a re-plan may continue the move '
+               'with (duration free: the move may lengthen; pr_robot_planner.spline_tail), '
+               'where the plan\'s own control points cannot land it or none acts any more',
+        'range': (1, 50)})
+    tail_above: float = field(default=1e-4, metadata={
+        'doc': 'rad + rad/s, direct moves: a re-plan of the plan\'s control points that '
+               'predicts a larger end-of-hold miss |r|1 is followed by a tail re-plan',
+        'range': (0.0, 1.0)})
+    tail_min_s: float = field(default=0.2, metadata={
+        'doc': 's, direct moves: no re-plan takes effect later than this before the end of '
+               'the reference (and no tail is shorter)', 'range': (1e-3, 100.0)})
     fallback: bool = field(default=True, metadata={
         'doc': 'where the sech plan at the switch fails (e.g. no two-pulse motion within the '
                'force bound), stage 2 tracks a min_time direct plan from the switch state '
@@ -359,7 +372,7 @@ class Corrector:
 
     def _replan(self, ctl: TwoStageController, t: float, est: FloatArray,
                 t_apply: Optional[float]) -> Optional[RefineResult]:
-        spline = isinstance(ctl.trajectory, SplineTrajectory)
+        spline = isinstance(ctl.trajectory, (SplineTrajectory, TailSpline))
         if ctl.stage is not Stage.STAGE2 or not (
                 spline or isinstance(ctl.trajectory, SechTrajectory)):
             self._pending = None   # nothing to re-plan (or a reference of another family)
@@ -381,15 +394,16 @@ class Corrector:
                     due = None
                 else:
                     due = due.result()
-                    self.history.append((self._pending_from, due))
+                    if due is not None:
+                        self.history.append((self._pending_from, due))
             if due is not None and due.improved:
                 ctl.replace_trajectory(due.trajectory)
         if self._pending is not None:   # one re-plan in flight at a time
             return None
         traj = ctl.trajectory
         p = self.params
-        if spline:   # while two control points still act after the re-plan applies
-            late = replan_horizon(traj) - self.latency
+        if spline:   # until tail_min_s before the end (a tail re-plan: spline_replan)
+            late = traj.tf - p.tail_min_s - self.latency
         else:
             late = traj.tm + p.stop_fraction * (traj.tf - traj.tm)
         if tt < self._next - 1e-9 or tt > late:
@@ -407,10 +421,12 @@ class Corrector:
         kwargs = dict(max_effort=g.max_effort, period=self.period, t_apply=ta, tol=p.tol,
                       max_iter=p.max_iter, plant=self.plant_model(),
                       effort_limit=self.effort_limit)
-        if spline:   # a direct move: its control points after t_apply, judged after the hold
-            refine: Any = refine_spline
+        if spline:   # a direct move: its control points after t_apply, or a fresh tail
+            refine: Any = replan_direct
             args: tuple = (traj, est.copy(), tt, ctl.q2_goal, self.robot, g.p2, g.d2, g.p1,
                            g.d1, ctl.hold_s)
+            kwargs.update(tail_spans=p.tail_spans, tail_above=p.tail_above,
+                          tail_min_s=p.tail_min_s)
         else:
             refine = refine_trajectory
             args = (traj, est.copy(), tt, ctl.q2_goal, self.robot, g.p2, g.d2)
@@ -423,6 +439,8 @@ class Corrector:
             self._pending_from = tt
             return None
         res = refine(*args, **kwargs)
+        if res is None:   # nothing left to re-plan
+            return None
         if hold:
             self._pending = (ta, res)
         elif res.improved:

@@ -33,6 +33,7 @@ Units: m, rad, m/s, rad/s, N, s. No ROS import.
 
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 import time
 from typing import Optional, Sequence
@@ -46,34 +47,42 @@ from pr_robot_model.params import RobotParams
 from pr_robot_planner.closed_loop import loop_step, UNUSED_REFERENCE
 from pr_robot_planner.gauss_newton import solve
 from pr_robot_planner.replan import refine_result, RefineResult
+from pr_robot_planner.spline_tail import pieces, tail_coefficients, TailSpline
 from pr_robot_planner.spline_trajectory import (
-    CLAMPED, span_basis, spline_sample, SplineTrajectory, support_start)
+    CLAMPED, evaluate, horner_sample, span_basis, SplineTrajectory, support_start)
 
 FloatArray = npt.NDArray[np.float64]
 
 
-def _py_shoot(coefs, tf, q1s, q1d, x_start, t_start, law, plant, gains, period, hold_s,
-              hold_dt, out):
+def _py_shoot(starts, widths, coefs, ends, q1d, x_start, t_start, law, plant, gains, period,
+              hold_s, hold_dt, out):
     """
-    Integrate the loop for each coefficient set ``coefs[v]`` from (t_start, x_start).
+    Integrate the loop for each reference ``v`` from (t_start, x_start).
 
-    Stage 2 to tf: per control tick of ``period`` s the law of eq. (21) along the spline
-    (:func:`~.spline_trajectory.spline_sample`), saturated at gains[4] (0: none) and held
-    over the tick. Then the hold to tf + ``hold_s``: eq. (13) at q1d with (P1, D1) = gains[2:4]
-    — eq. (21) with the constant reference (q1d, 0, 0) — inside RK4 steps ≤ ``hold_dt``.
-    ``out[v]`` = (x(tf), x(tf + hold_s), peak unsaturated |τ1| from t_start on).
+    Reference v is piecewise quintic (:func:`~.spline_tail.pieces`): piece j from
+    ``starts[v, j]`` (s) for ``widths[v, j]`` s, coefficients ``coefs[v, j]``, ending at
+    ``ends[v]`` (its tf). Stage 2 to tf: per control tick of ``period`` s the law of eq. (21)
+    along it (:func:`~.spline_trajectory.horner_sample`), saturated at gains[4] (0: none) and
+    held over the tick. Then the hold to tf + ``hold_s``: eq. (13) at q1d with (P1, D1) =
+    gains[2:4] — eq. (21) with the constant reference (q1d, 0, 0) — inside RK4 steps ≤
+    ``hold_dt``. ``out[v]`` = (x(tf), x(tf + hold_s), peak unsaturated |τ1| from t_start on).
     """
     p2, d2, p1, d1, bound = gains[0], gains[1], gains[2], gains[3], gains[4]
     still = (q1d, 0.0, 0.0)
+    n_pieces = starts.shape[1]
     for v in range(coefs.shape[0]):
-        coef = coefs[v]
+        tf = ends[v]
         x0, x1, x2, x3 = x_start[0], x_start[1], x_start[2], x_start[3]
         t = t_start
         tick = 0
+        j = 0
         peak = 0.0
         while t < tf - 1e-12:
             t_next = min(t_start + (tick + 1) * period, tf)
-            pos, vel, acc = spline_sample(coef, tf, q1s, q1d, t)
+            while j < n_pieces - 1 and t >= starts[v, j + 1] - 1e-12:
+                j += 1
+            w = widths[v, j]
+            pos, vel, acc = horner_sample(coefs[v, j], (t - starts[v, j]) / w, 1.0 / w)
             demand = stage2_tau(x0, x1, x2, x3, pos, vel, acc, p2, d2, 0.0, law[0], law[1],
                                 law[2], law[3])
             peak = max(peak, abs(demand))
@@ -102,6 +111,32 @@ def _params(robot: RobotParams) -> FloatArray:
     return np.array([robot.m1, robot.m2, robot.l2, robot.J2], dtype=float)
 
 
+def shoot_pieces(starts, widths, coefs, ends, q1d: float, x_start, t_start: float,
+                 robot: RobotParams, p2: float, d2: float, p1: float, d1: float,
+                 max_effort: float = 0.0, period: float = 1e-3, hold_s: float = 0.0,
+                 hold_dt: float = 1e-2, plant: Optional[RobotParams] = None) -> FloatArray:
+    """
+    Return (P, 9) rows (x(tf), x(tf + hold_s), peak demand N) for P piecewise references.
+
+    ``starts``, ``widths`` (P, n) s, ``coefs`` (P, n, 6), ``ends`` (P,) s as in
+    :func:`_py_shoot`; ``x_start`` is the state at trajectory time ``t_start`` (s, a control
+    instant, inside the pieces).
+    """
+    coefs = np.ascontiguousarray(np.asarray(coefs, dtype=float))
+    n_var = coefs.shape[0]
+    out = np.empty((n_var, 9))
+    plant = robot if plant is None else plant
+    gains = np.array([p2, d2, p1, d1, max_effort], dtype=float)
+    period = float(period) if period > 0.0 else 1e-3
+    _shoot(np.ascontiguousarray(np.broadcast_to(starts, coefs.shape[:2]), dtype=float),
+           np.ascontiguousarray(np.broadcast_to(widths, coefs.shape[:2]), dtype=float),
+           coefs, np.ascontiguousarray(np.broadcast_to(ends, (n_var,)), dtype=float),
+           float(q1d), np.ascontiguousarray(np.asarray(x_start, dtype=float).reshape(4)),
+           float(t_start), _params(robot), _params(plant), gains, period, float(hold_s),
+           float(hold_dt), out)
+    return out
+
+
 def shoot_spline(reference: SplineTrajectory, x_start, t_start: float, free_values,
                  free_index, robot: RobotParams, p2: float, d2: float, p1: float, d1: float,
                  max_effort: float = 0.0, period: float = 1e-3, hold_s: float = 0.0,
@@ -120,15 +155,11 @@ def shoot_spline(reference: SplineTrajectory, x_start, t_start: float, free_valu
     controls[:, idx] = values
     basis = span_basis(reference.spans)[CLAMPED:CLAMPED + base.size]
     fixed = reference.coefficients - np.tensordot(base, basis, axes=1)
-    coefs = np.ascontiguousarray(fixed[None] + np.tensordot(controls, basis, axes=1))
-    out = np.empty((values.shape[0], 9))
-    plant = robot if plant is None else plant
-    gains = np.array([p2, d2, p1, d1, max_effort], dtype=float)
-    period = float(period) if period > 0.0 else 1e-3
-    _shoot(coefs, float(reference.tf), float(reference.q1s), float(reference.q1d),
-           np.ascontiguousarray(np.asarray(x_start, dtype=float).reshape(4)), float(t_start),
-           _params(robot), _params(plant), gains, period, float(hold_s), float(hold_dt), out)
-    return out
+    coefs = fixed[None] + np.tensordot(controls, basis, axes=1)
+    starts, widths, _ = pieces(reference)
+    return shoot_pieces(starts, widths, coefs, float(reference.tf), reference.q1d, x_start,
+                        t_start, robot, p2, d2, p1, d1, max_effort, period, hold_s, hold_dt,
+                        plant)
 
 
 def free_points(reference: SplineTrajectory, t_apply: float) -> FloatArray:
@@ -192,6 +223,141 @@ def refine_spline(reference: SplineTrajectory, x: Sequence[float], t: float, q2_
         new = SplineTrajectory(reference.q1s, reference.q1d, reference.tf,
                                tuple(float(c) for c in free))
     return refine_result(new, sol, sims, t0, cpu0)
+
+
+def _fit_tail(reference, t_join: float, duration: float, start, spans: int,
+              stretch: float = 1.0) -> FloatArray:
+    """Interior controls (m) of the tail of ``duration`` s closest (least squares in
+    position) to ``reference`` after ``t_join`` slowed down ``stretch`` times (its remaining
+    part at τ / stretch): a re-plan's first guess."""
+    if spans < 2:
+        return np.zeros(0)
+    m = 8 * spans
+    tau = (np.arange(m) + 0.5) / m * duration
+    target = reference.sample_array(t_join + tau / stretch)[0]
+    base = evaluate(tail_coefficients(start, reference.q1d, duration, np.zeros(spans - 1)),
+                    duration, tau)[0]
+    basis = span_basis(spans)[CLAMPED:CLAMPED + spans - 1]
+    a_mat = np.stack([evaluate(basis[i], duration, tau)[0] for i in range(spans - 1)], axis=1)
+    return np.linalg.lstsq(a_mat, target - base, rcond=None)[0]
+
+
+def refine_tail(reference, x: Sequence[float], t: float, q2_goal: float, robot: RobotParams,
+                p2: float, d2: float, p1: float, d1: float, hold_s: float,
+                max_effort: float = 0.0, period: float = 1e-3,
+                t_apply: Optional[float] = None, tol: float = 1e-6, max_iter: int = 6,
+                max_step: float = 0.2, plant: Optional[RobotParams] = None,
+                effort_limit: float = 0.0, hold_dt: float = 1e-2, spans: int = 6,
+                min_duration: float = 0.2, stretches: Sequence[float] = (1.0, 1.1, 1.25, 1.5, 2.0),
+                accept: float = 1e-4, max_spans: int = 20) -> RefineResult:
+    """
+    Re-plan the move after ``t_apply`` as a fresh tail (:class:`~.spline_tail.TailSpline`).
+
+    For each factor λ of ``stretches`` in turn the tail lasts T = λ·T0 (T0 = tf − t_apply,
+    at least ``min_duration``; λ > 1 lengthens the move, which lowers the force it needs
+    about λ² times: the way out when the remaining plan saturates), its interior control
+    points start from the tracked reference's remaining part slowed down λ times and are
+    solved by Gauss-Newton as in :func:`refine_spline` (the same residual, shooting and force
+    handling); the first λ whose predicted |r|₁ is at most ``accept`` is taken, else the best.
+    Spans: enough for the tracked reference's pieces (at least ``spans``, at most
+    ``max_spans``). The tail replaces the reference only when it predicts a smaller |r|₁
+    than the reference itself (``k_before``). ``x`` is the state at trajectory time ``t`` ≤
+    ``t_apply`` < tf (s). Never raises for a failed solve.
+    """
+    t0, cpu0 = time.perf_counter(), time.thread_time()
+    ta = float(t if t_apply is None else t_apply)
+    q1d = reference.q1d
+    limit = float(effort_limit or max_effort)
+    ranked_by_excess = limit > 0.0 and not max_effort > 0.0
+    args = (robot, p2, d2, p1, d1, max_effort, period, hold_s, hold_dt, plant)
+    starts, widths, coefs = pieces(reference)
+    old = shoot_pieces(starts[None], widths[None], coefs[None], float(reference.tf), q1d, x, t,
+                       *args)
+    k_old = float(abs(old[0, 5] - q2_goal) + abs(old[0, 7]))
+    sims = 1
+    keep = starts < ta - 1e-12   # the pieces tracked until the tail takes over
+    s_a, w_a, c_a = starts[keep], widths[keep], coefs[keep]
+    start = reference.sample(ta)
+    dur0 = max(float(reference.tf) - ta, min_duration)
+    width = float(widths[max(int(np.sum(keep)) - 1, 0)])   # the tracked piece's length
+    n_spans = int(min(max(spans, math.ceil(dur0 / width - 1e-9)), max_spans))
+    local = np.arange(n_spans) / n_spans
+
+    def run_with(dur):
+        def run(rows):
+            nonlocal sims
+            sims += len(rows)
+            n_var = rows.shape[0]
+            tail = tail_coefficients(start, q1d, np.full(n_var, dur), rows)
+            all_starts = np.concatenate([np.broadcast_to(s_a, (n_var, s_a.size)),
+                                         np.broadcast_to(ta + dur * local,
+                                                         (n_var, n_spans))], axis=1)
+            all_widths = np.concatenate([np.broadcast_to(w_a, (n_var, w_a.size)),
+                                         np.full((n_var, n_spans), dur / n_spans)], axis=1)
+            all_coefs = np.concatenate([np.broadcast_to(c_a, (n_var,) + c_a.shape), tail],
+                                       axis=1)
+            out = shoot_pieces(all_starts, all_widths, all_coefs, ta + dur, q1d, x, t, *args)
+            return np.stack([out[:, 5] - q2_goal, out[:, 7]], axis=1), out[:, 8]
+        return run
+
+    best = None   # (k, duration, Solve)
+    iterations = 0
+    for stretch in stretches:
+        dur = dur0 * float(stretch)
+        p = _fit_tail(reference, ta, dur, start, n_spans, float(stretch))
+        sol = solve(run_with(dur), p, np.arange(p.size), limit=limit,
+                    ranked_by_excess=ranked_by_excess, tol=tol, max_iter=max_iter,
+                    max_step=max_step, step_size=lambda step: float(np.max(np.abs(step))))
+        iterations += sol.iterations
+        if math.isfinite(sol.k) and (best is None or sol.k < best[0]):
+            best = (sol.k, dur, sol)
+        if best is not None and best[0] <= accept:
+            break
+    better = best is not None and best[0] < k_old
+    if better:
+        k, dur, sol = best
+        new = TailSpline(reference, ta, dur, tuple(float(v) for v in sol.p))
+        peak = sol.peak
+    else:
+        k, new, peak = k_old, reference, float(old[0, 8])
+    return RefineResult(trajectory=new, k=k, k_before=k_old, improved=better,
+                        iterations=iterations, simulations=sims,
+                        wall_s=time.perf_counter() - t0, peak=peak,
+                        cpu_s=time.thread_time() - cpu0)
+
+
+def replan_direct(reference, x: Sequence[float], t: float, q2_goal: float,
+                  robot: RobotParams, p2: float, d2: float, p1: float, d1: float,
+                  hold_s: float, t_apply: Optional[float] = None, tail_spans: int = 6,
+                  tail_above: float = 1e-4, tail_min_s: float = 0.2,
+                  **kwargs) -> Optional[RefineResult]:
+    """
+    One re-plan of a direct move (the Corrector's): the plan's own control points while at
+    least two act after ``t_apply`` (:func:`refine_spline`), and a tail
+    (:func:`refine_tail`) where they cannot land (predicted |r|₁ above ``tail_above``), after
+    that horizon, or once the reference is a tail already. None when less than
+    ``tail_min_s`` s of the reference is left after t_apply. ``kwargs`` go to both.
+    """
+    ta = float(t if t_apply is None else t_apply)
+    if reference.tf - ta < tail_min_s:
+        return None
+    common = (x, t, q2_goal, robot, p2, d2, p1, d1, hold_s)
+    res = None
+    if isinstance(reference, SplineTrajectory) and ta <= replan_horizon(reference) + 1e-9:
+        res = refine_spline(reference, *common, t_apply=t_apply, **kwargs)
+        if res.k <= tail_above:
+            return res
+    tail = refine_tail(reference, *common, t_apply=t_apply, spans=tail_spans,
+                       min_duration=tail_min_s, accept=tail_above, **kwargs)
+    if res is None or tail.k < res.k:
+        if res is not None:   # both counted
+            tail = replace(tail, simulations=tail.simulations + res.simulations,
+                           wall_s=tail.wall_s + res.wall_s, cpu_s=tail.cpu_s + res.cpu_s,
+                           iterations=tail.iterations + res.iterations,
+                           k_before=res.k_before)
+        return tail
+    return replace(res, simulations=tail.simulations + res.simulations,
+                   wall_s=tail.wall_s + res.wall_s, cpu_s=tail.cpu_s + res.cpu_s)
 
 
 _WARM: list = []

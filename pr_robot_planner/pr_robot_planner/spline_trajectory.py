@@ -136,12 +136,19 @@ def spline_sample(coefficients, tf: float, q1s: float, q1d: float,
     spans = coefficients.shape[0]
     u = t / tf
     j = min(int(u * spans), spans - 1)
-    s = u * spans - j
-    c = coefficients[j]
+    return horner_sample(coefficients[j], u * spans - j, spans / tf)
+
+
+def horner_sample(c, s: float, k: float) -> tuple[float, float, float]:
+    """
+    Return (p(s), k p'(s), k² p''(s)) of the quintic p(s) = Σ c[i] s^i (Horner's rule).
+
+    One span of a reference whose local variable is s = k (t − start): (Tr, Ṫr, T̈r) in m,
+    m/s, m/s² for ``k`` = 1 / (span duration s). Plain scalar code (kernels call it).
+    """
     pos = ((((c[5] * s + c[4]) * s + c[3]) * s + c[2]) * s + c[1]) * s + c[0]
     vel = (((5.0 * c[5] * s + 4.0 * c[4]) * s + 3.0 * c[3]) * s + 2.0 * c[2]) * s + c[1]
     acc = ((20.0 * c[5] * s + 12.0 * c[4]) * s + 6.0 * c[3]) * s + 2.0 * c[2]
-    k = spans / tf
     return pos, vel * k, acc * k * k
 
 
