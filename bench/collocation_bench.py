@@ -152,7 +152,7 @@ def main(argv=None) -> int:
             sim = simulate(x0, [q1d, q2d], robot, gains, planner_params, 0,
                            control_period=1e-3, hold_s=1.0, objective=objective,
                            direct_params=direct_params, max_effort_n=BOUND_N,
-                           duration_s=duration, case=name)
+                           duration_s=duration, case=name, mode='paper')
             summ = sim.summary()
             best, walls = None, 0.0
             for goal in goals:
@@ -186,7 +186,7 @@ def main(argv=None) -> int:
             rows.append(row)
             print(json.dumps(row), file=sys.stderr, flush=True)
         paper = simulate(x0, [q1d, q2d], robot, gains, planner_params, 0, control_period=1e-3,
-                         hold_s=1.0, objective='paper_k', case=name).summary()
+                         hold_s=1.0, objective='paper_k', case=name, mode='paper').summary()
         rows.append({'case': name, 'objective': 'paper_k',
                      'executed': {'success': paper['success'], 'error': paper['final']['error'],
                                   'T': paper['duration_s'], 'effort': paper['effort_n2s'],

@@ -16,8 +16,11 @@ keep the nominal model), and σ = 1e-3 m, rad noise on the measured positions (n
 The direct planner gets a 60 s wall-time budget (``BUDGET_S``; 10 s configured) so that a
 loaded machine does not fail plans: planning speed is measured elsewhere (docs/direct.md).
 
+``--grid`` runs every move over the issue's grid instead: {nominal, m2 / l2 / J2 × 0.9, 1.1}
+× {no noise, noise} (variants such as ``m2=1.1+noise``).
+
 Run: ``nice -n 19 python bench/direct_robustness_bench.py [--workers 2] [--pairs 20]
-[--objectives min_time min_effort] [--json F]``.
+[--objectives min_time min_effort] [--grid] [--json F]``.
 """
 
 from __future__ import annotations
@@ -36,6 +39,9 @@ BOUND_N = 2.0
 BUDGET_S = 60.0
 TOL = 1e-3
 VARIANTS = ('nominal', 'm2=0.9', 'm2=1.1', 'l2=0.9', 'l2=1.1', 'J2=0.9', 'J2=1.1', 'noise')
+#: the issue's grid: {nominal, ±10 % on m2, l2, J2} × {no noise, σ = 1e-3} (``--grid``)
+GRID = tuple(v for plant in VARIANTS[:-1]
+             for v in (plant, 'noise' if plant == 'nominal' else plant + '+noise'))
 
 
 def run_one(job):
@@ -47,13 +53,13 @@ def run_one(job):
     from pr_robot_planner.direct_planner import load_direct_params
     robot = load_robot()
     gains = replace(load_gains(), max_effort=BOUND_N)
-    variant = job['variant']
     plant, noise = robot, 0.0
-    if variant == 'noise':
-        noise = 1e-3
-    elif variant != 'nominal':
-        name, factor = variant.split('=')
-        plant = robot.scaled(**{name: float(factor)})
+    for part in job['variant'].split('+'):   # e.g. 'm2=1.1+noise': error and noise together
+        if part == 'noise':
+            noise = 1e-3
+        elif part != 'nominal':
+            name, factor = part.split('=')
+            plant = plant.scaled(**{name: float(factor)})
     t0 = time.perf_counter()
     res = simulate(job['x0'], job['target'], robot, gains, None, 0, control_period=1e-3,
                    mode='corrected', correction=load_correction(), plant=plant,
@@ -80,8 +86,12 @@ def main(argv=None) -> int:
     parser.add_argument('--cases', nargs='*', default=['case1', 'case2', 'case3'])
     parser.add_argument('--case-variants', nargs='*', default=list(VARIANTS))
     parser.add_argument('--pair-variants', nargs='*', default=['nominal', 'noise'])
+    parser.add_argument('--grid', action='store_true',
+                        help="cases and pairs over the issue's grid (model error x noise)")
     parser.add_argument('--json', metavar='FILE')
     args = parser.parse_args(argv)
+    if args.grid:
+        args.case_variants = args.pair_variants = list(GRID)
     sys.path.insert(0, __file__.rsplit('/', 1)[0])
     from reach_bench import draw_pairs, SEED
     from pr_robot_model.params import load_cases
@@ -115,7 +125,7 @@ def main(argv=None) -> int:
     print('|---|---|---|---|---|---|---|---|')
     for objective in args.objectives:
         for group in ('case', 'pair'):
-            for variant in VARIANTS:
+            for variant in dict.fromkeys(r['variant'] for r in rows):
                 sel = [r for r in rows if r['objective'] == objective
                        and r['label'].startswith(group) and r['variant'] == variant]
                 if not sel:
@@ -130,6 +140,12 @@ def main(argv=None) -> int:
                       f"{statistics.median(times) if times else float('nan'):.2f} | "
                       f"{statistics.median(walls) if walls else float('nan'):.3f} / "
                       f"{max(walls, default=float('nan')):.3f} |")
+    for objective in args.objectives:
+        sel = [r for r in rows if r['objective'] == objective]
+        if sel:
+            print(f"\n{objective}: {sum(r['within'] for r in sel)}/{len(sel)} within 1e-3, "
+                  f"{sum(r['within'] == r['success'] for r in sel)}/{len(sel)} success = "
+                  'within')
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as stream:
             json.dump(rows, stream, indent=1)

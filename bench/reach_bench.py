@@ -82,7 +82,7 @@ def run_pair(x0, target, objective, robot, gains, planner_params, direct_params,
     result = simulate(x0, target, robot, gains, planner_params, seed, dt=1e-3,
                       control_period=1e-3, hold_s=1.0, objective=objective,
                       direct_params=direct_params, duration_s=duration_s, plan_fn=plan_fn,
-                      max_effort_n=None if objective == 'paper_k' else BOUND_N)
+                      max_effort_n=None if objective == 'paper_k' else BOUND_N, mode='paper')
     summary = result.summary()
     err = summary['final']['error']
     plan = result.plan

@@ -39,7 +39,7 @@ def offline_run(case: str = 'case1', seed: int = 0):
 
     c = load_cases()[case]
     return simulate(c['x0'], c['target'], load_robot(), load_gains(), load_planner_params(),
-                    seed, case=case)
+                    seed, case=case, mode='paper')
 
 
 def _stamp(t_ns: int) -> dict:

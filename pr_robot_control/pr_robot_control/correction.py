@@ -143,10 +143,10 @@ class CorrectionParams:
     tail_spans: int = field(default=6, metadata={
         'doc': 'direct moves: spans of the fresh B-spline tail a re-plan may continue the move '
                'with (duration free: the move may lengthen; pr_robot_planner.spline_tail), '
-               'where the plan\'s own control points cannot land it or none acts any more',
+               "where the plan's own control points cannot land it or none acts any more",
         'range': (1, 50)})
     tail_above: float = field(default=1e-4, metadata={
-        'doc': 'rad + rad/s, direct moves: a re-plan of the plan\'s control points that '
+        'doc': "rad + rad/s, direct moves: a re-plan of the plan's control points that "
                'predicts a larger end-of-hold miss |r|1 is followed by a tail re-plan',
         'range': (0.0, 1.0)})
     tail_min_s: float = field(default=0.2, metadata={

@@ -321,7 +321,7 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
              dt: float = 1e-3, control_period: Optional[float] = None,
              hold_s: Optional[float] = None, case: str = 'custom',
              plan_fn: Optional[PlanFn] = None, plan_latency_s: float = 0.0,
-             predict: bool = True, mode: str = 'paper', correction: Any = None,
+             predict: bool = True, mode: Optional[str] = None, correction: Any = None,
              plant: Optional[RobotParams] = None, noise_std: float = 0.0,
              noise_seed: int = 0, objective: str = 'paper_k', direct_params: Any = None,
              max_effort_n: Optional[float] = None,
@@ -358,11 +358,13 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
         With a latency, plan from the state predicted at the start of stage 2
         (``plan_request(lead_s=plan_latency_s)``, the default) or, if False, from the state
         measured at the switch (shows the error the link's drift then causes).
-    mode : str
-        'paper' (open loop in q2, the default) or 'corrected': a
+    mode : str or None
+        'paper' (open loop in q2) or 'corrected': a
         :class:`pr_robot_control.correction.Corrector` re-plans stage 2 from the measured
         state (issue 7), with the settings ``correction`` (``CorrectionParams``; default
-        its defaults) and this run's control period.
+        its defaults) and this run's control period. None (the default): the mode of
+        ``correction``, i.e. the schema's ``correction.mode`` default ('corrected', what the
+        CLI and the shipped config run) unless ``correction`` says otherwise.
     plant : RobotParams or None
         The simulated robot when it differs from the controller's and planner's model
         ``robot`` (model-error studies); default ``robot``.
@@ -412,9 +414,10 @@ def simulate(x0: Sequence[float], target: Sequence[float], robot: RobotParams,
         raise ValueError('an offline run needs controller.stage1_timeout_s > 0 (0 = wait for '
                          'ever would never end)')
     from pr_robot_control.correction import CorrectionParams, corrected_gains, Corrector, MODES
+    params = correction if correction is not None else CorrectionParams()
+    mode = params.mode if mode is None else mode   # one default: CorrectionParams.mode
     if mode not in MODES:
         raise ValueError(f'mode must be one of {MODES}, got {mode!r}')
-    params = correction if correction is not None else CorrectionParams()
     params = replace(params, mode=mode)
     gains = corrected_gains(gains, params)
     corrector = Corrector(robot, gains, params,

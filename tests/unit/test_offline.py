@@ -81,11 +81,24 @@ def check_summary_shape(summary):
     json.loads(json.dumps(summary, allow_nan=False))
 
 
+def test_the_library_mode_default_is_the_schema_default():
+    from pr_robot_control.correction import CorrectionParams
+    x0, target = [0.2, -0.1, 0.0, 0.0], [-0.3, 0.3]
+    kwargs = dict(seed=0, hold_s=0.2, plan_fn=hand_planner([]), control_period=1e-3)
+    res = offline.simulate(x0, target, ROBOT, ControlGains(), None, **kwargs)
+    assert CorrectionParams().mode == 'corrected' and res.mode == 'corrected'
+    assert res.summary()['correction']['replans'] >= 1   # the Corrector ran
+    # a CorrectionParams passed without a mode gives its own mode
+    res = offline.simulate(x0, target, ROBOT, ControlGains(), None,
+                           correction=CorrectionParams(mode='paper'), **kwargs)
+    assert res.mode == 'paper' and 'correction' not in res.summary()
+
+
 def test_run_with_a_hand_made_plan():
     calls = []
     x0, target = [0.2, -0.1, 0.0, 0.0], [-0.3, 0.3]
     res = offline.simulate(x0, target, ROBOT, ControlGains(), None, seed=5, hold_s=3.0,
-                           case='hand', plan_fn=hand_planner(calls))
+                           case='hand', plan_fn=hand_planner(calls), mode='paper')
     # a fixed plan does not aim at q2d: DONE, but a miss, and the run says so (issue 13)
     assert res.final_stage is Stage.DONE and not res.success
     assert res.outcome.code is ErrorCode.GOAL_TOLERANCE_VIOLATED
@@ -128,9 +141,9 @@ def test_held_force_mode_is_a_zero_order_hold():
     calls = []
     x0, target = [0.2, -0.1, 0.0, 0.0], [-0.3, 0.3]
     cont = offline.simulate(x0, target, ROBOT, ControlGains(), None, seed=0, hold_s=1.0,
-                            plan_fn=hand_planner(calls))
+                            plan_fn=hand_planner(calls), mode='paper')
     held = offline.simulate(x0, target, ROBOT, ControlGains(), None, seed=0, hold_s=1.0,
-                            control_period=0.004, plan_fn=hand_planner(calls))
+                            control_period=0.004, plan_fn=hand_planner(calls), mode='paper')
     assert held.final_stage is Stage.DONE   # (a hand plan: not at q2d, issue 13's miss)
     # Within a control period the recorded force is constant.
     stage1 = held.t < held.switch_s
@@ -149,7 +162,7 @@ def test_failed_plan_is_reported_not_raised():
         return HandPlan(success=False, reason="not reachable within the planner's bounds",
                         b1=math.nan, cost=0.7)
     res = offline.simulate([0.0, 0.0, 0.0, 0.0], [0.0, math.pi], ROBOT, ControlGains(), None,
-                           seed=0, plan_fn=refuse)
+                           seed=0, plan_fn=refuse, mode='paper')
     assert not res.success and res.final_stage is Stage.FAILED
     assert 'not reachable' in res.reason
     s = res.summary()
@@ -185,7 +198,7 @@ def _run_case(args):
     params = _paper_planner()
     res = offline.simulate(CASES[name]['x0'], CASES[name]['target'], load_robot(),
                            _paper_gains(), params, seed, control_period=control_period,
-                           case=name, hold_s=1.0)
+                           case=name, hold_s=1.0, mode='paper')
     return name, seed, res.reason, res.summary()
 
 
@@ -246,7 +259,8 @@ def test_arbitrary_moves_succeed_or_fail_clearly():
     params = _paper_planner()
     outcomes = []
     for x0, target in moves:
-        res = offline.simulate(x0, target, ROBOT, _paper_gains(), params, seed=1, hold_s=0.5)
+        res = offline.simulate(x0, target, ROBOT, _paper_gains(), params, seed=1, hold_s=0.5,
+                               mode='paper')
         s = res.summary()
         check_summary_shape(s)
         if res.success:
@@ -263,7 +277,7 @@ def test_arbitrary_moves_succeed_or_fail_clearly():
 
 def test_plot_run_takes_plain_arrays(tmp_path):
     res = offline.simulate([0.2, -0.1, 0.0, 0.0], [-0.3, 0.3], ROBOT, ControlGains(), None,
-                           seed=0, hold_s=0.5, plan_fn=hand_planner([]))
+                           seed=0, hold_s=0.5, plan_fn=hand_planner([]), mode='paper')
     from pr_robot_bringup.plotting import plot_run
     path = tmp_path / 'run.png'
     out = plot_run(res.t.tolist(), res.x.tolist(), res.tau1.tolist(), res.events(),
@@ -291,7 +305,7 @@ def test_planning_latency_holds_then_starts_from_the_predicted_state(predict):
     calls = []
     res = offline.simulate([1.0, -math.pi / 4, 0.0, 0.0], [0.1, 7 * math.pi / 6], ROBOT,
                            ControlGains(), None, seed=0, hold_s=0.5, plan_latency_s=0.3,
-                           predict=predict, plan_fn=hand_planner(calls))
+                           predict=predict, plan_fn=hand_planner(calls), mode='paper')
     assert res.final_stage is Stage.DONE   # (a hand plan: not at q2d, issue 13's miss)
     t0 = res.stage_times[Stage.STAGE2]
     assert t0 == pytest.approx(res.switch_s + 0.3, abs=1e-12)
@@ -313,7 +327,8 @@ def test_planning_latency_holds_then_starts_from_the_predicted_state(predict):
 def test_success_is_judged_at_the_end_of_the_move_with_the_tolerance():
     x0, target = [0.2, -0.1, 0.0, 0.0], [-0.3, 0.3]
     loose = offline.simulate(x0, target, ROBOT, ControlGains(), None, seed=0, hold_s=0.5,
-                             plan_fn=hand_planner([]), tolerance=GoalTolerance(*[10.0] * 4))
+                             plan_fn=hand_planner([]), tolerance=GoalTolerance(*[10.0] * 4),
+                             mode='paper')
     s = loose.summary()
     assert loose.success and s['success'] and s['error_code'] == 0 and s['error_string'] == ''
     assert s['error_name'] == 'SUCCESSFUL'
@@ -323,7 +338,7 @@ def test_success_is_judged_at_the_end_of_the_move_with_the_tolerance():
     assert s['arrival']['error']['q2'] == pytest.approx(loose.x[-1, 1] - loose.q2_goal)
     assert s['arrival']['tolerance'] == {'q1': 10.0, 'q2': 10.0, 'dq1': 10.0, 'dq2': 10.0}
     tight = offline.simulate(x0, target, ROBOT, ControlGains(), None, seed=0, hold_s=0.5,
-                             plan_fn=hand_planner([]))   # the schema's 1e-3 defaults
+                             plan_fn=hand_planner([]), mode='paper')   # the schema's 1e-3 defaults
     s = tight.summary()
     assert not tight.success and s['success'] is False and s['error_code'] == -5
     assert s['error_name'] == 'GOAL_TOLERANCE_VIOLATED' and 'q2 |' in s['error_string']
@@ -347,6 +362,7 @@ def test_a_failed_plan_run_has_the_plan_code():
         return HandPlan(success=False, reason='outside the limits', evaluations=0)
     for fn, code in ((refuse, ErrorCode.PLAN_FAILED), (refuse_at_once, ErrorCode.INVALID_GOAL)):
         res = offline.simulate([0.0, 0.5, 0.0, 0.0], [0.0, 1.0], ROBOT, ControlGains(), None,
-                               seed=0, plan_fn=fn, tolerance=GoalTolerance(*[10.0] * 4))
+                               seed=0, plan_fn=fn, tolerance=GoalTolerance(*[10.0] * 4),
+                               mode='paper')
         assert res.outcome.code is code and not res.success
         assert res.summary()['error_code'] == int(code)

@@ -129,12 +129,13 @@ def test_offline_stage1_timeout_is_the_controller_key():
     (was a hard-coded 200 s, SAFE), FAILED with the measured miss as on the graph."""
     gains = ControlGains(e1=1e-12, e2=1e-12, stage1_timeout_s=3.0)
     res = offline.simulate([0.2, -0.1, 0.0, 0.0], (-0.3, 0.3), load_robot(), gains,
-                           de_planner.PlannerParams(), seed=0, dt=0.01)
+                           de_planner.PlannerParams(), seed=0, dt=0.01, mode='paper')
     assert res.final_stage.name == 'FAILED' and 'did not end within 3 s' in res.reason
     assert res.t[-1] == pytest.approx(3.0, abs=0.02)
     with pytest.raises(ValueError, match='stage1_timeout_s'):
         offline.simulate([0.2, -0.1, 0.0, 0.0], (-0.3, 0.3), load_robot(),
-                         ControlGains(stage1_timeout_s=0.0), de_planner.PlannerParams(), 0)
+                         ControlGains(stage1_timeout_s=0.0), de_planner.PlannerParams(), 0,
+                         mode='paper')
 
 
 def test_direct_plans_without_a_force_bound():
