@@ -29,7 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import functools
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -81,6 +81,8 @@ class TailSpline:
     Horner coefficients on the local clock τ = t − t_join.
     """
 
+    #: the family name (``'bspline5_tail'``); ``spans`` = len(free) + 1
+    family: ClassVar[str] = FAMILY
     head: Any
     t_join: float
     duration: float
@@ -117,20 +119,10 @@ class TailSpline:
         """End of the reference (s): t_join + duration."""
         return float(self.t_join) + float(self.duration)
 
-    @property
-    def spans(self) -> int:
-        """Spans S of the tail."""
-        return len(self.free) + 1
-
-    @property
-    def family(self) -> str:
-        """``'bspline5_tail'``."""
-        return FAMILY
-
     def parameters(self) -> tuple[float, ...]:
         """The head's parameters, then (t_join s, duration s, S, free… m): a record."""
         return tuple(self.head.parameters()) + (float(self.t_join), float(self.duration),
-                                                float(self.spans)) + self.free
+                                                float(len(self.free) + 1)) + self.free
 
     def sample(self, t: float) -> tuple[float, float, float]:
         """Return (Tr, Ṫr, T̈r) (m, m/s, m/s²) at trajectory time ``t`` (s), held outside."""
@@ -171,7 +163,7 @@ def pieces(reference) -> tuple[FloatArray, FloatArray, FloatArray]:
     if isinstance(reference, TailSpline):
         starts, widths, coefs = pieces(reference.head)
         keep = starts < reference.t_join - 1e-12
-        n = reference.spans
+        n = len(reference.free) + 1
         width = reference.duration / n
         return (np.concatenate([starts[keep], reference.t_join + np.arange(n) * width]),
                 np.concatenate([widths[keep], np.full(n, width)]),
