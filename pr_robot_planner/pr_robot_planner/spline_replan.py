@@ -225,6 +225,11 @@ def refine_spline(reference: SplineTrajectory, x: Sequence[float], t: float, q2_
     return refine_result(new, sol, sims, t0, cpu0)
 
 
+#: a tail re-plan lengthens the move only when its predicted peak demand is at least this
+#: share of the force bound (the move is held back by the bound)
+FORCE_BOUND_SHARE = 0.9
+
+
 def _fit_tail(reference, t_join: float, duration: float, start, spans: int,
               stretch: float = 1.0) -> FloatArray:
     """Interior controls (m) of the tail of ``duration`` s closest (least squares in
@@ -259,6 +264,10 @@ def refine_tail(reference, x: Sequence[float], t: float, q2_goal: float, robot: 
     points start from the tracked reference's remaining part slowed down λ times and are
     solved by Gauss-Newton as in :func:`refine_spline` (the same residual, shooting and force
     handling); the first λ whose predicted |r|₁ is at most ``accept`` is taken, else the best.
+    A longer tail is tried only while the last solve's predicted peak demand is at least
+    ``FORCE_BOUND_SHARE`` × the bound (a move the bound holds back; without this rule one
+    re-plan after another stretched the min_effort case 3 with l2 × 0.9, peak 0.12 N, from
+    23 s to 90.6 s).
     Spans: enough for the tracked reference's pieces (at least ``spans``, at most
     ``max_spans``). The tail replaces the reference only when it predicts a smaller |r|₁
     than the reference itself (``k_before``). ``x`` is the state at trajectory time ``t`` ≤
@@ -313,6 +322,8 @@ def refine_tail(reference, x: Sequence[float], t: float, q2_goal: float, robot: 
             best = (sol.k, dur, sol)
         if best is not None and best[0] <= accept:
             break
+        if not (limit > 0.0 and sol.peak >= FORCE_BOUND_SHARE * limit):
+            break   # not held back by the bound: a longer move would not land it better
     better = best is not None and best[0] < k_old
     if better:
         k, dur, sol = best
