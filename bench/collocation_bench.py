@@ -193,7 +193,7 @@ def main(argv=None) -> int:
                                   'peak': paper['peak_force_n']}})
         print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
 
-    print(f'| case | objective | collocation T s | ∫τ1² N²s | IPOPT s (all starts) | planner T s |'
+    print('| case | objective | collocation T s | ∫τ1² N²s | IPOPT s (all starts) | planner T s |'
           ' ∫τ1² N²s | peak N | plan s | ratio | executed err q1 / q2 / dq2 |')
     print('|---|---|---|---|---|---|---|---|---|---|---|')
     for row in rows:
