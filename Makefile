@@ -25,11 +25,27 @@ demo: setup
 	$(VENV)/bin/pr-robot bag info runs/demo_case1
 	$(VENV)/bin/pr-robot bag plot runs/demo_case1 -o runs/demo_case1.png
 
-# pytest exit 5 means "no tests collected": that is a failure here, not a pass.
+# Two passes (issue 15): every test not marked `serial` on TEST_WORKERS pytest-xdist workers (a
+# test file stays on one worker: --dist loadfile; each worker reserves its own ROS domain in
+# tests/conftest.py), then the `serial` tests (realtime and timing-sensitive: they must not share
+# the 2 CPUs) alone. Both passes always run; make test fails if either fails. pytest exit 5 ("no
+# tests collected") is a failure only when both passes collected nothing. TEST_PATHS narrows the
+# run (default: the whole of tests/); TEST_WORKERS=0 runs the first pass in one process. A `-m`
+# in PYTEST_ARGS replaces the serial/parallel split (both passes then run that selection).
+TEST_PATHS ?= tests
+TEST_WORKERS ?= 2
 test: setup
-	@rc=0; $(VENV)/bin/python -m pytest tests $(PYTEST_ARGS) || rc=$$?; \
-	if [[ $$rc == 5 ]]; then echo 'make test: FAILED: pytest collected no tests' >&2; exit 1; fi; \
-	exit $$rc
+	@rc1=0; rc2=0; \
+	$(VENV)/bin/python -m pytest $(TEST_PATHS) -m 'not serial' -n $(TEST_WORKERS) --dist loadfile \
+	  $(PYTEST_ARGS) || rc1=$$?; \
+	echo "make test: parallel pass exit $$rc1; now the serial pass (tests marked serial)"; \
+	$(VENV)/bin/python -m pytest $(TEST_PATHS) -m serial $(PYTEST_ARGS) || rc2=$$?; \
+	if [[ $$rc1 == 5 && $$rc2 == 5 ]]; then \
+	  echo 'make test: FAILED: pytest collected no tests' >&2; exit 1; fi; \
+	for rc in $$rc1 $$rc2; do \
+	  if [[ $$rc != 0 && $$rc != 5 ]]; then \
+	    echo "make test: FAILED (parallel pass exit $$rc1, serial pass exit $$rc2)" >&2; exit $$rc; fi; \
+	done
 
 # Benchmark-only dependencies (bench/requirements.txt; CasADi + IPOPT, which the product
 # set-up `make setup` also installs since the direct planner uses it, issue 15).

@@ -251,6 +251,7 @@ def _play_and_receive(processes, ros_context, bag: Path, *args: str, expect: int
     return got
 
 
+@pytest.mark.serial   # wall-clock timing of the player (25 ms p95)
 def test_play_clock_timing_and_rate(processes, ros_context, tmp_path):
     bag = tmp_path / 'play.mcap'
     sent = _play_bag(bag)

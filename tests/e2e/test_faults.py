@@ -217,6 +217,7 @@ def test_simulator_killed_goes_safe_then_a_restart_and_new_goal_succeed(
 TIMER_LATENESS_S = 0.02
 
 
+@pytest.mark.serial   # a wall-timer bound of 20 ms
 def test_realtime_lost_joint_states_safe_within_two_periods_then_a_new_goal_works(
         processes, client, tmp_path):
     import re

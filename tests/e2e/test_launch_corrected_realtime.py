@@ -12,7 +12,7 @@ import sys
 
 import pytest
 
-pytestmark = [pytest.mark.e2e, pytest.mark.ros, pytest.mark.timeout(300)]
+pytestmark = [pytest.mark.e2e, pytest.mark.ros, pytest.mark.serial, pytest.mark.timeout(300)]
 
 BIN = Path(sys.executable).parent
 

@@ -40,6 +40,7 @@ def test_realtime_setup_flags_are_checked_before_anything_starts(ros_env, args, 
     assert run.returncode == 2 and message in run.stderr, run.stderr[-2000:]
 
 
+@pytest.mark.serial   # SCHED_FIFO 80 pinned to a CPU: nothing else may run beside it
 def test_realtime_move_with_fifo_pinning_locked_memory_and_idle_poll(ros_env, tmp_path):
     cpus = sorted(os.sched_getaffinity(0))
     sim_cpu, ctl_cpu = cpus[-1], cpus[0]

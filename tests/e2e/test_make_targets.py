@@ -1,4 +1,5 @@
-"""The Makefile's contracts: a good venv is recognised without rebuilding; "no tests" fails."""
+"""The Makefile's contracts: a good venv is recognised without rebuilding; "no tests" fails;
+``make test`` runs a parallel pass and a serial pass and fails if either fails."""
 
 import os
 from pathlib import Path
@@ -20,11 +21,47 @@ def test_venv_running_the_tests_is_marked_good():
     assert 'up to date' in out.stdout
 
 
+def _make_test(test_paths, pytest_args, **env):
+    env = dict(os.environ, MAKEFLAGS='', **env)
+    return subprocess.run(['make', '--no-print-directory', 'test', f'TEST_PATHS={test_paths}',
+                           f'PYTEST_ARGS=-q -p no:cacheprovider {pytest_args}'],
+                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=240)
+
+
 def test_make_test_fails_when_no_test_is_collected():
-    env = dict(os.environ, MAKEFLAGS='')
-    out = subprocess.run(['make', '--no-print-directory', 'test',
-                          'PYTEST_ARGS=-q -p no:cacheprovider -k no_test_has_this_name'],
-                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=240)
+    # one light test file: collecting the whole suite only to deselect it cost minutes in CI
+    out = _make_test('tests/unit/test_outcome.py', '-k no_test_has_this_name')
     assert out.returncode != 0, out.stdout[-2000:]
     assert 'pytest collected no tests' in out.stderr, out.stderr[-2000:]
+    assert 'parallel pass exit 5' in out.stdout, out.stdout[-2000:]   # both passes ran
     assert 'deselected' in out.stdout, out.stdout[-2000:]
+
+
+# A parallel test that must run on an xdist worker, a serial one that must not; FAIL names the
+# one that fails.
+TWO_PASSES = """
+import os
+import pytest
+
+def test_parallel():
+    assert os.environ.get('PYTEST_XDIST_WORKER'), 'not on a worker'
+    assert os.environ['FAIL'] != 'parallel'
+
+@pytest.mark.serial
+def test_serial():
+    assert 'PYTEST_XDIST_WORKER' not in os.environ, 'on a worker'
+    assert os.environ['FAIL'] != 'serial'
+"""
+
+
+def test_make_test_runs_serial_tests_alone_after_the_parallel_pass_and_fails_if_either_fails(
+        tmp_path):
+    (tmp_path / 'pytest.ini').write_text('[pytest]\nmarkers =\n    serial: alone\n')
+    (tmp_path / 'test_two_passes.py').write_text(TWO_PASSES)
+    out = _make_test(tmp_path, '', FAIL='none')
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    assert out.stdout.count('1 passed') == 2, out.stdout[-2000:]
+    out = _make_test(tmp_path, '', FAIL='parallel')   # a failed first pass is not hidden
+    assert out.returncode != 0, out.stdout[-2000:]
+    assert out.stdout.count('1 failed') == 1 and out.stdout.count('1 passed') == 1, out.stdout
+    assert 'parallel pass exit 1, serial pass exit 0' in out.stderr, out.stderr[-2000:]

@@ -12,7 +12,8 @@ import sys
 import pytest
 from rosutil import run_pr_robot
 
-pytestmark = [pytest.mark.e2e, pytest.mark.slow, pytest.mark.timeout(600)]
+# serial: the test loads one core itself; a second test beside it would be a second load
+pytestmark = [pytest.mark.e2e, pytest.mark.slow, pytest.mark.serial, pytest.mark.timeout(600)]
 
 BUSY = 'import time\nend = time.monotonic() + 300\nwhile time.monotonic() < end:\n    pass\n'
 
