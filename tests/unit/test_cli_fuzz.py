@@ -9,8 +9,10 @@ Fixed seed (``derandomize``) and a small example count keep CI short; a longer r
     PR_ROBOT_FUZZ_EXAMPLES=500 .venv/bin/python -m pytest -q tests/unit/test_cli_fuzz.py
 
 The accepted runs are kept short: a move that starts with q1 at its target (stage 1 ends at
-once), no hold, a 5 ms step, and the work cap (``inputs.MAX_STEPS``) lowered to 40,000 steps
-so a generated tiny step or long hold is refused instead of run.
+once), no hold, a 5 ms step and a 5 ms control period (the default corrected mode otherwise
+steps its controller every 1 ms: 3.2 s of CPU per accepted run instead of 1.2 s), and the work
+cap (``inputs.MAX_STEPS``) lowered to 40,000 steps so a generated tiny step or long hold is
+refused instead of run. A generated option comes after these and so overrides them.
 """
 
 import os
@@ -31,7 +33,7 @@ FUZZ = settings(max_examples=EXAMPLES, derandomize=True, database=None, deadline
 EXAMPLE_BOUND_S = 60.0
 
 BASE = ['--x0', '0.1', '0.6', '0', '0', '--target', '0.1', '1.0', '--hold', '0', '--dt',
-        '0.005']
+        '0.005', '--control-period', '0.005']
 
 NUMBERS = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),
