@@ -22,7 +22,9 @@ def test_venv_running_the_tests_is_marked_good():
 
 
 def _make_test(test_paths, pytest_args, **env):
-    env = dict(os.environ, MAKEFLAGS='', **env)
+    # not this run's PYTEST_XDIST_WORKER etc.: this test itself may run on an xdist worker
+    env = dict({k: v for k, v in os.environ.items() if not k.startswith('PYTEST_')},
+               MAKEFLAGS='', **env)
     return subprocess.run(['make', '--no-print-directory', 'test', f'TEST_PATHS={test_paths}',
                            f'PYTEST_ARGS=-q -p no:cacheprovider {pytest_args}'],
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=240)
