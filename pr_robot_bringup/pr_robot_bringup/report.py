@@ -24,11 +24,12 @@ def human_summary(summary: dict[str, Any], reason: str) -> str:
     if s1['end_s'] is not None and s1['max_abs_force'] is not None:
         lines.append(f"  stage 1 ends {s1['end_s']:.3f} s at {fmt(s1['state'])}, "
                      f"max |tau1| {s1['max_abs_force']:.3f} N")
-    if summary.get('objective', 'paper_k') != 'paper_k':
-        if plan['tf'] is not None:
-            lines.append(f"  {summary['objective']} plan: {plan.get('family')} "
-                         f"tf={plan['tf']:.4f} s k={plan['cost']:.2e} q2_goal={plan['q2_goal']:.5f} "
-                         f"({plan['evaluations']} evaluations, {plan['wall_s']:.3f} s)")
+    # a direct plan, or a stage-2 fallback's B-spline under paper_k, has no sech parameters
+    if plan['tf'] is not None and (summary.get('objective', 'paper_k') != 'paper_k'
+                                   or plan.get('b1') is None):
+        lines.append(f"  {summary.get('objective', 'paper_k')} plan: {plan.get('family')} "
+                     f"tf={plan['tf']:.4f} s k={plan['cost']:.2e} q2_goal={plan['q2_goal']:.5f} "
+                     f"({plan['evaluations']} evaluations, {plan['wall_s']:.3f} s)")
     elif plan['tf'] is not None:
         lines.append(f"  plan b1={plan['b1']:+.5f} b2={plan['b2']:+.5f} tm={plan['tm']:.4f} "
                      f"tf={plan['tf']:.4f} k={plan['cost']:.2e} q2_goal={plan['q2_goal']:.5f} "

@@ -12,7 +12,8 @@ import math
 import numpy as np
 import pytest
 
-pytestmark = [pytest.mark.ros, pytest.mark.timeout(180)]
+# serial: its graphs run in wall time with 60 s waits, which ran out beside another xdist worker at load 8-12
+pytestmark = [pytest.mark.ros, pytest.mark.serial, pytest.mark.timeout(180)]
 
 WAIT_S = 60.0
 DT = 0.01
