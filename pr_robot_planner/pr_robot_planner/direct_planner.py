@@ -161,10 +161,10 @@ class DirectParams:
     polish_iter: int = field(default=8, metadata={
         'doc': 'Gauss-Newton iterations on the sampled loop', 'range': (0, 1000)})
     time_budget_s: float = field(default=10.0, metadata={
-        'doc': 's, wall-time budget of one plan (shooting: new starts stop after it, local '
-               "solves by 1.5x it; collocation: only a cap on every phase — the kernels' "
-               'load, the NLP build, DE, IPOPT, the polish — a plan past it fails with the '
-               'reason)',
+        'doc': 's, wall-time budget of one plan, a cap on every phase (issue 16) — the '
+               "kernels' load, the NLP build, DE, IPOPT, shooting's new starts and local "
+               'solves, the polish; a collocation plan past it fails with the reason, a '
+               'shooting local solve stops at it with its best point',
         'range': (1e-3, 3600.0)})
     seed: int = field(default=0, metadata={'doc': 'default RNG seed', 'range': (0, 2 ** 32 - 1)})
     method: str = field(default='collocation', metadata={
@@ -954,9 +954,9 @@ def plan_direct(state, q1_target, q2_target, *, objective: str = 'min_time',
     else:
         tf_req = None
     deadline = t_wall + budget          # no new global search after this
-    # every local solve stops by this: the budget itself for collocation (a cap: the plan
-    # fails past it, issue 16), 1.5x it for shooting's SQP / SLSQP (issue 7)
-    hard = deadline if params.method == 'collocation' else t_wall + 1.5 * budget
+    # every local solve stops by this: the budget itself, for both methods (a cap, issue 16;
+    # shooting's SQP / SLSQP were allowed 1.5x it before)
+    hard = deadline
 
     def solve_by() -> float:
         """Deadline of one local solve: a quarter of the budget, and the hard deadline."""
