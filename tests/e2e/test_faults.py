@@ -23,7 +23,9 @@ import time
 
 import pytest
 
-pytestmark = [pytest.mark.e2e, pytest.mark.ros, pytest.mark.timeout(180)]
+# serial: processes killed and restarted under wall-clock bounds; beside another xdist worker the
+# restart test's second goal once got no result in 60 s (fresh-clone CI, session 6; alone: 12-17 s)
+pytestmark = [pytest.mark.e2e, pytest.mark.ros, pytest.mark.serial, pytest.mark.timeout(180)]
 
 WAIT_S = 60.0
 DT = 0.01
@@ -217,7 +219,7 @@ def test_simulator_killed_goes_safe_then_a_restart_and_new_goal_succeed(
 TIMER_LATENESS_S = 0.02
 
 
-@pytest.mark.serial   # a wall-timer bound of 20 ms
+# (serial, as the whole module) a wall-timer bound of 20 ms
 def test_realtime_lost_joint_states_safe_within_two_periods_then_a_new_goal_works(
         processes, client, tmp_path):
     import re
