@@ -205,6 +205,7 @@ def _wait(executor, predicate, timeout_s: float, graph: Graph, what: str,
     while True:
         now = time.monotonic()
         if now >= next_check:
+            _raise_if_ending()
             if predicate():
                 return
             if graph.dead():
@@ -225,8 +226,26 @@ def _has_node(endpoints, name: str) -> bool:
     return any(info.node_name == name for info in endpoints)
 
 
-def _exit_on_sigterm(signum, frame) -> None:
-    raise SystemExit(143)
+#: The signal that asked the launch to end, once one came (SIGINT or SIGTERM).
+_ENDING: list[int] = []
+
+
+def _end_on_signal(signum, frame) -> None:
+    """SIGINT / SIGTERM: remember it, then raise (KeyboardInterrupt / SystemExit(143)).
+
+    The raise lands wherever the main thread runs Python next — also inside a subscription
+    callback that the events executor calls from C++, which may swallow it (a Ctrl-C once let
+    the whole move finish with exit 0). So the remembered signal is raised again by the wait
+    loops (:func:`_raise_if_ending`), outside any callback."""
+    _ENDING.append(signum)
+    _raise_if_ending()
+
+
+def _raise_if_ending() -> None:
+    if _ENDING:
+        if _ENDING[0] == signal.SIGINT:
+            raise KeyboardInterrupt
+        raise SystemExit(143)
 
 
 def run_launch(args: argparse.Namespace) -> int:
@@ -283,8 +302,11 @@ def run_launch(args: argparse.Namespace) -> int:
         parser.error(str(exc))
     wall0 = time.perf_counter()
     args.clock = clock = Timeline()
-    # SIGTERM ends the launch like Ctrl-C does (nodes stopped in order, bag finished), exit 143
-    signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    # SIGTERM ends the launch like Ctrl-C does (nodes stopped in order, bag finished), exit 143;
+    # both are remembered and raised again by the wait loops (_end_on_signal)
+    _ENDING.clear()
+    signal.signal(signal.SIGTERM, _end_on_signal)
+    signal.signal(signal.SIGINT, _end_on_signal)
     with tempfile.TemporaryDirectory(prefix='pr_robot_launch_') as tmp:
         log_dir = Path(args.log_dir) if args.log_dir else Path(tmp)
         log_dir.mkdir(parents=True, exist_ok=True)
@@ -522,6 +544,7 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
         drain_until = time.monotonic() + 1.0
         seen, quiet_since = -1, time.monotonic()
         while time.monotonic() < drain_until:
+            _raise_if_ending()
             count = sum(len(r.states) + len(r.status) for r in robots)
             if count != seen:
                 seen, quiet_since = count, time.monotonic()
