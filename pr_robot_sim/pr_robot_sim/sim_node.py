@@ -257,10 +257,10 @@ class SimNode(Node):
         zero) and driven with zero force until ``~/reset``, the fault reported on sim/status.
         Time advances either way, so a lockstep controller always gets its next sample.
         """
+        applied = actuator_force(tau1, self.robot)
         if self._fault:
             tau1 = 0.0
-        elif actuator_force(tau1, self.robot) != tau1:
-            applied = actuator_force(tau1, self.robot)
+        elif applied != tau1:
             self.saturated += 1
             self._reject(f'effort {tau1:.6g} N beyond the actuator limit robot.max_force_n = '
                          f'{self.robot.max_force_n:g} N: applied as {applied:g} N')
