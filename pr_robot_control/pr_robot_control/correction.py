@@ -11,7 +11,13 @@ state, with the controller's sampling and the full 4-state model included
 * at the start of stage 2 (t = t0): all four parameters (B1, B2, tm, tf) from the DE plan,
   now on the sampled loop (this removes the hold error of the plain method);
 * then every ``replan_period_s`` (0.25 s) while the trajectory time is before
-  tm + ``stop_fraction``·(tf − tm): (B2, tf), from the state measured at that tick.
+  tm + ``stop_fraction``·(tf − tm): (B2, tf), from the state measured at that tick;
+* after that horizon (``sech_tail``, the default), every ``replan_period_s`` until
+  ``tail_min_s`` before the end, where the tracked reference predicts an end-of-hold miss
+  |r|₁ above ``tail_above``: the rest of stage 2 as a fresh B-spline tail of free duration
+  (:func:`pr_robot_planner.spline_replan.refine_tail`, the re-plan that lands direct moves),
+  continuous in Tr, Ṫr, T̈r at the swap. Without it the last 30 % of the second pulse ran open
+  loop: under ±10 % plant error 10 of 138 moves ended with q̇2 ≈ 0.1 rad/s and missed.
 
 The new reference replaces the old on the same clock (:meth:`TwoStageController.replace_
 trajectory`). The re-plans solve for the link's state once the hold has stopped the slider
@@ -83,7 +89,7 @@ from pr_robot_planner.replan import RefineResult, refine_trajectory, warm_up
 from pr_robot_planner.sech_trajectory import SechTrajectory
 from pr_robot_planner.spline_replan import replan_direct
 from pr_robot_planner.spline_replan import warm_up as warm_up_spline
-from pr_robot_planner.spline_tail import TailSpline
+from pr_robot_planner.spline_tail import root, TailSpline
 from pr_robot_planner.spline_trajectory import SplineTrajectory
 from pr_robot_model.params import (
     CORRECTION_MODES, FORCE_KEY, from_section, load_section, RobotParams)
@@ -152,6 +158,14 @@ class CorrectionParams:
     tail_min_s: float = field(default=0.2, metadata={
         'doc': 's, direct moves: no re-plan takes effect later than this before the end of '
                'the reference (and no tail is shorter)', 'range': (1e-3, 100.0)})
+    tail_max_factor: float = field(default=3.0, metadata={
+        'doc': 'tails never end stage 2 later than this × the planned stage-2 duration (without '
+               'it, tails under ±10 % plant error stretched a 12 s stage 2 to 176 s and still '
+               'missed)', 'range': (1.0, 100.0)})
+    sech_tail: bool = field(default=True, metadata={
+        'doc': 'sech moves: after the horizon of stop_fraction, re-plan the rest of stage 2 '
+               'as a B-spline tail (as direct moves do) where the sech reference predicts an '
+               'end-of-hold miss |r|1 above tail_above (false: open loop after the horizon)'})
     fallback: bool = field(default=True, metadata={
         'doc': 'where the sech plan at the switch fails (e.g. no two-pulse motion within the '
                'force bound), stage 2 tracks a min_time direct plan from the switch state '
@@ -372,9 +386,10 @@ class Corrector:
 
     def _replan(self, ctl: TwoStageController, t: float, est: FloatArray,
                 t_apply: Optional[float]) -> Optional[RefineResult]:
+        p = self.params
+        sech = isinstance(ctl.trajectory, SechTrajectory)
         spline = isinstance(ctl.trajectory, (SplineTrajectory, TailSpline))
-        if ctl.stage is not Stage.STAGE2 or not (
-                spline or isinstance(ctl.trajectory, SechTrajectory)):
+        if ctl.stage is not Stage.STAGE2 or not (spline or sech):
             self._pending = None   # nothing to re-plan (or a reference of another family)
             return None
         if ctl.plan_t0 != self._t0:   # a new move (or a new plan): start over
@@ -401,11 +416,12 @@ class Corrector:
         if self._pending is not None:   # one re-plan in flight at a time
             return None
         traj = ctl.trajectory
-        p = self.params
+        if sech:   # (B1, B2, tm, tf) re-plans until the sech horizon, then tails (sech_tail)
+            late = traj.tm + p.stop_fraction * (traj.tf - traj.tm)
+            if p.sech_tail and tt > late:
+                spline = True
         if spline:   # until tail_min_s before the end (a tail re-plan: spline_replan)
             late = traj.tf - p.tail_min_s - self.latency
-        else:
-            late = traj.tm + p.stop_fraction * (traj.tf - traj.tm)
         if tt < self._next - 1e-9 or tt > late:
             return None
         first = self._submitted == 0
@@ -426,7 +442,11 @@ class Corrector:
             args: tuple = (traj, est.copy(), tt, ctl.q2_goal, self.robot, g.p2, g.d2, g.p1,
                            g.d1, ctl.hold_s)
             kwargs.update(tail_spans=p.tail_spans, tail_above=p.tail_above,
-                          tail_min_s=p.tail_min_s)
+                          tail_min_s=p.tail_min_s,
+                          # a sech move's tail only where its reference predicts a miss
+                          skip_below=p.tail_above if isinstance(
+                              root(traj), SechTrajectory) else 0.0,
+                          latest_end=p.tail_max_factor * root(traj).tf)
         else:
             refine = refine_trajectory
             args = (traj, est.copy(), tt, ctl.q2_goal, self.robot, g.p2, g.d2)

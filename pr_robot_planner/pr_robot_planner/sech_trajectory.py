@@ -120,3 +120,14 @@ class SechTrajectory:
             raise ValueError('trajectory sampled at NaN time')
         pos, vel, acc = sech_sample(t, self.q1d, self.b1, self.b2, self.tm, self.tf)
         return float(pos), float(vel), float(acc)
+
+    def sample_array(self, t) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Return (Tr, Ṫr, T̈r) arrays at times ``t`` (s) with the contract of :meth:`sample`."""
+        t = np.asarray(t, dtype=float)
+        pos, vel, acc = sech_reference(np.clip(t, 0.0, self.tf), self.q1d, self.b1, self.b2,
+                                       self.tm, self.tf)
+        after = t > self.tf
+        pos = np.where(after, self.q1d, pos)
+        vel = np.where((t < 0.0) | after, 0.0, vel)
+        acc = np.where((t < 0.0) | after, 0.0, acc)
+        return pos, vel, acc

@@ -47,6 +47,7 @@ from pr_robot_model.params import RobotParams
 from pr_robot_planner.closed_loop import loop_step, UNUSED_REFERENCE
 from pr_robot_planner.gauss_newton import solve
 from pr_robot_planner.replan import refine_result, RefineResult
+from pr_robot_planner.sech_trajectory import SechTrajectory
 from pr_robot_planner.spline_tail import pieces, tail_coefficients, TailSpline
 from pr_robot_planner.spline_trajectory import (
     CLAMPED, evaluate, horner_sample, span_basis, SplineTrajectory, support_start)
@@ -254,7 +255,8 @@ def refine_tail(reference, x: Sequence[float], t: float, q2_goal: float, robot: 
                 max_step: float = 0.2, plant: Optional[RobotParams] = None,
                 effort_limit: float = 0.0, hold_dt: float = 1e-2, spans: int = 6,
                 min_duration: float = 0.2, stretches: Sequence[float] = (1.0, 1.1, 1.25, 1.5, 2.0),
-                accept: float = 1e-4, max_spans: int = 20) -> RefineResult:
+                accept: float = 1e-4, max_spans: int = 20,
+                skip_below: float = 0.0, latest_end: float = math.inf) -> RefineResult:
     """
     Re-plan the move after ``t_apply`` as a fresh tail (:class:`~.spline_tail.TailSpline`).
 
@@ -269,7 +271,12 @@ def refine_tail(reference, x: Sequence[float], t: float, q2_goal: float, robot: 
     re-plan after another stretched the min_effort case 3 with l2 × 0.9, peak 0.12 N, from
     23 s to 90.6 s).
     Spans: enough for the tracked reference's pieces (at least ``spans``, at most
-    ``max_spans``). The tail replaces the reference only when it predicts a smaller |r|₁
+    ``max_spans``; ``spans`` after a sech reference, whose pieces are interpolants).
+    ``latest_end`` (s, trajectory clock): no stretched tail ends later (the move's cap;
+    a tail never ends before the reference would). ``skip_below`` (rad + rad/s, 0: never):
+    return the reference unchanged, without a solve,
+    when it already predicts |r|₁ at most this (a sech move's tails, :mod:`pr_robot_control.
+    correction`). The tail replaces the reference only when it predicts a smaller |r|₁
     than the reference itself (``k_before``). ``x`` is the state at trajectory time ``t`` ≤
     ``t_apply`` < tf (s). Never raises for a failed solve.
     """
@@ -284,11 +291,17 @@ def refine_tail(reference, x: Sequence[float], t: float, q2_goal: float, robot: 
                        *args)
     k_old = float(abs(old[0, 5] - q2_goal) + abs(old[0, 7]))
     sims = 1
+    if k_old <= skip_below:
+        return RefineResult(trajectory=reference, k=k_old, k_before=k_old, improved=False,
+                            iterations=0, simulations=sims, wall_s=time.perf_counter() - t0,
+                            peak=float(old[0, 8]), cpu_s=time.thread_time() - cpu0)
     keep = starts < ta - 1e-12   # the pieces tracked until the tail takes over
     s_a, w_a, c_a = starts[keep], widths[keep], coefs[keep]
     start = reference.sample(ta)
     dur0 = max(float(reference.tf) - ta, min_duration)
-    width = float(widths[max(int(np.sum(keep)) - 1, 0)])   # the tracked piece's length
+    # the tracked span's length (a sech head has no spans: its pieces are interpolants)
+    width = (math.inf if isinstance(reference, SechTrajectory)
+             else float(widths[max(int(np.sum(keep)) - 1, 0)]))
     n_spans = int(min(max(spans, math.ceil(dur0 / width - 1e-9)), max_spans))
     local = np.arange(n_spans) / n_spans
 
@@ -311,8 +324,13 @@ def refine_tail(reference, x: Sequence[float], t: float, q2_goal: float, robot: 
 
     best = None   # (k, duration, Solve)
     iterations = 0
+    last = None
     for stretch in stretches:
-        dur = dur0 * float(stretch)
+        # no tail ends after latest_end (the move's cap), none is shorter than the rest
+        dur = min(dur0 * float(stretch), max(latest_end - ta, dur0))
+        if last is not None and dur <= last + 1e-9:
+            break   # capped: no longer tail to try
+        last = dur
         p = _fit_tail(reference, ta, dur, start, n_spans, float(stretch))
         sol = solve(run_with(dur), p, np.arange(p.size), limit=limit,
                     ranked_by_excess=ranked_by_excess, tol=tol, max_iter=max_iter,
@@ -341,13 +359,16 @@ def replan_direct(reference, x: Sequence[float], t: float, q2_goal: float,
                   robot: RobotParams, p2: float, d2: float, p1: float, d1: float,
                   hold_s: float, t_apply: Optional[float] = None, tail_spans: int = 6,
                   tail_above: float = 1e-4, tail_min_s: float = 0.2,
+                  skip_below: float = 0.0, latest_end: float = math.inf,
                   **kwargs) -> Optional[RefineResult]:
     """
     One re-plan of a direct move (the Corrector's): the plan's own control points while at
     least two act after ``t_apply`` (:func:`refine_spline`), and a tail
     (:func:`refine_tail`) where they cannot land (predicted |r|₁ above ``tail_above``), after
     that horizon, or once the reference is a tail already. None when less than
-    ``tail_min_s`` s of the reference is left after t_apply. ``kwargs`` go to both.
+    ``tail_min_s`` s of the reference is left after t_apply. ``kwargs`` go to both,
+    ``skip_below`` and ``latest_end`` to :func:`refine_tail` (a sech move's tails; the cap). A sech reference (or a tail
+    of one) gets only tails.
     """
     ta = float(t if t_apply is None else t_apply)
     if reference.tf - ta < tail_min_s:
@@ -359,7 +380,9 @@ def replan_direct(reference, x: Sequence[float], t: float, q2_goal: float,
         if res.k <= tail_above:
             return res
     tail = refine_tail(reference, *common, t_apply=t_apply, spans=tail_spans,
-                       min_duration=tail_min_s, accept=tail_above, **kwargs)
+                       min_duration=tail_min_s, accept=tail_above, skip_below=skip_below,
+                       latest_end=latest_end,
+                       **kwargs)
     if res is None or tail.k < res.k:
         if res is not None:   # both counted
             tail = replace(tail, simulations=tail.simulations + res.simulations,

@@ -34,6 +34,7 @@ from typing import Any, ClassVar
 import numpy as np
 import numpy.typing as npt
 
+from pr_robot_planner.sech_trajectory import SechTrajectory
 from pr_robot_planner.spline_trajectory import (
     CLAMPED, evaluate, span_basis, SplineTrajectory)
 
@@ -41,6 +42,9 @@ FloatArray = npt.NDArray[np.float64]
 
 #: Name of this family (``SimResult.summary()['correction']['trajectory']['family']``).
 FAMILY = 'bspline5_tail'
+
+#: s, the piece length of :func:`hermite_pieces` (a sech pulse of the paper lasts 2-10 s)
+HERMITE_WIDTH_S = 0.01
 
 
 @functools.lru_cache(maxsize=32)
@@ -120,8 +124,12 @@ class TailSpline:
         return float(self.t_join) + float(self.duration)
 
     def parameters(self) -> tuple[float, ...]:
-        """The head's parameters, then (t_join s, duration s, S, free… m): a record."""
-        return tuple(self.head.parameters()) + (float(self.t_join), float(self.duration),
+        """The head's parameters ((B1, B2, tm, tf) for a sech head), then (t_join s,
+        duration s, S, free… m): a record."""
+        head = self.head
+        own = (tuple(head.parameters()) if hasattr(head, 'parameters')
+               else (head.b1, head.b2, head.tm, head.tf))   # a sech head (eq. 4)
+        return tuple(float(v) for v in own) + (float(self.t_join), float(self.duration),
                                                 float(len(self.free) + 1)) + self.free
 
     def sample(self, t: float) -> tuple[float, float, float]:
@@ -147,19 +155,29 @@ class TailSpline:
                      for h, o, e in zip(head, own, hold))
 
 
+def root(reference):
+    """The reference a chain of tails began with (``reference`` itself if not a tail)."""
+    while isinstance(reference, TailSpline):
+        reference = reference.head
+    return reference
+
+
 def pieces(reference) -> tuple[FloatArray, FloatArray, FloatArray]:
     """
     Return (starts s, widths s, coefficients (n, 6)) of ``reference`` as n quintic pieces.
 
     Piece j holds from starts[j] to starts[j + 1] (the last to ``reference.tf``); on it
     Tr = p_j(s) with s = (t − starts[j]) / widths[j] (:func:`~.spline_trajectory.
-    horner_sample`). For a :class:`SplineTrajectory` or a :class:`TailSpline`.
+    horner_sample`). For a :class:`SplineTrajectory` or a :class:`TailSpline` (exact), or a
+    :class:`~.sech_trajectory.SechTrajectory` (:func:`hermite_pieces`, interpolated).
     """
     if isinstance(reference, SplineTrajectory):
         n = reference.spans
         width = reference.tf / n
         return (np.arange(n) * width, np.full(n, width),
                 np.array(reference.coefficients, dtype=float))
+    if isinstance(reference, SechTrajectory):
+        return hermite_pieces(reference)
     if isinstance(reference, TailSpline):
         starts, widths, coefs = pieces(reference.head)
         keep = starts < reference.t_join - 1e-12
@@ -169,3 +187,29 @@ def pieces(reference) -> tuple[FloatArray, FloatArray, FloatArray]:
                 np.concatenate([widths[keep], np.full(n, width)]),
                 np.concatenate([coefs[keep], reference.coefficients]))
     raise TypeError(f'no pieces for a {type(reference).__name__}')
+
+
+def hermite_pieces(reference, width: float = HERMITE_WIDTH_S) -> tuple[FloatArray, FloatArray,
+                                                                       FloatArray]:
+    """
+    Return ``reference`` on [0, tf] as quintic Hermite pieces (the :func:`pieces` contract).
+
+    Piece j on [t_j, t_j + w] (w ≤ ``width`` s, uniform) matches (Tr, Ṫr, T̈r) of the
+    reference at both ends, so the interpolant is C² and its error O(w⁶) in Tr, O(w⁴) in T̈r:
+    for a 4 s pulse of 0.6 m (eq. 4) and w = 0.01 s, 6e-12 m, 2e-9 m/s, 1.5e-6 m/s²
+    (tests/unit/test_sech_tail.py). A tail re-plan of a sech move
+    (:func:`~.spline_replan.refine_tail`) shoots its head through these pieces.
+    """
+    tf = float(reference.tf)
+    n = max(1, int(math.ceil(tf / width - 1e-9)))
+    w = tf / n
+    knots = np.arange(n + 1) * w
+    pos, vel, acc = (np.asarray(v, dtype=float) for v in reference.sample_array(knots))
+    vel, acc = vel * w, acc * w * w   # derivatives in the local variable s = (t − t_j) / w
+    p0, v0, a0 = pos[:-1], vel[:-1], acc[:-1]
+    dp, v1, a1 = pos[1:] - p0, vel[1:], acc[1:]
+    coefs = np.stack([p0, v0, 0.5 * a0,
+                      10.0 * dp - 6.0 * v0 - 4.0 * v1 - 1.5 * a0 + 0.5 * a1,
+                      -15.0 * dp + 8.0 * v0 + 7.0 * v1 + 1.5 * a0 - a1,
+                      6.0 * dp - 3.0 * v0 - 3.0 * v1 - 0.5 * a0 + 0.5 * a1], axis=1)
+    return knots[:-1], np.full(n, w), coefs

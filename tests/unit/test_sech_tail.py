@@ -1,0 +1,125 @@
+"""
+Re-plan tails after a sech move's receding horizon (issue 13, ``correction.sech_tail``).
+
+* a :class:`~pr_robot_planner.sech_trajectory.SechTrajectory` samples arrays as it samples
+  numbers, and its quintic Hermite pieces (what the shooting kernel reads) are the reference;
+* :func:`~pr_robot_planner.spline_replan.refine_tail` continues a sech reference that misses
+  (a 10 % heavier link, past the horizon of ``stop_fraction``) with a tail that predicts a
+  smaller miss, keeps the past, and is what the kernel predicts; ``latest_end`` caps its
+  length; with ``skip_below`` it leaves a reference that already lands untouched, unsolved;
+* the :class:`~pr_robot_control.correction.Corrector` re-plans a sech move after the horizon
+  only with ``sech_tail`` (the default), and the tail's record names its sech head.
+"""
+
+from dataclasses import replace
+
+import numpy as np
+from pr_robot_control.correction import CorrectionParams, Corrector
+from pr_robot_control.laws import ControlGains, stage2_force
+from pr_robot_control.stages import Stage, TwoStageController
+from pr_robot_model.dynamics import rk4_step
+from pr_robot_model.params import RobotParams
+from pr_robot_planner.de_planner import load_planner_params, plan_move
+from pr_robot_planner.sech_trajectory import SechTrajectory
+from pr_robot_planner.spline_replan import refine_tail, shoot_pieces
+from pr_robot_planner.spline_tail import pieces, root, TailSpline
+from pr_robot_planner.spline_trajectory import horner_sample
+import pytest
+
+ROBOT = RobotParams()
+BOUND = 2.0
+GAINS = ControlGains(max_effort=BOUND)
+HOLD_S = 10.0
+SWITCH = np.array([-0.3, 0.1, 0.0, 0.0])   # case 1's stage-1 end (paper: q2 ≈ 0.1 rad)
+Q2D = 0.3
+
+
+@pytest.fixture(scope='module')
+def plan():
+    res = plan_move(SWITCH, SWITCH[0], Q2D, ROBOT, load_planner_params(), seed=0)
+    assert res.success, res.reason
+    return res
+
+
+def _state_at(ref, t, plant):
+    """State of the sampled stage-2 loop (1 ms, held, saturated) at ``t`` on ``plant``."""
+    x = SWITCH.copy()
+    for k in range(int(round(t / 1e-3))):
+        tau = float(np.clip(stage2_force(x, ref.sample(k * 1e-3), GAINS, ROBOT), -BOUND, BOUND))
+        x = rk4_step(x, k * 1e-3, 1e-3, lambda _t, _x, tau=tau: tau, plant)
+    return x
+
+
+def test_sech_arrays_and_hermite_pieces_are_the_reference():
+    ref = SechTrajectory(q1d=0.4, b1=-0.6, b2=0.35, tm=4.0, tf=11.0)
+    tt = np.concatenate([[-1.0, 0.0], np.linspace(0.0, ref.tf, 1501), [ref.tf, 12.0]])
+    arr = ref.sample_array(tt)
+    starts, widths, coefs = pieces(ref)
+    assert starts[0] == 0.0 and starts[-1] + widths[-1] == pytest.approx(ref.tf)
+    worst = np.zeros(3)
+    for i, t in enumerate(tt):
+        want = ref.sample(t)
+        assert np.allclose([a[i] for a in arr], want, rtol=1e-12, atol=1e-12), t
+        if 0.0 <= t <= ref.tf:
+            j = max(int(np.searchsorted(starts, t, side='right')) - 1, 0)
+            got = horner_sample(coefs[j], (t - starts[j]) / widths[j], 1.0 / widths[j])
+            worst = np.maximum(worst, np.abs(np.subtract(got, want)))
+    assert np.all(worst < [1e-10, 1e-8, 1e-5]), worst   # m, m/s, m/s²
+    tail = TailSpline(ref, 9.0, 3.0, (0.1, 0.2, 0.3))
+    assert root(tail) is ref and root(TailSpline(tail, 10.0, 1.0, (0.3,))) is ref
+    assert tail.parameters()[:4] == (ref.b1, ref.b2, ref.tm, ref.tf)
+
+
+def test_refine_tail_lands_a_missing_sech_move_and_keeps_the_past(plan):
+    ref = plan.trajectory(SWITCH[0])
+    plant = ROBOT.scaled(m2=1.1)
+    t = round(ref.tm + 0.8 * (ref.tf - ref.tm), 3)   # past the sech horizon (0.7)
+    x = _state_at(ref, t, plant)
+    kw = dict(max_effort=BOUND, period=1e-3, plant=plant, effort_limit=BOUND,
+              hold_s=HOLD_S, skip_below=1e-4)
+    res = refine_tail(ref, x, t, plan.q2_goal, ROBOT, GAINS.p2, GAINS.d2, GAINS.p1, GAINS.d1,
+                      **kw)
+    assert res.k_before > 1e-2                   # the sech reference misses this plant
+    assert res.improved and res.k < 0.6 * res.k_before, (res.k_before, res.k)
+    new = res.trajectory
+    assert isinstance(new, TailSpline) and new.head is ref and new.t_join == t
+    before = np.linspace(0.0, t, 301)
+    for a, b in zip(ref.sample_array(before), new.sample_array(before)):
+        assert np.max(np.abs(a - b)) < 1e-12
+    starts, widths, coefs = pieces(new)
+    out = shoot_pieces(starts[None], widths[None], coefs[None], new.tf, new.q1d, x, t, ROBOT,
+                       GAINS.p2, GAINS.d2, GAINS.p1, GAINS.d1, BOUND, 1e-3, HOLD_S,
+                       plant=plant)
+    assert abs(out[0, 5] - plan.q2_goal) + abs(out[0, 7]) == pytest.approx(res.k, abs=1e-12)
+    # the cap: with latest_end at the planned end no tail lengthens the move
+    capped = refine_tail(ref, x, t, plan.q2_goal, ROBOT, GAINS.p2, GAINS.d2, GAINS.p1,
+                         GAINS.d1, **dict(kw, latest_end=ref.tf))
+    assert capped.trajectory.tf <= ref.tf + 1e-9 and capped.k <= capped.k_before
+    # the nominal plant on the nominal path: the DE plan (made for the continuous loop)
+    # predicts a miss below 1e-3 here; at skip_below = 1e-3 nothing is solved
+    x_nom = _state_at(ref, t, ROBOT)
+    same = refine_tail(ref, x_nom, t, plan.q2_goal, ROBOT, GAINS.p2, GAINS.d2, GAINS.p1,
+                       GAINS.d1, **dict(kw, plant=ROBOT, skip_below=1e-3))
+    assert same.k_before <= 1e-3 and not same.improved
+    assert same.trajectory is ref and same.iterations == 0 and same.simulations == 1
+
+
+@pytest.mark.parametrize('sech_tail', [True, False])
+def test_corrector_tails_a_sech_move_after_its_horizon(plan, sech_tail):
+    ref = plan.trajectory(SWITCH[0])
+    params = replace(CorrectionParams(mode='corrected', identify_coupling=False),
+                     sech_tail=sech_tail)
+    ctl = TwoStageController(ROBOT, GAINS, hold_s=HOLD_S)
+    corr = Corrector(ROBOT, GAINS, params)
+    ctl.start(SWITCH[0], Q2D, 0.0)
+    ctl.update(0.0, SWITCH)
+    assert ctl.accept_trajectory(ref, plan.q2_goal, 0.0) and ctl.stage is Stage.STAGE2
+    t = round(ref.tm + 0.8 * (ref.tf - ref.tm), 3)
+    x = _state_at(ref, t, ROBOT) + np.array([0.0, 0.02, 0.0, 0.0])   # the link 20 mrad off
+    ctl.update(t, x)
+    res = corr.step(ctl, t, x)
+    if not sech_tail:
+        assert res is None and ctl.trajectory is ref   # open loop after the horizon
+        return
+    assert res is not None and res.k_before > 1e-2 and res.improved
+    assert isinstance(ctl.trajectory, TailSpline) and root(ctl.trajectory) is ref
