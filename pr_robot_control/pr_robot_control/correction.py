@@ -11,7 +11,9 @@ state, with the controller's sampling and the full 4-state model included
 * at the start of stage 2 (t = t0): all four parameters (B1, B2, tm, tf) from the DE plan,
   now on the sampled loop (this removes the hold error of the plain method);
 * then every ``replan_period_s`` (0.25 s) while the trajectory time is before
-  tm + ``stop_fraction``·(tf − tm): (B2, tf), from the state measured at that tick;
+  tm + ``stop_fraction``·(tf − tm): (B2, tf), from the state measured at that tick (where a
+  re-plan still predicts an end-of-hold miss above ``sech_tail_above``, the two pulses
+  cannot land this plant: then a tail of the whole rest, below, if it predicts a landing);
 * after that horizon (``sech_tail``, the default), every ``replan_period_s`` until
   ``tail_min_s`` before the end, where the tracked reference predicts an end-of-hold miss
   |r|₁ above ``tail_above``: the rest of stage 2 as a fresh B-spline tail of free duration
@@ -85,9 +87,9 @@ from typing import Any, Optional
 
 import numpy as np
 import numpy.typing as npt
-from pr_robot_planner.replan import RefineResult, refine_trajectory, warm_up
+from pr_robot_planner.replan import RefineResult, warm_up
 from pr_robot_planner.sech_trajectory import SechTrajectory
-from pr_robot_planner.spline_replan import replan_direct
+from pr_robot_planner.spline_replan import replan_direct, replan_sech
 from pr_robot_planner.spline_replan import warm_up as warm_up_spline
 from pr_robot_planner.spline_tail import root, TailSpline
 from pr_robot_planner.spline_trajectory import SplineTrajectory
@@ -166,6 +168,11 @@ class CorrectionParams:
         'doc': 'sech moves: after the horizon of stop_fraction, re-plan the rest of stage 2 '
                'as a B-spline tail (as direct moves do) where the sech reference predicts an '
                'end-of-hold miss |r|1 above tail_above (false: open loop after the horizon)'})
+    sech_tail_above: float = field(default=1e-2, metadata={
+        'doc': 'rad + rad/s, sech moves with sech_tail: a re-plan of the sech parameters that '
+               'still predicts a larger end-of-hold miss |r|1 is followed by a tail of the '
+               'whole rest of stage 2 (the two pulses cannot land this plant)',
+        'range': (0.0, 1e3)})
     fallback: bool = field(default=True, metadata={
         'doc': 'where the sech plan at the switch fails (e.g. no two-pulse motion within the '
                'force bound), stage 2 tracks a min_time direct plan from the switch state '
@@ -447,12 +454,17 @@ class Corrector:
                           skip_below=p.tail_above if isinstance(
                               root(traj), SechTrajectory) else 0.0,
                           latest_end=p.tail_max_factor * root(traj).tf)
-        else:
-            refine = refine_trajectory
-            args = (traj, est.copy(), tt, ctl.q2_goal, self.robot, g.p2, g.d2)
+        else:   # the sech parameters; where they cannot land the plant, a tail of the rest
+            refine = replan_sech
+            args = (traj, est.copy(), tt, ctl.q2_goal, self.robot, g.p2, g.d2, g.p1, g.d1,
+                    ctl.hold_s)
             # the move ends at the end of the hold: aim at the link's state once the hold has
             # stopped the slider (without a hold: at tf, eq. 8)
-            kwargs.update(free=free, dt=p.dt_s, at_rest=ctl.hold_s > 0.0)
+            kwargs.update(sech=dict(free=free, dt=p.dt_s, at_rest=ctl.hold_s > 0.0),
+                          tail_if_above=p.sech_tail_above if p.sech_tail else math.inf,
+                          tail_lands=p.tail_above,
+                          tail_spans=p.tail_spans, tail_min_s=p.tail_min_s,
+                          latest_end=p.tail_max_factor * traj.tf)
         self._next = tt + max(p.replan_period_s, self.latency)
         if hold and self.executor is not None:
             self._pending = (ta, self.executor.submit(refine, *args, **kwargs))

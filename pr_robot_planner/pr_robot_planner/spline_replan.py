@@ -46,7 +46,7 @@ from pr_robot_model.params import RobotParams
 
 from pr_robot_planner.closed_loop import loop_step, UNUSED_REFERENCE
 from pr_robot_planner.gauss_newton import solve
-from pr_robot_planner.replan import refine_result, RefineResult
+from pr_robot_planner.replan import refine_result, refine_trajectory, RefineResult
 from pr_robot_planner.sech_trajectory import SechTrajectory
 from pr_robot_planner.spline_tail import pieces, tail_coefficients, TailSpline
 from pr_robot_planner.spline_trajectory import (
@@ -226,6 +226,11 @@ def refine_spline(reference: SplineTrajectory, x: Sequence[float], t: float, q2_
     return refine_result(new, sol, sims, t0, cpu0)
 
 
+#: s, a tail after a sech reference has a span per this much of its duration (within
+#: ``spans`` ... ``max_spans`` of :func:`refine_tail`): a 25 s rest needs 20 spans to land
+#: (a pair under +10 % m2: 6 or 12 spans left it 4.0 or 9.2 rad off)
+SECH_TAIL_SPAN_S = 1.0
+
 #: a tail re-plan lengthens the move only when its predicted peak demand is at least this
 #: share of the force bound (the move is held back by the bound)
 FORCE_BOUND_SHARE = 0.9
@@ -271,7 +276,8 @@ def refine_tail(reference, x: Sequence[float], t: float, q2_goal: float, robot: 
     re-plan after another stretched the min_effort case 3 with l2 × 0.9, peak 0.12 N, from
     23 s to 90.6 s).
     Spans: enough for the tracked reference's pieces (at least ``spans``, at most
-    ``max_spans``; ``spans`` after a sech reference, whose pieces are interpolants).
+    ``max_spans``; after a sech reference, whose pieces are interpolants, one per
+    ``SECH_TAIL_SPAN_S``).
     ``latest_end`` (s, trajectory clock): no stretched tail ends later (the move's cap;
     a tail never ends before the reference would). ``skip_below`` (rad + rad/s, 0: never):
     return the reference unchanged, without a solve,
@@ -300,7 +306,7 @@ def refine_tail(reference, x: Sequence[float], t: float, q2_goal: float, robot: 
     start = reference.sample(ta)
     dur0 = max(float(reference.tf) - ta, min_duration)
     # the tracked span's length (a sech head has no spans: its pieces are interpolants)
-    width = (math.inf if isinstance(reference, SechTrajectory)
+    width = (SECH_TAIL_SPAN_S if isinstance(reference, SechTrajectory)
              else float(widths[max(int(np.sum(keep)) - 1, 0)]))
     n_spans = int(min(max(spans, math.ceil(dur0 / width - 1e-9)), max_spans))
     local = np.arange(n_spans) / n_spans
@@ -392,6 +398,40 @@ def replan_direct(reference, x: Sequence[float], t: float, q2_goal: float,
         return tail
     return replace(res, simulations=tail.simulations + res.simulations,
                    wall_s=tail.wall_s + res.wall_s, cpu_s=tail.cpu_s + res.cpu_s)
+
+
+def replan_sech(reference: SechTrajectory, x: Sequence[float], t: float, q2_goal: float,
+                robot: RobotParams, p2: float, d2: float, p1: float, d1: float,
+                hold_s: float, tail_if_above: float = math.inf, tail_lands: float = 1e-4,
+                tail_spans: int = 6,
+                tail_min_s: float = 0.2, latest_end: float = math.inf,
+                sech: Optional[dict] = None, **kwargs) -> RefineResult:
+    """
+    One re-plan of a sech move before its horizon (the Corrector's): its parameters
+    (:func:`~.replan.refine_trajectory`, options ``sech`` and ``kwargs``), and where that
+    still predicts an end-of-hold miss |r|₁ above ``tail_if_above`` (the two pulses cannot
+    land this plant: a pair under +10 % m2 predicted 5.7 rad + rad/s), a tail of the whole
+    rest (:func:`refine_tail` from the re-planned reference, a span per
+    ``SECH_TAIL_SPAN_S``, ``kwargs`` with twice ``max_iter``: from that pair's switch 6
+    Gauss-Newton iterations left 0.37, 12 left 4.7e-5). The tail is taken only when it
+    predicts a landing (|r|₁ ≤ ``tail_lands``): one that merely predicts less can be a local
+    minimum the later tail re-plans never leave (a pair under +10 % l2 then ended 0.2 rad/s
+    off, where the sech re-plans alone left 0.11 rad). Counts of both.
+    """
+    res = refine_trajectory(reference, x, t, q2_goal, robot, p2, d2, **(sech or {}), **kwargs)
+    ta = float(t if kwargs.get('t_apply') is None else kwargs['t_apply'])
+    if not res.k > tail_if_above or res.trajectory.tf - ta < tail_min_s:
+        return res
+    more = dict(kwargs, max_iter=2 * int(kwargs.get('max_iter', 6)))
+    tail = refine_tail(res.trajectory, x, t, q2_goal, robot, p2, d2, p1, d1, hold_s,
+                       spans=tail_spans, min_duration=tail_min_s, accept=tail_lands,
+                       latest_end=latest_end, **more)
+    both = dict(simulations=tail.simulations + res.simulations,
+                wall_s=tail.wall_s + res.wall_s, cpu_s=tail.cpu_s + res.cpu_s,
+                iterations=tail.iterations + res.iterations)
+    if tail.improved and tail.k <= tail_lands:
+        return replace(tail, k_before=res.k_before, improved=True, **both)
+    return replace(res, **both)
 
 
 _WARM: list = []

@@ -68,11 +68,14 @@ def test_too_little_motion_keeps_the_nominal_model():
 
 @pytest.mark.parametrize('case, factors', [('case3', {'m2': 1.1}), ('case2', {'l2': 1.1})])
 def test_model_error_cases_that_missed_with_the_coupling_fit_alone(case, factors):
-    # measured before the inertia fit: 1.0e-2 rad (case 3, m2) and 6.0e-3 rad (case 2, l2)
+    # measured before the inertia fit: 1.0e-2 rad (case 3, m2) and 6.0e-3 rad (case 2, l2);
+    # the sech re-plans alone (the tails after the horizon, sech_tail, land the coupling-only
+    # run of case 2 too: 7.1e-4 rad)
     plant = ROBOT.scaled(**factors)
-    err = _run(case, plant=plant).summary()['final']['error']
+    sech_only = replace(CORRECTED, sech_tail=False)
+    err = _run(case, plant=plant, correction=sech_only).summary()['final']['error']
     assert abs(err['q2']) <= 1e-4 and abs(err['dq2']) <= 1e-4
-    only_c = _run(case, plant=plant, correction=replace(CORRECTED, identify_inertia=False))
+    only_c = _run(case, plant=plant, correction=replace(sech_only, identify_inertia=False))
     assert abs(only_c.summary()['final']['error']['q2']) > 1e-3
 
 

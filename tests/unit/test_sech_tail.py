@@ -123,3 +123,26 @@ def test_corrector_tails_a_sech_move_after_its_horizon(plan, sech_tail):
         return
     assert res is not None and res.k_before > 1e-2 and res.improved
     assert isinstance(ctl.trajectory, TailSpline) and root(ctl.trajectory) is ref
+
+
+def test_a_sech_move_the_pulses_cannot_land_gets_a_tail_of_the_whole_rest():
+    # pair 14 of bench/reach_bench.py under +10 % m2 (robustness bench, defaults): the state
+    # measured at the switch (the link turning at 0.5 rad/s) and the DE plan made from it;
+    # that plan misses this plant by 6.5 rad + rad/s
+    from pr_robot_planner.spline_replan import replan_sech
+    x = np.array([-0.9915839250031971, 1.4480324096351176, -0.009993367408586983,
+                  0.49576586866014305])
+    ref = SechTrajectory(q1d=-0.996395292786362, b1=-0.6898008747015814,
+                         b2=-1.1804903546769396, tm=11.923978646024395, tf=30.77761751867887)
+    q2_goal = 8.130636948098662
+    plant = ROBOT.scaled(m2=1.1)
+    kw = dict(max_effort=BOUND, period=1e-3, plant=plant, effort_limit=BOUND,
+              sech=dict(free=('b1', 'b2', 'tm', 'tf'), at_rest=True))
+    args = (ref, x, 0.0, q2_goal, ROBOT, GAINS.p2, GAINS.d2, GAINS.p1, GAINS.d1, HOLD_S)
+    sech_only = replan_sech(*args, **kw)              # tail_if_above = inf: no tail
+    assert isinstance(sech_only.trajectory, SechTrajectory) and sech_only.k > 1.0
+    res = replan_sech(*args, tail_if_above=1e-2, tail_lands=1e-4, **kw)
+    assert res.improved and res.k <= 1e-4, res.k       # the tail predicts a landing
+    assert isinstance(res.trajectory, TailSpline) and root(res.trajectory).tf == pytest.approx(
+        sech_only.trajectory.tf)                        # its head: the re-planned pulses
+    assert res.peak <= BOUND * 1.001 and res.simulations > sech_only.simulations
