@@ -1,14 +1,15 @@
 """
 The offline simulator: the whole move, its summary contract, and the paper's three cases.
 
-The case runs use the real planner (``pr_robot_planner.de_planner.plan_move``) in-process,
-two at a time on a process pool (the CI machine has 2 cores): 3 cases × 20 seeds.
+The case runs use the real planner (``pr_robot_planner.de_planner.plan_move``) in-process:
+3 cases × 20 seeds are planned (milliseconds each, from the stage-1 end state), and the closed
+loop is run for the seeds whose plans are the extremes of each case (a 1 ms move costs ~1.3 s
+of Python; the 20 plans of a case differ only in B1, B2, tm, tf).
 """
 
 from dataclasses import dataclass, replace
 import json
 import math
-from multiprocessing import get_context
 
 import numpy as np
 from pr_robot_control.laws import ControlGains, load_gains
@@ -193,23 +194,69 @@ def _paper_planner():
     return replace(load_planner_params(None), time_budget_s=BUDGET_S, max_effort=0.0)
 
 
-def _run_case(args):
-    name, seed, control_period = args
-    params = _paper_planner()
+def _run_case(name, seed, plan_fn=None):
     res = offline.simulate(CASES[name]['x0'], CASES[name]['target'], load_robot(),
-                           _paper_gains(), params, seed, control_period=control_period,
-                           case=name, hold_s=1.0, mode='paper')
+                           _paper_gains(), _paper_planner(), seed, case=name, hold_s=1.0,
+                           mode='paper', plan_fn=plan_fn)
     return name, seed, res.reason, res.summary()
 
 
+def _extreme_seeds(plans):
+    """Seed 0 and the seeds of the extreme plans: shortest and longest tf, largest |B1| and
+    |B2|, most evaluations (at most 6 seeds; these plans bound the family's shapes)."""
+    keys = (lambda p: p.tf, lambda p: -p.tf, lambda p: -abs(p.b1), lambda p: -abs(p.b2),
+            lambda p: -p.evaluations)
+    return sorted({0} | {min(plans, key=lambda s: (key(plans[s]), s)) for key in keys})
+
+
 @pytest.fixture(scope='module')
-def case_runs():
-    jobs = [(name, seed, None) for name in ('case1', 'case2', 'case3') for seed in SEEDS]
-    with get_context('spawn').Pool(2) as pool:
-        return pool.map(_run_case, jobs)
+def case_study():
+    """({case: {seed: PlanResult}}, runs): each case's 20 plans from its stage-1 end state,
+    made with the arguments offline.simulate passes (recorded in the case's seed-0 run), and
+    the closed-loop runs (real planner inside) of seed 0 and the case's extreme seeds."""
+    from pr_robot_planner.de_planner import plan_move
+    plans, runs = {}, []
+    for name in ('case1', 'case2', 'case3'):
+        calls = []
+
+        def recording(x_start, q1d, q2d, robot, params, p2, d2, seed):
+            calls.append((np.array(x_start), q1d, q2d, robot, params, p2, d2))
+            return plan_move(x_start, q1d, q2d, robot, params, p2=p2, d2=d2, seed=seed)
+        runs.append(_run_case(name, 0, recording))
+        assert len(calls) == 1, name
+        x_start, q1d, q2d, robot, params, p2, d2 = calls[0]
+        plans[name] = {seed: plan_move(x_start, q1d, q2d, robot, params, p2=p2, d2=d2,
+                                       seed=seed) for seed in SEEDS}
+        runs += [_run_case(name, seed) for seed in _extreme_seeds(plans[name]) if seed != 0]
+    return plans, runs
 
 
-def test_cases_reach_the_target_for_every_seed(case_runs):
+@pytest.fixture(scope='module')
+def case_plans(case_study):
+    return case_study[0]
+
+
+@pytest.fixture(scope='module')
+def case_runs(case_study):
+    return case_study[1]
+
+
+@pytest.mark.slow
+def test_every_seed_plans_and_the_extreme_plans_are_the_runs(case_plans, case_runs):
+    eps = _paper_planner().epsilon   # k <= eps1 of the paper
+    bad = [(name, seed, p.reason, p.cost) for name, by_seed in case_plans.items()
+           for seed, p in by_seed.items() if not (p.success and p.cost <= eps)]
+    assert not bad, bad
+    assert len({(p.b1, p.b2, p.tm, p.tf) for by_seed in case_plans.values()
+                for p in by_seed.values()}) > 3, 'the seeds should give different plans'
+    assert 3 * 2 <= len(case_runs) <= 3 * 6
+    for name, seed, _, s in case_runs:   # the run tracked the plan selected for it
+        plan = case_plans[name][seed]
+        assert [s['plan'][k] for k in ('b1', 'b2', 'tm', 'tf')] == [plan.b1, plan.b2, plan.tm,
+                                                                   plan.tf], (name, seed)
+
+
+def test_cases_reach_the_target_for_the_extreme_seeds(case_runs):
     bad = []
     for name, seed, reason, s in case_runs:
         check_summary_shape(s)
@@ -241,10 +288,11 @@ def test_case_switch_matches_the_model(case_runs):
     assert switch['case1']['state'][3] == pytest.approx(0.017, abs=0.002)
 
 
-def test_case_goal_is_equivalent_to_the_target(case_runs):
-    for name, _, _, s in case_runs:
-        turns = (s['plan']['q2_goal'] - s['target'][1]) / (2 * math.pi)
-        assert turns == pytest.approx(round(turns), abs=1e-9)
+def test_case_goal_is_equivalent_to_the_target(case_plans):
+    for name, by_seed in case_plans.items():
+        for plan in by_seed.values():
+            turns = (plan.q2_goal - CASES[name]['target'][1]) / (2 * math.pi)
+            assert turns == pytest.approx(round(turns), abs=1e-9)
 
 
 def test_arbitrary_moves_succeed_or_fail_clearly():
