@@ -27,8 +27,7 @@ demo: setup
 
 # Two passes (issue 15): every test not marked `serial` on TEST_WORKERS pytest-xdist workers (a
 # test file stays on one worker: --dist loadfile; each worker reserves its own ROS domain in
-# tests/conftest.py; files in the order tests/conftest.py gives: those with a `slow` test first),
-# then the `serial` tests (realtime and timing-sensitive: they must not share
+# tests/conftest.py), then the `serial` tests (realtime and timing-sensitive: they must not share
 # the 2 CPUs) alone. Both passes always run; make test fails if either fails. pytest exit 5 ("no
 # tests collected") is a failure only when both passes collected nothing. TEST_PATHS narrows the
 # run (default: the whole of tests/); TEST_WORKERS=0 runs the first pass in one process. A `-m`
@@ -38,7 +37,7 @@ TEST_WORKERS ?= 2
 test: setup
 	@rc1=0; rc2=0; \
 	$(VENV)/bin/python -m pytest $(TEST_PATHS) -m 'not serial' -n $(TEST_WORKERS) --dist loadfile \
-	  --no-loadscope-reorder $(PYTEST_ARGS) || rc1=$$?; \
+	  $(PYTEST_ARGS) || rc1=$$?; \
 	echo "make test: parallel pass exit $$rc1; now the serial pass (tests marked serial)"; \
 	$(VENV)/bin/python -m pytest $(TEST_PATHS) -m serial $(PYTEST_ARGS) || rc2=$$?; \
 	if [[ $$rc1 == 5 && $$rc2 == 5 ]]; then \

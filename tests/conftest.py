@@ -34,15 +34,6 @@ def pytest_report_header(config):
     return f'ROS isolation: ROS_DOMAIN_ID={ROS_DOMAIN_ID}, discovery LOCALHOST'
 
 
-def pytest_collection_modifyitems(config, items):
-    """Modules holding a ``slow`` test (or a slow shared fixture) run first, each module's
-    tests in their own order. `make test`'s parallel pass keeps this order
-    (``--dist loadfile --no-loadscope-reorder``): the long files start at once and the short
-    ones fill the two workers' queues, instead of a long file started last bounding the pass."""
-    slow = {item.path for item in items if item.get_closest_marker('slow')}
-    items.sort(key=lambda item: item.path not in slow)   # a stable sort
-
-
 def pytest_unconfigure(config):
     _DOMAIN_LOCK.close()
 

@@ -20,7 +20,6 @@ MOVE = ['--x0', '0.1', '0.6', '0.0', '0.0', '--target', '0.1', '1.0', '--seed', 
         '--hold', '1.0']
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize('graph_kind', ['composed', 'separate'])
 def test_launched_move_equals_the_offline_simulation(ros_env, tmp_path, graph_kind):
     # composed (the lockstep default, issue 15): pr_sim and pr_controller in one pr_container
@@ -130,7 +129,6 @@ def test_launch_exits_non_zero_when_the_move_fails(ros_env, tmp_path):
     assert summary['plan']['tf'] is None and summary['final']['state'] is None
 
 
-@pytest.mark.slow
 def test_two_namespaced_robots_share_one_planner_and_are_recorded(ros_env, tmp_path):
     from mcap.reader import make_reader
 

@@ -26,7 +26,6 @@ def _corrected_params(tmp_path: Path) -> Path:
     return CONFIG
 
 
-@pytest.mark.slow
 def test_launched_corrected_move_equals_offline_and_reaches_the_goal(ros_env, tmp_path):
     # --correction writes correction.mode into the run's parameters (no params file needed)
     launch = run_pr_robot(['launch', *MOVE, '--json', '--no-record', '--correction', 'corrected',

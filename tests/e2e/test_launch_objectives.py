@@ -36,7 +36,6 @@ def _params(tmp_path):
     return ['--params', str(path)]
 
 
-@pytest.mark.slow
 def test_launched_min_time_move_equals_the_offline_simulation(ros_env, tmp_path):
     params = _params(tmp_path)
     # open loop in q2 (--correction paper), so the summary's plan is the planner's and every

@@ -56,7 +56,6 @@ def test_serial():
 """
 
 
-@pytest.mark.slow
 def test_make_test_runs_serial_tests_alone_after_the_parallel_pass_and_fails_if_either_fails(
         tmp_path):
     (tmp_path / 'pytest.ini').write_text('[pytest]\nmarkers =\n    serial: alone\n')

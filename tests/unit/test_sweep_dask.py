@@ -113,7 +113,6 @@ def test_a_scheduler_without_workers_is_one_line(capsys):
     assert 'no worker joined the scheduler' in one_line(capsys.readouterr().err)
 
 
-@pytest.mark.slow
 def test_the_cluster_gives_the_local_records(cluster, tmp_path, capsys):
     """Same runs, every JSON value equal; --jsonl streams them all, --out keeps job order."""
     local = sweep_verb.sweep(['case1'], ['m2'], [0.1], 1e-3, 1, ['paper'], 1e-3, 0.0, 1)
