@@ -12,8 +12,11 @@ import math
 import numpy as np
 import pytest
 
-# serial: its graphs run in wall time with 60 s waits, which ran out beside another xdist worker at load 8-12
-pytestmark = [pytest.mark.ros, pytest.mark.serial, pytest.mark.timeout(180)]
+# The graphs run in wall time with 60 s waits; those of a test whose verdict hangs on a wall
+# window under a second (node.joint_state_timeout_s 0.3 s, node.plan_retry_s 0.5 s) are marked
+# serial (alone after the parallel pass), the others run on an xdist worker. (The whole module
+# was serial after 60 s waits ran out beside another worker at load 8-12.)
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(180)]
 
 WAIT_S = 60.0
 DT = 0.01
@@ -178,6 +181,7 @@ def test_cancel_holds_q1_and_reports(graph, spin_until):
     assert abs(q1_at_cancel - TARGET[0]) > 1e-3, 'cancelled too early to tell the targets apart'
 
 
+@pytest.mark.serial   # a sub-second wall window (see pytestmark)
 @pytest.mark.parametrize('graph', [{'controller_extra': {
     'node.start_on_launch': True, 'node.q1_target': TARGET[0], 'node.q2_target': TARGET[1],
     'node.joint_state_timeout_s': 0.3}}], indirect=True)
@@ -242,6 +246,7 @@ def _lossy_planner_cls():
     return LossyPlanner
 
 
+@pytest.mark.serial   # a sub-second wall window (see pytestmark)
 @pytest.mark.parametrize('graph', [{'planner_cls': _lossy_planner_cls(), 'controller_extra': {
     'node.plan_retry_s': 0.5, 'node.plan_timeout_s': 20.0}}], indirect=True)
 def test_a_lost_plan_request_is_sent_again_and_the_move_succeeds(graph, spin_until):
@@ -336,6 +341,7 @@ def test_a_move_outside_its_goal_tolerance_is_aborted_with_the_miss(graph, spin_
     assert abs(res.final_error[0]) > 1e-9
 
 
+@pytest.mark.serial   # a sub-second wall window (see pytestmark)
 @pytest.mark.parametrize('graph', [{'controller_extra': {'node.joint_state_timeout_s': 0.3}}],
                          indirect=True)
 def test_a_fault_ends_the_goal_aborted_with_fault(graph, spin_until):
