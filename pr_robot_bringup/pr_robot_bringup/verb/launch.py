@@ -539,16 +539,21 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             r.result, r.status_code = wrapped.result, wrapped.status
         _wait(executor, lambda: all(r.paused is not None and r.paused.done() for r in robots),
               30.0, graph, 'the simulators to pause at the end of the move')
-        # let the last samples and status messages in flight arrive: until none came for
-        # 0.1 s (a queue being worked through keeps it going), at most 1 s
-        drain_until = time.monotonic() + 1.0
+        # let the last samples and status messages in flight arrive: until every robot's
+        # last status shows its move over (the DONE / FAILED / SAFE / IDLE line, published
+        # on the change, may still be queued behind samples) and none came for 0.1 s (a
+        # queue being worked through keeps it going); at most 5 s
+        over = (ControllerStatus.STAGE_IDLE, ControllerStatus.STAGE_DONE,
+                ControllerStatus.STAGE_FAILED, ControllerStatus.STAGE_SAFE)
+        drain_until = time.monotonic() + 5.0
         seen, quiet_since = -1, time.monotonic()
         while time.monotonic() < drain_until:
             _raise_if_ending()
             count = sum(len(r.states) + len(r.status) for r in robots)
             if count != seen:
                 seen, quiet_since = count, time.monotonic()
-            elif time.monotonic() - quiet_since >= 0.1:
+            elif time.monotonic() - quiet_since >= 0.1 and all(
+                    r.status and int(r.status[-1].stage) in over for r in robots):
                 break
             executor.spin_once(timeout_sec=0.02)
         args.clock.mark('drained')
