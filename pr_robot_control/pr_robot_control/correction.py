@@ -422,7 +422,9 @@ class Corrector:
                 ctl.replace_trajectory(due.trajectory)
         if self._pending is not None:   # one re-plan in flight at a time
             return None
-        traj = ctl.trajectory
+        traj = ctl.trajectory   # the family again: a result applied above may be a tail
+        sech = isinstance(traj, SechTrajectory)
+        spline = isinstance(traj, (SplineTrajectory, TailSpline))
         if sech:   # (B1, B2, tm, tf) re-plans until the sech horizon, then tails (sech_tail)
             late = traj.tm + p.stop_fraction * (traj.tf - traj.tm)
             if p.sech_tail and tt > late:

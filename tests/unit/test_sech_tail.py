@@ -104,11 +104,11 @@ def test_refine_tail_lands_a_missing_sech_move_and_keeps_the_past(plan):
     assert same.trajectory is ref and same.iterations == 0 and same.simulations == 1
 
 
-@pytest.mark.parametrize('sech_tail', [True, False])
-def test_corrector_tails_a_sech_move_after_its_horizon(plan, sech_tail):
+@pytest.mark.parametrize('sech_tail, latency', [(True, 0.0), (False, 0.0), (True, 0.05)])
+def test_corrector_tails_a_sech_move_after_its_horizon(plan, sech_tail, latency):
     ref = plan.trajectory(SWITCH[0])
     params = replace(CorrectionParams(mode='corrected', identify_coupling=False),
-                     sech_tail=sech_tail)
+                     sech_tail=sech_tail, latency_s=latency)
     ctl = TwoStageController(ROBOT, GAINS, hold_s=HOLD_S)
     corr = Corrector(ROBOT, GAINS, params)
     ctl.start(SWITCH[0], Q2D, 0.0)
@@ -122,6 +122,12 @@ def test_corrector_tails_a_sech_move_after_its_horizon(plan, sech_tail):
         assert res is None and ctl.trajectory is ref   # open loop after the horizon
         return
     assert res is not None and res.k_before > 1e-2 and res.improved
+    if latency:   # run ahead: the tail is swapped in at t + latency, and re-planned on
+        assert ctl.trajectory is ref
+        for k in range(1, 3 + int(round(params.replan_period_s / 1e-3))):
+            tk = t + k * 1e-3
+            ctl.update(tk, x)
+            corr.step(ctl, tk, x)   # a tail applied here once raised AttributeError (tm)
     assert isinstance(ctl.trajectory, TailSpline) and root(ctl.trajectory) is ref
 
 
