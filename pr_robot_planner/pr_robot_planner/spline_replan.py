@@ -280,9 +280,8 @@ def refine_tail(reference, x: Sequence[float], t: float, q2_goal: float, robot: 
     ``SECH_TAIL_SPAN_S``).
     ``latest_end`` (s, trajectory clock): no stretched tail ends later (the move's cap;
     a tail never ends before the reference would). ``skip_below`` (rad + rad/s, 0: never):
-    return the reference unchanged, without a solve,
-    when it already predicts |r|₁ at most this (a sech move's tails, :mod:`pr_robot_control.
-    correction`). The tail replaces the reference only when it predicts a smaller |r|₁
+    return the reference unchanged, without a solve, when it already predicts |r|₁ at most
+    this (a sech move's tails, :mod:`pr_robot_control.correction`). The tail replaces the reference only when it predicts a smaller |r|₁
     than the reference itself (``k_before``). ``x`` is the state at trajectory time ``t`` ≤
     ``t_apply`` < tf (s). Never raises for a failed solve.
     """
@@ -373,8 +372,8 @@ def replan_direct(reference, x: Sequence[float], t: float, q2_goal: float,
     (:func:`refine_tail`) where they cannot land (predicted |r|₁ above ``tail_above``), after
     that horizon, or once the reference is a tail already. None when less than
     ``tail_min_s`` s of the reference is left after t_apply. ``kwargs`` go to both,
-    ``skip_below`` and ``latest_end`` to :func:`refine_tail` (a sech move's tails; the cap). A sech reference (or a tail
-    of one) gets only tails.
+    ``skip_below`` and ``latest_end`` to :func:`refine_tail` (a sech move's tails; the
+    cap). A sech reference (or a tail of one) gets only tails.
     """
     ta = float(t if t_apply is None else t_apply)
     if reference.tf - ta < tail_min_s:
