@@ -390,13 +390,15 @@ def replan_direct(reference, x: Sequence[float], t: float, q2_goal: float,
                        **kwargs)
     if res is None or tail.k < res.k:
         if res is not None:   # both counted
-            tail = replace(tail, simulations=tail.simulations + res.simulations,
-                           wall_s=tail.wall_s + res.wall_s, cpu_s=tail.cpu_s + res.cpu_s,
-                           iterations=tail.iterations + res.iterations,
-                           k_before=res.k_before)
+            tail = replace(tail, k_before=res.k_before, **_costs(tail, res))
         return tail
-    return replace(res, simulations=tail.simulations + res.simulations,
-                   wall_s=tail.wall_s + res.wall_s, cpu_s=tail.cpu_s + res.cpu_s)
+    return replace(res, **_costs(tail, res))
+
+
+def _costs(a: RefineResult, b: RefineResult) -> dict:
+    """The work of two re-plans together (one result stands for both)."""
+    return dict(simulations=a.simulations + b.simulations, wall_s=a.wall_s + b.wall_s,
+                cpu_s=a.cpu_s + b.cpu_s, iterations=a.iterations + b.iterations)
 
 
 def replan_sech(reference: SechTrajectory, x: Sequence[float], t: float, q2_goal: float,
@@ -425,12 +427,9 @@ def replan_sech(reference: SechTrajectory, x: Sequence[float], t: float, q2_goal
     tail = refine_tail(res.trajectory, x, t, q2_goal, robot, p2, d2, p1, d1, hold_s,
                        spans=tail_spans, min_duration=tail_min_s, accept=tail_lands,
                        latest_end=latest_end, **more)
-    both = dict(simulations=tail.simulations + res.simulations,
-                wall_s=tail.wall_s + res.wall_s, cpu_s=tail.cpu_s + res.cpu_s,
-                iterations=tail.iterations + res.iterations)
     if tail.improved and tail.k <= tail_lands:
-        return replace(tail, k_before=res.k_before, improved=True, **both)
-    return replace(res, **both)
+        return replace(tail, k_before=res.k_before, **_costs(tail, res))
+    return replace(res, **_costs(tail, res))
 
 
 _WARM: list = []
