@@ -33,6 +33,12 @@ from rclpy.node import Node
 from pr_robot_bag import writer as bag_writer
 from pr_robot_bag.ros_recorder import DEFAULT_QOS_DEPTH, Recorder
 
+#: Start of the log line with which ``pr_record`` names the topics whose publishers it has
+#: just matched (``matched publishers: /a /b``); a launcher starts the move only once every
+#: recorded topic is named (a command published before the match is lost to the bag).
+MATCHED_LINE = 'matched publishers: '
+#: Wall period (s) of the check for newly matched publishers.
+MATCH_CHECK_S = 0.02
 #: The suite's topics (relative names: ``-r __ns:=/r1`` records robot r1).
 SUITE_TOPICS = ('joint_states', 'effort_controller/commands', 'controller/status',
                 'planner/plans', 'sim/status')
@@ -173,6 +179,7 @@ def main(args: list[str] | None = None) -> int:
         node.get_logger().info(
             f'recording to {recorder.path} (topics {list(p.topics)}, regex {p.regex!r}, '
             f'all {p.all}; chunk {p.chunk_size} B / {p.flush_period_s} s)')
+        announce_matches(node, recorder)
         executor = _executor(node)
         executor.add_node(node)
         spin_until_shutdown(executor, node.context, period_s=0.1)
@@ -199,6 +206,22 @@ def main(args: list[str] | None = None) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def announce_matches(node: Node, recorder: Recorder) -> None:
+    """Log each recorded topic once, when its first publisher has matched (:data:`MATCHED_LINE`);
+    checked every :data:`MATCH_CHECK_S` s of wall time."""
+    from rclpy.clock import Clock, ClockType
+
+    announced: set[str] = set()
+
+    def check() -> None:
+        new = [t for t in recorder.matched_topics() if t not in announced]
+        if new:
+            announced.update(new)
+            node.get_logger().info(MATCHED_LINE + ' '.join(new))
+
+    node.create_timer(MATCH_CHECK_S, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
 def drain(executor: Any, context: Any, recorder: Recorder, max_s: float,

@@ -301,6 +301,11 @@ class Recorder:
         """Topics with a recording subscription (including pre-subscribed ones)."""
         return sorted(self._subs)
 
+    def matched_topics(self) -> list[str]:
+        """Subscribed topics with at least one DDS-matched publisher: from then on a reliable
+        publisher's messages reach the recorder (before, they are lost to it, unnoticed)."""
+        return sorted(t for t, sub in self._subs.items() if sub.get_publisher_count() > 0)
+
     @property
     def skipped_topics(self) -> dict[str, str]:
         """Topics that could not be recorded, with the reason (e.g. no typesupport)."""

@@ -275,6 +275,17 @@ _LOG_LINE = re.compile(r'^\[\w+\] \[(\d+\.\d+)\] \[(?:[\w.]*\.)?(pr_\w+)\]: (.*)
 _WARM_UP = re.compile(r'warm-up plan took ([\d.]+) s')
 
 
+def logged_topics(log_path: Path, marker: str) -> set[str]:
+    """Topics named in the log lines of ``log_path`` whose message starts with ``marker``
+    (``pr_record``'s ``matched publishers: /a /b``); empty if there is no log yet."""
+    try:
+        text = Path(log_path).read_text(errors='replace')
+    except OSError:
+        return set()
+    return {topic for _, _, message in _LOG_LINE.findall(text) if message.startswith(marker)
+            for topic in message[len(marker):].split()}
+
+
 def ready_times(log_dir: Path, epoch0: float) -> dict[str, Any]:
     """
     When each node of a launch said it was ready, in s after ``epoch0`` (``time.time()``).

@@ -256,6 +256,50 @@ def test_presubscribed_topic_records_from_the_first_message(ros_context, tmp_pat
     assert info['/early']['type_hash'].startswith('RIHS01_')
 
 
+def test_matched_topics_name_a_topic_once_its_publisher_matched(ros_context, tmp_path,
+                                                               spin_until):
+    """matched_topics: empty while a pre-subscribed topic has no publisher; the topic once one
+    matched; announce_matches logs it once, in the line the launcher waits for."""
+    from pr_robot_bag.recorder_node import MATCHED_LINE, announce_matches
+    from pr_robot_bag.ros_recorder import Recorder
+    from rclpy.qos import QoSProfile
+    from std_msgs.msg import Float64MultiArray
+
+    pub_node, rec_node, ex = _nodes(ros_context)
+    types = {'m': 'std_msgs/msg/Float64MultiArray', 'n': 'std_msgs/msg/Float64MultiArray'}
+    rec = Recorder(rec_node, tmp_path / 'm.mcap', topics=['m', 'n'], topic_types=types)
+    logged: list[str] = []
+    rec_node.get_logger().info = logged.append   # what announce_matches logs
+    try:
+        announce_matches(rec_node, rec)
+        for _ in range(10):
+            ex.spin_once(timeout_sec=0.02)
+        assert rec.matched_topics() == [] and logged == []
+        pub = pub_node.create_publisher(Float64MultiArray, 'm', QoSProfile(depth=5))
+        assert spin_until(ex, lambda: rec.matched_topics() == ['/m'] and logged, 15.0)
+        assert pub.get_subscription_count() == 1
+        for _ in range(10):
+            ex.spin_once(timeout_sec=0.02)
+        assert logged == [MATCHED_LINE + '/m']
+    finally:
+        rec.close()
+
+
+def test_logged_topics_reads_the_matched_lines(tmp_path):
+    """The launcher's reader of pr_record's log: topics of every matched line, nothing else."""
+    from pr_robot_bag.recorder_node import MATCHED_LINE
+    from pr_robot_bringup.graph import logged_topics
+
+    log = tmp_path / 'record.log'
+    assert logged_topics(log, MATCHED_LINE) == set()   # no log yet
+    log.write_text('[INFO] [1.5] [pr_record]: recording to x (topics [])\n'
+                   f'[INFO] [1.6] [pr_record]: {MATCHED_LINE}/joint_states /r1/sim/status\n'
+                   f'[INFO] [1.7] [r1.pr_record]: {MATCHED_LINE}/planner/plans\n'
+                   f'[INFO] [1.8] [pr_sim]: not {MATCHED_LINE}/x\n')
+    assert logged_topics(log, MATCHED_LINE) == {'/joint_states', '/r1/sim/status',
+                                                '/planner/plans'}
+
+
 def test_drain_writes_what_is_queued_at_stop(ros_context, tmp_path, spin_until):
     """Messages queued while the executor did not run are written by the stop-time drain."""
     from pr_robot_bag.ros_recorder import Recorder

@@ -42,7 +42,8 @@ import time
 from typing import Any, Optional
 
 from pr_robot_bringup.graph import (
-    NODES, Graph, check_node_sections, find_executable, ready_times, write_params)
+    NODES, Graph, check_node_sections, find_executable, logged_topics, ready_times,
+    write_params)
 from pr_robot_bringup.inputs import bound, check_args, ranged_options
 from pr_robot_bringup.move_args import (
     add_move_arguments, check_move_args, default_duration, params_error, resolve_move)
@@ -423,13 +424,14 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             graph.start(f'controller{tag}', *NODES['controller'], ns + remap + common)
     record_path = None
     if not args.no_record:
-        from pr_robot_bag.recorder_node import SUITE_TOPICS
+        from pr_robot_bag.recorder_node import MATCHED_LINE, SUITE_TOPICS
         record_path = args.record or _default_record_path(case)
         if os.path.lexists(record_path):
             raise RuntimeError(f'{record_path} exists; a bag is never overwritten '
                                '(give another --record PATH)')
-        topics = [f'{r.ns}/{t}'.lstrip('/') if r.ns else t for r in robots for t in SUITE_TOPICS
-                  if t != 'planner/plans'] + ['/planner/plans']
+        per_robot = [t for t in SUITE_TOPICS if t != 'planner/plans']
+        topics = [f'{r.ns}/{t}'.lstrip('/') if r.ns else t for r in robots
+                  for t in per_robot] + ['/planner/plans']
         rec_args = ['-p', f'output:={record_path}', '-p', f'topics:={json.dumps(topics)}',
                     '-p', f'case:={case}', '-p', f'seed:={int(args.seed)}',
                     # many robots: each has its own sim clock (/rN/clock), so the recorder
@@ -495,6 +497,14 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
                         and (record_path is None or _has_node(subs, 'pr_record'))):
                     return False
                 if not _has_node(subs, node.get_name()):
+                    return False
+            # the recorder itself must have matched every recorded publisher: the launcher's
+            # view of the graph is not the recorder's, and a command published before the
+            # recorder matched the controller is lost to the bag (a loaded CI run: the first
+            # 0.35 s of commands, 359 messages, issue 14.1)
+            if record_path is not None:
+                matched = logged_topics(graph.log_dir / 'record.log', MATCHED_LINE)
+                if not all(r.topic(t) in matched for r in robots for t in per_robot):
                     return False
             return True
 
