@@ -13,7 +13,8 @@ state, with the controller's sampling and the full 4-state model included
 * then every ``replan_period_s`` (0.25 s) while the trajectory time is before
   tm + ``stop_fraction``·(tf − tm): (B2, tf), from the state measured at that tick (where a
   re-plan still predicts an end-of-hold miss above ``sech_tail_above``, the two pulses
-  cannot land this plant: then a tail of the whole rest, below, if it predicts a landing);
+  cannot land this plant: then a tail of the whole rest, below, if it predicts a landing;
+  after a refused one, none for ``sech_tail_retry_s``, doubled after each refusal);
 * after that horizon (``sech_tail``, the default), every ``replan_period_s`` until
   ``tail_min_s`` before the end, where the tracked reference predicts an end-of-hold miss
   |r|₁ above ``tail_above``: the rest of stage 2 as a fresh B-spline tail of free duration
@@ -173,6 +174,11 @@ class CorrectionParams:
                'still predicts a larger end-of-hold miss |r|1 is followed by a tail of the '
                'whole rest of stage 2 (the two pulses cannot land this plant)',
         'range': (0.0, 1e3)})
+    sech_tail_retry_s: float = field(default=0.5, metadata={
+        'doc': 's (trajectory clock), sech moves: after a tail of the whole rest was refused '
+               '(it predicted no landing) none is tried for this long, doubled after each '
+               'refusal (under noise they were tried every re-plan at up to 45 s each)',
+        'range': (0.0, 1e3)})
     fallback: bool = field(default=True, metadata={
         'doc': 'where the sech plan at the switch fails (e.g. no two-pulse motion within the '
                'force bound), stage 2 tracks a min_time direct plan from the switch state '
@@ -250,9 +256,20 @@ class Corrector:
         self._pending: Optional[tuple[float, Any]] = None   # (t_apply, result or Future)
         self._pending_from = math.nan
         self._submitted = 0
+        self._backoff()
         #: re-plans of this move dropped: not done by their t_apply (executor only)
         self.late = 0
         self._forget_motion()
+
+    def _backoff(self, refused_at: Optional[float] = None) -> None:
+        """Forget the whole-rest tails' back-off (no argument), or start the next wait after
+        one was refused at trajectory time ``refused_at`` (s)."""
+        if refused_at is None:
+            self._tail_not_before = 0.0
+            self._tail_wait = self.params.sech_tail_retry_s
+            return
+        self._tail_not_before = refused_at + self._tail_wait
+        self._tail_wait *= 2.0
 
     def _forget_motion(self) -> None:
         self._prev: Optional[FloatArray] = None
@@ -405,6 +422,7 @@ class Corrector:
             self._next = 0.0
             self._pending = None
             self._submitted = 0
+            self._backoff()
         tt = t - self._t0
         if self._pending is not None and tt >= self._pending[0] - 1e-9:
             due = self._pending[1]
@@ -418,6 +436,8 @@ class Corrector:
                     due = due.result()
                     if due is not None:
                         self.history.append((self._pending_from, due))
+                        if due.tail_refused:
+                            self._backoff(self._pending_from)
             if due is not None and due.improved:
                 ctl.replace_trajectory(due.trajectory)
         if self._pending is not None:   # one re-plan in flight at a time
@@ -463,7 +483,9 @@ class Corrector:
             # the move ends at the end of the hold: aim at the link's state once the hold has
             # stopped the slider (without a hold: at tf, eq. 8)
             kwargs.update(sech=dict(free=free, dt=p.dt_s, at_rest=ctl.hold_s > 0.0),
-                          tail_if_above=p.sech_tail_above if p.sech_tail else math.inf,
+                          tail_if_above=(p.sech_tail_above if p.sech_tail
+                                         and tt >= self._tail_not_before - 1e-9
+                                         else math.inf),
                           tail_lands=p.tail_above,
                           tail_spans=p.tail_spans, tail_min_s=p.tail_min_s,
                           latest_end=p.tail_max_factor * traj.tf)
@@ -475,6 +497,8 @@ class Corrector:
         res = refine(*args, **kwargs)
         if res is None:   # nothing left to re-plan
             return None
+        if res.tail_refused:
+            self._backoff(tt)
         if hold:
             self._pending = (ta, res)
         elif res.improved:

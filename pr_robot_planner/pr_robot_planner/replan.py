@@ -174,7 +174,7 @@ class RefineResult:
     ``improved`` whether the trajectory changed, ``iterations``, ``simulations`` (closed-loop
     integrations), ``wall_s`` (s), ``cpu_s`` (s, CPU time of the calling thread: what it
     costs on a core of its own) and ``peak`` the predicted peak |τ1| (N) of the returned
-    trajectory from ``t_apply`` to tf.
+    trajectory from ``t_apply`` to tf; ``tail_refused`` see the field.
     """
 
     trajectory: SechTrajectory
@@ -186,6 +186,9 @@ class RefineResult:
     wall_s: float
     peak: float = math.nan
     cpu_s: float = math.nan
+    #: a tail of the whole rest was computed and refused (it predicted no landing:
+    #: :func:`~.spline_replan.replan_sech`)
+    tail_refused: bool = False
 
 
 def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,

@@ -417,7 +417,8 @@ def replan_sech(reference: SechTrajectory, x: Sequence[float], t: float, q2_goal
     Gauss-Newton iterations left 0.37, 12 left 4.7e-5). The tail is taken only when it
     predicts a landing (|r|₁ ≤ ``tail_lands``): one that merely predicts less can be a local
     minimum the later tail re-plans never leave (a pair under +10 % l2 then ended 0.2 rad/s
-    off, where the sech re-plans alone left 0.11 rad). Counts of both.
+    off, where the sech re-plans alone left 0.11 rad); a refused tail sets ``tail_refused``
+    on the sech result. Counts of both.
     """
     res = refine_trajectory(reference, x, t, q2_goal, robot, p2, d2, **(sech or {}), **kwargs)
     ta = float(t if kwargs.get('t_apply') is None else kwargs['t_apply'])
@@ -429,7 +430,7 @@ def replan_sech(reference: SechTrajectory, x: Sequence[float], t: float, q2_goal
                        latest_end=latest_end, **more)
     if tail.improved and tail.k <= tail_lands:
         return replace(tail, k_before=res.k_before, **_costs(tail, res))
-    return replace(res, **_costs(tail, res))
+    return replace(res, tail_refused=True, **_costs(tail, res))
 
 
 _WARM: list = []

@@ -152,3 +152,30 @@ def test_a_sech_move_the_pulses_cannot_land_gets_a_tail_of_the_whole_rest():
     assert isinstance(res.trajectory, TailSpline) and root(res.trajectory).tf == pytest.approx(
         sech_only.trajectory.tf)                        # its head: the re-planned pulses
     assert res.peak <= BOUND * 1.001 and res.simulations > sech_only.simulations
+
+
+def test_a_refused_whole_rest_tail_backs_off_doubling(plan):
+    """After a whole-rest tail was refused (it predicted no landing) none is tried for
+    ``sech_tail_retry_s``, then twice that, ...: with every sech re-plan above
+    ``sech_tail_above`` = 0 and a landing no tail can predict (``tail_above`` = 1e-12), the
+    refused tails of 2 s of re-plans (every 0.25 s) come at 0, 0.5 and 1.5 s only."""
+    ref = plan.trajectory(SWITCH[0])
+    params = replace(CorrectionParams(mode='corrected', identify_coupling=False),
+                     sech_tail_above=0.0, tail_above=1e-12, sech_tail_retry_s=0.5)
+    ctl = TwoStageController(ROBOT, GAINS, hold_s=HOLD_S)
+    corr = Corrector(ROBOT, GAINS, params)
+    ctl.start(SWITCH[0], Q2D, 0.0)
+    ctl.update(0.0, SWITCH)
+    assert ctl.accept_trajectory(ref, plan.q2_goal, 0.0)
+    x = SWITCH.copy()
+    for k in range(2001):
+        t = k * 1e-3
+        ctl.update(t, x)
+        corr.step(ctl, t, x)
+        tau = float(np.clip(ctl.force(t, x), -BOUND, BOUND))
+        x = rk4_step(x, t, 1e-3, lambda _t, _x, tau=tau: tau, ROBOT)
+    times = [round(t, 3) for t, _ in corr.history]
+    refused = [round(t, 3) for t, r in corr.history if r.tail_refused]
+    assert times == [0.25 * i for i in range(9)], times
+    assert refused == [0.0, 0.5, 1.5], refused
+    assert isinstance(ctl.trajectory, SechTrajectory)   # no tail was taken
