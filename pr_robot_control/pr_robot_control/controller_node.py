@@ -49,7 +49,9 @@ plan whose slider reference leaves the range is refused (PLAN_FAILED).
 
 Safety: during a move, no joint_states for ``node.joint_state_timeout_s`` (wall) → SAFE stage,
 zero force published, reported on status and as the goal's result (realtime: detected at the
-next control tick; lockstep: by the watchdog, every min(0.1, timeout/4) s); no plan within
+next control tick; lockstep: by the watchdog, every min(0.1, timeout/4) s, counted from the
+later of the last sample and the controller's last answer, since a lockstep simulator steps
+only on an answer and a re-plan inside the control callback is no silence); no plan within
 ``node.plan_timeout_s`` (wall) → FAILED (q1 held); a stage 1
 that never meets eq. (19) within ``controller.stage1_timeout_s`` → FAILED with the measured
 miss (docs/reliability.md). The force bound ``limits.max_effort_n`` (shared ``/**`` section)
@@ -289,6 +291,10 @@ class ControllerNode(Node):
         self._last_rx = time.monotonic()       # wall time of the last sample received
         self._last_watchdog = self._last_rx     # wall time of the last watchdog tick
         self._last_new_rx = self._last_rx      # ... of the last sample with a new stamp
+        #: wall time of the last answer published: in lockstep the simulator sends its next
+        #: sample only after it, so silence and stalls count from it (a re-plan computed
+        #: inside the control callback is no silence of the simulator)
+        self._answered_at = self._last_rx
         self._prev_ns: Optional[int] = None    # stamp of the previous new sample
         self.malformed = 0                     # joint_states payloads dropped (not CDR)
         self.rejected_goals = 0                # move_to goals refused at arrival
@@ -541,6 +547,7 @@ class ControllerNode(Node):
         self._tau = tau
         # serialized directly (~1 us; building and serializing the message costs ~30 us)
         self._cmd_pub.publish(effort_command_cdr(self._tau))
+        self._answered_at = time.monotonic()
         self._report(t, x, before)
 
     def _report(self, t: float, x: np.ndarray, before: Stage) -> None:
@@ -705,8 +712,9 @@ class ControllerNode(Node):
             self._last_rx = now
             return
         before = core.stage
-        silent = now - self._last_rx
-        stalled = now - self._last_new_rx
+        since = self._answered_at if self.lockstep else -math.inf
+        silent = now - max(self._last_rx, since)
+        stalled = now - max(self._last_new_rx, since)
         if (self.lockstep and self._held is None and self._start is None
                 and stalled > self.params.stall_timeout_s
                 and silent <= self.params.joint_state_timeout_s):

@@ -10,6 +10,7 @@ by parameters, and the loss of joint_states (SAFE, zero force, reported).
 import math
 
 import numpy as np
+from pr_robot_control.stages import Stage
 import pytest
 
 # The graphs run in wall time with 60 s waits; those of a test whose verdict hangs on a wall
@@ -228,6 +229,35 @@ def test_bad_joint_states_are_dropped_and_nan_goes_safe(graph, spin_until):
     assert [m for m in graph.status if m.stage == S.STAGE_SAFE][0].reason == \
         'non-finite state measured'
     assert graph.commands[-1].data[0] == 0.0
+
+
+def test_lockstep_silence_counts_from_the_last_answer(graph, spin_until):
+    """In lockstep the simulator steps only on an answer: a re-plan inside the control
+    callback (0.25 s here, under a 0.3 s timeout) followed by a slow simulator reply (0.2 s)
+    is no loss of joint_states; 0.45 s of silence after the answer is. The watchdog is called
+    directly, with the times set, so no wall window decides the verdict."""
+    from dataclasses import replace
+    import time
+
+    from pr_robot_msgs.msg import ControllerStatus as S
+
+    _send_goal(graph, spin_until, [])
+    assert spin_until(graph.executor, lambda: S.STAGE_2 in graph.stages(), WAIT_S)
+    node = graph.controller
+    assert node.lockstep
+    node.params = replace(node.params, joint_state_timeout_s=0.3)
+    now = time.monotonic()
+    node._last_watchdog = now - 0.05   # the watchdog itself ran: the executor was not blocked
+    node._last_rx = now - 0.45         # the sample: 0.25 s of re-plan, then the answer
+    node._answered_at = now - 0.2
+    node._on_watchdog()
+    assert node.core.stage is not Stage.SAFE, node.core.reason
+    now = time.monotonic()
+    node._last_watchdog = now - 0.05
+    node._answered_at = now - 0.45     # answered long ago, nothing since: the sim is gone
+    node._last_rx = now - 0.7
+    node._on_watchdog()
+    assert node.core.stage is Stage.SAFE and 'joint_states lost' in node.core.reason
 
 
 def _lossy_planner_cls():
