@@ -162,9 +162,10 @@ class CorrectionParams:
         'doc': 's, direct moves: no re-plan takes effect later than this before the end of '
                'the reference (and no tail is shorter)', 'range': (1e-3, 100.0)})
     tail_max_factor: float = field(default=3.0, metadata={
-        'doc': 'tails never end stage 2 later than this × the planned stage-2 duration (without '
-               'it, tails under ±10 % plant error stretched a 12 s stage 2 to 176 s and still '
-               'missed)', 'range': (1.0, 100.0)})
+        'doc': 'no re-plan (tail or sech) ends stage 2 later than this × the planned stage-2 '
+               'duration (without it, tails under ±10 % plant error stretched a 12 s stage 2 to '
+               '176 s and still missed, and noisy sech re-plans lengthened one to 231 s)',
+        'range': (1.0, 100.0)})
     sech_tail: bool = field(default=True, metadata={
         'doc': 'sech moves: after the horizon of stop_fraction, re-plan the rest of stage 2 '
                'as a B-spline tail (as direct moves do) where the sech reference predicts an '
@@ -251,6 +252,7 @@ class Corrector:
         self.history: list[tuple[float, RefineResult]] = []
         self._t0 = math.nan
         self._next = math.nan
+        self._planned_tf = math.inf
         self._est: Optional[FloatArray] = None
         self._est_t = math.nan   # time of the sample last blended into _est
         self._pending: Optional[tuple[float, Any]] = None   # (t_apply, result or Future)
@@ -423,6 +425,8 @@ class Corrector:
             self._pending = None
             self._submitted = 0
             self._backoff()
+            #: s, the planned stage 2 (the cap tail_max_factor is a multiple of it)
+            self._planned_tf = float(root(ctl.trajectory).tf)
         tt = t - self._t0
         if self._pending is not None and tt >= self._pending[0] - 1e-9:
             due = self._pending[1]
@@ -475,7 +479,7 @@ class Corrector:
                           # a sech move's tail only where its reference predicts a miss
                           skip_below=p.tail_above if isinstance(
                               root(traj), SechTrajectory) else 0.0,
-                          latest_end=p.tail_max_factor * root(traj).tf)
+                          latest_end=p.tail_max_factor * self._planned_tf)
         else:   # the sech parameters; where they cannot land the plant, a tail of the rest
             refine = replan_sech
             args = (traj, est.copy(), tt, ctl.q2_goal, self.robot, g.p2, g.d2, g.p1, g.d1,
@@ -488,7 +492,7 @@ class Corrector:
                                          else math.inf),
                           tail_lands=p.tail_above,
                           tail_spans=p.tail_spans, tail_min_s=p.tail_min_s,
-                          latest_end=p.tail_max_factor * traj.tf)
+                          latest_end=p.tail_max_factor * self._planned_tf)
         self._next = tt + max(p.replan_period_s, self.latency)
         if hold and self.executor is not None:
             self._pending = (ta, self.executor.submit(refine, *args, **kwargs))

@@ -198,7 +198,8 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
                       tol: float = 1e-6, max_iter: int = 6, max_step: float = 0.3,
                       min_pulse_s: float = 2.0, b_limit: float = 3.0,
                       plant: Optional[RobotParams] = None,
-                      effort_limit: float = 0.0, at_rest: bool = True) -> RefineResult:
+                      effort_limit: float = 0.0, at_rest: bool = True,
+                      tf_max: float = math.inf) -> RefineResult:
     """
     Re-plan the trajectory's ``free`` parameters from the measured state ``x`` at time ``t``.
 
@@ -207,7 +208,9 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
     units of 1 m / 1 s, each at most ``max_step`` long, step halving until |r|₁ drops. The
     new parameters apply from ``t_apply`` (default ``t``). Constraints: tm > ``t_apply``
     when tm is free, pulses ≥ ``min_pulse_s``, tf > t_apply + ``min_pulse_s``·½, |B| ≤
-    ``b_limit``. Stops when |r|₁ ≤ ``tol``. Never raises for a failed solve: it returns the
+    ``b_limit``, tf ≤ ``tf_max`` when tf changes (the move's cap: under noise the (B2, tf)
+    re-plans of a pair lengthened tf by ~1.8 s per re-plan, 18 → 231 s, and the horizon with
+    it). Stops when |r|₁ ≤ ``tol``. Never raises for a failed solve: it returns the
     old trajectory with ``improved=False``. ``plant``: the model the shooting simulates
     (default ``robot``; the law always uses ``robot``). ``at_rest`` (default): r is the
     link's state once the hold has stopped the slider at q1d (:func:`rest_residuals`, with
@@ -247,6 +250,8 @@ def refine_trajectory(trajectory: SechTrajectory, x: Sequence[float], t: float,
         if tm < min_pulse_s or tf - tm < min_pulse_s:
             return False
         if 'tm' in free and tm <= t_apply and tm != trajectory.tm:
+            return False
+        if tf > tf_max and tf != trajectory.tf:
             return False
         return tf > t_apply + 0.5 * min_pulse_s
 

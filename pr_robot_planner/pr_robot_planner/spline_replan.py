@@ -420,7 +420,8 @@ def replan_sech(reference: SechTrajectory, x: Sequence[float], t: float, q2_goal
     off, where the sech re-plans alone left 0.11 rad); a refused tail sets ``tail_refused``
     on the sech result. Counts of both.
     """
-    res = refine_trajectory(reference, x, t, q2_goal, robot, p2, d2, **(sech or {}), **kwargs)
+    res = refine_trajectory(reference, x, t, q2_goal, robot, p2, d2, **(sech or {}),
+                            tf_max=latest_end, **kwargs)
     ta = float(t if kwargs.get('t_apply') is None else kwargs['t_apply'])
     if not res.k > tail_if_above or res.trajectory.tf - ta < tail_min_s:
         return res

@@ -179,3 +179,21 @@ def test_a_refused_whole_rest_tail_backs_off_doubling(plan):
     assert times == [0.25 * i for i in range(9)], times
     assert refused == [0.0, 0.5, 1.5], refused
     assert isinstance(ctl.trajectory, SechTrajectory)   # no tail was taken
+
+
+def test_the_sech_re_plans_obey_the_moves_cap(plan):
+    """replan_sech's ``latest_end`` bounds the re-planned tf too (the move's cap, correction.
+    tail_max_factor): from a link 50 mrad behind, 1 s after tm, the (B2, tf) re-plan wants a
+    later tf; capped at the reference's tf it keeps tf ≤ the cap (noisy re-plans of a pair had
+    lengthened tf 18 → 231 s)."""
+    from pr_robot_planner.spline_replan import replan_sech
+    ref = plan.trajectory(SWITCH[0])
+    t = round(ref.tm + 1.0, 3)
+    x = _state_at(ref, t, ROBOT) + np.array([0.0, -0.05, 0.0, 0.0])
+    kw = dict(max_effort=BOUND, period=1e-3, effort_limit=BOUND,
+              sech=dict(free=('b2', 'tf'), at_rest=True))
+    args = (ref, x, t, plan.q2_goal, ROBOT, GAINS.p2, GAINS.d2, GAINS.p1, GAINS.d1, HOLD_S)
+    free = replan_sech(*args, **kw)
+    capped = replan_sech(*args, latest_end=ref.tf, **kw)
+    assert free.improved and free.trajectory.tf > ref.tf + 0.5, free.trajectory.tf
+    assert capped.trajectory.tf <= ref.tf + 1e-12, capped.trajectory.tf
