@@ -14,7 +14,8 @@ state, with the controller's sampling and the full 4-state model included
   tm + ``stop_fraction``·(tf − tm): (B2, tf), from the state measured at that tick (where a
   re-plan still predicts an end-of-hold miss above ``sech_tail_above``, the two pulses
   cannot land this plant: then a tail of the whole rest, below, if it predicts a landing;
-  after a refused one, none for ``sech_tail_retry_s``, doubled after each refusal);
+  after ``sech_tail_free_tries`` refused ones, none for ``sech_tail_retry_s``, doubled after
+  each further refusal);
 * after that horizon (``sech_tail``, the default), every ``replan_period_s`` until
   ``tail_min_s`` before the end, where the tracked reference predicts an end-of-hold miss
   |r|₁ above ``tail_above``: the rest of stage 2 as a fresh B-spline tail of free duration
@@ -175,10 +176,15 @@ class CorrectionParams:
                'still predicts a larger end-of-hold miss |r|1 is followed by a tail of the '
                'whole rest of stage 2 (the two pulses cannot land this plant)',
         'range': (0.0, 1e3)})
+    sech_tail_free_tries: int = field(default=4, metadata={
+        'doc': 'sech moves: after each of the first this many refused tails of the whole rest '
+               'the next re-plan tries again (the state has moved on: pair15 under -10 % l2 '
+               'landed on the second try, 0.25 s after the first); then sech_tail_retry_s',
+        'range': (0, 1000)})
     sech_tail_retry_s: float = field(default=0.5, metadata={
-        'doc': 's (trajectory clock), sech moves: after a tail of the whole rest was refused '
-               '(it predicted no landing) none is tried for this long, doubled after each '
-               'refusal (under noise they were tried every re-plan at up to 45 s each)',
+        'doc': 's (trajectory clock), sech moves: after sech_tail_free_tries refused tails of '
+               'the whole rest none is tried for this long, doubled after each further refusal '
+               '(under noise they were tried every re-plan at up to 45 s each)',
         'range': (0.0, 1e3)})
     fallback: bool = field(default=True, metadata={
         'doc': 'where the sech plan at the switch fails (e.g. no two-pulse motion within the '
@@ -269,7 +275,11 @@ class Corrector:
         if refused_at is None:
             self._tail_not_before = 0.0
             self._tail_wait = self.params.sech_tail_retry_s
+            self._tail_refusals = 0
             return
+        self._tail_refusals += 1
+        if self._tail_refusals <= self.params.sech_tail_free_tries:
+            return   # tried again at the next re-plan
         self._tail_not_before = refused_at + self._tail_wait
         self._tail_wait *= 2.0
 

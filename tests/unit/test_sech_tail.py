@@ -154,14 +154,18 @@ def test_a_sech_move_the_pulses_cannot_land_gets_a_tail_of_the_whole_rest():
     assert res.peak <= BOUND * 1.001 and res.simulations > sech_only.simulations
 
 
-def test_a_refused_whole_rest_tail_backs_off_doubling(plan):
-    """After a whole-rest tail was refused (it predicted no landing) none is tried for
-    ``sech_tail_retry_s``, then twice that, ...: with every sech re-plan above
-    ``sech_tail_above`` = 0 and a landing no tail can predict (``tail_above`` = 1e-12), the
-    refused tails of 2 s of re-plans (every 0.25 s) come at 0, 0.5 and 1.5 s only."""
+@pytest.mark.parametrize('free_tries, refused_at', [
+    (0, [0.0, 0.5, 1.5]), (4, [0.0, 0.25, 0.5, 0.75, 1.0, 1.5])])
+def test_a_refused_whole_rest_tail_backs_off_doubling(plan, free_tries, refused_at):
+    """After ``sech_tail_free_tries`` refused whole-rest tails (each predicted no landing)
+    none is tried for ``sech_tail_retry_s``, then twice that, ...: with every sech re-plan
+    above ``sech_tail_above`` = 0 and a landing no tail can predict (``tail_above`` = 1e-12),
+    the refused tails of 2 s of re-plans (every 0.25 s) come at 0, 0.5 and 1.5 s without free
+    tries; with 4, at the next re-plan after each of the first four refusals."""
     ref = plan.trajectory(SWITCH[0])
     params = replace(CorrectionParams(mode='corrected', identify_coupling=False),
-                     sech_tail_above=0.0, tail_above=1e-12, sech_tail_retry_s=0.5)
+                     sech_tail_above=0.0, tail_above=1e-12, sech_tail_retry_s=0.5,
+                     sech_tail_free_tries=free_tries)
     ctl = TwoStageController(ROBOT, GAINS, hold_s=HOLD_S)
     corr = Corrector(ROBOT, GAINS, params)
     ctl.start(SWITCH[0], Q2D, 0.0)
@@ -177,7 +181,7 @@ def test_a_refused_whole_rest_tail_backs_off_doubling(plan):
     times = [round(t, 3) for t, _ in corr.history]
     refused = [round(t, 3) for t, r in corr.history if r.tail_refused]
     assert times == [0.25 * i for i in range(9)], times
-    assert refused == [0.0, 0.5, 1.5], refused
+    assert refused == refused_at, refused
     assert isinstance(ctl.trajectory, SechTrajectory)   # no tail was taken
 
 
