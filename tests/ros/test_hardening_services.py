@@ -173,10 +173,12 @@ def test_malformed_move_to_requests_are_dropped_and_the_controller_still_serves(
         full = [HEADER + b'\xff' * (size - 4), HEADER + bytes(range(1, size - 3))]
         _send(probe, topic, type_name, _payloads(size - 1, 20) + full)
         print(f'{topic} ({type_name}): sent')
-    _spin_until(probe, lambda: False, 1.0)
+    # full-size goals decoded to goals and went through the goal checks (waited for: the
+    # samples are acknowledged by the controller's reader before its executor takes them, and
+    # a fixed 1 s was not enough beside another worker in a fresh-clone CI run)
+    assert _spin_until(probe, lambda: 'move_to goal rejected' in controller.output()), \
+        controller.output()[-2000:]
     _alive(controller)
-    # full-size goals decoded to goals and went through the goal checks
-    assert 'move_to goal rejected' in controller.output(), controller.output()[-2000:]
     # a valid goal is answered (accepted: the controller has no state yet, so it waits for its
     # first sample), its cancel is answered, and its result
     goal_future = probe.action.send_goal_async(MoveTo.Goal(q1_target=-0.3, q2_target=0.3))
