@@ -51,9 +51,6 @@ SUITE_TYPES = {
     'sim/status': 'pr_robot_msgs/msg/SimStatus',
     '/clock': 'rosgraph_msgs/msg/Clock',
 }
-#: The suite's topics whose publishers are transient local (pr_controller's traced writers):
-#: pre-subscribed transient local, so a late match still delivers the writer's history.
-SUITE_LATCHED = ('effort_controller/commands', 'controller/status')
 #: Parameter-file sections copied into ``custom_data``.
 RUN_SECTIONS = ('/**', 'pr_sim', 'pr_planner', 'pr_controller')
 
@@ -177,7 +174,6 @@ def main(args: list[str] | None = None) -> int:
                             all_topics=p.all, exclude=p.exclude or None,
                             custom_data=run_custom_data(p), poll_period_s=p.poll_period_s,
                             qos_depth=p.qos_depth, topic_types=SUITE_TYPES,
-                            latched_topics=SUITE_LATCHED,
                             chunk_size=p.chunk_size,
                             flush_period_s=p.flush_period_s, lockstep_pairing=p.lockstep)
         node.get_logger().info(

@@ -127,11 +127,6 @@ class Recorder:
         ``{name: type}``: named topics whose name is, or ends with ``/`` + , a key are
         subscribed to at once, before any publisher exists (``joint_states`` matches
         ``/r1/joint_states``); the graph poll still adapts the QoS to the publishers.
-    latched_topics
-        Names (matched as ``topic_types`` keys are) of pre-subscribed topics whose publishers
-        are known to be transient local: their pre-subscription is transient local too, so the
-        publisher's history reaches the bag even when that publisher matches the recorder
-        late (the graph poll still adapts the QoS if a publisher turns out volatile).
     lockstep_pairing
         Count the messages the bag misses by lockstep pairing (:mod:`pr_robot_bag.loss`) and
         write the figures into it at close; only meaningful when the graph runs in lockstep.
@@ -148,7 +143,7 @@ class Recorder:
                  custom_data: dict[str, Any] | None = None, poll_period_s: float = 0.5,
                  qos_depth: int = DEFAULT_QOS_DEPTH,
                  topic_types: dict[str, str] | None = None, lockstep_pairing: bool = False,
-                 latched_topics: Iterable[str] = (), **writer_kwargs: Any) -> None:
+                 **writer_kwargs: Any) -> None:
         self._node = node
         self._pairing = bag_loss.LockstepPairing() if lockstep_pairing else None
         self._topics = {node.resolve_topic_name(t) for t in (topics or [])}
@@ -176,12 +171,10 @@ class Recorder:
         # Topics named with a known type are subscribed now (reliable, volatile), so DDS matches
         # them the moment a publisher appears instead of at the next graph poll: a lockstep
         # move starts stepping at once and the first second would otherwise be missed.
-        latched = {name: name for name in latched_topics}
         for topic in sorted(self._topics):
             type_name = known_type(topic, topic_types or {})
             if type_name and self.wanted(topic):
-                self._subscribe(topic, type_name, [],
-                                latched=known_type(topic, latched) is not None)
+                self._subscribe(topic, type_name, [])
         # wall (steady) clock: a sim-time timer would not fire before the first /clock
         self._timer = node.create_timer(poll_period_s, self._on_timer,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -201,8 +194,7 @@ class Recorder:
             return True
         return bool(self._regex is not None and self._regex.search(topic))
 
-    def _subscribe(self, topic: str, type_name: str, offers: list[QoSProfile],
-                   latched: bool = False) -> bool:
+    def _subscribe(self, topic: str, type_name: str, offers: list[QoSProfile]) -> bool:
         try:
             cls = message_class(type_name)
         except (ImportError, ValueError) as exc:
@@ -211,9 +203,7 @@ class Recorder:
             return False
         qos = adapted_qos(offers, self._depth) if offers else QoSProfile(
             history=HistoryPolicy.KEEP_LAST, depth=self._depth,
-            reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
-            else DurabilityPolicy.VOLATILE)
+            reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
         old = self._subs.pop(topic, None)
         if old is not None:
             self._node.destroy_subscription(old)

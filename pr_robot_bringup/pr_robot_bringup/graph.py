@@ -286,6 +286,26 @@ def logged_topics(log_path: Path, marker: str) -> set[str]:
             for topic in message[len(marker):].split()}
 
 
+def logged_counts(log_dir: Path, marker: str) -> dict[str, int]:
+    """``{topic: n}`` from the latest log line per topic, over every ``*.log`` of ``log_dir``,
+    whose message starts with ``marker`` and names ``topic=n`` pairs (the nodes'
+    ``subscribers matched: /joint_states=3 ...``)."""
+    latest: dict[str, tuple[float, int]] = {}
+    for path in sorted(Path(log_dir).glob('*.log')):
+        try:
+            text = path.read_text(errors='replace')
+        except OSError:
+            continue
+        for stamp, _, message in _LOG_LINE.findall(text):
+            if not message.startswith(marker):
+                continue
+            for pair in message[len(marker):].split():
+                topic, sep, n = pair.rpartition('=')
+                if sep and n.isdigit() and float(stamp) >= latest.get(topic, (-1.0, 0))[0]:
+                    latest[topic] = (float(stamp), int(n))
+    return {topic: n for topic, (_, n) in latest.items()}
+
+
 def ready_times(log_dir: Path, epoch0: float) -> dict[str, Any]:
     """
     When each node of a launch said it was ready, in s after ``epoch0`` (``time.time()``).

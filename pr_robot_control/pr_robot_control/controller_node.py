@@ -101,6 +101,7 @@ from pr_robot_planner.spline_trajectory import SplineTrajectory
 from pr_robot_runtime.ros_io import (
     TRACED_TOPIC_DEPTH,
     SpinSettings,
+    announce_subscribers,
     declare_schema,
     deserialize_or_none,
     effort_command_cdr,
@@ -117,7 +118,7 @@ from rclpy.clock import Clock, ClockType
 # GoalEvent for the one private call in _on_accepted (rclpy 7.1.6 exports it nowhere else)
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -322,14 +323,11 @@ class ControllerNode(Node):
         self._cancelling = False
 
         qos = QoSProfile(depth=10)
-        # recorded topics: a lagging reader loses nothing within the depth, and transient
-        # local: a recorder whose reader this writer matches late (a loaded machine: the
-        # first 0.35-0.55 s of a lockstep move's commands were lost) still gets them all
-        traced = QoSProfile(depth=TRACED_TOPIC_DEPTH,
-                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        traced = QoSProfile(depth=TRACED_TOPIC_DEPTH)   # recorded topics: a lagging reader
         self._cmd_pub = self.create_publisher(Float64MultiArray, 'effort_controller/commands',
                                               traced)
         self._status_pub = self.create_publisher(ControllerStatus, 'controller/status', traced)
+        announce_subscribers(self, (self._cmd_pub, self._status_pub))
         self._planner = self.create_client(PlanMove, 'plan_move')
         self.create_subscription(JointState, 'joint_states', self._on_joint_state, qos,
                                  raw=True)

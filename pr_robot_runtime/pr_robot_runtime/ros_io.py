@@ -204,6 +204,32 @@ def effort_from_command(msg: Float64MultiArray) -> tuple[Optional[float], str]:
 
 
 # --------------------------------------------------------------------------------- executors
+#: Start of the log line with which a node names its recorded writers' matched-subscription
+#: counts when one changes (``subscribers matched: /joint_states=3 /sim/status=2``): a
+#: launcher starts a recorded move only once every recorded writer has matched the
+#: subscriptions it sees, the recorder's among them (DDS matches the writer and the reader
+#: side separately; a writer that matched the recorder late lost it the first 0.55 s).
+SUBSCRIBERS_LINE = 'subscribers matched: '
+
+
+def announce_subscribers(node, publishers: Sequence[Any], period_s: float = 0.02) -> None:
+    """Log :data:`SUBSCRIBERS_LINE` with every publisher's ``get_subscription_count()``
+    whenever one changes; checked every ``period_s`` s of wall time."""
+    from rclpy.clock import Clock as RclClock, ClockType
+
+    last: dict[str, int] = {}
+
+    def check() -> None:
+        counts = {pub.topic_name: pub.get_subscription_count() for pub in publishers}
+        if counts != last:
+            last.clear()
+            last.update(counts)
+            node.get_logger().info(SUBSCRIBERS_LINE + ' '.join(
+                f'{topic}={n}' for topic, n in sorted(counts.items())))
+
+    node.create_timer(period_s, check, clock=RclClock(clock_type=ClockType.STEADY_TIME))
+
+
 def make_executor(kind: str = 'events', context=None):
     """
     Return the executor a node of the suite spins on: ``'events'`` or ``'single'``.

@@ -179,6 +179,7 @@ class SimNode(Node):
                                               QoSProfile(depth=JOINT_STATES_DEPTH))
         self._status_pub = self.create_publisher(
             SimStatus, 'sim/status', QoSProfile(depth=ros_io.TRACED_TOPIC_DEPTH))
+        ros_io.announce_subscribers(self, (self._js_pub, self._status_pub))
         self._own_clock = None
         if self._clock_pub is not None and self._time_source.ros_time_is_active:
             # use_sim_time and the sim drives the clock: its node clock follows what it

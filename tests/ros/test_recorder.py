@@ -300,6 +300,24 @@ def test_logged_topics_reads_the_matched_lines(tmp_path):
                                                 '/planner/plans'}
 
 
+def test_logged_counts_reads_each_writers_latest_count(tmp_path):
+    """The launcher's reader of the nodes' ``subscribers matched:`` lines: the latest count
+    per topic over every log of the launch (a later line wins, a count may drop)."""
+    from pr_robot_bringup.graph import logged_counts
+    from pr_robot_runtime.ros_io import SUBSCRIBERS_LINE
+
+    assert logged_counts(tmp_path, SUBSCRIBERS_LINE) == {}
+    (tmp_path / 'sim.log').write_text(
+        f'[INFO] [2.0] [pr_sim]: {SUBSCRIBERS_LINE}/joint_states=1 /sim/status=1\n'
+        f'[INFO] [2.5] [pr_sim]: {SUBSCRIBERS_LINE}/joint_states=3 /sim/status=2\n')
+    (tmp_path / 'controller.log').write_text(
+        f'[INFO] [2.2] [r1.pr_controller]: {SUBSCRIBERS_LINE}/r1/controller/status=2\n'
+        f'[INFO] [2.4] [r1.pr_controller]: {SUBSCRIBERS_LINE}/r1/controller/status=1\n'
+        '[INFO] [2.6] [r1.pr_controller]: controller ready\n')
+    assert logged_counts(tmp_path, SUBSCRIBERS_LINE) == {
+        '/joint_states': 3, '/sim/status': 2, '/r1/controller/status': 1}
+
+
 def test_drain_writes_what_is_queued_at_stop(ros_context, tmp_path, spin_until):
     """Messages queued while the executor did not run are written by the stop-time drain."""
     from pr_robot_bag.ros_recorder import Recorder

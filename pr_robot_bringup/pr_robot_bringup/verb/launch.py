@@ -42,8 +42,8 @@ import time
 from typing import Any, Optional
 
 from pr_robot_bringup.graph import (
-    NODES, Graph, check_node_sections, find_executable, logged_topics, ready_times,
-    write_params)
+    NODES, Graph, check_node_sections, find_executable, logged_counts, logged_topics,
+    ready_times, write_params)
 from pr_robot_bringup.inputs import bound, check_args, ranged_options
 from pr_robot_bringup.move_args import (
     add_move_arguments, check_move_args, default_duration, params_error, resolve_move)
@@ -425,6 +425,7 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
     record_path = None
     if not args.no_record:
         from pr_robot_bag.recorder_node import MATCHED_LINE, SUITE_TOPICS
+        from pr_robot_runtime.ros_io import SUBSCRIBERS_LINE
         record_path = args.record or _default_record_path(case)
         if os.path.lexists(record_path):
             raise RuntimeError(f'{record_path} exists; a bag is never overwritten '
@@ -506,6 +507,16 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
                 matched = logged_topics(graph.log_dir / 'record.log', MATCHED_LINE)
                 if not all(r.topic(t) in matched for r in robots for t in per_robot):
                     return False
+                # ... and every recorded writer must have matched the subscriptions the
+                # launcher sees, the recorder's among them: DDS matches the two sides apart
+                # (a CI run lost the first 0.55 s of commands after the recorder had matched)
+                counts = logged_counts(graph.log_dir, SUBSCRIBERS_LINE)
+                for r in robots:
+                    for t in per_robot:
+                        subs = node.get_subscriptions_info_by_topic(r.topic(t))
+                        if not _has_node(subs, 'pr_record') or counts.get(r.topic(t), -1) < len(
+                                subs):
+                            return False
             return True
 
         _wait(executor, ready, deadline_s, graph, 'the graph to come up')
