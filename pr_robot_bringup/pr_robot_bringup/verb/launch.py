@@ -57,6 +57,9 @@ from pr_robot_model.params import CORRECTION_MODES, LOOP_MODES as MODES, OBJECTI
 #: topic) and the longest it may take to write what is still queued when it is stopped (s).
 RECORD_QUEUE_DEPTH = 120_000
 RECORD_DRAIN_S = 60.0
+#: s a recorded launch waits, once everything else is up, for the recorded writers to match
+#: every subscription of the launch (the recorder's too); then it starts anyway, saying so
+WRITER_MATCH_WAIT_S = 10.0
 
 
 #: --objective choices: the paper's two-stage method or a direct move (issue 7).
@@ -476,6 +479,8 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             r.pause = node.create_client(SetBool, r.topic('pr_sim/pause'))
         deadline_s = 120.0
 
+        waited: dict[str, float] = {}   # when the recorded writers' match was first awaited
+
         def ready() -> bool:
             if not planner.service_is_ready():
                 return False
@@ -510,13 +515,27 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
                 # ... and every recorded writer must have matched the subscriptions the
                 # launcher sees, the recorder's among them: DDS matches the two sides apart
                 # (a CI run lost the first 0.55 s of commands after the recorder had matched)
+                # (only the launch's own nodes are counted: a stranger's subscription, e.g. a
+                # dead process's not yet expired or one with an incompatible QoS, may never
+                # match; a CI run waited for one until the deadline)
                 counts = logged_counts(graph.log_dir, SUBSCRIBERS_LINE)
+                ours = {'pr_record', 'pr_controller', 'pr_sim', node.get_name()}
+                short = []
                 for r in robots:
                     for t in per_robot:
-                        subs = node.get_subscriptions_info_by_topic(r.topic(t))
+                        subs = [i for i in node.get_subscriptions_info_by_topic(r.topic(t))
+                                if i.node_name in ours]
                         if not _has_node(subs, 'pr_record') or counts.get(r.topic(t), -1) < len(
                                 subs):
-                            return False
+                            short.append(r.topic(t))
+                if short:   # a bounded wait: then the move starts and the bag counts any loss
+                    waited.setdefault('since', time.monotonic())
+                    if time.monotonic() - waited['since'] < WRITER_MATCH_WAIT_S:
+                        return False
+                    print(f'pr-robot launch: warning: after {WRITER_MATCH_WAIT_S:g} s the '
+                          f'recorded writers of {", ".join(short)} have not matched every '
+                          'subscription; starting anyway (the bag counts what it misses)',
+                          file=sys.stderr, flush=True)
             return True
 
         _wait(executor, ready, deadline_s, graph, 'the graph to come up')
