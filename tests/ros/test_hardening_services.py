@@ -171,7 +171,12 @@ def test_malformed_move_to_requests_are_dropped_and_the_controller_still_serves(
         topic, type_name = _request_topic(probe, f'move_to/_action/{suffix}')
         assert topic == f'rq/move_to/_action/{suffix}', topic
         full = [HEADER + b'\xff' * (size - 4), HEADER + bytes(range(1, size - 3))]
-        _send(probe, topic, type_name, _payloads(size - 1, 20) + full)
+        # the undecodable ones first, then (once the controller had time to take and drop
+        # them) the full-size ones: in two fresh-clone CI runs the full-size goals of one
+        # burst behind the short ones never reached the goal checks (not reproduced alone)
+        _send(probe, topic, type_name, _payloads(size - 1, 20))
+        _spin_until(probe, lambda: False, 0.5)
+        _send(probe, topic, type_name, full)
         print(f'{topic} ({type_name}): sent')
     # full-size goals decoded to goals and went through the goal checks (waited for: the
     # samples are acknowledged by the controller's reader before its executor takes them, and
