@@ -24,7 +24,7 @@ import sys
 import time
 from typing import Any
 
-from pr_robot_runtime.ros_io import init_ros, spin_until_shutdown, stop_signal
+from pr_robot_runtime.ros_io import announce_changes, init_ros, spin_until_shutdown, stop_signal
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -209,19 +209,11 @@ def main(args: list[str] | None = None) -> int:
 
 
 def announce_matches(node: Node, recorder: Recorder) -> None:
-    """Log each recorded topic once, when its first publisher has matched (:data:`MATCHED_LINE`);
-    checked every :data:`MATCH_CHECK_S` s of wall time."""
-    from rclpy.clock import Clock, ClockType
-
-    announced: set[str] = set()
-
-    def check() -> None:
-        new = [t for t in recorder.matched_topics() if t not in announced]
-        if new:
-            announced.update(new)
-            node.get_logger().info(MATCHED_LINE + ' '.join(new))
-
-    node.create_timer(MATCH_CHECK_S, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    """Log the recorded topics with a matched publisher (:data:`MATCHED_LINE`) whenever that
+    set changes; checked every :data:`MATCH_CHECK_S` s of wall time."""
+    announce_changes(node, lambda: (MATCHED_LINE + ' '.join(sorted(topics))
+                                    if (topics := recorder.matched_topics()) else ''),
+                     MATCH_CHECK_S)
 
 
 def drain(executor: Any, context: Any, recorder: Recorder, max_s: float,

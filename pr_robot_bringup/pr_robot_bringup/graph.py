@@ -275,15 +275,23 @@ _LOG_LINE = re.compile(r'^\[\w+\] \[(\d+\.\d+)\] \[(?:[\w.]*\.)?(pr_\w+)\]: (.*)
 _WARM_UP = re.compile(r'warm-up plan took ([\d.]+) s')
 
 
+def _marked_lines(paths, marker: str):
+    """``(stamp s, words)`` of every log line in ``paths`` whose message starts with
+    ``marker`` (the words after it); a log not written yet is skipped."""
+    for path in paths:
+        try:
+            text = Path(path).read_text(errors='replace')
+        except OSError:
+            continue
+        for stamp, _, message in _LOG_LINE.findall(text):
+            if message.startswith(marker):
+                yield float(stamp), message[len(marker):].split()
+
+
 def logged_topics(log_path: Path, marker: str) -> set[str]:
     """Topics named in the log lines of ``log_path`` whose message starts with ``marker``
     (``pr_record``'s ``matched publishers: /a /b``); empty if there is no log yet."""
-    try:
-        text = Path(log_path).read_text(errors='replace')
-    except OSError:
-        return set()
-    return {topic for _, _, message in _LOG_LINE.findall(text) if message.startswith(marker)
-            for topic in message[len(marker):].split()}
+    return {topic for _, words in _marked_lines([log_path], marker) for topic in words}
 
 
 def logged_counts(log_dir: Path, marker: str) -> dict[str, int]:
@@ -291,18 +299,11 @@ def logged_counts(log_dir: Path, marker: str) -> dict[str, int]:
     whose message starts with ``marker`` and names ``topic=n`` pairs (the nodes'
     ``subscribers matched: /joint_states=3 ...``)."""
     latest: dict[str, tuple[float, int]] = {}
-    for path in sorted(Path(log_dir).glob('*.log')):
-        try:
-            text = path.read_text(errors='replace')
-        except OSError:
-            continue
-        for stamp, _, message in _LOG_LINE.findall(text):
-            if not message.startswith(marker):
-                continue
-            for pair in message[len(marker):].split():
-                topic, sep, n = pair.rpartition('=')
-                if sep and n.isdigit() and float(stamp) >= latest.get(topic, (-1.0, 0))[0]:
-                    latest[topic] = (float(stamp), int(n))
+    for stamp, words in _marked_lines(sorted(Path(log_dir).glob('*.log')), marker):
+        for pair in words:
+            topic, sep, n = pair.rpartition('=')
+            if sep and n.isdigit() and stamp >= latest.get(topic, (-1.0, 0))[0]:
+                latest[topic] = (stamp, int(n))
     return {topic: n for topic, (_, n) in latest.items()}
 
 

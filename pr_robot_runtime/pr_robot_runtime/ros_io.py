@@ -212,22 +212,29 @@ def effort_from_command(msg: Float64MultiArray) -> tuple[Optional[float], str]:
 SUBSCRIBERS_LINE = 'subscribers matched: '
 
 
-def announce_subscribers(node, publishers: Sequence[Any], period_s: float = 0.02) -> None:
-    """Log :data:`SUBSCRIBERS_LINE` with every publisher's ``get_subscription_count()``
-    whenever one changes; checked every ``period_s`` s of wall time."""
+def announce_changes(node, describe: Callable[[], str], period_s: float = 0.02) -> None:
+    """Log ``describe()`` whenever it is not empty and differs from the line last logged;
+    checked every ``period_s`` s of steady (wall) time. The launcher reads these lines to learn
+    what DDS has matched (:data:`SUBSCRIBERS_LINE`, the recorder's ``MATCHED_LINE``)."""
     from rclpy.clock import Clock as RclClock, ClockType
 
-    last: dict[str, int] = {}
+    last = ['']
 
     def check() -> None:
-        counts = {pub.topic_name: pub.get_subscription_count() for pub in publishers}
-        if counts != last:
-            last.clear()
-            last.update(counts)
-            node.get_logger().info(SUBSCRIBERS_LINE + ' '.join(
-                f'{topic}={n}' for topic, n in sorted(counts.items())))
+        line = describe()
+        if line and line != last[0]:
+            last[0] = line
+            node.get_logger().info(line)
 
     node.create_timer(period_s, check, clock=RclClock(clock_type=ClockType.STEADY_TIME))
+
+
+def announce_subscribers(node, publishers: Sequence[Any], period_s: float = 0.02) -> None:
+    """Log :data:`SUBSCRIBERS_LINE` with every publisher's ``get_subscription_count()``
+    whenever one changes (:func:`announce_changes`)."""
+    announce_changes(node, lambda: SUBSCRIBERS_LINE + ' '.join(
+        f'{pub.topic_name}={pub.get_subscription_count()}'
+        for pub in sorted(publishers, key=lambda pub: pub.topic_name)), period_s)
 
 
 def make_executor(kind: str = 'events', context=None):

@@ -139,7 +139,13 @@ def test_two_namespaced_robots_share_one_planner_and_are_recorded(ros_env, tmp_p
     # issue 13: the move misses q2 by ~3e-3 rad (see above): exit 1 then, with the code
     assert run.returncode == (0 if out['success'] else 1), run.stderr[-3000:]
     assert out['success'] == all(r['success'] for r in out['robots'])
-    assert {r['error_code'] for r in out['robots']} <= {0, -5}
+    # a fault (-12) is a failure of the graph, not of the move: the reasons and the nodes'
+    # fault lines say which input was lost
+    faults = [line for log in sorted((tmp_path / 'logs').glob('*.log'))
+              for line in log.read_text(errors='replace').splitlines()
+              if 'fault' in line or 'SAFE' in line or 'lost' in line]
+    assert {r['error_code'] for r in out['robots']} <= {0, -5}, \
+        ([(r['robot'], r['error_code'], r.get('reason')) for r in out['robots']], faults[-20:])
     assert [r['robot'] for r in out['robots']] == ['/r1', '/r2']
     finals = [r['final']['state'] for r in out['robots']]
     assert finals[0] == finals[1], 'same move, same seed, same arithmetic'
