@@ -47,11 +47,13 @@ non-finite force (never published) or a lockstep simulator that only re-sends an
 state (``node.stall_timeout_s``) is a fault: SAFE, zero force, the goal aborted with FAULT; a
 plan whose slider reference leaves the range is refused (PLAN_FAILED).
 
-Safety: during a move, no joint_states for ``node.joint_state_timeout_s`` (wall) → SAFE stage,
-zero force published, reported on status and as the goal's result (realtime: detected at the
-next control tick; lockstep: by the watchdog, every min(0.1, timeout/4) s, counted from the
-later of the last sample and the controller's last answer, since a lockstep simulator steps
-only on an answer and a re-plan inside the control callback is no silence); no plan within
+Safety: during a move, no joint_states for ``node.joint_state_timeout_s`` (wall; lockstep:
+``node.lockstep_timeout_s``) → SAFE stage, zero force published, reported on status and as the
+goal's result (realtime: detected at the next control tick; lockstep: by the watchdog, every
+min(0.1, timeout/4) s, counted from the later of the last sample and the controller's last
+answer, since a lockstep simulator steps only on an answer and a re-plan inside the control
+callback is no silence; nothing moves while it waits, so its limit is longer than the realtime
+one, which a loaded machine exceeded); no plan within
 ``node.plan_timeout_s`` (wall) → FAILED (q1 held); a stage 1
 that never meets eq. (19) within ``controller.stage1_timeout_s`` → FAILED with the measured
 miss (docs/reliability.md). The force bound ``limits.max_effort_n`` (shared ``/**`` section)
@@ -150,7 +152,12 @@ class ControllerNodeParams:
     rate_hz: float = field(default=1000.0, metadata={
         'doc': 'Hz, realtime mode: control rate (steady-clock timer)', 'range': (1.0, 1e5)})
     joint_state_timeout_s: float = field(default=1.0, metadata={
-        'doc': 's (wall), during a move: no joint_states this long -> SAFE, zero force',
+        'doc': 's (wall), realtime, during a move: no joint_states this long -> SAFE, zero '
+               'force', 'range': (1e-3, 3600.0)})
+    lockstep_timeout_s: float = field(default=5.0, metadata={
+        'doc': 's (wall), lockstep, during a move: no joint_states this long after the last '
+               'answer -> SAFE, zero force (the simulator steps only on an answer, so nothing '
+               'moves meanwhile; on a loaded machine a composed pair went over 1 s)',
         'range': (1e-3, 3600.0)})
     plan_timeout_s: float = field(default=30.0, metadata={
         'doc': 's (wall), no plan this long after stage 1 -> FAILED', 'range': (1e-3, 3600.0)})
@@ -340,7 +347,7 @@ class ControllerNode(Node):
             # replaced by the deadline loop when the console script spins (spin below)
             self._tick_timer = self.create_timer(1.0 / p.rate_hz, self._on_tick,
                                                  clock=self._wall)
-        self.create_timer(min(0.1, p.joint_state_timeout_s / 4.0), self._on_watchdog,
+        self.create_timer(min(0.1, self.silence_limit_s / 4.0), self._on_watchdog,
                           clock=self._wall)
         if p.start_on_launch:
             why = check_target(p.q1_target, p.q2_target, self.limits)
@@ -702,13 +709,22 @@ class ControllerNode(Node):
             self._answer(t, x, Stage.AWAIT_PLAN)
 
     # ----------------------------------------------------------------------------- watchdog
+    @property
+    def silence_limit_s(self) -> float:
+        """s (wall), the joint_states silence that is a loss during a move: node.
+        lockstep_timeout_s in lockstep (counted from the last answer), else node.
+        joint_state_timeout_s."""
+        p = self.params
+        return p.lockstep_timeout_s if self.lockstep else p.joint_state_timeout_s
+
     def _on_watchdog(self) -> None:
         core = self.core
         now = time.monotonic()
         last_tick, self._last_watchdog = self._last_watchdog, now
         if core.stage not in ACTIVE_STAGES:
             return
-        if now - last_tick > self.params.joint_state_timeout_s:
+        limit = self.silence_limit_s
+        if now - last_tick > limit:
             # this node's own executor was blocked (e.g. a kernel compiled on first use), not
             # the simulator silent: samples may be queued unread; measure silence afresh
             self._last_rx = now
@@ -719,15 +735,15 @@ class ControllerNode(Node):
         stalled = now - max(self._last_new_rx, since)
         if (self.lockstep and self._held is None and self._start is None
                 and stalled > self.params.stall_timeout_s
-                and silent <= self.params.joint_state_timeout_s):
+                and silent <= limit):
             # the simulator only re-sends a state we answered: our answer was refused or lost,
             # and no new sample will come (issue 16: a +inf command hung the graph this way)
             self._fault(f'joint_states stalled: no new sample for {stalled:.3f} s, only '
                         f're-sends (node.stall_timeout_s = {self.params.stall_timeout_s} s)')
             return
-        if silent > self.params.joint_state_timeout_s:
-            core.go_safe(f'joint_states lost for {silent:.3f} s '
-                         f'(timeout {self.params.joint_state_timeout_s} s)')
+        if silent > limit:
+            which = 'lockstep_timeout_s' if self.lockstep else 'joint_state_timeout_s'
+            core.go_safe(f'joint_states lost for {silent:.3f} s (node.{which} = {limit:g} s)')
             self._held = None
             self._tau = 0.0
             self._cmd_pub.publish(effort_command_msg(0.0))

@@ -8,7 +8,7 @@ hold, so a whole move takes seconds) on this run's isolated domain; the test pro
   controller's ``node.plan_timeout_s``, q1 is held; a restarted planner serves the first goal
   sent after it (a request lost to the restart is re-sent), which succeeds;
 * the simulator killed -9 during stage 2: the controller goes SAFE (zero force, reason on
-  status and in the goal's result) within ``node.joint_state_timeout_s`` plus its watchdog
+  status and in the goal's result) within ``node.lockstep_timeout_s`` plus its watchdog
   period; a restarted simulator and a new goal give a successful move.
 """
 
@@ -47,7 +47,7 @@ def _params(tmp_path, x0, sim=None, controller=None):
 
     path = tmp_path / 'params.yaml'
     ctl = {'controller.hold_s': 0.5, 'node.plan_seed': 3, 'node.plan_timeout_s': PLAN_TIMEOUT_S,
-           'node.joint_state_timeout_s': JS_TIMEOUT_S,
+           'node.joint_state_timeout_s': JS_TIMEOUT_S, 'node.lockstep_timeout_s': JS_TIMEOUT_S,
            # issue 13: these coarse 10 ms graphs end ~1e-2 rad off q2 after the short hold;
            # the tests are about faults, so their moves are judged with this tolerance
            'tolerance.q1_m': 0.05, 'tolerance.q2_rad': 0.05, 'tolerance.dq1_mps': 0.05,

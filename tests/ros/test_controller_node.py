@@ -14,7 +14,7 @@ from pr_robot_control.stages import Stage
 import pytest
 
 # The graphs run in wall time with 60 s waits; those of a test whose verdict hangs on a wall
-# window under a second (node.joint_state_timeout_s 0.3 s, node.plan_retry_s 0.5 s) are marked
+# window under a second (node.lockstep_timeout_s 0.3 s, node.plan_retry_s 0.5 s) are marked
 # serial (alone after the parallel pass), the others run on an xdist worker. (The whole module
 # was serial after 60 s waits ran out beside another worker at load 8-12.)
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(180)]
@@ -185,7 +185,7 @@ def test_cancel_holds_q1_and_reports(graph, spin_until):
 @pytest.mark.serial   # a sub-second wall window (see pytestmark)
 @pytest.mark.parametrize('graph', [{'controller_extra': {
     'node.start_on_launch': True, 'node.q1_target': TARGET[0], 'node.q2_target': TARGET[1],
-    'node.joint_state_timeout_s': 0.3}}], indirect=True)
+    'node.joint_state_timeout_s': 0.3, 'node.lockstep_timeout_s': 0.3}}], indirect=True)
 def test_start_by_parameters_and_lost_joint_states_go_safe(graph, spin_until):
     from pr_robot_msgs.msg import ControllerStatus as S
     from std_srvs.srv import SetBool
@@ -202,7 +202,8 @@ def test_start_by_parameters_and_lost_joint_states_go_safe(graph, spin_until):
     assert graph.commands[-1].data[0] == 0.0
 
 
-@pytest.mark.parametrize('graph', [{'controller_extra': {'node.joint_state_timeout_s': 60.0}}],
+@pytest.mark.parametrize('graph', [{'controller_extra': {'node.joint_state_timeout_s': 60.0,
+                                                         'node.lockstep_timeout_s': 60.0}}],
                          indirect=True)
 def test_bad_joint_states_are_dropped_and_nan_goes_safe(graph, spin_until):
     from pr_robot_msgs.msg import ControllerStatus as S
@@ -245,7 +246,7 @@ def test_lockstep_silence_counts_from_the_last_answer(graph, spin_until):
     assert spin_until(graph.executor, lambda: S.STAGE_2 in graph.stages(), WAIT_S)
     node = graph.controller
     assert node.lockstep
-    node.params = replace(node.params, joint_state_timeout_s=0.3)
+    node.params = replace(node.params, lockstep_timeout_s=0.3)
     now = time.monotonic()
     node._last_watchdog = now - 0.05   # the watchdog itself ran: the executor was not blocked
     node._last_rx = now - 0.45         # the sample: 0.25 s of re-plan, then the answer
@@ -258,6 +259,35 @@ def test_lockstep_silence_counts_from_the_last_answer(graph, spin_until):
     node._last_rx = now - 0.7
     node._on_watchdog()
     assert node.core.stage is Stage.SAFE and 'joint_states lost' in node.core.reason
+
+
+def test_lockstep_silence_is_judged_by_lockstep_timeout_not_the_realtime_one(graph,
+                                                                            spin_until):
+    """Lockstep: nothing moves while the simulator waits, so silence after an answer is a
+    loss only after node.lockstep_timeout_s (5 s shipped), not the realtime 1 s (a composed
+    pair on a loaded CI machine went SAFE at 1.1 s). Watchdog called with set times."""
+    import time
+
+    from pr_robot_msgs.msg import ControllerStatus as S
+
+    _send_goal(graph, spin_until, [])
+    assert spin_until(graph.executor, lambda: S.STAGE_2 in graph.stages(), WAIT_S)
+    node = graph.controller
+    p = node.params
+    assert node.lockstep and p.joint_state_timeout_s == 1.0 and p.lockstep_timeout_s == 5.0
+    now = time.monotonic()
+    node._last_watchdog = now - 0.05
+    node._answered_at = now - 1.5      # over the realtime limit, under the lockstep one
+    node._last_rx = node._last_new_rx = now - 1.6
+    node._on_watchdog()
+    assert node.core.stage is not Stage.SAFE, node.core.reason
+    now = time.monotonic()
+    node._last_watchdog = now - 0.05
+    node._answered_at = now - 5.5
+    node._last_rx = node._last_new_rx = now - 5.6
+    node._on_watchdog()
+    assert node.core.stage is Stage.SAFE
+    assert 'joint_states lost' in node.core.reason and 'lockstep_timeout_s' in node.core.reason
 
 
 def _lossy_planner_cls():
@@ -372,7 +402,7 @@ def test_a_move_outside_its_goal_tolerance_is_aborted_with_the_miss(graph, spin_
 
 
 @pytest.mark.serial   # a sub-second wall window (see pytestmark)
-@pytest.mark.parametrize('graph', [{'controller_extra': {'node.joint_state_timeout_s': 0.3}}],
+@pytest.mark.parametrize('graph', [{'controller_extra': {'node.lockstep_timeout_s': 0.3}}],
                          indirect=True)
 def test_a_fault_ends_the_goal_aborted_with_fault(graph, spin_until):
     from action_msgs.msg import GoalStatus

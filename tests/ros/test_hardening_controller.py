@@ -27,7 +27,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.timeout(120)]
 WAIT_S = 30.0
 DT = 0.01
 X0 = [0.1, 0.6, 0.0, 0.0]
-TIMEOUT_S = 0.5   # node.joint_state_timeout_s and node.stall_timeout_s of these graphs
+TIMEOUT_S = 0.5   # node.joint_state_timeout_s, lockstep_timeout_s, stall_timeout_s here
 
 
 def _config(node_name, **extra):
@@ -56,6 +56,7 @@ class Graph:
             'pr_sim', **{'sim.dt_s': DT, 'sim.x0': X0, 'sim.resend_period_s': 0.05}))
         self.controller = ControllerNode(context=context, parameter_overrides=_config(
             'pr_controller', **{'node.joint_state_timeout_s': TIMEOUT_S,
+                                'node.lockstep_timeout_s': TIMEOUT_S,
                                 'node.stall_timeout_s': TIMEOUT_S,
                                 'node.plan_timeout_s': 60.0}))
         self.probe = rclpy.create_node('controller_hardening_probe', context=context)
