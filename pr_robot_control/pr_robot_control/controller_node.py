@@ -157,7 +157,7 @@ class ControllerNodeParams:
     lockstep_timeout_s: float = field(default=5.0, metadata={
         'doc': 's (wall), lockstep, during a move: no joint_states this long after the last '
                'answer -> SAFE, zero force (the simulator steps only on an answer, so nothing '
-               'moves meanwhile; on a loaded machine a composed pair went over 1 s)',
+               'moves meanwhile; on a loaded machine a lockstep graph went over 1 s)',
         'range': (1e-3, 3600.0)})
     plan_timeout_s: float = field(default=30.0, metadata={
         'doc': 's (wall), no plan this long after stage 1 -> FAILED', 'range': (1e-3, 3600.0)})

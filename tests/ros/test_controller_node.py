@@ -264,8 +264,8 @@ def test_lockstep_silence_counts_from_the_last_answer(graph, spin_until):
 def test_lockstep_silence_is_judged_by_lockstep_timeout_not_the_realtime_one(graph,
                                                                             spin_until):
     """Lockstep: nothing moves while the simulator waits, so silence after an answer is a
-    loss only after node.lockstep_timeout_s (5 s shipped), not the realtime 1 s (a composed
-    pair on a loaded CI machine went SAFE at 1.1 s). Watchdog called with set times."""
+    loss only after node.lockstep_timeout_s (5 s shipped), not the realtime 1 s (a lockstep
+    graph on a loaded CI machine went SAFE at 1.1 s). Watchdog called with set times."""
     import time
 
     from pr_robot_msgs.msg import ControllerStatus as S
