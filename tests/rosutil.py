@@ -77,6 +77,10 @@ def apply_isolation(domain_id: int) -> None:
         os.environ.pop(name, None)
     os.environ.update(ROS_ISOLATION_ENV)
     os.environ['ROS_DOMAIN_ID'] = str(domain_id)
+    # the suite's Fast DDS profile (a user's profiles file is unset above), for the tests'
+    # in-process nodes too: the nodes' own init_ros sets the same (pr_robot_runtime/dds.py)
+    from pr_robot_runtime.dds import use_discovery_profile
+    use_discovery_profile()
 
 
 def wait_until(predicate: Callable[[], Any], timeout_s: float, poll_s: float = 0.02) -> bool:
@@ -232,6 +236,14 @@ def run_pr_robot(argv: Sequence[str], env: Mapping[str, str], timeout_s: float):
     """Run ``pr-robot ARGV`` of this venv with ``env``; return the CompletedProcess (text)."""
     return subprocess.run([PR_ROBOT, *argv], env=env, capture_output=True, text=True,
                           timeout=timeout_s, stdin=subprocess.DEVNULL)
+
+
+def json_out(run) -> Any:
+    """The JSON document on a ``pr-robot ... --json`` run's stdout; a run that printed none
+    fails the test with its exit code and the tail of its stderr (the launcher's reason)."""
+    import json
+    assert run.stdout.strip(), f'exit {run.returncode}, no JSON; stderr: {run.stderr[-3000:]}'
+    return json.loads(run.stdout)
 
 
 def json_numbers(a: Any, b: Any, path: str = ''):

@@ -232,8 +232,9 @@ class Recorder:
             if topic in self._skipped or not types or not self.wanted(topic):
                 continue
             known = topic in self._subs
-            if known and topic in self.writer.topics:
-                continue
+            rec = self.writer.topics.get(topic)
+            if known and rec is not None and rec.count > 0:
+                continue   # recording: its subscription stays as it is
             infos = self._node.get_publishers_info_by_topic(topic)
             if not infos:
                 continue  # only subscribers so far: wait for a publisher to learn the QoS
@@ -247,9 +248,12 @@ class Recorder:
                                                     f'{self._skipped[topic]}')
                     self._node.destroy_subscription(self._subs.pop(topic))
                     continue
+                # adapted again until its first message: a publisher that came or went since
+                # (e.g. a best-effort one; a stale volatile one gone, so a transient-local
+                # planner's plans are subscribed as such)
                 want = adapted_qos(offers, self._depth)
                 if (want.reliability, want.durability) != self._sub_qos[topic]:
-                    self._subscribe(topic, type_name, offers)  # e.g. a best-effort publisher
+                    self._subscribe(topic, type_name, offers)
                 self._register(topic, infos)
                 continue
             if self._subscribe(topic, type_name, offers):

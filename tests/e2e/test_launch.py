@@ -12,7 +12,7 @@ from pathlib import Path
 import sys
 
 import pytest
-from rosutil import PR_ROBOT, json_numbers, run_pr_robot
+from rosutil import PR_ROBOT, json_numbers, json_out, run_pr_robot
 
 pytestmark = [pytest.mark.e2e, pytest.mark.ros, pytest.mark.timeout(400)]
 
@@ -32,7 +32,7 @@ def test_launched_move_equals_the_offline_simulation(ros_env, tmp_path, graph_ki
     launch = run_pr_robot(['launch', *MOVE, *chosen, '--correction', 'paper', '--json',
                            '--record', str(bag),
                    '--log-dir', str(tmp_path / 'logs')], ros_env, 300)
-    graph = json.loads(launch.stdout)
+    graph = json_out(launch)
     assert graph['graph'] == graph_kind
     assert (tmp_path / 'logs' / ('pair.log' if graph_kind == 'composed' else 'sim.log')).is_file()
     timing = graph['timing']   # the launch's walls, measured separately (issue 15)
@@ -114,6 +114,8 @@ def test_run_starts_a_node_with_ros_args_and_it_ends_cleanly(ros_env, processes)
                             '-r', '__ns:=/run_test', '-p', 'sim.mode:=realtime'])
     assert node.wait_for_output('realtime at dt=0.001', 60.0), node.output()
     assert '[run_test.pr_sim]' in node.output()
+    # Fast DDS read the suite's discovery profile (pr_robot_runtime/dds.py) without complaint
+    assert 'XMLPARSER' not in node.output(), node.output()
     assert processes.stop(node) == 0, node.output()
 
 
@@ -124,7 +126,7 @@ def test_launch_exits_non_zero_when_the_move_fails(ros_env, tmp_path):
                 '--json', '--no-record', '--hold', '0.5', '--log-dir', str(tmp_path)],
                ros_env, 300)
     assert run.returncode == 1, run.stderr[-3000:]
-    summary = json.loads(run.stdout)
+    summary = json_out(run)
     assert not summary['success'] and summary['reason']
     assert summary['plan']['tf'] is None and summary['final']['state'] is None
 
@@ -135,7 +137,7 @@ def test_two_namespaced_robots_share_one_planner_and_are_recorded(ros_env, tmp_p
     bag = tmp_path / 'two.mcap'
     run = run_pr_robot(['launch', *MOVE, '--robots', '2', '--json', '--record', str(bag),
                 '--log-dir', str(tmp_path / 'logs')], ros_env, 300)
-    out = json.loads(run.stdout)
+    out = json_out(run)
     # issue 13: the move misses q2 by ~3e-3 rad (see above): exit 1 then, with the code
     assert run.returncode == (0 if out['success'] else 1), run.stderr[-3000:]
     assert out['success'] == all(r['success'] for r in out['robots'])

@@ -285,6 +285,37 @@ def test_matched_topics_name_a_topic_once_its_publisher_matched(ros_context, tmp
         rec.close()
 
 
+def test_a_topic_is_adapted_again_until_its_first_message(ros_context, tmp_path, spin_until):
+    """A volatile publisher seen first, gone, then a transient-local one: with nothing received
+    yet the subscription follows the publishers now there (transient local); before, a stale volatile stranger kept /planner/plans volatile and the
+    launcher waited for a transient-local subscription until its deadline."""
+    from pr_robot_bag.ros_recorder import Recorder
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from std_msgs.msg import Float64MultiArray
+
+    pub_node, rec_node, ex = _nodes(ros_context)
+    types = {'p': 'std_msgs/msg/Float64MultiArray'}
+    rec = Recorder(rec_node, tmp_path / 'p.mcap', topics=['p'], topic_types=types,
+                   poll_period_s=0.05)
+
+    def durability():
+        return [i.qos_profile.durability for i in rec_node.get_subscriptions_info_by_topic('/p')
+                if i.node_name == rec_node.get_name()]
+    try:
+        stale = pub_node.create_publisher(Float64MultiArray, 'p', QoSProfile(depth=5))
+        assert spin_until(ex, lambda: '/p' in rec.recorded_topics, 15.0)
+        assert durability() == [DurabilityPolicy.VOLATILE]
+        pub_node.destroy_publisher(stale)
+        latched = pub_node.create_publisher(Float64MultiArray, 'p', QoSProfile(
+            depth=5, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        assert spin_until(ex, lambda: durability() == [DurabilityPolicy.TRANSIENT_LOCAL],
+                          15.0), durability()
+        latched.publish(Float64MultiArray(data=[7.0]))
+        assert spin_until(ex, lambda: rec.received >= 1, 15.0)
+    finally:
+        rec.close()
+
+
 def test_logged_topics_reads_the_matched_lines(tmp_path):
     """The launcher's reader of pr_record's log: topics of every matched line, nothing else."""
     from pr_robot_bag.recorder_node import MATCHED_LINE

@@ -201,9 +201,10 @@ class RobotRun:
 
 
 def _wait(executor, predicate, timeout_s: float, graph: Graph, what: str,
-          check_s: float = 0.05) -> None:
+          check_s: float = 0.05, missing=None) -> None:
     """Spin until ``predicate()``; check it (and the processes) every ``check_s`` s only,
-    since each spin_once runs one callback and the trace arrives at thousands per second."""
+    since each spin_once runs one callback and the trace arrives at thousands per second.
+    ``missing()``, if given, says what was still awaited when the wait timed out."""
     deadline = time.monotonic() + timeout_s
     next_check = 0.0
     while True:
@@ -215,7 +216,8 @@ def _wait(executor, predicate, timeout_s: float, graph: Graph, what: str,
             if graph.dead():
                 raise RuntimeError(f'while waiting for {what}: process ended: {graph.dead()}')
             if now > deadline:
-                raise RuntimeError(f'timed out after {timeout_s:.0f} s waiting for {what}')
+                still = f' ({missing()})' if missing is not None and missing() else ''
+                raise RuntimeError(f'timed out after {timeout_s:.0f} s waiting for {what}{still}')
             next_check = now + check_s
         executor.spin_once(timeout_sec=0.02)
 
@@ -456,8 +458,10 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             print('pr-robot launch: pr_record is not installed; not recording', file=sys.stderr)
     args.clock.mark('processes')
 
+    from pr_robot_runtime.dds import use_discovery_profile
     from rclpy.signals import SignalHandlerOptions
     # no rclpy signal handlers: Ctrl-C is a KeyboardInterrupt here, handled by run_launch
+    use_discovery_profile()   # as its nodes (init_ros): re-announced every 0.25 s
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(f'pr_robot_launch_{os.getpid()}')
     executor = make_executor('events')
@@ -481,37 +485,61 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
 
         waited: dict[str, float] = {}   # when the recorded writers' match was first awaited
 
+        awaited = ['']   # what ready() found missing last (the timeout's message)
+
+        def not_yet(what: str) -> bool:
+            awaited[0] = what
+            return False
+
         def ready() -> bool:
             if not planner.service_is_ready():
-                return False
+                return not_yet('the /plan_move service')
             # each plan is published once: the recorder must have re-subscribed planner/plans
             # as transient local (it adapts to the planner's offer), so a late data-level match
             # still delivers the plan and no volatile reader of its is left to double it
+            # (a bounded wait too: the recorder adapts to every publisher, as rosbag2 does, so
+            # a volatile stranger on /planner/plans keeps it volatile; a parallel test run
+            # had one for minutes and the launch waited until its 120 s deadline)
             if record_path is not None and not any(
                     i.node_name == 'pr_record'
                     and i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
                     for i in node.get_subscriptions_info_by_topic('/planner/plans')):
-                return False
+                waited.setdefault('latched', time.monotonic())
+                if time.monotonic() - waited['latched'] < WRITER_MATCH_WAIT_S:
+                    return not_yet("pr_record's transient-local /planner/plans subscription")
+                if not waited.get('latched_warned'):
+                    waited['latched_warned'] = 1.0
+                    others = sorted({i.node_name for i in node.get_publishers_info_by_topic(
+                        '/planner/plans') if i.qos_profile.durability
+                        != DurabilityPolicy.TRANSIENT_LOCAL})
+                    print(f'pr-robot launch: warning: after {WRITER_MATCH_WAIT_S:g} s '
+                          "pr_record's /planner/plans subscription is not transient local "
+                          f'(publishers that are not: {", ".join(others) or "none seen"}); '
+                          'starting anyway (a plan sent before the recorder matched the '
+                          'planner would be missing from the bag)', file=sys.stderr, flush=True)
             for r in robots:
                 if not (r.action.server_is_ready() and r.pause.service_is_ready()):
-                    return False
+                    return not_yet(f"{r.topic('move_to')} or {r.topic('pr_sim/pause')}")
                 js = node.get_publishers_info_by_topic(r.topic('joint_states'))
                 cmd = node.get_publishers_info_by_topic(r.topic('effort_controller/commands'))
                 subs = node.get_subscriptions_info_by_topic(r.topic('joint_states'))
                 if not (_has_node(js, 'pr_sim') and _has_node(cmd, 'pr_controller')
                         and _has_node(subs, 'pr_controller')
                         and (record_path is None or _has_node(subs, 'pr_record'))):
-                    return False
+                    return not_yet(f"the endpoints of {r.topic('joint_states')} and "
+                                   f"{r.topic('effort_controller/commands')}")
                 if not _has_node(subs, node.get_name()):
-                    return False
+                    return not_yet(f"the launcher's {r.topic('joint_states')} subscription")
             # the recorder itself must have matched every recorded publisher: the launcher's
             # view of the graph is not the recorder's, and a command published before the
             # recorder matched the controller is lost to the bag (a loaded CI run: the first
             # 0.35 s of commands, 359 messages, issue 14.1)
             if record_path is not None:
                 matched = logged_topics(graph.log_dir / 'record.log', MATCHED_LINE)
-                if not all(r.topic(t) in matched for r in robots for t in per_robot):
-                    return False
+                unmatched = [r.topic(t) for r in robots for t in per_robot
+                             if r.topic(t) not in matched]
+                if unmatched:
+                    return not_yet("pr_record's match of " + ' '.join(unmatched))
                 # ... and every recorded writer must have matched the subscriptions the
                 # launcher sees, the recorder's among them: DDS matches the two sides apart
                 # (a CI run lost the first 0.55 s of commands after the recorder had matched)
@@ -531,14 +559,15 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
                 if short:   # a bounded wait: then the move starts and the bag counts any loss
                     waited.setdefault('since', time.monotonic())
                     if time.monotonic() - waited['since'] < WRITER_MATCH_WAIT_S:
-                        return False
+                        return not_yet('the recorded writers of ' + ' '.join(short))
                     print(f'pr-robot launch: warning: after {WRITER_MATCH_WAIT_S:g} s the '
                           f'recorded writers of {", ".join(short)} have not matched every '
                           'subscription; starting anyway (the bag counts what it misses)',
                           file=sys.stderr, flush=True)
             return True
 
-        _wait(executor, ready, deadline_s, graph, 'the graph to come up')
+        _wait(executor, ready, deadline_s, graph, 'the graph to come up',
+              missing=lambda: awaited[0])
         args.clock.mark('ready')
         run_deadline = time.monotonic() + args.timeout
         for r in robots:
