@@ -77,10 +77,6 @@ def apply_isolation(domain_id: int) -> None:
         os.environ.pop(name, None)
     os.environ.update(ROS_ISOLATION_ENV)
     os.environ['ROS_DOMAIN_ID'] = str(domain_id)
-    # the suite's Fast DDS profile (a user's profiles file is unset above), for the tests'
-    # in-process nodes too: the nodes' own init_ros sets the same (pr_robot_runtime/dds.py)
-    from pr_robot_runtime.dds import use_discovery_profile
-    use_discovery_profile()
 
 
 def wait_until(predicate: Callable[[], Any], timeout_s: float, poll_s: float = 0.02) -> bool:

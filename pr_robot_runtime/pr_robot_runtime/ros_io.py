@@ -280,16 +280,12 @@ def init_ros(args=None) -> None:
     the recorder a second quick signal could land in the code that finishes the file. With the
     flag (:func:`stop_signal`), :func:`spin_until_shutdown` returns at its next ``spin_once``
     boundary instead. The handlers are installed before ``rclpy.init``, so a signal during
-    start-up is not lost either. Fast DDS gets the suite's discovery profile first
-    (:func:`pr_robot_runtime.dds.use_discovery_profile`).
+    start-up is not lost either.
     """
     import rclpy
     from rclpy.signals import SignalHandlerOptions
-
-    from pr_robot_runtime.dds import use_discovery_profile
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _on_stop_signal)
-    use_discovery_profile()   # the participant re-announces every 0.25 s (dds.py)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
 
 

@@ -114,8 +114,6 @@ def test_run_starts_a_node_with_ros_args_and_it_ends_cleanly(ros_env, processes)
                             '-r', '__ns:=/run_test', '-p', 'sim.mode:=realtime'])
     assert node.wait_for_output('realtime at dt=0.001', 60.0), node.output()
     assert '[run_test.pr_sim]' in node.output()
-    # Fast DDS read the suite's discovery profile (pr_robot_runtime/dds.py) without complaint
-    assert 'XMLPARSER' not in node.output(), node.output()
     assert processes.stop(node) == 0, node.output()
 
 

@@ -458,10 +458,8 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             print('pr-robot launch: pr_record is not installed; not recording', file=sys.stderr)
     args.clock.mark('processes')
 
-    from pr_robot_runtime.dds import use_discovery_profile
     from rclpy.signals import SignalHandlerOptions
     # no rclpy signal handlers: Ctrl-C is a KeyboardInterrupt here, handled by run_launch
-    use_discovery_profile()   # as its nodes (init_ros): re-announced every 0.25 s
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(f'pr_robot_launch_{os.getpid()}')
     executor = make_executor('events')

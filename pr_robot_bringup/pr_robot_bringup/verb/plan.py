@@ -81,8 +81,6 @@ def run_plan(args: argparse.Namespace) -> int:
                              f'{str(exc).splitlines()[0].rstrip(":")}') from None
     except UsageError as exc:
         args.parser.error(str(exc))
-    from pr_robot_runtime.dds import use_discovery_profile
-    use_discovery_profile()   # as the nodes (init_ros): re-announced every 0.25 s
     rclpy.init(args=[])
     node = rclpy.create_node(f'pr_robot_plan_{os.getpid()}')
     executor = SingleThreadedExecutor()

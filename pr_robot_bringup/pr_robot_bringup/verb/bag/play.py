@@ -304,8 +304,6 @@ def main(args: argparse.Namespace) -> int:
 
     for note in notes:
         print(note, file=sys.stderr)
-    from pr_robot_runtime.dds import use_discovery_profile
-    use_discovery_profile()   # as the nodes (init_ros): re-announced every 0.25 s
     try:
         rclpy.init(args=['pr_bag_play', '--ros-args', *ros_args] if ros_args else [])
     except Exception as exc:  # rcl's parse error for malformed --ros-args
