@@ -166,23 +166,32 @@ def test_malformed_move_to_requests_are_dropped_and_the_controller_still_serves(
 
     _, controller = graph
     # sizes with the header: goal id (16 B) + MoveTo goal; goal info (id + stamp); goal id
+    sends = {}
     for suffix, size in (('send_goalRequest', 156), ('cancel_goalRequest', 28),
                          ('get_resultRequest', 20)):
         topic, type_name = _request_topic(probe, f'move_to/_action/{suffix}')
         assert topic == f'rq/move_to/_action/{suffix}', topic
         full = [HEADER + b'\xff' * (size - 4), HEADER + bytes(range(1, size - 3))]
         # the undecodable ones first, then (once the controller had time to take and drop
-        # them) the full-size ones: in two fresh-clone CI runs the full-size goals of one
-        # burst behind the short ones never reached the goal checks (not reproduced alone)
+        # them) the full-size ones
         _send(probe, topic, type_name, _payloads(size - 1, 20))
         _spin_until(probe, lambda: False, 0.5)
         _send(probe, topic, type_name, full)
+        sends[suffix] = (topic, type_name, full)
         print(f'{topic} ({type_name}): sent')
-    # full-size goals decoded to goals and went through the goal checks (waited for: the
-    # samples are acknowledged by the controller's reader before its executor takes them, and
-    # a fixed 1 s was not enough beside another worker in a fresh-clone CI run)
-    assert _spin_until(probe, lambda: 'move_to goal rejected' in controller.output()), \
-        controller.output()[-2000:]
+    # full-size goals decoded to goals and went through the goal checks. In about one
+    # fresh-clone CI run of three the first full-size goals, acknowledged by the controller's
+    # reader, never reached its goal callback (nothing logged within 60 s; not reproduced
+    # alone, cause not established: each burst comes from a new raw writer that no client's
+    # response reader goes with); the same goals are sent again, from a new writer, up to 4
+    # times 10 s apart
+    def rejected():
+        return 'move_to goal rejected' in controller.output()
+    for _ in range(4):
+        if _spin_until(probe, rejected, 10.0):
+            break
+        _send(probe, *sends['send_goalRequest'])
+    assert _spin_until(probe, rejected, 10.0), controller.output()[-2000:]
     _alive(controller)
     # a valid goal is answered (accepted: the controller has no state yet, so it waits for its
     # first sample), its cancel is answered, and its result
