@@ -232,9 +232,9 @@ def announce_changes(node, describe: Callable[[], str], period_s: float = 0.02) 
 def announce_subscribers(node, publishers: Sequence[Any], period_s: float = 0.02) -> None:
     """Log :data:`SUBSCRIBERS_LINE` with every publisher's ``get_subscription_count()``
     whenever one changes (:func:`announce_changes`)."""
+    ordered = sorted(publishers, key=lambda pub: pub.topic_name)
     announce_changes(node, lambda: SUBSCRIBERS_LINE + ' '.join(
-        f'{pub.topic_name}={pub.get_subscription_count()}'
-        for pub in sorted(publishers, key=lambda pub: pub.topic_name)), period_s)
+        f'{pub.topic_name}={pub.get_subscription_count()}' for pub in ordered), period_s)
 
 
 def make_executor(kind: str = 'events', context=None):

@@ -481,12 +481,25 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             r.pause = node.create_client(SetBool, r.topic('pr_sim/pause'))
         deadline_s = 120.0
 
-        waited: dict[str, float] = {}   # when the recorded writers' match was first awaited
+        waited: dict[str, float] = {}   # when each bounded wait (waiting()) began
 
         awaited = ['']   # what ready() found missing last (the timeout's message)
+        warned: set[str] = set()
 
         def not_yet(what: str) -> bool:
             awaited[0] = what
+            return False
+
+        def waiting(key: str, what: str, warning: str) -> bool:
+            """A bounded wait: True (still ``what``) for WRITER_MATCH_WAIT_S from its first
+            call, then False with ``warning`` printed once (the move starts anyway)."""
+            if time.monotonic() - waited.setdefault(key, time.monotonic()) < WRITER_MATCH_WAIT_S:
+                awaited[0] = what
+                return True
+            if key not in warned:
+                warned.add(key)
+                print(f'pr-robot launch: warning: after {WRITER_MATCH_WAIT_S:g} s {warning}; '
+                      'starting anyway', file=sys.stderr, flush=True)
             return False
 
         def ready() -> bool:
@@ -502,19 +515,15 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
                     i.node_name == 'pr_record'
                     and i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
                     for i in node.get_subscriptions_info_by_topic('/planner/plans')):
-                waited.setdefault('latched', time.monotonic())
-                if time.monotonic() - waited['latched'] < WRITER_MATCH_WAIT_S:
-                    return not_yet("pr_record's transient-local /planner/plans subscription")
-                if not waited.get('latched_warned'):
-                    waited['latched_warned'] = 1.0
-                    others = sorted({i.node_name for i in node.get_publishers_info_by_topic(
-                        '/planner/plans') if i.qos_profile.durability
-                        != DurabilityPolicy.TRANSIENT_LOCAL})
-                    print(f'pr-robot launch: warning: after {WRITER_MATCH_WAIT_S:g} s '
-                          "pr_record's /planner/plans subscription is not transient local "
-                          f'(publishers that are not: {", ".join(others) or "none seen"}); '
-                          'starting anyway (a plan sent before the recorder matched the '
-                          'planner would be missing from the bag)', file=sys.stderr, flush=True)
+                others = sorted({i.node_name for i in node.get_publishers_info_by_topic(
+                    '/planner/plans') if i.qos_profile.durability
+                    != DurabilityPolicy.TRANSIENT_LOCAL})
+                if waiting('latched', "pr_record's transient-local /planner/plans subscription",
+                           "pr_record's /planner/plans subscription is not transient local "
+                           f'(publishers that are not: {", ".join(others) or "none seen"}; a '
+                           'plan sent before the recorder matched the planner would be '
+                           'missing from the bag)'):
+                    return False
             for r in robots:
                 if not (r.action.server_is_ready() and r.pause.service_is_ready()):
                     return not_yet(f"{r.topic('move_to')} or {r.topic('pr_sim/pause')}")
@@ -554,14 +563,12 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
                         if not _has_node(subs, 'pr_record') or counts.get(r.topic(t), -1) < len(
                                 subs):
                             short.append(r.topic(t))
-                if short:   # a bounded wait: then the move starts and the bag counts any loss
-                    waited.setdefault('since', time.monotonic())
-                    if time.monotonic() - waited['since'] < WRITER_MATCH_WAIT_S:
-                        return not_yet('the recorded writers of ' + ' '.join(short))
-                    print(f'pr-robot launch: warning: after {WRITER_MATCH_WAIT_S:g} s the '
-                          f'recorded writers of {", ".join(short)} have not matched every '
-                          'subscription; starting anyway (the bag counts what it misses)',
-                          file=sys.stderr, flush=True)
+                # a bounded wait: then the move starts and the bag counts any loss
+                if short and waiting('writers', 'the recorded writers of ' + ' '.join(short),
+                                     f'the recorded writers of {", ".join(short)} have not '
+                                     'matched every subscription (the bag counts what it '
+                                     'misses)'):
+                    return False
             return True
 
         _wait(executor, ready, deadline_s, graph, 'the graph to come up',
