@@ -159,6 +159,12 @@ class ControllerNodeParams:
                'answer -> SAFE, zero force (the simulator steps only on an answer, so nothing '
                'moves meanwhile; on a loaded machine a lockstep graph went over 1 s)',
         'range': (1e-3, 3600.0)})
+    first_sample_timeout_s: float = field(default=10.0, metadata={
+        'doc': 's (wall), an accepted goal with no joint_states sample this long after its '
+               'acceptance (simulator not running, paused, or its samples not reaching this '
+               'node) ends FAULT, nothing moved; 0 = wait for ever. Longer than the silence '
+               'limits: a launcher resumes its paused simulators once every goal is accepted',
+        'range': (0.0, 3600.0)})
     plan_timeout_s: float = field(default=30.0, metadata={
         'doc': 's (wall), no plan this long after stage 1 -> FAILED', 'range': (1e-3, 3600.0)})
     plan_retry_s: float = field(default=1.0, metadata={
@@ -313,6 +319,7 @@ class ControllerNode(Node):
         self._start: Optional[tuple[float, float, PlanOptions, GoalTolerance]] = None
         self._tol = self.tolerance              # the tolerance of the move under way
         self._start_wall = -math.inf  # realtime: a move begins on a sample received after this
+        self._awaiting_since = -math.inf  # wall time an accepted goal began to wait for a sample
         self._options = PlanOptions()
         self._direct = False                    # the move under way is a direct one
         self._fallback = False                  # the request out is the sech fallback's
@@ -533,8 +540,9 @@ class ControllerNode(Node):
                 return f'implausible measurement: {what}'
         return ''
 
-    def _fault(self, reason: str) -> None:
-        """SAFE with ``reason``: zero force published at once, reported (status, result)."""
+    def _fault(self, reason: str, t: Optional[float] = None) -> None:
+        """SAFE with ``reason``: zero force published at once, reported (status, result) at
+        sample time ``t`` (s; default: the last sample's)."""
         core = self.core
         before = core.stage
         if before not in ACTIVE_STAGES:
@@ -545,7 +553,7 @@ class ControllerNode(Node):
         self._forget_plan()
         self._tau = 0.0
         self._cmd_pub.publish(effort_command_cdr(0.0))
-        self._report(self._t, self._last_state(), before)
+        self._report(self._t if t is None else t, self._last_state(), before)
 
     def _answer(self, t: float, x: np.ndarray, before: Stage) -> None:
         tau = self.core.force(t, x)
@@ -721,6 +729,10 @@ class ControllerNode(Node):
         core = self.core
         now = time.monotonic()
         last_tick, self._last_watchdog = self._last_watchdog, now
+        if self._start is not None and self._goal is not None \
+                and core.stage not in ACTIVE_STAGES:
+            self._await_first_sample(now, now - last_tick)
+            return
         if core.stage not in ACTIVE_STAGES:
             return
         limit = self.silence_limit_s
@@ -762,6 +774,30 @@ class ControllerNode(Node):
                     self._release_held()
                 else:
                     self._report(self._t, self._last_state(), before)
+
+    def _await_first_sample(self, now: float, tick_gap_s: float) -> None:
+        """
+        An accepted goal waits for its first sample (wall ``now``, ``tick_gap_s`` since the
+        previous watchdog tick): none within node.first_sample_timeout_s → the move starts and
+        goes SAFE at once (FAULT, zero force, reported), instead of waiting for ever.
+        """
+        limit = self.params.first_sample_timeout_s
+        if tick_gap_s > self.silence_limit_s:
+            # this node's executor was blocked: samples may be queued unread; wait afresh
+            self._awaiting_since = now
+            return
+        waited = now - self._awaiting_since
+        if limit <= 0.0 or waited <= limit:
+            return
+        q1d, q2d, self._options, self._tol = self._start
+        self._start = None
+        t = self._t if math.isfinite(self._t) else 0.0
+        self.core.start(q1d, q2d, t)
+        self._t_start = t
+        self._forget_plan()
+        self._plan_msg = ros_io.plan_msg_from(PlanMove.Request(), None)
+        self._fault(f'no joint_states for {waited:.3f} s since the goal was accepted '
+                    f'(node.first_sample_timeout_s = {limit:g} s): nothing moved', t)
 
     def _last_state(self) -> np.ndarray:
         return self._x if self._x is not None else np.full(4, math.nan)
@@ -808,7 +844,7 @@ class ControllerNode(Node):
         # a paused simulator on acceptance must see the move begin at the very next sample
         self._start = (float(goal.q1_target), float(goal.q2_target),
                        self._goal_options(goal), tolerance)
-        self._start_wall = time.monotonic()
+        self._start_wall = self._awaiting_since = time.monotonic()
         self._held = None
         return GoalResponse.ACCEPT
 

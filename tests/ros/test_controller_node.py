@@ -290,6 +290,44 @@ def test_lockstep_silence_is_judged_by_lockstep_timeout_not_the_realtime_one(gra
     assert 'joint_states lost' in node.core.reason and 'lockstep_timeout_s' in node.core.reason
 
 
+def test_a_goal_whose_first_sample_never_comes_ends_fault_not_waiting_for_ever(graph,
+                                                                             spin_until):
+    """An accepted goal with no joint_states sample at all (the simulator never runs) ends
+    FAULT after node.first_sample_timeout_s, zero force, reported; before it waited for ever.
+    Watchdog called with set times; the simulator is taken off the executor before any spin,
+    so the controller never gets a sample."""
+    import time
+
+    from action_msgs.msg import GoalStatus
+    from pr_robot_msgs.msg import ControllerStatus as S
+
+    graph.executor.remove_node(graph.sim)
+    handle = _send_goal(graph, spin_until, [])
+    node = graph.controller
+    assert node.params.first_sample_timeout_s == 10.0 and node._x is None
+    result_future = handle.get_result_async()
+    now = time.monotonic()
+    node._last_watchdog = now - 0.05
+    node._awaiting_since = now - 9.0       # under the limit: still waiting
+    node._on_watchdog()
+    assert node.core.stage is Stage.IDLE and node._start is not None
+    node._last_watchdog = time.monotonic() - 0.05
+    node._awaiting_since = now - 10.5
+    node._on_watchdog()
+    assert node.core.stage is Stage.SAFE and node._start is None
+    assert spin_until(graph.executor, result_future.done, WAIT_S)
+    wrapped = result_future.result()
+    result = wrapped.result
+    assert wrapped.status == GoalStatus.STATUS_ABORTED
+    assert result.error_code == result.FAULT and not result.success
+    assert 'no joint_states' in result.error_string
+    assert 'first_sample_timeout_s' in result.error_string
+    assert all(math.isnan(v) for v in result.final_state)
+    assert spin_until(graph.executor, lambda: S.STAGE_SAFE in graph.stages(), WAIT_S)
+    assert spin_until(graph.executor, lambda: graph.commands, WAIT_S)
+    assert list(graph.commands[-1].data) == [0.0]
+
+
 def _lossy_planner_cls():
     """A planner that never answers the first send of a request (as if DDS had lost it)."""
     from pr_robot_planner.planner_node import PlannerNode
