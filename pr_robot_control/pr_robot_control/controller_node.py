@@ -591,10 +591,17 @@ class ControllerNode(Node):
                 f'(latency {self._corrector.latency:.3f} s)')
 
     def destroy_node(self) -> None:
-        """Stop the re-plan worker (a re-plan in flight is abandoned), then destroy the node."""
+        """Stop the re-plan worker (a re-plan in flight is abandoned), destroy the move_to
+        server, then the node. rclpy 7.1.6's Node.destroy_node destroys publishers,
+        subscriptions, services, timers, not waitables: an ActionServer left alive keeps the
+        node's DDS participant and its five request readers on the graph, a dead move_to
+        server other nodes of the process still match (measured: two in a test process)."""
         if self._replan_pool is not None:
             self._replan_pool.shutdown(wait=False, cancel_futures=True)
             self._replan_pool = None
+        if self._action is not None:
+            self._action.destroy()
+            self._action = None
         super().destroy_node()
 
     # ----------------------------------------------------------------------------- planner
@@ -925,7 +932,8 @@ class ControllerNode(Node):
             self.get_logger().warning(f'move_to result {result.error_code}: '
                                       f'{result.error_string}')
         self._results[id(handle)] = (outcome, result)
-        self._action.notify_execute(handle, self._result_of)
+        if self._action is not None:   # None once destroyed (shutdown)
+            self._action.notify_execute(handle, self._result_of)
 
     def _result_of(self, goal_handle) -> MoveTo.Result:
         """Execute callback, run once a move has ended: set the goal's state, return result."""

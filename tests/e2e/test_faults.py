@@ -94,6 +94,7 @@ class Client:
 
     def close(self):
         self.executor.shutdown()
+        self.action.destroy()   # rclpy's destroy_node leaves an action client's endpoints
         self.node.destroy_node()
 
     def spin_until(self, predicate, timeout_s):

@@ -81,6 +81,7 @@ class Graph:
 
     def close(self):
         self.executor.shutdown()
+        self.action.destroy()   # rclpy's destroy_node leaves an action client's endpoints
         for node in (self.probe, self.controller, self.planner, self.sim):
             node.destroy_node()
 

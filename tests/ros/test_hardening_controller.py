@@ -108,6 +108,7 @@ class Graph:
 
     def close(self):
         self.executor.shutdown()
+        self.action.destroy()   # rclpy's destroy_node leaves an action client's endpoints
         for node in (self.probe, self.controller, self.sim):
             if node is not None:
                 node.destroy_node()

@@ -73,6 +73,7 @@ def probe(graph, ros_domain_id):
         yield p
     finally:
         p.executor.shutdown()
+        p.action.destroy()   # rclpy's destroy_node leaves an action client's endpoints
         node.destroy_node()
         rclpy.try_shutdown(context=context)
         context.destroy()
@@ -118,6 +119,16 @@ def _send(probe, topic, type_name, payloads):
     writer = RawWriter(probe.node, topic, type_name)
     try:
         assert writer.wait_matched(WAIT_S), f'no reader matched on {topic}'
+        # every reader of the topic in the graph matched before the first write: a volatile
+        # reader that matches later gets none of the samples. In sessions 8-9 about one run
+        # in three lost every raw move_to request so: a move_to server left in this process
+        # by an earlier test (rclpy's destroy_node leaves an ActionServer's endpoints; the
+        # controller now destroys its own) matched first and acknowledged them all
+        readers = len(probe.node.get_subscriptions_info_by_topic(topic, no_mangle=True))
+        _spin_until(probe, lambda: writer.matched() >= readers, 10.0)
+        assert writer.matched() >= readers >= 1, (topic, writer.matched(), readers)
+        if readers > 1:
+            print(f'{topic}: {readers} readers in the graph (not only the controller\'s)')
         for payload in payloads:
             assert writer.write(payload)
         # every sample acknowledged by the service's reader: delivered, not lost on the way
@@ -177,18 +188,9 @@ def test_malformed_move_to_requests_are_dropped_and_the_controller_still_serves(
         _spin_until(probe, lambda: False, 0.5)
         _send(probe, topic, type_name, full)
         print(f'{topic} ({type_name}): sent')
-    # full-size goals decoded to goals and went through the goal checks (rejected, logged).
-    # In about one fresh-clone CI run of two, rmw_fastrtps handed none of the raw writers'
-    # requests to the controller: acknowledged by its reader, nothing taken — no rejection and
-    # not even rcutils' 'error state' lines of a dropped undecodable one, also when the same
-    # goals were sent again from new writers 4 times 10 s apart (cause not established: no
-    # client's response reader goes with a raw writer). Then nothing reached Python; the run
-    # is reported and the controller must still serve below. Requests taken but not rejected
-    # (the 'error state' lines without a rejection) fail the test.
-    if not _spin_until(probe, lambda: 'move_to goal rejected' in controller.output(), 30.0):
-        out = controller.output()
-        assert 'error state' not in out and 'Traceback' not in out, out[-2000:]
-        print('rmw took none of the raw move_to requests this run (see the comment)')
+    # full-size goals decoded to goals and went through the goal checks (rejected, logged)
+    assert _spin_until(probe, lambda: 'move_to goal rejected' in controller.output()), \
+        controller.output()[-3000:]
     _alive(controller)
     # a valid goal is answered (accepted: the controller has no state yet, so it waits for its
     # first sample), its cancel is answered, and its result
