@@ -40,6 +40,9 @@ def test_launched_move_equals_the_offline_simulation(ros_env, tmp_path, graph_ki
     assert timing['move_s'] == pytest.approx(graph['move_wall_s'], abs=1e-3)
     assert set(timing['nodes_ready_s']) == {'pr_sim', 'pr_controller', 'pr_planner', 'pr_record'}
     assert timing['planner_warmup_s'] > 0.0 and timing['shutdown_s'] > 0.0
+    # what the graph wait was spent on: each condition, last seen missing before the resume
+    assert isinstance(timing['awaited_s'], dict)
+    assert all(0.0 < t <= timing['startup_s'] for t in timing['awaited_s'].values())
     # issue 13: this move ends ~3e-3 rad off q2 after its 1 s hold (a miss of the 1e-3
     # tolerance): what is checked is that the graph and offline give the same verdict
     assert launch.returncode == (0 if graph['success'] else 1), launch.stderr[-3000:]

@@ -152,16 +152,23 @@ class Timeline:
     ``move_s`` (= ``move_wall_s``), ``end_s`` (result to simulators paused and the last
     messages in), ``summary_s`` (the launcher's own node torn down and the summary built from
     the trace), ``stop_s`` (the nodes' processes stopped, the recorder last), ``shutdown_s``
-    (from the result to the end: ``end_s`` + ``summary_s`` + ``stop_s``), ``total_s``.
+    (from the result to the end: ``end_s`` + ``summary_s`` + ``stop_s``), ``total_s``;
+    ``awaited_s``: each condition the graph wait found missing, with the last time (s since
+    the start) it was still missing — what ``discovery_s`` was spent on.
     """
 
     def __init__(self) -> None:
         self.t0 = time.perf_counter()
         self.epoch0 = time.time()
         self.at: dict[str, float] = {}
+        self.awaited: dict[str, float] = {}
 
     def mark(self, name: str) -> None:
         self.at[name] = time.perf_counter() - self.t0
+
+    def missing(self, what: str) -> None:
+        """The graph wait found ``what`` missing now."""
+        self.awaited[what] = time.perf_counter() - self.t0
 
     def timing(self, ready: dict[str, Any], total_s: float) -> dict[str, Any]:
         at = self.at
@@ -179,7 +186,8 @@ class Timeline:
             'move_s': span('resumed', 'result'), 'end_s': span('result', 'drained'),
             'summary_s': span('drained', 'summarised'), 'stop_s': span('summarised', 'stopped'),
             'shutdown_s': (total_s - at['result']) if 'result' in at else None,
-            'total_s': total_s}
+            'total_s': total_s,
+            'awaited_s': dict(sorted(self.awaited.items(), key=lambda kv: kv[1]))}
 
 
 @dataclass
@@ -488,6 +496,7 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
 
         def not_yet(what: str) -> bool:
             awaited[0] = what
+            args.clock.missing(what)
             return False
 
         def waiting(key: str, what: str, warning: str) -> bool:
@@ -495,6 +504,7 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             call, then False with ``warning`` printed once (the move starts anyway)."""
             if time.monotonic() - waited.setdefault(key, time.monotonic()) < WRITER_MATCH_WAIT_S:
                 awaited[0] = what
+                args.clock.missing(what)
                 return True
             if key not in warned:
                 warned.add(key)
