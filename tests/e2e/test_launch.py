@@ -140,7 +140,9 @@ def test_two_namespaced_robots_share_one_planner_and_are_recorded(ros_env, tmp_p
                 '--log-dir', str(tmp_path / 'logs')], ros_env, 300)
     out = json_out(run)
     # issue 13: the move misses q2 by ~3e-3 rad (see above): exit 1 then, with the code
-    assert run.returncode == (0 if out['success'] else 1), run.stderr[-3000:]
+    assert run.returncode == (0 if out['success'] else 1), (
+        [line for line in run.stderr.splitlines() if 'exited with' in line],
+        run.stderr[-3000:])
     assert out['success'] == all(r['success'] for r in out['robots'])
     # a fault (-12) is a failure of the graph, not of the move: the reasons and the nodes'
     # fault lines say which input was lost
