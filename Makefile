@@ -6,24 +6,35 @@ SHELL := /bin/bash
 VENV := .venv
 PYTEST_ARGS ?=
 
-.PHONY: setup demo test clean bench-setup
+.PHONY: setup demo demo-keep test clean bench-setup
 
 setup:
 	@bash tools/setup_venv.sh
 
 # The main job: a full move of case 1 through the ROS graph (pr_sim, pr_planner, pr_controller,
 # pr_record as separate processes, lockstep at 1 kHz in sim time), recorded to MCAP and plotted
-# from the recording. DEMO_DOMAIN picks the DDS domain; discovery stays on this host.
-DEMO_DOMAIN ?= 42
-demo: setup
-	@mkdir -p runs
-	@# a bag is never overwritten: an earlier demo bag is kept under its time of change
-	@if [ -e runs/demo_case1 ]; then \
-	  mv runs/demo_case1 runs/demo_case1.$$(date -u -r runs/demo_case1 +%Y%m%d_%H%M%S); fi
+# from the recording. DEMO_DOMAIN picks the DDS domain (default: ROS_DOMAIN_ID if set, else 42);
+# discovery stays on this host. DEMO_RUNS is where the bag and the plot go.
+DEMO_DOMAIN ?= $(or $(ROS_DOMAIN_ID),42)
+DEMO_RUNS ?= runs
+demo: setup demo-keep
 	ROS_DOMAIN_ID=$(DEMO_DOMAIN) ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
-	  $(VENV)/bin/pr-robot launch --case case1 --seed 0 --record runs/demo_case1 --json
-	$(VENV)/bin/pr-robot bag info runs/demo_case1
-	$(VENV)/bin/pr-robot bag plot runs/demo_case1 -o runs/demo_case1.png
+	  $(VENV)/bin/pr-robot launch --case case1 --seed 0 --record $(DEMO_RUNS)/demo_case1 --json
+	$(VENV)/bin/pr-robot bag info $(DEMO_RUNS)/demo_case1
+	$(VENV)/bin/pr-robot bag plot $(DEMO_RUNS)/demo_case1 -o $(DEMO_RUNS)/demo_case1.png
+
+# A bag is never overwritten: an earlier demo's bag and plot are kept under the bag's time of
+# change (demo_case1.STAMP and demo_case1.STAMP.png; a plot without its bag under its own).
+demo-keep:
+	@mkdir -p $(DEMO_RUNS)
+	@cd $(DEMO_RUNS); src=$$( [ -e demo_case1 ] && echo demo_case1 || echo demo_case1.png ); \
+	if [ -e $$src ]; then stamp=$$(date -u -r $$src +%Y%m%d_%H%M%S); fi; \
+	for f in demo_case1 demo_case1.png; do \
+	  if [ -e $$f ]; then \
+	    dest=demo_case1.$$stamp$${f#demo_case1}; \
+	    if [ -e $$dest ]; then dest=demo_case1.$$stamp.$$$$$${f#demo_case1}; fi; \
+	    mv $$f $$dest; echo "make demo: kept the earlier $$f as $(DEMO_RUNS)/$$dest"; \
+	  fi; done
 
 # Two passes (issue 15): every test not marked `serial` on TEST_WORKERS pytest-xdist workers (a
 # test file stays on one worker: --dist loadfile; each worker reserves its own ROS domain in

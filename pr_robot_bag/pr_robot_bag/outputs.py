@@ -81,6 +81,13 @@ def check_output(out: str | os.PathLike, inputs: Iterable[str | os.PathLike] = (
     return out
 
 
+def _umask() -> int:
+    """This process's umask (read by setting it and back: there is no getter)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def _tmp_name(out: Path, suffix: str = '') -> Path:
     fd, name = tempfile.mkstemp(prefix=f'.{out.name}.', suffix=f'.tmp{suffix}',
                                 dir=out.parent)
@@ -101,6 +108,8 @@ def atomic_file(out: str | os.PathLike, overwrite: bool = False,
     tmp = _tmp_name(out, out.suffix if keep_suffix else '')
     try:
         yield tmp
+        if tmp.is_file():   # mkstemp makes it 0600: the mode any new file gets (umask)
+            os.chmod(tmp, 0o666 & ~_umask())
         _place(tmp, out, overwrite)
     finally:
         with contextlib.suppress(FileNotFoundError):

@@ -103,6 +103,9 @@ def test_plan_cli_exit_codes(ros_env, processes, tmp_path):
                 '--wait', '30'], ros_env, 60)
     assert bad.returncode == 1 and not json.loads(bad.stdout)['success']
     assert 'slider range' in json.loads(bad.stdout)['reason']
+    # ... and the refusal on one stderr line
+    assert [line for line in bad.stderr.splitlines() if line.startswith('pr-robot plan: no plan: ')
+            and 'slider range' in line], bad.stderr
     # a NaN is no number the request could carry: refused before any call (issue 16.5), exit 2
     nan = run_pr_robot(['plan', '--state', 'nan', '0', '0', '0', '--target', '0', '1', '--json',
                 '--wait', '30'], ros_env, 60)

@@ -67,3 +67,40 @@ def test_make_test_runs_serial_tests_alone_after_the_parallel_pass_and_fails_if_
     assert out.returncode != 0, out.stdout[-2000:]
     assert out.stdout.count('1 failed') == 1 and out.stdout.count('1 passed') == 1, out.stdout
     assert 'parallel pass exit 1, serial pass exit 0' in out.stderr, out.stderr[-2000:]
+
+
+def test_make_demo_keeps_an_earlier_bag_and_its_plot_together(tmp_path):
+    """A second ``make demo`` failed (session 10): the earlier bag was moved aside but not its
+    plot, and ``bag plot`` refused to overwrite it. ``demo-keep`` (run first by ``demo``) moves
+    both under the bag's time of change, and a plot left alone under its own, never over a
+    file kept before."""
+    bag = tmp_path / 'demo_case1'
+    bag.mkdir()
+    (bag / 'demo_case1_0.mcap').write_bytes(b'bag')
+    (tmp_path / 'demo_case1.png').write_bytes(b'plot')
+    stamp = 1767323045   # 2026-01-02 03:04:05 UTC
+    os.utime(bag, (stamp, stamp))
+
+    def keep():
+        env = dict({k: v for k, v in os.environ.items() if not k.startswith('PYTEST_')},
+                   MAKEFLAGS='')
+        out = subprocess.run(['make', '--no-print-directory', '-s', 'demo-keep',
+                              f'DEMO_RUNS={tmp_path}'], cwd=ROOT, env=env,
+                             capture_output=True, text=True, timeout=60)
+        assert out.returncode == 0, out.stdout + out.stderr
+        return out.stdout
+
+    said = keep()
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        'demo_case1.20260102_030405', 'demo_case1.20260102_030405.png']
+    assert (tmp_path / 'demo_case1.20260102_030405' / 'demo_case1_0.mcap').read_bytes() == b'bag'
+    assert 'kept the earlier demo_case1.png' in said
+    assert keep() == ''   # nothing left to keep: nothing moved
+    # a plot without its bag, stamped like the one kept before: kept beside it, not over it
+    png = tmp_path / 'demo_case1.png'
+    png.write_bytes(b'plot 2')
+    os.utime(png, (stamp, stamp))
+    keep()
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert len(names) == 3 and 'demo_case1.png' not in names, names
+    assert (tmp_path / 'demo_case1.20260102_030405.png').read_bytes() == b'plot'

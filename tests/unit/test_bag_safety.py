@@ -223,3 +223,20 @@ def test_type_names_import_only_installed_interface_packages(tmp_path, monkeypat
     assert bag_definitions.is_installed_interface(JS)
     assert typesupport.message_class(JS).__name__ == 'JointState'
     assert typesupport.message_class('pr_robot_msgs/msg/Plan').__name__ == 'Plan'
+
+
+def test_files_written_atomically_get_the_mode_of_any_new_file(tmp_path):
+    """The atomic writers (plots, CSVs, recovered bags) wrote 0600 files: mkstemp's mode, not
+    the umask's (a fresh-clone trial, session 10: the plot and CSVs 0600, the bag 0644)."""
+    from pr_robot_bag.outputs import atomic_file
+
+    old = os.umask(0o027)
+    try:
+        with atomic_file(tmp_path / 'a.csv') as tmp:
+            tmp.write_text('x\n')
+    finally:
+        os.umask(old)
+    assert (tmp_path / 'a.csv').stat().st_mode & 0o777 == 0o640
+    with atomic_file(tmp_path / 'b.csv') as tmp:
+        tmp.write_text('y\n')
+    assert (tmp_path / 'b.csv').stat().st_mode & 0o777 == 0o666 & ~old

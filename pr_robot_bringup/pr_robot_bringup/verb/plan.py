@@ -118,6 +118,8 @@ def run_plan(args: argparse.Namespace) -> int:
         else:
             for key, value in out.items():
                 print(f'{key}: {value}')
+        if not resp.success:   # the planner's refusal, on one line (the response above)
+            print(f'pr-robot plan: no plan: {resp.reason}', file=sys.stderr)
         return 0 if resp.success else 1
     finally:
         executor.shutdown()
