@@ -57,8 +57,9 @@ class Bound:
 
     def allowed(self) -> str:
         """'0..10000 s (controller.hold_s)', '> 0 and <= 1 s (...)', ..."""
-        text = (f'> {self.lo:g} and <= {self.hi:g}' if self.lo_open
-                else f'{self.lo:g}..{self.hi:g}')
+        num = (lambda v: f'{int(v)}') if self.integer else (lambda v: f'{v:g}')
+        text = (f'> {num(self.lo)} and <= {num(self.hi)}' if self.lo_open
+                else f'{num(self.lo)}..{num(self.hi)}')
         if self.unit:
             text += f' {self.unit}'
         if self.also:

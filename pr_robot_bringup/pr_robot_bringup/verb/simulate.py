@@ -182,7 +182,7 @@ def run(args: argparse.Namespace) -> int:
         from_section(type(plant), flat(plant, 'robot'), 'robot')   # the scaled values' ranges
         step = min(args.dt, args.control_period or args.dt)
         check_steps(work_bound_s(args, gains, planner_params, direct_params), step,
-                    'simulate')
+                    'the move')
     except ValueError as exc:
         parser.error(str(exc))
     if args.objective == 'min_time' and args.max_effort == 0.0:
