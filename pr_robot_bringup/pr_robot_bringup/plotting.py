@@ -32,6 +32,34 @@ def _finite(value: Optional[float]) -> bool:
     return value is not None and math.isfinite(value)
 
 
+#: Width of one stage label ('hold 41.60 s', 8 pt) as a fraction of the axes' width, with margin.
+_LABEL_WIDTH = 0.11
+
+
+def label_levels(times: Sequence[float], t0: float, t1: float,
+                 width: float = _LABEL_WIDTH) -> list[tuple[int, bool]]:
+    """
+    (level, right-aligned) for the stage labels at ``times`` (s, sorted) over the axis
+    [t0, t1]: a label near the right edge is right-aligned, and a label that would overlap one
+    already placed on its level (each ``width`` of the axes) goes one level up.
+    """
+    span = (t1 - t0) or 1.0
+    placed: list[list[tuple[float, float]]] = []
+    out = []
+    for time_s in times:
+        u = (time_s - t0) / span
+        right = u > 0.93
+        box = (u - width, u) if right else (u, u + width)
+        level = 0
+        while level < len(placed) and any(a < box[1] and box[0] < b for a, b in placed[level]):
+            level += 1
+        if level == len(placed):
+            placed.append([])
+        placed[level].append(box)
+        out.append((level, right))
+    return out
+
+
 def plot_run(t: Sequence[float], x: Sequence[Sequence[float]], tau1: Sequence[float],
              events: Sequence[tuple[float, str]],
              reference: Optional[tuple[Sequence[float], Sequence[float]]] = None,
@@ -111,6 +139,8 @@ def plot_run(t: Sequence[float], x: Sequence[Sequence[float]], tau1: Sequence[fl
     for ax in axes:
         ax.grid(True, lw=0.4, alpha=0.5)
     events = sorted(events)
+    t_span = (float(t[0]), float(t[-1])) if len(t) else (0.0, 1.0)
+    levels = label_levels([e[0] for e in events], *t_span)
     for k, (time_s, label) in enumerate(events):
         for ax in axes:
             ax.axvline(time_s, color=_EVENT_COLOUR, lw=0.9, ls='-.')
@@ -118,9 +148,10 @@ def plot_run(t: Sequence[float], x: Sequence[Sequence[float]], tau1: Sequence[fl
             end = events[k + 1][0] if k + 1 < len(events) else (t[-1] if len(t) else time_s)
             for ax in axes:
                 ax.axvspan(time_s, end, color=_REF_COLOUR, alpha=0.06, lw=0)
-        at_right_edge = len(t) and time_s > t[0] + 0.93 * (t[-1] - t[0])
+        level, at_right_edge = levels[k]   # close labels stacked, never over each other
         ax_q.annotate(f'{label} {time_s:.2f} s', xy=(time_s, 1.0),
-                      xycoords=('data', 'axes fraction'), xytext=(-2 if at_right_edge else 2, 2),
+                      xycoords=('data', 'axes fraction'),
+                      xytext=(-2 if at_right_edge else 2, 2 + 10 * level),
                       textcoords='offset points', va='bottom',
                       ha='right' if at_right_edge else 'left', fontsize=8, color='0.2',
                       annotation_clip=False)

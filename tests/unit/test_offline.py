@@ -440,3 +440,16 @@ def test_the_offline_plant_saturates_at_the_actuator_limit_like_pr_sim(control_p
             assert np.allclose(step, run.x[k + 1], rtol=1e-12, atol=1e-15), k
     assert actuator_force(1e300, plant) == limit and actuator_force(-5.0, plant) == -limit
     assert actuator_force(0.1, plant) == 0.1
+
+
+def test_close_stage_labels_are_stacked_not_drawn_over_each_other():
+    # the demo's plot: 'hold 41.60 s' and the right-aligned 'done 51.60 s' overlapped (a
+    # fresh-clone trial, session 10); far apart labels stay on the first level
+    from pr_robot_bringup.plotting import label_levels
+    # (a label is ~0.104 of the axes' width: measured with matplotlib at the plot's size)
+    assert label_levels([0.0, 5.0, 41.6, 51.6], 0.0, 51.6) == [
+        (0, False), (1, False), (0, False), (1, True)]
+    assert label_levels([0.0, 10.0, 41.6], 0.0, 51.6) == [(0, False), (0, False), (0, False)]
+    assert label_levels([0.0, 0.5, 1.0, 30.0], 0.0, 51.6) == [
+        (0, False), (1, False), (2, False), (0, False)]
+    assert label_levels([], 0.0, 1.0) == []
