@@ -168,7 +168,12 @@ class Timeline:
 
     def missing(self, what: str) -> None:
         """The graph wait found ``what`` missing now."""
+        self.awaited.pop(what, None)   # re-inserted: the last one missing is the dict's last
         self.awaited[what] = time.perf_counter() - self.t0
+
+    def last_missing(self) -> str:
+        """What the graph wait found missing last ('' if nothing yet)."""
+        return next(reversed(self.awaited), '')
 
     def timing(self, ready: dict[str, Any], total_s: float) -> dict[str, Any]:
         at = self.at
@@ -493,11 +498,9 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
 
         waited: dict[str, float] = {}   # when each bounded wait (waiting()) began
 
-        awaited = ['']   # what ready() found missing last (the timeout's message)
         warned: set[str] = set()
 
         def not_yet(what: str) -> bool:
-            awaited[0] = what
             args.clock.missing(what)
             return False
 
@@ -505,7 +508,6 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             """A bounded wait: True (still ``what``) for WRITER_MATCH_WAIT_S from its first
             call, then False with ``warning`` printed once (the move starts anyway)."""
             if time.monotonic() - waited.setdefault(key, time.monotonic()) < WRITER_MATCH_WAIT_S:
-                awaited[0] = what
                 args.clock.missing(what)
                 return True
             if key not in warned:
@@ -584,7 +586,7 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
             return True
 
         _wait(executor, ready, deadline_s, graph, 'the graph to come up',
-              missing=lambda: awaited[0])
+              missing=args.clock.last_missing)
         args.clock.mark('ready')
         run_deadline = time.monotonic() + args.timeout
         for r in robots:
