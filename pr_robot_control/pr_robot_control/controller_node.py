@@ -159,11 +159,12 @@ class ControllerNodeParams:
                'answer -> SAFE, zero force (the simulator steps only on an answer, so nothing '
                'moves meanwhile; on a loaded machine a lockstep graph went over 1 s)',
         'range': (1e-3, 3600.0)})
-    first_sample_timeout_s: float = field(default=10.0, metadata={
+    first_sample_timeout_s: float = field(default=0.0, metadata={
         'doc': 's (wall), an accepted goal with no joint_states sample this long after its '
                'acceptance (simulator not running, paused, or its samples not reaching this '
-               'node) ends FAULT, nothing moved; 0 = wait for ever. Longer than the silence '
-               'limits: a launcher resumes its paused simulators once every goal is accepted',
+               'node) ends FAULT, nothing moved; 0 (shipped) = wait for ever: a simulator '
+               'restarted while Fast DDS still held the killed one sometimes reached the '
+               'controller only after more than 30 s',
         'range': (0.0, 3600.0)})
     plan_timeout_s: float = field(default=30.0, metadata={
         'doc': 's (wall), no plan this long after stage 1 -> FAILED', 'range': (1e-3, 3600.0)})

@@ -291,6 +291,8 @@ def test_lockstep_silence_is_judged_by_lockstep_timeout_not_the_realtime_one(gra
     assert 'joint_states lost' in node.core.reason and 'lockstep_timeout_s' in node.core.reason
 
 
+@pytest.mark.parametrize('graph', [{'controller_extra': {'node.first_sample_timeout_s': 10.0}}],
+                         indirect=True)
 def test_a_goal_whose_first_sample_never_comes_ends_fault_not_waiting_for_ever(graph,
                                                                              spin_until):
     """An accepted goal with no joint_states sample at all (the simulator never runs) ends
@@ -305,7 +307,7 @@ def test_a_goal_whose_first_sample_never_comes_ends_fault_not_waiting_for_ever(g
     graph.executor.remove_node(graph.sim)
     handle = _send_goal(graph, spin_until, [])
     node = graph.controller
-    assert node.params.first_sample_timeout_s == 10.0 and node._x is None
+    assert node.params.first_sample_timeout_s == 10.0 and node._x is None   # opted in
     result_future = handle.get_result_async()
     now = time.monotonic()
     node._last_watchdog = now - 0.05
@@ -327,6 +329,22 @@ def test_a_goal_whose_first_sample_never_comes_ends_fault_not_waiting_for_ever(g
     assert spin_until(graph.executor, lambda: S.STAGE_SAFE in graph.stages(), WAIT_S)
     assert spin_until(graph.executor, lambda: graph.commands, WAIT_S)
     assert list(graph.commands[-1].data) == [0.0]
+
+
+def test_by_default_a_goal_waits_for_its_first_sample(graph, spin_until):
+    """node.first_sample_timeout_s ships 0: no FAULT however long the wait (a restarted
+    simulator's samples reached the controller after more than 30 s in 2 of 6 runs)."""
+    import time
+
+    graph.executor.remove_node(graph.sim)
+    handle = _send_goal(graph, spin_until, [])
+    node = graph.controller
+    assert node.params.first_sample_timeout_s == 0.0
+    node._last_watchdog = time.monotonic() - 0.05
+    node._awaiting_since = time.monotonic() - 1000.0
+    node._on_watchdog()
+    assert node.core.stage is Stage.IDLE and node._start is not None
+    assert node._goal is not None and handle.accepted   # still the running goal
 
 
 def _lossy_planner_cls():
