@@ -81,8 +81,10 @@ def run_plan(args: argparse.Namespace) -> int:
                              f'{str(exc).splitlines()[0].rstrip(":")}') from None
     except UsageError as exc:
         args.parser.error(str(exc))
-    rclpy.init(args=[])
-    node = rclpy.create_node(f'pr_robot_plan_{os.getpid()}')
+    from pr_robot_runtime.shm_ports import fresh_ports
+    with fresh_ports():   # not on a killed process's shared-memory port (shm_ports.py)
+        rclpy.init(args=[])
+        node = rclpy.create_node(f'pr_robot_plan_{os.getpid()}')
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
