@@ -24,8 +24,7 @@ import sys
 import time
 from typing import Any
 
-from pr_robot_runtime.ros_io import (announce_changes, init_ros, nodes_created,
-                                     spin_until_shutdown, stop_signal)
+from pr_robot_runtime.ros_io import announce_changes, init_ros, spin_until_shutdown, stop_signal
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -162,7 +161,6 @@ def main(args: list[str] | None = None) -> int:
     # the second of two quick signals lands).
     init_ros(args if args is not None else sys.argv)
     node = Node('pr_record')
-    nodes_created()   # its participant exists: the held shared-memory ports go (init_ros)
     recorder = None
     code = 0
     try:

@@ -34,7 +34,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from pr_robot_model.params import from_section, read_params_file
-from pr_robot_runtime import shm_ports
 
 #: Joint names of the robot, in state order (ros2_control joint_state_broadcaster style).
 JOINT_NAMES = ('prismatic_joint', 'revolute_joint')
@@ -282,22 +281,12 @@ def init_ros(args=None) -> None:
     flag (:func:`stop_signal`), :func:`spin_until_shutdown` returns at its next ``spin_once``
     boundary instead. The handlers are installed before ``rclpy.init``, so a signal during
     start-up is not lost either.
-
-    The shared-memory ports of killed processes are held until :func:`nodes_created` (see
-    :mod:`pr_robot_runtime.shm_ports`: a node restarted after a ``kill -9`` must not take over
-    a dead peer's port, a Fast DDS 2.14 defect).
     """
     import rclpy
     from rclpy.signals import SignalHandlerOptions
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _on_stop_signal)
-    shm_ports.hold_stale_ports()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-
-
-def nodes_created() -> None:
-    """Call once the process's nodes exist: its participant has its ports (:func:`init_ros`)."""
-    shm_ports.release_held_ports()
 
 
 def spin_until_shutdown(executor, context=None, period_s: float = 0.25) -> None:
@@ -379,7 +368,6 @@ def run_nodes(name: str, makers: Sequence[Callable[[], Any]],
     try:
         for make in makers:
             nodes.append(make())
-        nodes_created()
         kind = executor_kind if executor_kind is not None else nodes[0].params.executor
         executor = make_executor(kind, context=nodes[0].context)
         for node in nodes:
@@ -394,7 +382,6 @@ def run_nodes(name: str, makers: Sequence[Callable[[], Any]],
         print(f'{name}: {_one_line(exc)}', file=sys.stderr)
         sys.exit(2)
     finally:
-        nodes_created()   # (a node that failed to build)
         for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()

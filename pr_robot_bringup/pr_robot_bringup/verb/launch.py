@@ -474,10 +474,7 @@ def _launch(args, case: str, robots: list[RobotRun], graph: Graph, log_dir: Path
     from rclpy.signals import SignalHandlerOptions
     # no rclpy signal handlers: Ctrl-C is a KeyboardInterrupt here, handled by run_launch
     from pr_robot_bringup.discovery import announcing_often
-    from pr_robot_runtime.shm_ports import fresh_ports
-    # its participant only: re-announced every 0.25 s (discovery.py), not on a killed
-    # process's shared-memory port (shm_ports.py)
-    with announcing_often(), fresh_ports():
+    with announcing_often():   # its participant only, re-announced every 0.25 s (discovery.py)
         rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
         node = rclpy.create_node(f'pr_robot_launch_{os.getpid()}')
     executor = make_executor('events')

@@ -81,10 +81,8 @@ def run_plan(args: argparse.Namespace) -> int:
                              f'{str(exc).splitlines()[0].rstrip(":")}') from None
     except UsageError as exc:
         args.parser.error(str(exc))
-    from pr_robot_runtime.shm_ports import fresh_ports
-    with fresh_ports():   # not on a killed process's shared-memory port (shm_ports.py)
-        rclpy.init(args=[])
-        node = rclpy.create_node(f'pr_robot_plan_{os.getpid()}')
+    rclpy.init(args=[])
+    node = rclpy.create_node(f'pr_robot_plan_{os.getpid()}')
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:

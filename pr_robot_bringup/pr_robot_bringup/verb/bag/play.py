@@ -304,13 +304,11 @@ def main(args: argparse.Namespace) -> int:
 
     for note in notes:
         print(note, file=sys.stderr)
-    from pr_robot_runtime.shm_ports import fresh_ports
-    with fresh_ports():   # not on a killed process's shared-memory port (shm_ports.py)
-        try:
-            rclpy.init(args=['pr_bag_play', '--ros-args', *ros_args] if ros_args else [])
-        except Exception as exc:  # rcl's parse error for malformed --ros-args
-            return usage(f'bad --ros-args: {str(exc).splitlines()[0]}')
-        node = rclpy.create_node('pr_bag_play')
+    try:
+        rclpy.init(args=['pr_bag_play', '--ros-args', *ros_args] if ros_args else [])
+    except Exception as exc:  # rcl's parse error for malformed --ros-args
+        return usage(f'bad --ros-args: {str(exc).splitlines()[0]}')
+    node = rclpy.create_node('pr_bag_play')
     pubs: dict[str, Any] = {}
     pause = Pause(args.start_paused)
 
