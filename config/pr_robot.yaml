@@ -108,7 +108,7 @@ pr_controller:
       rate_hz: 1000.0               # Hz, realtime: control rate (steady-clock timer)
       joint_state_timeout_s: 1.0    # s (wall), realtime move: no joint_states -> SAFE, zero force
       lockstep_timeout_s: 5.0       # s (wall), lockstep move: none since the last answer -> SAFE
-      first_sample_timeout_s: 0.0   # s (wall), accepted goal, no sample yet -> FAULT; 0 = wait
+      first_sample_timeout_s: 10.0  # s (wall), accepted goal, no sample yet -> FAULT; 0 = wait
       plan_timeout_s: 30.0          # s (wall), no plan this long after stage 1 -> FAILED
       plan_retry_s: 1.0             # s (wall), no answer this long -> same request re-sent
       status_period_s: 0.05         # s (sim), controller/status period (and on stage changes)

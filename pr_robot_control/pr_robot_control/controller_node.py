@@ -159,12 +159,10 @@ class ControllerNodeParams:
                'answer -> SAFE, zero force (the simulator steps only on an answer, so nothing '
                'moves meanwhile; on a loaded machine a lockstep graph went over 1 s)',
         'range': (1e-3, 3600.0)})
-    first_sample_timeout_s: float = field(default=0.0, metadata={
+    first_sample_timeout_s: float = field(default=10.0, metadata={
         'doc': 's (wall), an accepted goal with no joint_states sample this long after its '
                'acceptance (simulator not running, paused, or its samples not reaching this '
-               'node) ends FAULT, nothing moved; 0 (shipped) = wait for ever: a simulator '
-               'restarted while Fast DDS still held the killed one sometimes reached the '
-               'controller only after more than 30 s',
+               'node) ends FAULT, nothing moved; 0 = wait for ever',
         'range': (0.0, 3600.0)})
     plan_timeout_s: float = field(default=30.0, metadata={
         'doc': 's (wall), no plan this long after stage 1 -> FAILED', 'range': (1e-3, 3600.0)})
@@ -854,6 +852,12 @@ class ControllerNode(Node):
                        self._goal_options(goal), tolerance)
         self._start_wall = self._awaiting_since = time.monotonic()
         self._held = None
+        if self.core.stage not in ACTIVE_STAGES:
+            # no move under way: the next sample starts the move whatever its stamp. A
+            # simulator restarted after a kill begins again at t = 0, which may be the stamp
+            # answered last (a move killed at t = 0): taken for a re-send, its samples were
+            # dropped and the goal waited until the simulator's answer timeout (60 s)
+            self._last_ns = None
         return GoalResponse.ACCEPT
 
     def _goal_options(self, goal: MoveTo.Goal) -> PlanOptions:

@@ -203,14 +203,18 @@ def test_simulator_killed_goes_safe_then_a_restart_and_new_goal_succeed(
     res = result.result().result
     assert not res.success and 'joint_states lost' in res.reason, res.reason
     # detection: the timeout, one watchdog period, and slack for a loaded machine
-    assert waited <= JS_TIMEOUT_S + WATCHDOG_S + 0.5, waited
+    assert waited <= JS_TIMEOUT_S + WATCHDOG_S + 0.5, (waited, res.reason)
     assert client.spin_until(lambda: client.status and client.status[-1].stage == S.STAGE_SAFE
                              and client.commands and client.commands[-1].data[0] == 0.0, 5.0)
     assert all(math.isfinite(v) for v in res.final_state)
     # the simulator comes back: a new goal works
+    # (it begins again at t = 0, which may be the stamp the controller answered last: the
+    # goal must start on it; it once waited 60 s, taking it for a re-send)
     _start(processes, args, 'pr_sim')
     result = client.send_goal()
-    assert client.spin_until(result.done, WAIT_S), 'goal after the restart never ended'
+    if not client.spin_until(result.done, WAIT_S):
+        print(processes.describe())
+        pytest.fail('goal after the restart never ended')
     res = result.result().result
     assert res.success, res.reason
     assert abs(res.final_error[0]) <= 1e-3

@@ -291,8 +291,6 @@ def test_lockstep_silence_is_judged_by_lockstep_timeout_not_the_realtime_one(gra
     assert 'joint_states lost' in node.core.reason and 'lockstep_timeout_s' in node.core.reason
 
 
-@pytest.mark.parametrize('graph', [{'controller_extra': {'node.first_sample_timeout_s': 10.0}}],
-                         indirect=True)
 def test_a_goal_whose_first_sample_never_comes_ends_fault_not_waiting_for_ever(graph,
                                                                              spin_until):
     """An accepted goal with no joint_states sample at all (the simulator never runs) ends
@@ -307,7 +305,7 @@ def test_a_goal_whose_first_sample_never_comes_ends_fault_not_waiting_for_ever(g
     graph.executor.remove_node(graph.sim)
     handle = _send_goal(graph, spin_until, [])
     node = graph.controller
-    assert node.params.first_sample_timeout_s == 10.0 and node._x is None   # opted in
+    assert node.params.first_sample_timeout_s == 10.0 and node._x is None   # shipped
     result_future = handle.get_result_async()
     now = time.monotonic()
     node._last_watchdog = now - 0.05
@@ -331,9 +329,11 @@ def test_a_goal_whose_first_sample_never_comes_ends_fault_not_waiting_for_ever(g
     assert list(graph.commands[-1].data) == [0.0]
 
 
-def test_by_default_a_goal_waits_for_its_first_sample(graph, spin_until):
-    """node.first_sample_timeout_s ships 0: no FAULT however long the wait (a restarted
-    simulator's samples reached the controller after more than 30 s in 2 of 6 runs)."""
+@pytest.mark.parametrize('graph', [{'controller_extra': {'node.first_sample_timeout_s': 0.0}}],
+                         indirect=True)
+def test_with_no_first_sample_limit_a_goal_waits_for_its_first_sample(graph, spin_until):
+    """node.first_sample_timeout_s 0 (shipped until session 11): no FAULT however long the
+    wait."""
     import time
 
     graph.executor.remove_node(graph.sim)
@@ -345,6 +345,48 @@ def test_by_default_a_goal_waits_for_its_first_sample(graph, spin_until):
     node._on_watchdog()
     assert node.core.stage is Stage.IDLE and node._start is not None
     assert node._goal is not None and handle.accepted   # still the running goal
+
+
+def _joint_state_cdr(stamp_ns, x):
+    """A pr_sim-like joint_states sample (CDR bytes) stamped ``stamp_ns`` at state ``x``."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    msg = JointState(name=['prismatic_joint', 'revolute_joint'],
+                     position=[float(x[0]), float(x[1])], velocity=[float(x[2]), float(x[3])])
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 10**9)
+    return serialize_message(msg)
+
+
+def test_a_restarted_simulator_starting_at_the_stamp_answered_last_starts_the_next_goal(
+        graph, spin_until):
+    """A lockstep simulator killed at t = 0 (the controller had answered its t = 0 sample) and
+    restarted sends t = 0 again: the next goal must start on it, not drop it as a re-send of
+    the sample answered before the kill (it did: the goal waited until the simulator's answer
+    timeout, 60 s; 1 in 14 runs of tests/e2e/test_faults.py's restart test). Samples handed
+    to the subscription callback, the loss by the watchdog with set times."""
+    import time
+
+    from action_msgs.msg import GoalStatus
+
+    graph.executor.remove_node(graph.sim)   # this test is the simulator
+    node = graph.controller
+    first = _send_goal(graph, spin_until, [])
+    node._on_joint_state(_joint_state_cdr(0, X0))
+    assert node._start is None and node._last_ns == 0   # the move began at t = 0, answered
+    now = time.monotonic()
+    node._last_watchdog = now - 0.05
+    node._answered_at = node._last_rx = now - 2.0 * node.silence_limit_s   # killed
+    node._on_watchdog()
+    assert node.core.stage is Stage.SAFE, node.core.stage
+    result = first.get_result_async()
+    assert spin_until(graph.executor, result.done, WAIT_S)
+    assert result.result().status == GoalStatus.STATUS_ABORTED
+    _send_goal(graph, spin_until, [])
+    assert node._start is not None
+    node._on_joint_state(_joint_state_cdr(0, X0))         # the restarted simulator's first
+    assert node._start is None, 'the first sample of the restarted simulator was dropped'
+    assert node.core.stage is not Stage.SAFE and node._last_ns == 0
 
 
 def _lossy_planner_cls():
