@@ -731,6 +731,11 @@ class ControllerNode(Node):
         p = self.params
         return p.lockstep_timeout_s if self.lockstep else p.joint_state_timeout_s
 
+    @property
+    def _silence_key(self) -> str:
+        """The parameter (in node.) that :attr:`silence_limit_s` reads."""
+        return 'lockstep_timeout_s' if self.lockstep else 'joint_state_timeout_s'
+
     def _on_watchdog(self) -> None:
         core = self.core
         now = time.monotonic()
@@ -746,6 +751,10 @@ class ControllerNode(Node):
             # this node's own executor was blocked (e.g. a kernel compiled on first use), not
             # the simulator silent: samples may be queued unread; measure silence afresh
             self._last_rx = now
+            self.get_logger().warning(
+                f'watchdog tick {now - last_tick:.3f} s after the previous one (this node was '
+                f'blocked longer than node.{self._silence_key} = {limit:g} s): joint_states '
+                'silence measured afresh', throttle_duration_sec=1.0)
             return
         before = core.stage
         since = self._answered_at if self.lockstep else -math.inf
@@ -760,8 +769,8 @@ class ControllerNode(Node):
                         f're-sends (node.stall_timeout_s = {self.params.stall_timeout_s} s)')
             return
         if silent > limit:
-            which = 'lockstep_timeout_s' if self.lockstep else 'joint_state_timeout_s'
-            core.go_safe(f'joint_states lost for {silent:.3f} s (node.{which} = {limit:g} s)')
+            core.go_safe(f'joint_states lost for {silent:.3f} s '
+                         f'(node.{self._silence_key} = {limit:g} s)')
             self._held = None
             self._tau = 0.0
             self._cmd_pub.publish(effort_command_msg(0.0))

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
+import re
 import signal
 import sys
 import time
@@ -202,11 +203,17 @@ def test_simulator_killed_goes_safe_then_a_restart_and_new_goal_succeed(
     waited = time.monotonic() - t_kill
     res = result.result().result
     assert not res.success and 'joint_states lost' in res.reason, res.reason
-    # detection: the timeout, one watchdog period, and slack: 0.49-0.60 s in 12 timed runs
-    # (2026-12-24), but 1 of 57 back-to-back runs took 1.58 s (cause not found; a controller
-    # executor blocked for longer than the timeout makes the watchdog measure the silence
-    # afresh, which gives such a figure), so the slack is 1.5 s
-    assert waited <= JS_TIMEOUT_S + WATCHDOG_S + 1.5, (waited, res.reason)
+    # detection, as the controller measured it when it went SAFE (the silence since its last
+    # sample, i.e. since the kill): the timeout, one watchdog period and slack for a late tick
+    silent = float(re.search(r'lost for ([0-9.]+) s', res.reason).group(1))
+    assert JS_TIMEOUT_S <= silent <= JS_TIMEOUT_S + WATCHDOG_S + 0.5, res.reason
+    # and the result reached this client: kill to result 0.49-0.60 s in 37 of 38 timed runs
+    # (2026-12-24), 3.48 s in the other (beside another job; its controller went SAFE after
+    # 0.511 s of silence, the result's delivery took the rest) and 1.58 s once before (reason
+    # not kept), so this bound is loose
+    if waited > JS_TIMEOUT_S + 5.0:
+        print(processes.describe())
+        pytest.fail(f'the result came {waited:.3f} s after the kill: {res.reason}')
     assert client.spin_until(lambda: client.status and client.status[-1].stage == S.STAGE_SAFE
                              and client.commands and client.commands[-1].data[0] == 0.0, 5.0)
     assert all(math.isfinite(v) for v in res.final_state)

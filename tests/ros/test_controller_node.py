@@ -262,6 +262,32 @@ def test_lockstep_silence_counts_from_the_last_answer(graph, spin_until):
     assert node.core.stage is Stage.SAFE and 'joint_states lost' in node.core.reason
 
 
+def test_a_blocked_controller_measures_the_silence_afresh_instead_of_going_safe(graph,
+                                                                               spin_until):
+    """The watchdog's own tick came later than the silence limit: this node was blocked (not
+    the simulator silent; its samples may be queued unread), so no SAFE at that tick, the
+    silence counts from then (a warning says so), and it is a loss only after the limit again.
+    Watchdog called with set times."""
+    import time
+
+    from pr_robot_msgs.msg import ControllerStatus as S
+
+    _send_goal(graph, spin_until, [])
+    assert spin_until(graph.executor, lambda: S.STAGE_2 in graph.stages(), WAIT_S)
+    node = graph.controller
+    limit = node.silence_limit_s
+    now = time.monotonic()
+    node._last_watchdog = now - 2.0 * limit          # blocked for two limits
+    node._last_rx = node._answered_at = now - 2.0 * limit
+    node._on_watchdog()
+    assert node.core.stage is not Stage.SAFE, node.core.reason
+    assert node._last_rx >= now                      # measured afresh from this tick
+    node._last_watchdog = time.monotonic() - 0.05
+    node._last_rx = node._answered_at = time.monotonic() - 1.5 * limit
+    node._on_watchdog()
+    assert node.core.stage is Stage.SAFE and 'joint_states lost' in node.core.reason
+
+
 def test_lockstep_silence_is_judged_by_lockstep_timeout_not_the_realtime_one(graph,
                                                                             spin_until):
     """Lockstep: nothing moves while the simulator waits, so silence after an answer is a
