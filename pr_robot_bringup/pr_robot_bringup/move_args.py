@@ -97,3 +97,24 @@ def params_error(path: Optional[str], exc: BaseException) -> str:
         f'{exc.strerror or exc}: {exc.filename or path}')
     return text if text.startswith('parameters file') else (
         f'bad parameters file {path or "(default)"}: {text}')
+
+
+def check_params_apply(path: Optional[str]) -> None:
+    """
+    ``ValueError`` (one line) when the parameters file ``path`` has sections but none that
+    the suite reads (``/**`` or a node name of the suite, with or without a leading ``/``):
+    a cases file or another robot's file given as ``--params`` would otherwise run on the
+    defaults without a word. An empty file, or none, is the defaults on purpose.
+    """
+    if path is None:
+        return
+    from pr_robot_model.params import read_params_file
+
+    from pr_robot_bringup.graph import NODES
+    doc = read_params_file(path)
+    names = [name for key, (_, name) in NODES.items() if key != 'container']  # (no params)
+    read = {'/**', *names, *(f'/{name}' for name in names)}
+    if doc and not read & set(doc):
+        given = ', '.join(repr(str(k)) for k in list(doc)[:4]) + (', ...' if len(doc) > 4 else '')
+        raise ValueError(f'parameters file {path}: no section the suite reads (/**, '
+                         f'{", ".join(names)}); it has {given}')

@@ -36,6 +36,8 @@ def files(tmp_path_factory):
         'far.yaml': 'c:\n  x0: [0.2, 0.1, 0, 0]\n  target: [300.0, 0.3]\n',
         'final.yaml': 'case1:\n  x0: [0.2, 0.1, 0, 0]\n  target: [-0.3, 0.3]\n'
                       '  paper: {final_s: 1e300}\n',
+        # a cases file given as --params: no section any node of the suite reads
+        'cases_as_params.yaml': 'c1:\n  x0: [0.2, 0.1, 0, 0]\n  target: [-0.3, 0.3]\n',
     }
     for name, text in texts.items():
         path = d / name
@@ -144,6 +146,7 @@ def test_bad_arguments_are_refused_in_one_line(capsys, argv, words):
     ('binary.yaml', ['not a text (UTF-8) file']),
     ('.', ['is a directory']),
     ('missing.yaml', ['No such file']),
+    ('cases_as_params.yaml', ["no section the suite reads", "it has 'c1'"]),
 ])
 def test_bad_parameters_files_are_refused_in_one_line(capsys, files, verb, name, words):
     refused(capsys, [*verb, '--params', str(files / name)], 'parameters file', *words)
@@ -193,6 +196,27 @@ def test_launch_refuses_a_bad_node_section_before_any_process_starts(capsys, tmp
 def test_bad_cases_files_are_refused_in_one_line(capsys, files, name, words):
     refused(capsys, ['simulate', '--cases', str(files / name), '--case', 'c'], *words)
     refused(capsys, ['sweep', '--cases-file', str(files / name), '--cases', 'c'], *words)
+
+
+def test_sweep_refuses_a_parameters_file_the_suite_does_not_read(capsys, files):
+    refused(capsys, ['sweep', '--cases', 'case1', '--params-file',
+                     str(files / 'cases_as_params.yaml')], 'no section the suite reads')
+
+
+def test_an_existing_output_file_is_refused_before_the_run_and_kept(capsys, tmp_path):
+    """simulate --plot and sweep --out replaced an existing file without a word (a verb
+    never destroys a file unless asked: --overwrite)."""
+    kept = tmp_path / 'kept.png'
+    kept.write_bytes(b'not to be lost')
+    refused(capsys, ['simulate', *CASE, '--plot', str(kept)], '--plot', 'exists',
+            '--overwrite')
+    refused(capsys, ['sweep', '--cases', 'case1', '--seeds', '1', '--out', str(kept)],
+            '--out', 'exists', '--overwrite')
+    refused(capsys, ['sweep', '--cases', 'case1', '--out', str(tmp_path / 'no' / 'x.json')],
+            '--out', 'no such directory')
+    assert kept.read_bytes() == b'not to be lost'
+    assert cli.main(['simulate', *CASE, '--plot', str(kept), '--overwrite']) == 0
+    assert kept.read_bytes()[:4] == b'\x89PNG'   # replaced, as asked
 
 
 def test_a_case_duration_outside_its_range_is_refused(capsys, files):

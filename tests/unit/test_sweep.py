@@ -59,3 +59,14 @@ def test_sweep_bounds_every_mode_and_passes_the_latency():
     # reaches DONE but misses q2 at 1 ms (issue 13: -2.0e-2 rad at tf, the end here)
     assert paper['error_name'] == 'GOAL_TOLERANCE_VIOLATED' and not paper['success']
     assert paper['stage2_max_force'] > 10.0
+
+
+def test_a_sweep_with_misses_says_how_many_and_why_on_one_line():
+    from pr_robot_bringup.verb.sweep import missed_line
+
+    ok = {'success': True, 'error_name': 'SUCCESSFUL', 'error_code': 0}
+    miss = {'success': False, 'error_name': 'GOAL_TOLERANCE_VIOLATED', 'error_code': -5}
+    failed = {'success': False, 'error_name': 'PLAN_FAILED', 'error_code': -2}
+    assert missed_line([ok, ok]) == ''
+    assert missed_line([ok, miss, failed, miss]) == (
+        '3 of 4 runs did not arrive (2 GOAL_TOLERANCE_VIOLATED, 1 PLAN_FAILED); exit 1')

@@ -46,7 +46,8 @@ from pr_robot_bringup.graph import (
     ready_times, write_params)
 from pr_robot_bringup.inputs import bound, check_args, ranged_options
 from pr_robot_bringup.move_args import (
-    add_move_arguments, check_move_args, default_duration, params_error, resolve_move)
+    add_move_arguments, check_move_args, check_params_apply, default_duration, params_error,
+    resolve_move)
 from pr_robot_bringup.progress import LaunchProgress
 from pr_robot_bringup.report import arrival_line, human_summary
 from pr_robot_bringup.trace import joint_trace, joint_trace_from_cdr, stage_changes
@@ -275,6 +276,7 @@ def run_launch(args: argparse.Namespace) -> int:
         case, x0, target = resolve_move(args, default_case='case1')
         check_move_args(args, case, x0, target)
         # every node section as the nodes will read it, before any process starts
+        check_params_apply(args.params)
         check_node_sections(args.params, [NODES[k][1] for k in (
             'planner', 'sim', 'controller', *(() if args.no_record else ('record',)))])
     except (ValueError, OSError) as exc:

@@ -61,7 +61,8 @@ def register(subparsers: Any) -> None:
     arg = parser.add_argument
     arg('--json', action='store_true', help='print the summary as one JSON object on stdout')
     arg('--plot', metavar='FILE.png', help='save the paper-style figure (its directory must '
-        'exist)')
+        'exist; an existing file only with --overwrite)')
+    arg('--overwrite', action='store_true', help='--plot may replace an existing file')
     ranged(arg('--control-period', type=float, metavar='S', default=None,
                help='hold tau1 for S seconds (sampled control, as the nodes do); default: '
                     'correction.control_period_s (1 ms) in the corrected mode, the law acting '
@@ -157,7 +158,9 @@ def run(args: argparse.Namespace) -> int:
     from pr_robot_control.offline import simulate
     from pr_robot_model.params import flat, from_section, load_robot, load_tolerance
     from pr_robot_planner.de_planner import load_planner_params
+    from pr_robot_bringup.move_args import check_params_apply
     try:
+        check_params_apply(args.params)
         robot = load_robot(args.params)
         tolerance = load_tolerance(args.params)
         gains = load_gains(args.params)
@@ -189,7 +192,7 @@ def run(args: argparse.Namespace) -> int:
         parser.error('--objective min_time needs --max-effort > 0 (0 = no bound: a '
                      'minimum-time move needs one)')
     if args.plot:
-        _check_plot_path(parser, args.plot)
+        _check_plot_path(parser, args.plot, args.overwrite)
     mode = args.mode or correction.mode   # direct objectives too: re-plans of the spline
     if args.control_period is None and mode == 'corrected' and correction.control_period_s > 0:
         # the corrected mode is defined on the sampled loop the nodes run (its re-plans model
@@ -233,10 +236,13 @@ def run(args: argparse.Namespace) -> int:
     return 0 if result.success and not plot_failed else 1
 
 
-def _check_plot_path(parser: argparse.ArgumentParser, path: str) -> None:
+def _check_plot_path(parser: argparse.ArgumentParser, path: str, overwrite: bool) -> None:
     """Usage error unless ``path`` can take a figure: its directory exists and is writable,
-    its extension a format matplotlib writes (checked before the run, not after it)."""
+    it does not exist (or ``overwrite``), its extension a format matplotlib writes (checked
+    before the run, not after it)."""
     import os
+    if os.path.lexists(path) and not os.path.isdir(path) and not overwrite:
+        parser.error(f'--plot {path}: exists; not overwritten (give --overwrite to replace it)')
     folder = os.path.dirname(path) or '.'
     if not os.path.isdir(folder):
         parser.error(f'--plot {path}: no such directory {folder}')

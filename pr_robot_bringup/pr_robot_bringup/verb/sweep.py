@@ -47,10 +47,12 @@ no --out written).
 from __future__ import annotations
 
 import argparse
+from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 import functools
 import json
 import math
+import os
 import re
 import signal
 import sys
@@ -119,7 +121,10 @@ def register(subparsers: Any) -> None:
     parser.add_argument('--connect-timeout', type=float, default=10.0, metavar='S',
                         help='--scheduler: bound of the connection and of the wait for a '
                              'first worker (default 10)')
-    parser.add_argument('--out', metavar='FILE.json', help='write all runs as a JSON list')
+    parser.add_argument('--out', metavar='FILE.json', help='write all runs as a JSON list (an '
+                        'existing file only with --overwrite; checked before the sweep runs)')
+    parser.add_argument('--overwrite', action='store_true', help='--out may replace an existing '
+                        'file')
     parser.add_argument('--jsonl', action='store_true', help='print one JSON line per run')
     parser.add_argument('--params-file', metavar='FILE', default=None,
                         help='parameters file (default: config/pr_robot.yaml)')
@@ -601,9 +606,10 @@ def check_sweep_inputs(args: argparse.Namespace) -> None:
     from pr_robot_model.params import flat, from_section, load_cases, load_robot
     from pr_robot_planner.de_planner import load_planner_params
 
-    from pr_robot_bringup.move_args import params_error
+    from pr_robot_bringup.move_args import check_params_apply, params_error
     path = args.params_file
     try:
+        check_params_apply(path)
         robot, gains = load_robot(path), load_gains(path)
         planner, limits = load_planner_params(path), slider_limits(path)
     except (ValueError, OSError) as exc:
@@ -650,6 +656,15 @@ def run(args: argparse.Namespace) -> int:
         check_sweep_inputs(args)
     except (ValueError, OSError) as exc:
         parser.error(str(exc))
+    if args.out:
+        from pr_robot_bag.outputs import check_output, OutputError
+        try:   # before the sweep, not after minutes of runs
+            check_output(args.out, overwrite=args.overwrite)
+        except OutputError as exc:
+            parser.error(f'--out {exc}')
+        if not os.path.isdir(os.path.dirname(os.path.abspath(args.out))):
+            parser.error(f'--out {args.out}: no such directory '
+                         f'{os.path.dirname(args.out) or "."}')
     if args.scheduler is not None:
         _quiet_distributed()
 
@@ -687,8 +702,25 @@ def run(args: argparse.Namespace) -> int:
                          f'pr-robot sweep: {exc}\n')
         return 1
     if args.out:
-        with open(args.out, 'w', encoding='utf-8') as stream:
-            json.dump(records, stream, indent=1)
+        from pr_robot_bag.outputs import atomic_file
+        with atomic_file(args.out, overwrite=args.overwrite) as tmp:
+            with open(tmp, 'w', encoding='utf-8') as stream:
+                json.dump(records, stream, indent=1)
     if not args.jsonl:
         print(format_table(table(records)))
-    return 0 if all(r['success'] for r in records) else 1
+    line = missed_line(records)
+    if line:
+        sys.stderr.write(f'pr-robot sweep: {line}\n')
+    return 1 if line else 0
+
+
+def missed_line(records: list[dict[str, Any]]) -> str:
+    """Why the sweep exits 1, on one line ('' when every run arrived): how many runs did
+    not, by error name, e.g. ``2 of 8 runs did not arrive (2 GOAL_TOLERANCE_VIOLATED); exit 1``
+    (the reasons are in --out / --jsonl)."""
+    missed = [r for r in records if not r['success']]
+    if not missed:
+        return ''
+    codes = Counter(r.get('error_name') or str(r.get('error_code')) for r in missed)
+    return (f'{len(missed)} of {len(records)} runs did not arrive '
+            f'({", ".join(f"{n} {c}" for c, n in codes.most_common())}); exit 1')
