@@ -276,7 +276,7 @@ def test_damaged_metadata_yaml(directory, tmp_path, data):
 
 
 def _played(out: str) -> int:
-    """The message count of play's 'played N messages (1)' line."""
+    """The message count of play's 'played N messages (play 1)' line."""
     lines = [line for line in out.splitlines() if line.startswith('played ')]
     assert len(lines) == 1, out
     return int(lines[0].split()[1])

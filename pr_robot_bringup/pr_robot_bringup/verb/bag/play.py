@@ -372,7 +372,7 @@ def main(args: argparse.Namespace) -> int:
                            args.clock, pause, progress)
             progress.finish()
             plays += 1
-            print(f'played {n} messages ({plays})', flush=True)
+            print(f'played {n} messages (play {plays})', flush=True)   # (--loop counts them)
             if not args.loop or (args.max_loops and plays >= args.max_loops) \
                     or not rclpy.ok(context=node.context):
                 break
