@@ -23,7 +23,7 @@ from typing import Optional
 from pr_robot_bringup.inputs import NEGATIVE_NUMBER, UsageError
 
 #: The verb modules (``pr_robot_bringup.verb.<name>``), in the order ``--help`` lists them.
-VERBS = ('simulate', 'bag', 'run', 'launch', 'plan', 'sweep')
+VERBS = ('simulate', 'bag', 'run', 'launch', 'plan', 'move', 'sweep')
 
 
 class OneLineErrorParser(argparse.ArgumentParser):
