@@ -129,7 +129,10 @@ def test_the_cluster_gives_the_local_records(cluster, tmp_path, capsys):
     # exit 1 when a run missed its tolerance (with the 2 N bound the paper mode misses m2 +10 %)
     assert rc == (0 if all(r['success'] for r in local) else 1)
     assert sorted(map(json.dumps, streamed)) == sorted(map(json.dumps, local))
-    assert captured.err.splitlines() == [f'pr-robot sweep: {k}/3 runs done' for k in (1, 2, 3)]
+    from pr_robot_bringup.verb.sweep import missed_line
+    missed = [f'pr-robot sweep: {missed_line(local)}'] if missed_line(local) else []
+    assert captured.err.splitlines() == [f'pr-robot sweep: {k}/3 runs done'
+                                         for k in (1, 2, 3)] + missed
 
 
 def test_a_worker_with_other_source_stops_the_sweep(cluster, monkeypatch, capsys):
