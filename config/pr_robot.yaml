@@ -106,6 +106,7 @@ pr_controller:
     node:
       mode: lockstep                # lockstep: a step per joint_states sample; realtime: timer
       rate_hz: 1000.0               # Hz, realtime: control rate (steady-clock timer)
+      realtime_trigger: timer       # realtime: timer (a step per rate_hz tick) or sample (per new sample)
       joint_state_timeout_s: 1.0    # s (wall), realtime move: no joint_states -> SAFE, zero force
       lockstep_timeout_s: 5.0       # s (wall), lockstep move: none since the last answer -> SAFE
       first_sample_timeout_s: 10.0  # s (wall), accepted goal, no sample yet -> FAULT; 0 = wait

@@ -151,6 +151,12 @@ class ControllerNodeParams:
         'choices': MODES})
     rate_hz: float = field(default=1000.0, metadata={
         'doc': 'Hz, realtime mode: control rate (steady-clock timer)', 'range': (1.0, 1e5)})
+    realtime_trigger: str = field(default='timer', metadata={
+        'doc': "realtime mode: 'timer' = a control step at each rate_hz tick from the latest "
+               "sample (as published); 'sample' = a control step as each new sample arrives "
+               '(the force then reaches a simulator stepping at the same rate before its next '
+               'step, as in lockstep; the timer only watches for lost samples)',
+        'choices': ('timer', 'sample')})
     joint_state_timeout_s: float = field(default=1.0, metadata={
         'doc': 's (wall), realtime, during a move: no joint_states this long -> SAFE, zero '
                'force', 'range': (1e-3, 3600.0)})
@@ -415,6 +421,9 @@ class ControllerNode(Node):
             self._idle = None
             self._last_ns = ns
             self._control(self._t, x)
+        elif self.params.realtime_trigger == 'sample':
+            self._last_ns = ns   # a fresh sample (re-sends were dropped above)
+            self._control(self._t, x)
 
     def _nothing_to_do(self, x: np.ndarray) -> bool:
         """
@@ -450,7 +459,7 @@ class ControllerNode(Node):
             return
         if self._start is not None and self._last_rx < self._start_wall:
             return  # a new goal begins on a fresh sample, not on one from before it (e.g. paused)
-        if self._x is not None:
+        if self._x is not None and self.params.realtime_trigger == 'timer':
             self._control(self._t, self._x)
 
     # ----------------------------------------------------------------------------- control

@@ -415,6 +415,27 @@ def test_a_restarted_simulator_starting_at_the_stamp_answered_last_starts_the_ne
     assert node.core.stage is not Stage.SAFE and node._last_ns == 0
 
 
+@pytest.mark.parametrize('graph', [
+    {'controller_extra': {'node.mode': 'realtime', 'node.realtime_trigger': trigger}}
+    for trigger in ('timer', 'sample')], indirect=True, ids=['timer', 'sample'])
+def test_realtime_trigger_timer_steps_on_ticks_sample_on_each_new_sample(graph, spin_until):
+    """node.realtime_trigger: 'timer' (shipped) computes at its rate_hz ticks from the latest
+    sample, 'sample' as each new sample arrives. The samples are handed to the subscription
+    callback, no spin runs the timer in between."""
+    graph.executor.remove_node(graph.sim)   # this test is the simulator
+    node = graph.controller
+    assert not node.lockstep
+    _send_goal(graph, spin_until, [])
+    assert node._start is not None
+    node._on_joint_state(_joint_state_cdr(0, X0))
+    if node.params.realtime_trigger == 'sample':
+        assert node._start is None and node.core.stage is not Stage.IDLE   # stepped at once
+    else:
+        assert node._start is not None                     # waits for the tick
+        node._on_tick()
+        assert node._start is None and node.core.stage is not Stage.IDLE
+
+
 def _lossy_planner_cls():
     """A planner that never answers the first send of a request (as if DDS had lost it)."""
     from pr_robot_planner.planner_node import PlannerNode
