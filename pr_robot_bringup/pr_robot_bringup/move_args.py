@@ -118,3 +118,24 @@ def check_params_apply(path: Optional[str]) -> None:
         given = ', '.join(repr(str(k)) for k in list(doc)[:4]) + (', ...' if len(doc) > 4 else '')
         raise ValueError(f'parameters file {path}: no section the suite reads (/**, '
                          f'{", ".join(names)}); it has {given}')
+
+
+def add_plan_option_arguments(parser: argparse.ArgumentParser, configured: str) -> None:
+    """``--objective``, ``--duration``, ``--max-effort``: the PlanOptions a request or goal may
+    override (0 / unset = ``configured``'s setting), for ``plan`` and ``move``."""
+    from pr_robot_model.params import OBJECTIVES
+    parser.add_argument('--objective', choices=OBJECTIVES, default=None,
+                        help=f"objective (default: {configured}'s)")
+    parser.add_argument('--duration', type=float, metavar='S', default=0.0,
+                        help='direct objectives: PlanOptions.duration_s (0: configured)')
+    parser.add_argument('--max-effort', type=float, metavar='N', default=0.0,
+                        help='bound on |tau1| of the plan (0: configured)')
+
+
+def fill_plan_options(options, args: argparse.Namespace) -> None:
+    """Set the PlanOptions message ``options`` from :func:`add_plan_option_arguments`'s."""
+    if args.objective is not None:
+        from pr_robot_planner.ros_objectives import OBJECTIVE_CODES
+        options.objective = OBJECTIVE_CODES[args.objective]
+    options.duration_s = float(args.duration)
+    options.max_effort_n = float(args.max_effort)

@@ -24,9 +24,8 @@ import sys
 import time
 from typing import Any
 
-from pr_robot_model.params import OBJECTIVES
-
 from pr_robot_bringup.inputs import HelpFormatter, UsageError, check_args, ranged_options
+from pr_robot_bringup.move_args import add_plan_option_arguments, fill_plan_options
 
 #: GoalStatus codes by name, for the JSON (action_msgs/msg/GoalStatus).
 STATUS_NAMES = {0: 'UNKNOWN', 1: 'ACCEPTED', 2: 'EXECUTING', 3: 'CANCELING', 4: 'SUCCEEDED',
@@ -45,12 +44,7 @@ def register(subparsers: Any) -> None:
                       help="the robot's namespace (pr-robot launch --robots N: /r1, /r2, ...)")
     move.add_argument('--action', default='move_to', help='action name (move_to), relative '
                       'to the namespace')
-    move.add_argument('--objective', choices=OBJECTIVES, default=None,
-                      help="objective (default: the controller's controller.objective)")
-    move.add_argument('--max-effort', type=float, metavar='N', default=0.0,
-                      help='bound on |tau1| of the plan (0: configured)')
-    move.add_argument('--duration', type=float, metavar='S', default=0.0,
-                      help='min_effort: the move duration (0: configured)')
+    add_plan_option_arguments(move, 'the controller (controller.objective)')
     move.add_argument('--time-budget', type=float, metavar='S', default=0.0,
                       help='planner wall budget for this move (0: configured)')
     move.add_argument('--tolerance', nargs=4, type=float, default=None,
@@ -63,6 +57,9 @@ def register(subparsers: Any) -> None:
                            '(default 3600)')
     move.add_argument('--json', action='store_true', help='print the result as JSON')
     ranged_options(move, 'wait', 'timeout')
+    for action in move._actions:   # noqa: SLF001 - the PlanOptions ranges of pr-robot plan
+        if action.dest in ('duration', 'max_effort'):
+            action.bound = f'plan_{action.dest}'
     move.set_defaults(func=run_move, parser=move)
 
 
@@ -131,8 +128,7 @@ def run_move(args: argparse.Namespace) -> int:
         for name, value in zip(('target q1', 'target q2'), args.target):
             if not math.isfinite(value):
                 raise UsageError(f'--target: {name} {value} is not a finite number')
-        for name, value in (('--max-effort', args.max_effort), ('--duration', args.duration),
-                            ('--time-budget', args.time_budget), *(
+        for name, value in (('--time-budget', args.time_budget), *(
                                 (f'--tolerance {i + 1}', v) for i, v in
                                 enumerate(args.tolerance or ()))):
             if not math.isfinite(value) or value < 0.0:
@@ -163,11 +159,7 @@ def run_move(args: argparse.Namespace) -> int:
                   file=sys.stderr)
             return 2
         goal = MoveTo.Goal(q1_target=float(args.target[0]), q2_target=float(args.target[1]))
-        if args.objective is not None:
-            from pr_robot_planner.ros_objectives import OBJECTIVE_CODES
-            goal.options.objective = OBJECTIVE_CODES[args.objective]
-        goal.options.max_effort_n = float(args.max_effort)
-        goal.options.duration_s = float(args.duration)
+        fill_plan_options(goal.options, args)
         goal.options.time_budget_s = float(args.time_budget)
         if args.tolerance is not None:
             goal.goal_tolerance = [float(v) for v in args.tolerance]

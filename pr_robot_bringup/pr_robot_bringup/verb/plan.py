@@ -17,8 +17,6 @@ import os
 import sys
 from typing import Any
 
-from pr_robot_model.params import OBJECTIVES
-
 from pr_robot_bringup.inputs import (
     HelpFormatter,
     UsageError,
@@ -26,6 +24,7 @@ from pr_robot_bringup.inputs import (
     ranged_options,
     request_bounds,
 )
+from pr_robot_bringup.move_args import add_plan_option_arguments, fill_plan_options
 
 
 def register(subparsers: Any) -> None:
@@ -41,12 +40,7 @@ def register(subparsers: Any) -> None:
                       metavar=('Q1', 'Q2', 'DQ1', 'DQ2'), help='measured state')
     plan.add_argument('--target', nargs=2, type=float, required=True, metavar=('Q1D', 'Q2D'))
     plan.add_argument('--seed', type=int, default=-1, help="DE seed (default: the planner's)")
-    plan.add_argument('--objective', choices=OBJECTIVES, default=None,
-                      help="objective (default: the planner's node.objective, paper_k)")
-    plan.add_argument('--duration', type=float, metavar='S', default=0.0,
-                      help='direct objectives: PlanOptions.duration_s (0: configured)')
-    plan.add_argument('--max-effort', type=float, metavar='N', default=0.0,
-                      help='direct objectives: bound on |tau1| (0: configured)')
+    add_plan_option_arguments(plan, 'the planner (node.objective, paper_k)')
     plan.add_argument('--service', default='/plan_move', help='service name (/plan_move)')
     plan.add_argument('--wait', type=float, default=30.0, metavar='S',
                       help='seconds to wait for the service and the answer (default 30; a '
@@ -100,11 +94,7 @@ def run_plan(args: argparse.Namespace) -> int:
         req.state = values[:4]
         req.q1_target, req.q2_target = values[4], values[5]
         req.options.seed = args.seed
-        if args.objective is not None:
-            from pr_robot_planner.ros_objectives import OBJECTIVE_CODES
-            req.options.objective = OBJECTIVE_CODES[args.objective]
-        req.options.duration_s = float(args.duration)
-        req.options.max_effort_n = float(args.max_effort)
+        fill_plan_options(req.options, args)
         future = client.call_async(req)
         executor.spin_until_future_complete(future, timeout_sec=args.wait)
         if not future.done() or future.result() is None:
