@@ -26,7 +26,9 @@ def add_move_arguments(parser: argparse.ArgumentParser, case_help: str) -> None:
     ranged(parser.add_argument('--seed', type=int, default=0, help='planner seed (default 0)'))
     parser.add_argument('--params', metavar='FILE',
                         help='parameters file (default: config/pr_robot.yaml)')
-    parser.add_argument('--cases', metavar='FILE', help='cases file (default: config/cases.yaml)')
+    parser.add_argument('--cases', '--cases-file', dest='cases', metavar='FILE',
+                        help='cases file (default: config/cases.yaml); --cases-file is the '
+                             'same option, the name pr-robot sweep uses')
 
 
 def resolve_move(args: argparse.Namespace, default_case: Optional[str] = None

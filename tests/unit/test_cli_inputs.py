@@ -195,6 +195,8 @@ def test_launch_refuses_a_bad_node_section_before_any_process_starts(capsys, tmp
 ])
 def test_bad_cases_files_are_refused_in_one_line(capsys, files, name, words):
     refused(capsys, ['simulate', '--cases', str(files / name), '--case', 'c'], *words)
+    refused(capsys, ['launch', '--cases-file', str(files / name), '--case', 'c',
+                     '--no-record'], *words)   # sweep's name for it, also here
     refused(capsys, ['sweep', '--cases-file', str(files / name), '--cases', 'c'], *words)
 
 
