@@ -737,8 +737,7 @@ class ControllerNode(Node):
         """s (wall), the joint_states silence that is a loss during a move: node.
         lockstep_timeout_s in lockstep (counted from the last answer), else node.
         joint_state_timeout_s."""
-        p = self.params
-        return p.lockstep_timeout_s if self.lockstep else p.joint_state_timeout_s
+        return getattr(self.params, self._silence_key)
 
     @property
     def _silence_key(self) -> str:

@@ -440,10 +440,13 @@ def plan_msg(request: PlanMove.Request, response: PlanMove.Response) -> Plan:
 
 
 def response_dict(response: PlanMove.Response) -> dict[str, Any]:
-    """Return a PlanMove response as a dict keyed by its field names (JSON-safe: NaN → None)."""
+    """Return a PlanMove response (or a Plan message) as a dict keyed by its field names
+    (JSON-safe: NaN → None; a nested message such as a Plan's header is left out)."""
     out: dict[str, Any] = {}
     for name in response.get_fields_and_field_types():
         value = getattr(response, name)
+        if hasattr(value, 'get_fields_and_field_types'):
+            continue
         if isinstance(value, float) and not math.isfinite(value):
             value = None
         elif not isinstance(value, (bool, int, float, str)):

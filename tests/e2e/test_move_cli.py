@@ -66,7 +66,7 @@ def test_a_move_from_the_command_line_arrives_and_one_that_cannot_meet_its_toler
                 '1e-12')
     assert run.returncode == 1, (run.stdout, run.stderr)
     line = run.stdout.strip()
-    assert line.startswith('result GOAL_TOLERANCE_VIOLATED (-5): q1 '), line
+    assert line.startswith('result GOAL_TOLERANCE_VIOLATED (-5): errors q1 '), line
     assert '(tol 1e-12)' in line
 
 

@@ -82,6 +82,7 @@ def _action_name(namespace: str, action: str) -> str:
 def result_dict(result: Any, status: int) -> dict[str, Any]:
     """The MoveTo result as JSON-ready values, with ``status`` and ``error_name`` by name."""
     from pr_robot_control.outcome import ErrorCode
+    from pr_robot_planner.ros_io import response_dict
     try:
         name = ErrorCode(result.error_code).name
     except ValueError:
@@ -94,31 +95,19 @@ def result_dict(result: Any, status: int) -> dict[str, Any]:
             'final_error': [float(v) for v in result.final_error],
             'q2_goal': float(result.q2_goal), 'stage1_end_s': float(result.stage1_end_s),
             'stage2_end_s': float(result.stage2_end_s),
-            'plan': _plan_dict(result.plan) if result.plan.success else None}
-
-
-def _plan_dict(plan: Any) -> dict[str, Any]:
-    """The result's Plan without its header (JSON-safe: NaN -> None)."""
-    out: dict[str, Any] = {}
-    for name in plan.get_fields_and_field_types():
-        if name == 'header':
-            continue
-        value = getattr(plan, name)
-        if isinstance(value, float) and not math.isfinite(value):
-            value = None
-        elif not isinstance(value, (bool, int, float, str)):
-            value = [float(v) for v in value]   # double[4], sequence<double>
-        out[name] = value
-    return out
+            'plan': response_dict(result.plan) if result.plan.success else None}
 
 
 def result_line(out: dict[str, Any]) -> str:
-    """One line: the error code and the final errors against the tolerances."""
-    units = ('m', 'rad', 'm/s', 'rad/s')
-    parts = [f'{k} {e:+.2e} {u} (tol {t:g})' for k, e, u, t in zip(
-        ('q1', 'q2', 'dq1', 'dq2'), out['final_error'], units, out['goal_tolerance'])]
+    """One line: the error code and the final errors against the tolerances (the verdict
+    line of simulate and launch, :func:`pr_robot_bringup.report.arrival_line`)."""
+    from pr_robot_bringup.report import arrival_line
+    keys = ('q1', 'q2', 'dq1', 'dq2')
+    line = arrival_line({'error_name': out['error_name'], 'error_code': out['error_code'],
+                         'arrival': {'error': dict(zip(keys, out['final_error'])),
+                                     'tolerance': dict(zip(keys, out['goal_tolerance']))}})
     why = f" — {out['error_string']}" if out['error_string'] else ''
-    return f"result {out['error_name']} ({out['error_code']}): {', '.join(parts)}{why}"
+    return line.strip() + why
 
 
 def run_move(args: argparse.Namespace) -> int:
@@ -134,7 +123,6 @@ def run_move(args: argparse.Namespace) -> int:
             if not math.isfinite(value) or value < 0.0:
                 raise UsageError(f'{name} {value}: must be a finite number >= 0 '
                                  '(0 = configured)')
-        import rclpy  # noqa: F401 - before the name check, which uses rclpy
         name = _action_name(args.namespace, args.action)
     except UsageError as exc:
         args.parser.error(str(exc))
